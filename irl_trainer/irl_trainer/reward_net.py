@@ -1,0 +1,191 @@
+"""The 5-15-1 reward network R_omega and its binary cross-entropy training (Section 3.2).
+
+The network's scalar output R is both the learned reward and the discriminator's logit:
+sigmoid(R) is the probability that a feature row comes from the expert. The loss is the
+BCE the paper's Eq. 7 means: -log sigmoid(R_expert) - log(1 - sigmoid(R_training)),
+computed on balanced batches (the same number of expert and training rows in every batch,
+drawn with replacement from the smaller set), so neither set dominates by its size.
+Weights travel as safetensors with a small JSON metadata block; loading validates names,
+shapes and finiteness and never unpickles anything.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from safetensors import safe_open
+from safetensors.torch import load_file, save_file
+from torch import nn
+
+from .features import NUM_FEATURES, check_mode, check_task
+
+HIDDEN = 15
+FORMAT = "swarm-irl-reward-net/1"
+EXPECTED_SHAPES = {"fc1.weight": (HIDDEN, NUM_FEATURES), "fc1.bias": (HIDDEN,),
+                   "fc2.weight": (1, HIDDEN), "fc2.bias": (1,)}
+
+
+class RewardNet(nn.Module):
+    """Fully connected 5 -> 15 -> 1 (tanh hidden layer: smooth reward surfaces)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.fc1 = nn.Linear(NUM_FEATURES, HIDDEN)
+        self.fc2 = nn.Linear(HIDDEN, 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, 5) features -> (B,) reward / discriminator logit."""
+        return self.fc2(torch.tanh(self.fc1(x))).squeeze(-1)
+
+    @torch.no_grad()
+    def reward(self, features: np.ndarray) -> np.ndarray:
+        """Numpy convenience: (B, 5) float features -> (B,) float32 rewards."""
+        x = torch.as_tensor(np.asarray(features, dtype=np.float32))
+        return self(x).numpy().astype(np.float32)
+
+
+def init_reward_net(seed: int) -> RewardNet:
+    """omega_0: PyTorch's default random initialisation under a fixed seed."""
+    gen_state = torch.random.get_rng_state()
+    torch.manual_seed(seed)
+    net = RewardNet()
+    torch.random.set_rng_state(gen_state)
+    return net
+
+
+@dataclass(frozen=True)
+class RewardTrainConfig:
+    """Hyperparameters of one reward-network (re)training."""
+
+    epochs: int = 30             # passes over the larger of the two sets
+    batch_size: int = 256        # rows per class per batch (so 2x this per step)
+    lr: float = 1e-3             # Adam learning rate
+    weight_decay: float = 1e-4   # Adam L2 penalty, keeps logits bounded
+    max_steps: int = 2000        # hard cap on optimiser steps per training
+    holdout: float = 0.2         # fraction of each set held out for accuracy
+
+    def __post_init__(self) -> None:
+        for name in ("epochs", "batch_size", "max_steps"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"RewardTrainConfig.{name} must be >= 1")
+        if self.lr <= 0:
+            raise ValueError("RewardTrainConfig.lr must be > 0")
+        if self.weight_decay < 0:
+            raise ValueError("RewardTrainConfig.weight_decay must be >= 0")
+        if not 0.0 <= self.holdout < 1.0:
+            raise ValueError("RewardTrainConfig.holdout must be in [0, 1)")
+
+
+def bce_loss(r_expert: torch.Tensor, r_training: torch.Tensor) -> torch.Tensor:
+    """Mean of -log sigmoid(R_expert) - log(1 - sigmoid(R_training)), numerically stable."""
+    return (nn.functional.softplus(-r_expert).mean()
+            + nn.functional.softplus(r_training).mean())
+
+
+@torch.no_grad()
+def discriminator_accuracy(net: RewardNet, expert: np.ndarray, training: np.ndarray) -> float:
+    """Balanced accuracy of sigmoid(R) > 0.5 as 'expert': mean of the two class accuracies."""
+    if len(expert) == 0 or len(training) == 0:
+        raise ValueError("discriminator_accuracy needs non-empty expert and training sets")
+    acc_e = float((net.reward(expert) > 0).mean())
+    acc_t = float((net.reward(training) <= 0).mean())
+    return 0.5 * (acc_e + acc_t)
+
+
+def train_reward_net(net: RewardNet, expert: np.ndarray, training: np.ndarray,
+                     cfg: RewardTrainConfig, seed: int) -> dict[str, float]:
+    """Train net in place to tell expert rows (label 1) from training rows (label 0).
+
+    Returns loss and balanced accuracies on the training split and the held-out split.
+    """
+    expert = _check_features(expert, "expert features")
+    training = _check_features(training, "training features")
+    rng = np.random.default_rng(seed)
+    e_fit, e_val = _split(expert, cfg.holdout, rng)
+    t_fit, t_val = _split(training, cfg.holdout, rng)
+    xe, xt = torch.from_numpy(e_fit), torch.from_numpy(t_fit)
+
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    steps_per_epoch = max(1, max(len(xe), len(xt)) // cfg.batch_size)
+    steps = min(cfg.max_steps, cfg.epochs * steps_per_epoch)
+    loss_value = float("nan")
+    for _ in range(steps):
+        ie = torch.from_numpy(rng.integers(0, len(xe), cfg.batch_size))
+        it = torch.from_numpy(rng.integers(0, len(xt), cfg.batch_size))
+        loss = bce_loss(net(xe[ie]), net(xt[it]))
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        loss_value = float(loss.detach())
+
+    return {"loss": loss_value, "steps": float(steps),
+            "train_accuracy": discriminator_accuracy(net, e_fit, t_fit),
+            "holdout_accuracy": discriminator_accuracy(net, e_val, t_val)}
+
+
+def save_reward_net(net: RewardNet, path: str | Path, task: str, mode: str,
+                    extra: dict | None = None) -> Path:
+    """Write weights + metadata (task, mode, format) as a safetensors file."""
+    check_task(task)
+    check_mode(mode)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    meta = {"format": FORMAT, "task": task, "mode": mode,
+            "extra": json.dumps(extra or {}, sort_keys=True)}
+    tensors = {k: v.detach().contiguous().clone() for k, v in net.state_dict().items()}
+    save_file(tensors, str(path), metadata=meta)
+    return path
+
+
+def load_reward_net(path: str | Path) -> tuple[RewardNet, dict[str, str]]:
+    """Read a reward network written by save_reward_net; errors name the file and problem."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"reward weights not found: {path}")
+    try:
+        tensors = load_file(str(path))
+        with safe_open(str(path), framework="pt") as f:
+            meta = dict(f.metadata() or {})
+    except Exception as exc:  # safetensors raises several types for corrupt headers
+        raise ValueError(f"{path}: not a readable safetensors file ({exc})") from exc
+    if meta.get("format") != FORMAT:
+        raise ValueError(f"{path}: metadata format is {meta.get('format')!r}, expected {FORMAT!r}")
+    if set(tensors) != set(EXPECTED_SHAPES):
+        raise ValueError(f"{path}: tensor names {sorted(tensors)} != {sorted(EXPECTED_SHAPES)}")
+    for name, shape in EXPECTED_SHAPES.items():
+        t = tensors[name]
+        if tuple(t.shape) != shape:
+            raise ValueError(f"{path}: tensor {name} has shape {tuple(t.shape)}, expected {shape}")
+        if not torch.isfinite(t).all():
+            raise ValueError(f"{path}: tensor {name} contains NaN or inf")
+    net = RewardNet()
+    net.load_state_dict({k: v.float() for k, v in tensors.items()})
+    return net, meta
+
+
+def config_dict(cfg: RewardTrainConfig) -> dict:
+    """JSON-ready view of a RewardTrainConfig."""
+    return asdict(cfg)
+
+
+def _check_features(x: np.ndarray, name: str) -> np.ndarray:
+    x = np.asarray(x, dtype=np.float32)
+    if x.ndim != 2 or x.shape[1] != NUM_FEATURES:
+        raise ValueError(f"{name} must have shape (N, {NUM_FEATURES}), got {x.shape}")
+    if len(x) < 2:
+        raise ValueError(f"{name}: need at least 2 rows, got {len(x)}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{name} contains NaN or inf")
+    return np.ascontiguousarray(x)
+
+
+def _split(x: np.ndarray, holdout: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Shuffle and split; both parts keep at least one row."""
+    perm = rng.permutation(len(x))
+    n_val = min(len(x) - 1, max(1, int(round(holdout * len(x))))) if holdout > 0 else 0
+    if n_val == 0:
+        return x[perm], x[perm]
+    return x[perm[n_val:]], x[perm[:n_val]]

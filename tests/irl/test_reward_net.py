@@ -1,0 +1,93 @@
+"""Reward network: BCE separates two distributions, balanced batches, safetensors round trip."""
+import numpy as np
+import pytest
+import torch
+from safetensors.torch import save_file
+
+from irl_trainer.reward_net import (RewardTrainConfig, bce_loss, discriminator_accuracy,
+                                    init_reward_net, load_reward_net, save_reward_net,
+                                    train_reward_net)
+
+
+def _two_clouds(n_expert: int, n_training: int, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    expert = rng.normal(0.7, 0.08, size=(n_expert, 5)).clip(0, 1).astype(np.float32)
+    training = rng.normal(0.3, 0.08, size=(n_training, 5)).clip(0, 1).astype(np.float32)
+    return expert, training
+
+
+def test_bce_loss_matches_definition():
+    re, rt = torch.tensor([0.3, -1.0]), torch.tensor([2.0, 0.1])
+    expected = (-torch.log(torch.sigmoid(re))).mean() + (-torch.log(1 - torch.sigmoid(rt))).mean()
+    assert torch.allclose(bce_loss(re, rt), expected, atol=1e-6)
+
+
+def test_training_separates_two_distributions_even_when_unbalanced():
+    expert, training = _two_clouds(200, 4000)
+    net = init_reward_net(seed=1)
+    out = train_reward_net(net, expert, training, RewardTrainConfig(epochs=20), seed=0)
+    assert out["holdout_accuracy"] > 0.95
+    # balanced batches: the small expert set is not drowned, both classes are right.
+    assert (net.reward(expert) > 0).mean() > 0.95
+    assert (net.reward(training) < 0).mean() > 0.95
+    assert net.reward(expert).mean() > net.reward(training).mean() + 1.0
+
+
+def test_identical_distributions_stay_near_chance():
+    rng = np.random.default_rng(3)
+    x = rng.uniform(size=(4000, 5)).astype(np.float32)
+    net = init_reward_net(seed=0)
+    out = train_reward_net(net, x[:2000], x[2000:], RewardTrainConfig(epochs=5), seed=0)
+    assert 0.4 < out["holdout_accuracy"] < 0.6
+
+
+def test_init_is_seeded_and_does_not_touch_global_rng():
+    torch.manual_seed(5)
+    before = torch.rand(1)
+    torch.manual_seed(5)
+    a, b = init_reward_net(7), init_reward_net(7)
+    after = torch.rand(1)
+    assert torch.equal(before, after)
+    for pa, pb in zip(a.parameters(), b.parameters()):
+        assert torch.equal(pa, pb)
+
+
+def test_safetensors_round_trip(tmp_path):
+    net = init_reward_net(seed=2)
+    path = save_reward_net(net, tmp_path / "r.safetensors", "navigation", "continuous", {"round": 1})
+    loaded, meta = load_reward_net(path)
+    x = np.random.default_rng(0).uniform(size=(32, 5)).astype(np.float32)
+    np.testing.assert_array_equal(net.reward(x), loaded.reward(x))
+    assert meta["task"] == "navigation" and meta["mode"] == "continuous"
+
+
+def test_load_rejects_bad_files(tmp_path):
+    with pytest.raises(FileNotFoundError, match="missing.safetensors"):
+        load_reward_net(tmp_path / "missing.safetensors")
+    junk = tmp_path / "junk.safetensors"
+    junk.write_bytes(b"not a safetensors file")
+    with pytest.raises(ValueError, match="junk.safetensors"):
+        load_reward_net(junk)
+    net = init_reward_net(0)
+    bad = {k: v.clone() for k, v in net.state_dict().items()}
+    bad["fc1.weight"][0, 0] = float("nan")
+    nan_path = tmp_path / "nan.safetensors"
+    save_file(bad, str(nan_path), metadata={"format": "swarm-irl-reward-net/1"})
+    with pytest.raises(ValueError, match="fc1.weight contains NaN"):
+        load_reward_net(nan_path)
+    wrong = {"fc1.weight": torch.zeros(3, 5), "fc1.bias": torch.zeros(15),
+             "fc2.weight": torch.zeros(1, 15), "fc2.bias": torch.zeros(1)}
+    wrong_path = tmp_path / "wrong.safetensors"
+    save_file(wrong, str(wrong_path), metadata={"format": "swarm-irl-reward-net/1"})
+    with pytest.raises(ValueError, match="shape"):
+        load_reward_net(wrong_path)
+
+
+def test_train_rejects_bad_features():
+    net = init_reward_net(0)
+    with pytest.raises(ValueError, match="expert features"):
+        train_reward_net(net, np.zeros((10, 4)), np.zeros((10, 5)), RewardTrainConfig(), 0)
+    with pytest.raises(ValueError, match="training features contains NaN"):
+        train_reward_net(net, np.zeros((10, 5)), np.full((10, 5), np.nan), RewardTrainConfig(), 0)
+    acc = discriminator_accuracy(net, np.zeros((3, 5), np.float32), np.zeros((3, 5), np.float32))
+    assert acc == pytest.approx(0.5)

@@ -1,0 +1,235 @@
+"""rosbag2 MCAP reader: any bag written by ``ros2 bag record -s mcap``, rosbags or BagWriter.
+
+Reads the MCAP records in file order (so it needs neither the summary nor the indexes), which
+also makes a truncated file readable: with ``allow_truncated=True`` every complete chunk before
+the damage is returned and :attr:`BagReader.damage` says where and why reading stopped.
+Without it a truncated or corrupt file is an error naming the file and the recovery command.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator
+
+import yaml
+from epuck_sim.ros_contract import ContractError, message_class
+from mcap.records import Channel, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from rclpy.serialization import deserialize_message
+
+from . import metadata as md
+from .qos import QosError, parse_qos_yaml
+from .writer import BagError
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+@dataclass(frozen=True)
+class BagMessage:
+    """One message: topic, type ("pkg/msg/Type"), log time, publish time, and the payload.
+
+    `data` is the deserialised rclpy message, or the CDR bytes when read with ``raw=True``.
+    """
+
+    topic: str
+    type: str
+    log_time_ns: int
+    publish_time_ns: int
+    data: Any
+
+
+@dataclass(frozen=True)
+class ChannelInfo:
+    """A channel as the MCAP file declares it."""
+
+    topic: str
+    type: str
+    encoding: str
+    offered_qos_profiles: list
+    type_hash: str
+
+
+def _mcap_files(path: Path, info: md.BagInfo | None) -> list[Path]:
+    if path.is_file():
+        return [path]
+    if info is not None:
+        files = [path / Path(f).name for f in info.files]
+        missing = [str(f) for f in files if not f.is_file()]
+        if missing:
+            raise BagError(f"bag {path}: metadata.yaml lists missing files {missing}")
+        return files
+    files = sorted(path.glob("*.mcap"))
+    if not files:
+        raise BagError(f"bag {path}: no metadata.yaml and no .mcap file")
+    return files
+
+
+def _has_footer(path: Path) -> bool:
+    size = path.stat().st_size
+    if size < 2 * len(MCAP_MAGIC):
+        return False
+    with open(path, "rb") as f:
+        f.seek(size - len(MCAP_MAGIC))
+        return f.read() == MCAP_MAGIC
+
+
+class BagReader:
+    """Reads a rosbag2 directory (metadata.yaml + .mcap files) or a single .mcap file."""
+
+    def __init__(self, path: str | Path, allow_truncated: bool = False) -> None:
+        self.path = Path(path)
+        if not self.path.exists():
+            raise BagError(f"bag {self.path} does not exist")
+        self.info: md.BagInfo | None = None
+        meta = self.path / md.METADATA_FILE
+        if self.path.is_dir() and meta.is_file():
+            self.info = md.parse(meta.read_text(), source=str(meta))
+        self.files = _mcap_files(self.path, self.info)
+        self.allow_truncated = allow_truncated
+        self.damage: str | None = None
+        self.rosbag2_metadata: dict[str, str] = {}
+        for f in self.files:
+            if not _has_footer(f):
+                self.damage = f"{f}: no MCAP footer (file truncated, e.g. the recorder was killed)"
+                if not allow_truncated:
+                    raise BagError(
+                        f"bag {self.path}: {f.name} is truncated (no MCAP footer). Read what is "
+                        f"complete with BagReader(..., allow_truncated=True), or repair it with "
+                        f"`pymcap-cli recover {f} -o <fixed.mcap>`")
+        self._channels: dict[str, ChannelInfo] = {}
+        self._scan_channels()
+
+    # ------------------------------------------------------------------ records
+
+    def _records(self, path: Path) -> Iterator[Any]:
+        """MCAP records of one file in order; stops at damage if allowed, else raises."""
+        with open(path, "rb") as f:
+            reader = StreamReader(f, validate_crcs=True)
+            try:
+                for record in reader.records:
+                    yield record
+            except Exception as exc:  # mcap raises several types for truncated/corrupt data
+                where = f"{path}: reading stopped at byte {f.tell()} ({type(exc).__name__}: {exc})"
+                if not self.allow_truncated:
+                    raise BagError(f"bag {self.path}: {where}. Repair it with "
+                                   f"`pymcap-cli recover {path} -o <fixed.mcap>`") from exc
+                self.damage = where
+
+    def _scan_channels(self) -> None:
+        for path in self.files:
+            schemas: dict[int, Schema] = {}
+            for record in self._records(path):
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    self._add_channel(path, record, schemas)
+                elif isinstance(record, Metadata) and record.name == "rosbag2":
+                    self.rosbag2_metadata = dict(record.metadata)
+                elif isinstance(record, Footer):
+                    break
+
+    def _add_channel(self, path: Path, ch: Channel, schemas: dict[int, Schema]) -> None:
+        schema = schemas.get(ch.schema_id)
+        if schema is None:
+            raise BagError(f"bag {self.path}: channel {ch.topic} in {path.name} refers to "
+                           f"unknown schema {ch.schema_id}")
+        try:
+            profiles = parse_qos_yaml(ch.metadata.get("offered_qos_profiles", ""))
+        except QosError as exc:
+            raise BagError(f"bag {self.path}: channel {ch.topic}: {exc}") from exc
+        self._channels[f"{path.name}:{ch.id}"] = ChannelInfo(
+            topic=ch.topic, type=schema.name, encoding=ch.message_encoding,
+            offered_qos_profiles=profiles, type_hash=ch.metadata.get("topic_type_hash", ""))
+
+    # ------------------------------------------------------------------ public
+
+    def topics(self) -> dict[str, str]:
+        """{topic: "pkg/msg/Type"} of every channel in the bag (and metadata.yaml)."""
+        out = {c.topic: c.type for c in self._channels.values()}
+        if self.info is not None:
+            for t in self.info.topics:
+                out.setdefault(t.name, t.type)
+        return out
+
+    def channels(self) -> list[ChannelInfo]:
+        """Channels as declared in the MCAP file(s)."""
+        return list(self._channels.values())
+
+    def message_counts(self) -> dict[str, int]:
+        """Per-topic message counts from metadata.yaml (empty if the bag has none)."""
+        return {t.name: t.message_count for t in self.info.topics} if self.info else {}
+
+    @property
+    def custom_data(self) -> dict[str, str]:
+        """custom_data of metadata.yaml (or of the rosbag2 record in the MCAP file)."""
+        if self.info is not None:
+            return dict(self.info.custom_data)
+        text = self.rosbag2_metadata.get("serialized_metadata")
+        if text:
+            try:
+                return md.parse(text, source=f"{self.path} (rosbag2 record)").custom_data
+            except md.MetadataError:
+                return {}
+        return {}
+
+    def qos_mismatches(self) -> list[str]:
+        """Topics whose channel QoS differs from metadata.yaml (standard readers skip those)."""
+        if self.info is None:
+            return []
+        meta = {t.name: t.offered_qos_profiles for t in self.info.topics}
+        return sorted({c.topic for c in self._channels.values()
+                       if c.topic in meta and meta[c.topic] != c.offered_qos_profiles})
+
+    def messages(self, topics: list[str] | set[str] | None = None,
+                 raw: bool = False) -> Iterator[BagMessage]:
+        """Messages in file order, optionally only of `topics`; deserialised unless `raw`."""
+        wanted = None if topics is None else set(topics)
+        classes: dict[str, type] = {}
+        for path in self.files:
+            channels: dict[int, ChannelInfo] = {}
+            schemas: dict[int, Schema] = {}
+            for record in self._records(path):
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = self._channels[f"{path.name}:{record.id}"]
+                elif isinstance(record, Message):
+                    ch = channels.get(record.channel_id)
+                    if ch is None:
+                        raise BagError(f"bag {self.path}: message on unknown channel "
+                                       f"{record.channel_id} in {path.name}")
+                    if wanted is not None and ch.topic not in wanted:
+                        continue
+                    yield BagMessage(ch.topic, ch.type, record.log_time, record.publish_time,
+                                     record.data if raw else self._decode(ch, record.data, classes))
+                elif isinstance(record, Footer):
+                    break
+
+    def _decode(self, ch: ChannelInfo, data: bytes, classes: dict[str, type]) -> Any:
+        if ch.encoding != "cdr":
+            raise BagError(f"bag {self.path}: topic {ch.topic} has encoding {ch.encoding!r}, "
+                           "only cdr is supported")
+        cls = classes.get(ch.type)
+        if cls is None:
+            try:
+                cls = classes[ch.type] = message_class(ch.type)
+            except ContractError as exc:
+                raise BagError(f"bag {self.path}: topic {ch.topic}: {exc}") from exc
+        try:
+            return deserialize_message(data, cls)
+        except Exception as exc:
+            raise BagError(f"bag {self.path}: topic {ch.topic}: cannot deserialise a "
+                           f"{ch.type} message: {exc}") from exc
+
+
+def is_bag(path: str | os.PathLike) -> bool:
+    """True if `path` looks like a rosbag2 MCAP directory or an .mcap file."""
+    p = Path(path)
+    return (p.is_dir() and ((p / md.METADATA_FILE).is_file() or any(p.glob("*.mcap")))) or \
+        (p.is_file() and p.suffix == ".mcap")
+
+
+def read_metadata_yaml(path: str | Path) -> dict:
+    """metadata.yaml of a bag directory as a plain dict (for inspection)."""
+    return yaml.safe_load((Path(path) / md.METADATA_FILE).read_text())

@@ -1,0 +1,161 @@
+"""`SimConfig`: every simulator parameter in one frozen, validated dataclass.
+
+Validation happens at construction so that a bad configuration fails early with a
+ValueError naming the offending field, instead of producing a silently broken world.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from . import constants as C
+
+# Fraction of the arena area that robot and box footprints (with their clearance) may
+# cover. Random sequential placement of discs jams near 55 % coverage; 35 % keeps
+# rejection sampling fast and reliable.
+MAX_PACKING_FRACTION: float = 0.35
+PLACEMENT_CLEARANCE: float = 0.02
+"""Minimum free gap (m) between robots, boxes and walls in an initial layout."""
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Parameters of one arena; defaults are DESIGN.md sections 2-4 and the calibration of
+    docs/simulator.md."""
+
+    task: str = "searching"
+    num_robots: int = 5
+    num_boxes: int = 10
+    goal_center: tuple[float, float] = (1.0, 1.0)
+    goal_radius: float = 0.25
+    control_period: float = C.CONTROL_PERIOD
+    episode_steps: int = C.EPISODE_STEPS
+    arena_size: float = C.ARENA_SIZE
+    # physics
+    physics_substeps: int = 4
+    collision_slop: float = 0.001
+    box_size: float = 0.05
+    # light model (docs/simulator.md, "Light calibration")
+    light_intensity: float = 0.04
+    light_softening: float = 0.01
+    light_noise: float = 0.02
+    find_threshold: float = 0.8
+    find_radius: float = 0.15
+    # hand-made rewards (Eqs. 1-4)
+    r_box: float = 1.1
+    r_goal: float = 0.1
+    heading_weight: float = 1.0e-3
+
+    def __post_init__(self) -> None:
+        # Normalise goal_center to a tuple of floats so JSON lists are accepted.
+        gc = self.goal_center
+        try:
+            gc_t = (float(gc[0]), float(gc[1]))
+            if len(gc) != 2:
+                raise TypeError
+        except (TypeError, IndexError, ValueError):
+            raise ValueError(f"SimConfig.goal_center must be a pair (x, y) of numbers (got {gc!r})") from None
+        object.__setattr__(self, "goal_center", gc_t)
+        self._validate()
+
+    # -- validation ------------------------------------------------------------------------
+    def _validate(self) -> None:
+        if self.task not in C.TASKS:
+            raise ValueError(f"SimConfig.task must be one of {C.TASKS} (got {self.task!r})")
+        for name in ("num_robots", "num_boxes", "episode_steps", "physics_substeps"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ValueError(f"SimConfig.{name} must be an int (got {value!r})")
+        floats = ("goal_radius", "control_period", "arena_size", "collision_slop", "box_size",
+                  "light_intensity", "light_softening", "light_noise", "find_threshold",
+                  "find_radius", "r_box", "r_goal", "heading_weight")
+        for name in floats:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"SimConfig.{name} must be a finite number (got {value!r})")
+        if not all(math.isfinite(c) for c in self.goal_center):
+            raise ValueError(f"SimConfig.goal_center must be finite (got {self.goal_center!r})")
+        self._require(self.num_robots >= 1, "num_robots", ">= 1", self.num_robots)
+        self._require(self.num_boxes >= 0, "num_boxes", ">= 0", self.num_boxes)
+        if self.task == "searching":
+            self._require(self.num_boxes >= 1, "num_boxes", ">= 1 for task 'searching'", self.num_boxes)
+        self._require(self.episode_steps >= 1, "episode_steps", ">= 1", self.episode_steps)
+        self._require(1 <= self.physics_substeps <= 64, "physics_substeps", "in [1, 64]", self.physics_substeps)
+        self._require(self.control_period > 0, "control_period", "> 0 s", self.control_period)
+        self._require(self.control_period <= 1.0, "control_period", "<= 1 s", self.control_period)
+        self._require(self.arena_size > 4 * C.ROBOT_RADIUS, "arena_size", f"> {4 * C.ROBOT_RADIUS} m",
+                      self.arena_size)
+        self._require(0 < self.collision_slop <= 0.01, "collision_slop", "in (0, 0.01] m", self.collision_slop)
+        self._require(0.005 <= self.box_size <= 0.5, "box_size", "in [0.005, 0.5] m", self.box_size)
+        self._require(self.light_intensity > 0, "light_intensity", "> 0", self.light_intensity)
+        self._require(self.light_softening >= 0, "light_softening", ">= 0 m", self.light_softening)
+        self._require(self.light_noise >= 0, "light_noise", ">= 0", self.light_noise)
+        self._require(0 < self.find_threshold < 1, "find_threshold", "in (0, 1) (brightness)", self.find_threshold)
+        self._require(self.find_radius > 0, "find_radius", "> 0 m", self.find_radius)
+        self._require(self.goal_radius > 0, "goal_radius", "> 0 m", self.goal_radius)
+        half = 0.5 * self.arena_size
+        gx, gy = self.goal_center
+        if abs(gx) + self.goal_radius > half or abs(gy) + self.goal_radius > half:
+            raise ValueError(
+                f"SimConfig.goal_center {self.goal_center} with goal_radius {self.goal_radius} m puts the "
+                f"goal area outside the arena (walls at +-{half} m)")
+        if self.task == "navigation" and math.pi * (self.goal_radius + C.ROBOT_RADIUS) ** 2 > 0.5 * self.arena_size ** 2:
+            raise ValueError(f"SimConfig.goal_radius {self.goal_radius} m leaves too little room outside the "
+                             "goal area to place robots")
+        used = self.num_robots * self.robot_footprint() + self.effective_num_boxes * self.box_footprint()
+        capacity = MAX_PACKING_FRACTION * self.arena_size ** 2
+        if used > capacity:
+            raise ValueError(
+                f"SimConfig.num_robots={self.num_robots} and num_boxes={self.effective_num_boxes} do not fit in a "
+                f"{self.arena_size} m arena (footprints {used:.3f} m^2 > {capacity:.3f} m^2 allowed)")
+
+    @staticmethod
+    def _require(ok: bool, name: str, rule: str, value: Any) -> None:
+        if not ok:
+            raise ValueError(f"SimConfig.{name} must be {rule} (got {value!r})")
+
+    # -- derived quantities ----------------------------------------------------------------
+    @property
+    def obs_dim(self) -> int:
+        """Observation size per robot: 8 brightness values or (D, theta)."""
+        return C.OBS_DIM[self.task]
+
+    @property
+    def effective_num_boxes(self) -> int:
+        """Boxes present in the arena: num_boxes for searching, none for navigation."""
+        return self.num_boxes if self.task == "searching" else 0
+
+    @property
+    def episode_duration(self) -> float:
+        """Simulated seconds per episode."""
+        return self.episode_steps * self.control_period
+
+    def robot_footprint(self) -> float:
+        """Area (m^2) a robot reserves in a layout: its disc plus half the clearance."""
+        return math.pi * (C.ROBOT_RADIUS + PLACEMENT_CLEARANCE) ** 2
+
+    def box_footprint(self) -> float:
+        """Area (m^2) a box reserves in a layout: its circumscribed disc plus clearance."""
+        return math.pi * (self.box_size / math.sqrt(2.0) + PLACEMENT_CLEARANCE) ** 2
+
+    # -- (de)serialisation -----------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly dict of all fields (goal_center as a list)."""
+        d = dataclasses.asdict(self)
+        d["goal_center"] = list(self.goal_center)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "SimConfig":
+        """Build from a dict such as :meth:`to_dict` gives; unknown keys are an error."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValueError(f"SimConfig: unknown field(s) {unknown}")
+        return cls(**data)
+
+    def replace(self, **changes: Any) -> "SimConfig":
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)

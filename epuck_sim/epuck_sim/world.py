@@ -1,0 +1,282 @@
+"""`SwarmWorld`: M arenas x N robots stepped together; the core every other API wraps.
+
+One step: sanitise (v, omega) -> physics (all arenas at once) -> poses -> light sensors ->
+box finding (searching) -> hand-made reward and task flag -> episode bookkeeping. All state
+is exposed as numpy arrays with leading axes (M arenas, N robots). Randomness: layouts come
+from a generator seeded by (seed, arena, episode index of that arena) and sensor noise from
+a generator seeded by the world seed, so ``SwarmWorld(cfg, M, seed=s)`` replays bit for bit.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .config import PLACEMENT_CLEARANCE, SimConfig
+from .constants import LS_FRONT_LEFT, LS_FRONT_RIGHT, ROBOT_RADIUS
+from .kinematics import clip_twist
+from .light import LightModel, raw_to_brightness
+from .physics import SwarmPhysics
+from .tasks import navigation_reward, navigation_state, resolve_finds, searching_reward
+
+_LAYOUT_STREAM = 0x1A70
+_NOISE_STREAM = 0x2015E
+_MAX_PLACEMENT_DRAWS = 20000
+
+
+def sample_layout(cfg: SimConfig, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Random free initial layout: robot poses (N, 3) and box centres (B, 2), arena frame.
+
+    Robots keep PLACEMENT_CLEARANCE from walls and each other (and, for navigation, start
+    outside the goal area); boxes keep clear of walls, other boxes, and keep at least
+    find_radius of free space in front of every robot so nothing is found at step 0.
+    """
+    half = 0.5 * cfg.arena_size
+    gap = PLACEMENT_CLEARANCE
+    box_r = cfg.box_size / np.sqrt(2.0)
+    goal = np.asarray(cfg.goal_center)
+
+    def place(count: int, margin: float, ok: Any, what: str) -> np.ndarray:
+        out = np.empty((count, 2))
+        for i in range(count):
+            drawn = 0
+            while True:
+                cand = rng.uniform(-half + margin, half - margin, size=(64, 2))
+                good = ok(cand, out[:i])
+                if good.any():
+                    out[i] = cand[np.argmax(good)]
+                    break
+                drawn += 64
+                if drawn >= _MAX_PLACEMENT_DRAWS:
+                    raise ValueError(f"SimConfig.num_robots/num_boxes: could not place {what} {i} in a "
+                                     f"{cfg.arena_size} m arena after {drawn} random draws")
+        return out
+
+    def robot_ok(cand: np.ndarray, placed: np.ndarray) -> np.ndarray:
+        good = np.ones(len(cand), dtype=bool)
+        if len(placed):
+            d = np.linalg.norm(cand[:, None, :] - placed[None, :, :], axis=-1)
+            good &= (d >= 2 * ROBOT_RADIUS + gap).all(axis=1)
+        if cfg.task == "navigation":
+            good &= np.linalg.norm(cand - goal, axis=-1) >= cfg.goal_radius + ROBOT_RADIUS + gap
+        return good
+
+    robots = place(cfg.num_robots, ROBOT_RADIUS + gap, robot_ok, "robot")
+    headings = rng.uniform(-np.pi, np.pi, size=cfg.num_robots)
+    min_robot_box = max(ROBOT_RADIUS + box_r + gap, ROBOT_RADIUS + cfg.find_radius)
+
+    def box_ok(cand: np.ndarray, placed: np.ndarray) -> np.ndarray:
+        d = np.linalg.norm(cand[:, None, :] - robots[None, :, :], axis=-1)
+        good = (d >= min_robot_box).all(axis=1)
+        if len(placed):
+            d = np.linalg.norm(cand[:, None, :] - placed[None, :, :], axis=-1)
+            good &= (d >= 2 * box_r + gap).all(axis=1)
+        return good
+
+    boxes = place(cfg.effective_num_boxes, box_r + gap, box_ok, "box")
+    return np.concatenate([robots, headings[:, None]], axis=1), boxes
+
+
+class SwarmWorld:
+    """M arenas x N robots of one task, stepped together. See docs/ARCHITECTURE.md."""
+
+    def __init__(self, cfg: SimConfig, num_arenas: int = 1, seed: int | None = None) -> None:
+        if not isinstance(cfg, SimConfig):
+            raise TypeError(f"SwarmWorld: cfg must be a SimConfig (got {type(cfg).__name__})")
+        if isinstance(num_arenas, bool) or not isinstance(num_arenas, (int, np.integer)) or num_arenas < 1:
+            raise ValueError(f"SwarmWorld: num_arenas must be an int >= 1 (got {num_arenas!r})")
+        self.cfg = cfg
+        self.num_arenas = int(num_arenas)
+        self.num_robots = cfg.num_robots
+        self.num_boxes = cfg.effective_num_boxes
+        self.light = LightModel(cfg.light_intensity, cfg.light_softening, cfg.light_noise)
+        self.physics = SwarmPhysics(cfg, self.num_arenas)
+        self.seed = self._check_seed(seed)
+        self.reset(self.seed)
+
+    @staticmethod
+    def _check_seed(seed: int | None) -> int:
+        if seed is None:
+            return int(np.random.SeedSequence().generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"SwarmWorld: seed must be a non-negative int or None (got {seed!r})")
+        return int(seed)
+
+    # -- reset -----------------------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> None:
+        """Start a new episode in every arena.
+
+        With a seed, the world restarts that seed's sequence (episode 0 of every arena, fresh
+        physics space, noise generator reseeded): the result equals a new
+        ``SwarmWorld(cfg, M, seed)``. Without, every arena moves on to its next episode.
+        """
+        shape = (self.num_arenas, self.num_robots)
+        if seed is not None or not hasattr(self, "arena_episode"):
+            self.seed = self._check_seed(seed if seed is not None else self.seed)
+            self.arena_episode = np.zeros(self.num_arenas, dtype=np.int64)
+            self._noise_rng = np.random.default_rng([self.seed, _NOISE_STREAM])
+            self.physics.rebuild()
+        else:
+            self.arena_episode += 1
+            self.physics.rebuild()
+        self.poses = np.zeros((*shape, 3))
+        self.boxes = np.zeros((self.num_arenas, self.num_boxes, 2))
+        self.box_collected = np.zeros((self.num_arenas, self.num_boxes), dtype=bool)
+        self.box_collect_step = np.full((self.num_arenas, self.num_boxes), -1, dtype=np.int64)
+        self.rewards = np.zeros(shape)
+        self.flags = np.zeros(shape, dtype=bool)
+        self.arena_steps = np.zeros(self.num_arenas, dtype=np.int64)
+        self.episode_returns = np.zeros(shape)
+        self.path_length = np.zeros(shape)
+        self.first_reach_step = np.full(shape, -1, dtype=np.int64)
+        self.raw_light = np.full((*shape, 8), 4095, dtype=np.int32)
+        self.brightness = np.zeros((*shape, 8))
+        self.nav_distance = np.zeros(shape)
+        self.nav_theta = np.zeros(shape)
+        self.step_count = 0
+        for m in range(self.num_arenas):
+            self._layout_arena(m)
+        self._sense(np.ones(self.num_arenas, dtype=bool))
+
+    def reset_arenas(self, arenas: np.ndarray | list[int]) -> None:
+        """Start the next episode in the given arenas only (vec_env auto-reset); the others
+        are untouched. Sensor noise for the new first observation is drawn for those arenas."""
+        idx = np.unique(np.asarray(arenas, dtype=np.int64).reshape(-1))
+        if idx.size == 0:
+            return
+        if idx.min() < 0 or idx.max() >= self.num_arenas:
+            raise ValueError(f"SwarmWorld.reset_arenas: arena index out of range 0..{self.num_arenas - 1} (got {idx})")
+        self.arena_episode[idx] += 1
+        for m in idx:
+            self.box_collected[m] = False
+            self.box_collect_step[m] = -1
+            self.rewards[m] = 0.0
+            self.flags[m] = False
+            self.arena_steps[m] = 0
+            self.episode_returns[m] = 0.0
+            self.path_length[m] = 0.0
+            self.first_reach_step[m] = -1
+            self._layout_arena(int(m))
+        mask = np.zeros(self.num_arenas, dtype=bool)
+        mask[idx] = True
+        self._sense(mask)
+        if bool((self.arena_steps == 0).all()):
+            self.step_count = 0
+
+    def _layout_arena(self, m: int) -> None:
+        rng = np.random.default_rng([self.seed, _LAYOUT_STREAM, m, int(self.arena_episode[m])])
+        robots, boxes = sample_layout(self.cfg, rng)
+        self.physics.place_robots(m, robots)
+        self.physics.set_boxes(m, boxes)
+        self.boxes[m] = boxes
+        self.poses[m] = robots
+        self.poses[m, :, 2] = (robots[:, 2] + np.pi) % (2 * np.pi) - np.pi
+
+    def _sense(self, mask: np.ndarray) -> None:
+        """Recompute sensors and navigation state for arenas in mask, as a reset state: the
+        t-1 values of the first reward equal these."""
+        raw, _, _ = self.light.measure(self.poses, self.boxes, ~self.box_collected, self._noise_rng)
+        self.raw_light[mask] = raw[mask]
+        self.brightness[mask] = raw_to_brightness(raw[mask])
+        d, th = navigation_state(self.poses, self.cfg.goal_center)
+        self.nav_distance[mask] = d[mask]
+        self.nav_theta[mask] = th[mask]
+        if self.cfg.task == "navigation":
+            self.flags[mask] = d[mask] < self.cfg.goal_radius
+
+    # -- step ------------------------------------------------------------------------------
+    def _as_command(self, value: Any, name: str) -> np.ndarray:
+        arr = np.asarray(value, dtype=np.float64)
+        shape = (self.num_arenas, self.num_robots)
+        try:
+            return np.broadcast_to(arr, shape)
+        except ValueError:
+            raise ValueError(f"SwarmWorld.step: {name} must broadcast to (num_arenas, num_robots) = {shape} "
+                             f"(got shape {arr.shape})") from None
+
+    def step(self, v: Any, w: Any) -> None:
+        """Advance every arena by one control period with twists v (m/s), w (rad/s), (M, N).
+
+        Commands are clipped to the limits; a robot whose v or w is not finite stops.
+        """
+        v, w = clip_twist(self._as_command(v, "v"), self._as_command(w, "w"))
+        cfg = self.cfg
+        prev_poses = self.poses
+        self.poses = self.physics.step(v, w)
+        self.path_length += np.hypot(self.poses[..., 0] - prev_poses[..., 0], self.poses[..., 1] - prev_poses[..., 1])
+        self.step_count += 1
+        self.arena_steps += 1
+        lit = ~self.box_collected
+        raw, contrib, d2 = self.light.measure(self.poses, self.boxes, lit, self._noise_rng)
+        b_prev = self.brightness
+        self.raw_light = raw
+        self.brightness = raw_to_brightness(raw)
+        d_prev = self.nav_distance
+        self.nav_distance, self.nav_theta = navigation_state(self.poses, cfg.goal_center)
+        if cfg.task == "searching":
+            found, collected = resolve_finds(self.brightness, contrib, d2, lit, cfg.find_threshold, cfg.find_radius)
+            if collected.any():
+                self.box_collected |= collected
+                self.box_collect_step[collected] = np.broadcast_to(self.arena_steps[:, None], collected.shape)[collected]
+                self.physics.remove_boxes(collected)
+            self.flags = found
+            self.rewards = searching_reward(b_prev[..., LS_FRONT_RIGHT], self.brightness[..., LS_FRONT_RIGHT],
+                                            b_prev[..., LS_FRONT_LEFT], self.brightness[..., LS_FRONT_LEFT],
+                                            found, cfg.r_box)
+        else:
+            self.flags = self.nav_distance < cfg.goal_radius
+            self.rewards = navigation_reward(d_prev, self.nav_distance, self.nav_theta, cfg.goal_radius,
+                                             cfg.r_goal, cfg.heading_weight)
+            first = self.flags & (self.first_reach_step < 0)
+            if first.any():
+                self.first_reach_step[first] = np.broadcast_to(self.arena_steps[:, None], first.shape)[first]
+        self.episode_returns += self.rewards
+
+    # -- views -----------------------------------------------------------------------------
+    @property
+    def observations(self) -> np.ndarray:
+        """(M, N, obs_dim) float32: searching 8 brightness values; navigation (D, theta)."""
+        if self.cfg.task == "searching":
+            return self.brightness.astype(np.float32)
+        return np.stack([self.nav_distance, self.nav_theta], axis=-1).astype(np.float32)
+
+    @property
+    def arena_done(self) -> np.ndarray:
+        """(M,) bool: the arena's episode reached cfg.episode_steps."""
+        return self.arena_steps >= self.cfg.episode_steps
+
+    @property
+    def done(self) -> bool:
+        """True when every arena's episode reached cfg.episode_steps."""
+        return bool(self.arena_done.all())
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated seconds since the last full reset."""
+        return self.step_count * self.cfg.control_period
+
+    def episode_metrics(self) -> list[dict[str, Any]]:
+        """Task metrics of each arena's current episode so far (one dict per arena)."""
+        cfg = self.cfg
+        dt = cfg.control_period
+        out: list[dict[str, Any]] = []
+        for m in range(self.num_arenas):
+            steps = int(self.arena_steps[m])
+            returns = [float(r) for r in self.episode_returns[m]]
+            d: dict[str, Any] = {
+                "task": cfg.task, "arena": m, "episode": int(self.arena_episode[m]), "seed": self.seed,
+                "steps": steps, "duration_s": steps * dt,
+                "episode_return": returns, "episode_return_mean": float(np.mean(returns)),
+                "path_length_m": [float(p) for p in self.path_length[m]],
+            }
+            if cfg.task == "searching":
+                cs = np.sort(self.box_collect_step[m][self.box_collected[m]])
+                d["num_boxes"] = self.num_boxes
+                d["boxes_collected"] = int(self.box_collected[m].sum())
+                d["collect_times_s"] = [float(s * dt) for s in cs]
+                d["time_all_collected_s"] = float(cs[-1] * dt) if len(cs) == self.num_boxes else None
+            else:
+                d["fraction_in_goal_at_end"] = float(self.flags[m].mean())
+                d["time_to_first_reach_s"] = [float(s * dt) if s >= 0 else None for s in self.first_reach_step[m]]
+            out.append(d)
+        return out

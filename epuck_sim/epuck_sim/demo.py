@@ -1,0 +1,186 @@
+"""`swarm-sim-demo`: run one seeded episode, print its task metrics as JSON, write a PNG and a GIF.
+
+Robots are driven by a hand-written controller (phototaxis for searching, goal seeking for
+navigation), by uniform random wheel commands, or by a trained actor (--actor weights.safetensors,
+loaded through policy_node.actor.load_actor, imported only when asked for).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .config import SimConfig
+from .constants import LS_FRONT_LEFT, LS_FRONT_RIGHT, TASKS, V_MAX
+from .kinematics import twist_to_wheels, wheels_to_twist
+
+Controller = Callable[[np.ndarray], np.ndarray]
+"""Observations (N, obs_dim) -> wheel commands (N, 2) in [-1, 1]."""
+
+
+class PhototaxisController:
+    """Searching: steer towards the brighter side, turn round if the light is behind, else wander.
+
+    A Braitenberg-style rule on the 8 brightness values; the wander turn is a seeded random
+    walk per robot, so the demo stays reproducible.
+    """
+
+    def __init__(self, num_robots: int, seed: int = 0, gain: float = 12.0) -> None:
+        self.rng = np.random.default_rng(seed)
+        self.gain = gain
+        self.wander = np.zeros(num_robots)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        b = np.asarray(obs, dtype=np.float64)
+        left = b[:, LS_FRONT_LEFT] + b[:, 6] + 0.5 * b[:, 5]
+        right = b[:, LS_FRONT_RIGHT] + b[:, 1] + 0.5 * b[:, 2]
+        front = b[:, LS_FRONT_LEFT] + b[:, LS_FRONT_RIGHT]
+        rear_left, rear_right = b[:, 4], b[:, 3]
+        self.wander = np.clip(0.85 * self.wander + self.rng.normal(0.0, 0.6, self.wander.shape), -2.0, 2.0)
+        omega = self.gain * (left - right)
+        behind = (rear_left + rear_right) > front
+        omega = np.where(behind, np.where(rear_left >= rear_right, 3.0, -3.0), omega)
+        dark = (b.max(axis=1) < 0.02)
+        omega = np.where(dark, self.wander, omega)
+        v = np.where(behind, 0.3 * V_MAX, 0.7 * V_MAX)
+        return twist_to_wheels(v, np.clip(omega, -3.0, 3.0))
+
+
+class GoalSeekingController:
+    """Navigation: turn to face P (theta -> 0), drive faster the better aligned, stop near the centre."""
+
+    def __init__(self, goal_radius: float, gain: float = 2.5) -> None:
+        self.goal_radius = goal_radius
+        self.gain = gain
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        d, theta = np.asarray(obs, dtype=np.float64).T
+        # theta = heading - bearing to P (positive: P on the right), so turn by -theta.
+        omega = np.clip(-self.gain * theta, -3.0, 3.0)
+        v = V_MAX * np.maximum(0.0, np.cos(theta)) ** 2
+        v = np.where(d < 0.5 * self.goal_radius, 0.0, v)
+        return twist_to_wheels(v, omega)
+
+
+class RandomController:
+    """Uniform random wheel commands in [-1, 1] (seeded)."""
+
+    def __init__(self, seed: int = 0) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self.rng.uniform(-1.0, 1.0, size=(np.asarray(obs).shape[0], 2))
+
+
+def actor_controller(path: str, obs_dim: int) -> Controller:
+    """Load a trained actor (safetensors) with policy_node's loader, imported lazily."""
+    try:
+        from policy_node.actor import load_actor
+    except ImportError as exc:
+        raise SystemExit(f"--actor needs the policy_node package (import failed: {exc})") from None
+    policy = load_actor(path)
+    if policy.obs_dim != obs_dim:
+        raise SystemExit(f"--actor {path}: the actor takes {policy.obs_dim} inputs, the task gives {obs_dim}")
+    return lambda obs: policy.act(np.asarray(obs, dtype=np.float32), deterministic=True)
+
+
+def make_controller(name: str, cfg: SimConfig, seed: int, actor_path: str | None) -> Controller:
+    """The controller the CLI options ask for."""
+    if actor_path is not None:
+        return actor_controller(actor_path, cfg.obs_dim)
+    if name == "random":
+        return RandomController(seed)
+    if cfg.task == "searching":
+        return PhototaxisController(cfg.num_robots, seed)
+    return GoalSeekingController(cfg.goal_radius)
+
+
+def run_episode(cfg: SimConfig, controller: Controller, seed: int, recorder: object | None = None) -> dict:
+    """Run one episode of `cfg` in a one-arena SwarmWorld; returns the world's episode metrics."""
+    from .world import SwarmWorld
+
+    world = SwarmWorld(cfg, num_arenas=1, seed=seed)
+    world.reset(seed=seed)
+    if recorder is not None:
+        recorder.capture(world)
+    for _ in range(cfg.episode_steps):
+        actions = controller(np.asarray(world.observations[0]))
+        v, w = wheels_to_twist(actions)
+        world.step(v[None, :], w[None, :])
+        if recorder is not None:
+            recorder.capture(world)
+    return world.episode_metrics()[0]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="swarm-sim-demo", description=__doc__.splitlines()[0])
+    p.add_argument("--task", choices=TASKS, default="searching")
+    p.add_argument("--robots", type=int, default=5, help="number of robots (default 5)")
+    p.add_argument("--steps", type=int, default=800, help="episode length in control steps (default 800)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=Path, default=Path("demo_out"), help="output directory (default demo_out)")
+    p.add_argument("--controller", choices=("scripted", "random"), default="scripted")
+    p.add_argument("--actor", default=None, help="safetensors actor to drive the robots instead")
+    p.add_argument("--png", action=argparse.BooleanOptionalAction, default=True, help="write the final state PNG")
+    p.add_argument("--gif", action=argparse.BooleanOptionalAction, default=True, help="write the episode GIF")
+    p.add_argument("--every", type=int, default=4, help="GIF: render every k-th step (default 4)")
+    p.add_argument("--fps", type=float, default=12.0, help="GIF frames per second (default 12)")
+    p.add_argument("--width", type=int, default=640, help="GIF width in pixels (PNG is 800)")
+    p.add_argument("--sensors", action=argparse.BooleanOptionalAction, default=True,
+                   help="draw light-sensor rays")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from .render import EpisodeRecorder, render_episode_gif, render_frame, with_trails
+
+    try:
+        cfg = SimConfig(task=args.task, num_robots=args.robots, episode_steps=args.steps)
+    except ValueError as exc:
+        print(f"swarm-sim-demo: {exc}", file=sys.stderr)
+        return 2
+    if args.every < 1 or not args.fps > 0:
+        print("swarm-sim-demo: --every must be >= 1 and --fps > 0", file=sys.stderr)
+        return 2
+    controller = make_controller(args.controller, cfg, args.seed, args.actor)
+    recorder = EpisodeRecorder() if (args.png or args.gif) else None
+    t0 = time.perf_counter()
+    metrics = run_episode(cfg, controller, args.seed, recorder)
+    sim_s = time.perf_counter() - t0
+
+    files: dict[str, str] = {}
+    stem = f"{args.task}_seed{args.seed}"
+    t1 = time.perf_counter()
+    if recorder is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+    if args.png and recorder is not None:
+        png = args.out / f"{stem}.png"
+        render_frame(with_trails(recorder.frames)[-1], png, show_sensors=args.sensors)
+        files["png"] = str(png)
+    if args.gif and recorder is not None:
+        gif = args.out / f"{stem}.gif"
+        n = render_episode_gif(recorder.frames, gif, fps=args.fps, every=args.every,
+                               show_sensors=args.sensors, width_px=args.width, progress=True)
+        files["gif"] = str(gif)
+        files["gif_frames"] = str(n)
+    render_s = time.perf_counter() - t1
+
+    from .gym_env import plain
+
+    report = {
+        "task": args.task, "robots": args.robots, "steps": args.steps, "seed": args.seed,
+        "controller": "actor" if args.actor else args.controller, "metrics": plain(metrics),
+        "files": files, "seconds": {"simulate": round(sim_s, 3), "render": round(render_s, 3)},
+    }
+    print(json.dumps(report, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,509 @@
+"""Render arena states to scale, for people: a PNG of one state, an animated GIF of an episode.
+
+The renderer draws from plain arrays (an `ArenaFrame`), not from the simulator, so the same
+code renders a live `SwarmWorld` (via `frame_from_world`) and states read back from a bag.
+Matplotlib runs on its Agg canvas directly (no pyplot, no GUI, no global backend switch).
+Everything is in metres in the `arena` frame (REP-103: x right on the page, y up).
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Iterable, Iterator, Sequence
+
+import numpy as np
+
+from .constants import ARENA_SIZE, ROBOT_RADIUS, SENSOR_HEADINGS_DEG
+
+DEFAULT_SENSOR_HEADINGS_DEG: tuple[float, ...] = SENSOR_HEADINGS_DEG
+DEFAULT_HALF_SIZE = ARENA_SIZE / 2
+DEFAULT_ROBOT_RADIUS = ROBOT_RADIUS
+DEFAULT_BOX_SIZE = 0.05
+"""Side (m) a box is drawn with when its size is not known (the simulator's is used when it is)."""
+
+# Rays drawn for the light sensors: length from the body edge = MIN + SPAN * brightness (m).
+_RAY_MIN_M = 0.012
+_RAY_SPAN_M = 0.10
+
+
+def _as_array(name: str, value: Any, shape_tail: tuple[int, ...], dtype: Any) -> np.ndarray:
+    """Convert `value` to an array whose trailing dims are `shape_tail`, or raise naming `name`."""
+    arr = np.asarray(value, dtype=dtype)
+    ndim = 1 + len(shape_tail)
+    if arr.size == 0 and arr.ndim <= ndim:
+        arr = arr.reshape((0,) + shape_tail)
+    if arr.ndim != ndim or tuple(arr.shape[1:]) != shape_tail:
+        want = "(n, " + ", ".join(str(s) for s in shape_tail) + ")" if shape_tail else "(n,)"
+        raise ValueError(f"ArenaFrame.{name}: expected shape {want}, got {arr.shape}")
+    if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
+        raise ValueError(f"ArenaFrame.{name}: contains NaN or infinite values")
+    return arr
+
+
+@dataclass(frozen=True)
+class ArenaFrame:
+    """One arena state as plain arrays: everything the renderer needs, nothing simulator-specific.
+
+    poses: (N, 3) x, y, yaw (m, rad); boxes: (B, 2); box_collected: (B,) bool;
+    brightness: optional (N, 8) in [0, 1]; flags: optional (N,) bool (box found / inside P);
+    trails: optional (N, T, 2) past positions, drawn as paths (Fig. 9 of the paper).
+    """
+
+    task: str
+    poses: np.ndarray
+    step: int = 0
+    time_s: float = 0.0
+    names: tuple[str, ...] = ()
+    boxes: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    box_collected: np.ndarray = field(default_factory=lambda: np.zeros((0,), dtype=bool))
+    goal_center: tuple[float, float] | None = None
+    goal_radius: float = 0.0
+    brightness: np.ndarray | None = None
+    flags: np.ndarray | None = None
+    trails: np.ndarray | None = None
+    half_size: float = DEFAULT_HALF_SIZE
+    robot_radius: float = DEFAULT_ROBOT_RADIUS
+    box_size: float = DEFAULT_BOX_SIZE
+    episode_steps: int | None = None
+    sensor_headings_deg: tuple[float, ...] = DEFAULT_SENSOR_HEADINGS_DEG
+
+    def __post_init__(self) -> None:
+        poses = _as_array("poses", self.poses, (3,), np.float64)
+        n = poses.shape[0]
+        object.__setattr__(self, "poses", poses)
+        names = tuple(self.names) if self.names else tuple(f"epuck_{i}" for i in range(n))
+        if len(names) != n:
+            raise ValueError(f"ArenaFrame.names: {len(names)} names for {n} robots")
+        object.__setattr__(self, "names", names)
+        boxes = _as_array("boxes", self.boxes, (2,), np.float64)
+        object.__setattr__(self, "boxes", boxes)
+        collected = np.asarray(self.box_collected, dtype=bool).reshape(-1)
+        if collected.shape[0] != boxes.shape[0]:
+            raise ValueError(
+                f"ArenaFrame.box_collected: {collected.shape[0]} entries for {boxes.shape[0]} boxes")
+        object.__setattr__(self, "box_collected", collected)
+        k = len(self.sensor_headings_deg)
+        if self.brightness is not None:
+            b = _as_array("brightness", self.brightness, (k,), np.float64)
+            if b.shape[0] != n:
+                raise ValueError(f"ArenaFrame.brightness: {b.shape[0]} rows for {n} robots")
+            object.__setattr__(self, "brightness", np.clip(b, 0.0, 1.0))
+        if self.flags is not None:
+            f = np.asarray(self.flags, dtype=bool).reshape(-1)
+            if f.shape[0] != n:
+                raise ValueError(f"ArenaFrame.flags: {f.shape[0]} entries for {n} robots")
+            object.__setattr__(self, "flags", f)
+        if self.trails is not None:
+            t = np.asarray(self.trails, dtype=np.float64)
+            if t.ndim != 3 or t.shape[0] != n or t.shape[2] != 2:
+                raise ValueError(f"ArenaFrame.trails: expected shape ({n}, T, 2), got {t.shape}")
+            object.__setattr__(self, "trails", t)
+        if self.goal_center is not None:
+            gx, gy = (float(v) for v in self.goal_center)
+            object.__setattr__(self, "goal_center", (gx, gy))
+        for name in ("half_size", "robot_radius", "box_size"):
+            value = float(getattr(self, name))
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"ArenaFrame.{name}: must be a positive finite number, got {value}")
+
+
+def frame_from_world(world: Any, arena: int = 0, trails: np.ndarray | None = None) -> ArenaFrame:
+    """Snapshot arena `arena` of a `SwarmWorld` as an `ArenaFrame` (arrays are copied)."""
+    m = world.num_arenas
+    if not 0 <= arena < m:
+        raise IndexError(f"arena index {arena} out of range: the world has {m} arena(s)")
+    cfg = world.cfg
+    step = int(world.arena_steps[arena])
+    navigation = cfg.task == "navigation"
+    return ArenaFrame(
+        task=cfg.task,
+        poses=np.array(world.poses[arena], dtype=np.float64),
+        step=step,
+        time_s=step * cfg.control_period,
+        names=robot_names(world.num_robots),
+        boxes=np.array(world.boxes[arena]),
+        box_collected=np.array(world.box_collected[arena]),
+        goal_center=cfg.goal_center if navigation else None,
+        goal_radius=cfg.goal_radius if navigation else 0.0,
+        brightness=np.array(world.brightness[arena]),
+        flags=np.array(world.flags[arena]),
+        trails=trails,
+        half_size=cfg.arena_size / 2,
+        robot_radius=ROBOT_RADIUS,
+        box_size=cfg.box_size,
+        episode_steps=cfg.episode_steps,
+    )
+
+
+def robot_names(num_robots: int) -> tuple[str, ...]:
+    """Robot names as on the ROS graph: epuck_0 .. epuck_{N-1}."""
+    return tuple(f"epuck_{i}" for i in range(num_robots))
+
+
+class ArenaRenderer:
+    """Draws `ArenaFrame`s into RGB arrays with one reusable Agg figure (fast for GIFs).
+
+    The static layer (axes, walls, goal area, legend, colour bar) is built once per arena
+    layout; each frame only replaces the moving artists (boxes, paths, rays, robots, title).
+    """
+
+    def __init__(self, width_px: int = 800, show_sensors: bool = True, show_names: bool = True,
+                 show_trails: bool = True, dpi: int = 100) -> None:
+        if width_px < 200:
+            raise ValueError(f"width_px must be at least 200, got {width_px}")
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        self.show_sensors = show_sensors
+        self.show_names = show_names
+        self.show_trails = show_trails
+        width_in = width_px / dpi
+        aspect = 1.04  # figure height / width: room for the title above and the legend below
+        self._fig = Figure(figsize=(width_in, width_in * aspect), dpi=dpi)
+        self._canvas = FigureCanvasAgg(self._fig)
+        ax_w = 0.74
+        ax_h = ax_w / aspect  # a square axes box, so aspect="equal" leaves no gaps
+        self._ax = self._fig.add_axes((0.10, 0.16, ax_w, ax_h))
+        self._cax = self._fig.add_axes((0.87, 0.16, 0.022, ax_h))
+        self._cmap = _brightness_cmap()
+        self._title = self._fig.text(0.47, 0.94, "", ha="center", va="top", fontsize=11, animated=True)
+        self._layout_key: tuple | None = None
+        self._dynamic: list[Any] = []
+        self._background: Any = None
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """(height, width) in pixels of the images `draw` returns."""
+        w, h = self._canvas.get_width_height()
+        return h, w
+
+    def draw(self, frame: ArenaFrame) -> np.ndarray:
+        """Render `frame` and return an (H, W, 3) uint8 RGB image."""
+        sensors = self.show_sensors and frame.brightness is not None
+        key = (frame.task, frame.half_size, frame.goal_center, frame.goal_radius, sensors,
+               frame.boxes.shape[0] > 0)
+        if key != self._layout_key:
+            self._setup(frame, sensors)
+            self._layout_key = key
+        for artist in self._dynamic:
+            artist.remove()
+        self._dynamic = []
+        ax = self._ax
+        self._draw_boxes(ax, frame)
+        if self.show_trails and frame.trails is not None:
+            self._draw_trails(ax, frame)
+        if sensors:
+            self._draw_sensors(ax, frame)
+        self._draw_robots(ax, frame)
+        steps = f"{frame.step}/{frame.episode_steps}" if frame.episode_steps else f"{frame.step}"
+        self._title.set_text(f"{frame.task}  |  step {steps}  |  t = {frame.time_s:.2f} s\n"
+                             f"{_task_summary(frame)}")
+        # Blit: paste the cached static layer, then draw only the moving artists on top.
+        self._canvas.restore_region(self._background)
+        for artist in sorted(self._dynamic, key=lambda a: a.get_zorder()):
+            ax.draw_artist(artist)
+        self._fig.draw_artist(self._title)
+        rgba = np.asarray(self._canvas.buffer_rgba())
+        return np.array(rgba[..., :3])
+
+    def close(self) -> None:
+        """Release the figure."""
+        self._fig.clear()
+        self._dynamic = []
+        self._layout_key = None
+
+    # -- static layer -----------------------------------------------------------------------
+    def _setup(self, frame: ArenaFrame, sensors: bool) -> None:
+        from matplotlib.patches import Circle, Rectangle
+
+        ax = self._ax
+        ax.cla()
+        self._dynamic = []
+        h = frame.half_size
+        pad = 0.06 * h
+        ax.set_xlim(-h - pad, h + pad)
+        ax.set_ylim(-h - pad, h + pad)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.grid(True, color="#d8d8d8", lw=0.5, zorder=0)
+        ax.set_axisbelow(True)
+        # Floor below the grid, walls above it.
+        ax.add_patch(Rectangle((-h, -h), 2 * h, 2 * h, facecolor="#f4f4f0", edgecolor="none", zorder=-1))
+        ax.add_patch(Rectangle((-h, -h), 2 * h, 2 * h, facecolor="none", edgecolor="#303030",
+                               linewidth=4, zorder=1.5))
+        if frame.goal_center is not None:
+            gx, gy = frame.goal_center
+            ax.add_patch(Circle((gx, gy), frame.goal_radius, facecolor="#ffe14d", edgecolor="#b59a00",
+                                alpha=0.8, linewidth=1.5, zorder=1))
+            ax.text(gx, gy, "P", ha="center", va="center", fontsize=16, fontweight="bold",
+                    color="#6b5a00", zorder=2)
+        ax.legend(handles=self._legend_handles(frame), loc="upper center", bbox_to_anchor=(0.5, -0.08),
+                  ncol=3, fontsize=8, frameon=False)
+        self._cax.cla()
+        if sensors:
+            from matplotlib.cm import ScalarMappable
+            from matplotlib.colors import Normalize
+
+            self._cax.set_visible(True)
+            cb = self._fig.colorbar(ScalarMappable(Normalize(0, 1), self._cmap), cax=self._cax)
+            cb.set_label("light sensor brightness (0 dark, 1 bright)", fontsize=8)
+            cb.ax.tick_params(labelsize=7)
+        else:
+            self._cax.set_visible(False)
+        self._canvas.draw()
+        self._background = self._canvas.copy_from_bbox(self._fig.bbox)
+
+    def _legend_handles(self, frame: ArenaFrame) -> list[Any]:
+        """Proxy artists for every kind of thing the frames of this layout can show."""
+        from matplotlib.lines import Line2D
+        from matplotlib.patches import Patch
+
+        handles: list[Any] = [Patch(facecolor="none", edgecolor="#303030", linewidth=3, label="walls")]
+        if frame.boxes.shape[0] > 0:
+            handles.append(Patch(facecolor="#ff9f1c", edgecolor="#8a4b00", label="box (lit)"))
+            handles.append(Patch(facecolor="none", edgecolor="#9a9a9a", linestyle="--", label="box (collected)"))
+        if frame.goal_center is not None:
+            handles.append(Patch(facecolor="#ffe14d", edgecolor="#b59a00", label="goal area P"))
+        handles.append(Line2D([], [], marker="o", ls="none", mfc="#4c72b0", mec="black", ms=8,
+                              label="robot (arrow = heading)"))
+        handles.append(Line2D([], [], marker="o", ls="none", mfc="white", mec="#00c853", mew=2.5, ms=8,
+                              label="task flag set"))
+        if self.show_trails:
+            handles.append(Line2D([], [], color="#4c72b0", lw=1.2, alpha=0.6, label="path"))
+        return handles
+
+    # -- moving layer -----------------------------------------------------------------------
+    def _keep(self, artist: Any) -> Any:
+        artist.set_animated(True)  # drawn by blitting only, never into the cached background
+        self._dynamic.append(artist)
+        return artist
+
+    def _draw_boxes(self, ax: Any, frame: ArenaFrame) -> None:
+        if frame.boxes.shape[0] == 0:
+            return
+        from matplotlib.collections import LineCollection, PatchCollection
+        from matplotlib.patches import Rectangle
+
+        s = frame.box_size
+        lit = ~frame.box_collected
+        squares = [Rectangle((x - s / 2, y - s / 2), s, s) for x, y in frame.boxes]
+        if lit.any():
+            pts = frame.boxes[lit]
+            # Soft halo: the box is a point light.
+            self._keep(ax.scatter(pts[:, 0], pts[:, 1], s=380, color="#ffd23f", alpha=0.35,
+                                  linewidths=0, zorder=2))
+            self._keep(ax.add_collection(PatchCollection(
+                [sq for sq, on in zip(squares, lit) if on], facecolor="#ff9f1c", edgecolor="#8a4b00",
+                linewidth=1.2, zorder=3)))
+        if (~lit).any():
+            done = frame.boxes[~lit]
+            self._keep(ax.add_collection(PatchCollection(
+                [sq for sq, on in zip(squares, lit) if not on], facecolor="none", edgecolor="#9a9a9a",
+                linestyle="--", linewidth=1.0, zorder=2)))
+            crosses = np.stack([done - s / 2, done + s / 2], axis=1)  # (K, 2, 2) diagonal strokes
+            self._keep(ax.add_collection(LineCollection(crosses, colors="#9a9a9a", linewidths=0.8, zorder=2)))
+
+    def _draw_trails(self, ax: Any, frame: ArenaFrame) -> None:
+        from matplotlib.collections import LineCollection
+
+        trails = [t for t in frame.trails if t.shape[0] > 1]
+        if trails:
+            colors = [_robot_color(i) for i, t in enumerate(frame.trails) if t.shape[0] > 1]
+            self._keep(ax.add_collection(LineCollection(trails, colors=colors, linewidths=1.2, alpha=0.6,
+                                                        zorder=3)))
+
+    def _draw_sensors(self, ax: Any, frame: ArenaFrame) -> None:
+        from matplotlib.collections import LineCollection
+
+        r = frame.robot_radius
+        headings = np.deg2rad(np.asarray(frame.sensor_headings_deg))
+        ang = frame.poses[:, 2:3] + headings[None, :]  # (N, 8)
+        unit = np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+        start = frame.poses[:, None, :2] + r * unit
+        end = start + (_RAY_MIN_M + _RAY_SPAN_M * frame.brightness)[..., None] * unit
+        lc = LineCollection(np.stack([start, end], axis=2).reshape(-1, 2, 2), cmap=self._cmap,
+                            linewidths=1.8, zorder=4)
+        lc.set_array(frame.brightness.reshape(-1))
+        lc.set_clim(0.0, 1.0)
+        self._keep(ax.add_collection(lc))
+
+    def _draw_robots(self, ax: Any, frame: ArenaFrame) -> None:
+        from matplotlib.collections import PatchCollection
+        from matplotlib.patches import Circle
+
+        n = frame.poses.shape[0]
+        r = frame.robot_radius
+        flags = frame.flags if frame.flags is not None else np.zeros(n, bool)
+        bodies = PatchCollection([Circle((x, y), r) for x, y in frame.poses[:, :2]],
+                                 facecolor=[_robot_color(i) for i in range(n)],
+                                 edgecolor=["#00c853" if f else "black" for f in flags],
+                                 linewidth=[2.5 if f else 1.0 for f in flags], zorder=5)
+        self._keep(ax.add_collection(bodies))
+        tip = 3.0 * r
+        yaw = frame.poses[:, 2]
+        self._keep(ax.quiver(frame.poses[:, 0], frame.poses[:, 1], tip * np.cos(yaw), tip * np.sin(yaw),
+                             angles="xy", scale_units="xy", scale=1.0, width=0.005, headwidth=3.5,
+                             headlength=4.0, headaxislength=3.5, color="black", zorder=6))
+        if self.show_names:
+            for (x, y, _), name in zip(frame.poses, frame.names):
+                self._keep(ax.annotate(name, (x, y), xytext=(0, 9), textcoords="offset points",
+                                       ha="center", va="bottom", fontsize=7, zorder=7,
+                                       bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.7)))
+
+
+def _task_summary(frame: ArenaFrame) -> str:
+    """One line of task progress for the title."""
+    n = frame.poses.shape[0]
+    if frame.task == "searching":
+        b = frame.boxes.shape[0]
+        return f"boxes collected {int(frame.box_collected.sum())}/{b}  |  {n} robots"
+    if frame.task == "navigation" and frame.goal_center is not None:
+        d = np.hypot(frame.poses[:, 0] - frame.goal_center[0], frame.poses[:, 1] - frame.goal_center[1])
+        return f"robots inside P {int((d < frame.goal_radius).sum())}/{n}"
+    return f"{n} robots"
+
+
+def _robot_color(i: int) -> str:
+    palette = ("#4c72b0", "#dd8452", "#55a868", "#c44e52", "#8172b3",
+               "#937860", "#da8bc3", "#8c8c8c", "#ccb974", "#64b5cd")
+    return palette[i % len(palette)]
+
+
+def _brightness_cmap() -> Any:
+    from matplotlib import colormaps
+
+    return colormaps["plasma"]
+
+
+# -- public helpers ------------------------------------------------------------------------
+
+def render_frame(frame: ArenaFrame, path: str | os.PathLike | None = None, show_sensors: bool = True,
+                 width_px: int = 800) -> np.ndarray:
+    """Render one `ArenaFrame` to an RGB array; also write a PNG when `path` is given."""
+    renderer = ArenaRenderer(width_px=width_px, show_sensors=show_sensors)
+    try:
+        image = renderer.draw(frame)
+    finally:
+        renderer.close()
+    if path is not None:
+        _write_png(image, path)
+    return image
+
+
+def render_state(world: Any, arena: int = 0, path: str | os.PathLike | None = None,
+                 show_sensors: bool = True, trails: np.ndarray | None = None,
+                 width_px: int = 800) -> np.ndarray:
+    """Render arena `arena` of a `SwarmWorld` to an (H, W, 3) uint8 image; PNG written if `path`."""
+    return render_frame(frame_from_world(world, arena, trails=trails), path=path,
+                        show_sensors=show_sensors, width_px=width_px)
+
+
+def _write_png(image: np.ndarray, path: str | os.PathLike) -> None:
+    import imageio.v3 as iio
+
+    p = Path(path)
+    if p.suffix.lower() != ".png":
+        raise ValueError(f"PNG path must end in .png: {p}")
+    p.parent.mkdir(parents=True, exist_ok=True)
+    iio.imwrite(p, image)
+
+
+def with_trails(frames: Sequence[ArenaFrame]) -> list[ArenaFrame]:
+    """Copy of `frames` where each frame carries the path of every robot since its episode began.
+
+    An episode boundary is where the step counter goes back (a reset between recorded frames).
+    """
+    out: list[ArenaFrame] = []
+    start = 0
+    for i, frame in enumerate(frames):
+        if i > 0 and (frame.step < frames[i - 1].step
+                      or frame.poses.shape != frames[i - 1].poses.shape):
+            start = i
+        xy = np.stack([f.poses[:, :2] for f in frames[start:i + 1]], axis=1)  # (N, T, 2)
+        out.append(replace(frame, trails=xy))
+    return out
+
+
+def iter_rendered(frames: Sequence[ArenaFrame], every: int = 1, show_sensors: bool = True,
+                  trails: bool = True, width_px: int = 640, progress: bool = False) -> Iterator[np.ndarray]:
+    """Yield RGB images of every `every`-th frame (and always the last one), one figure reused."""
+    if every < 1:
+        raise ValueError(f"every must be >= 1, got {every}")
+    if len(frames) == 0:
+        raise ValueError("no frames to render")
+    indices = list(range(0, len(frames), every))
+    if indices[-1] != len(frames) - 1:
+        indices.append(len(frames) - 1)
+    source = with_trails(frames) if trails else list(frames)
+    renderer = ArenaRenderer(width_px=width_px, show_sensors=show_sensors, show_trails=trails)
+    iterator: Iterable[int] = indices
+    if progress:
+        from tqdm import tqdm
+
+        iterator = tqdm(indices, desc="rendering", unit="frame")
+    try:
+        for i in iterator:
+            yield renderer.draw(source[i])
+    finally:
+        renderer.close()
+
+
+def gif_frame_indices(num_frames: int, every: int) -> list[int]:
+    """Indices `render_episode_gif` renders: every `every`-th frame plus the last one."""
+    idx = list(range(0, num_frames, every))
+    if num_frames and idx[-1] != num_frames - 1:
+        idx.append(num_frames - 1)
+    return idx
+
+
+def render_episode_gif(frames: Sequence[ArenaFrame] | Sequence[np.ndarray], path: str | os.PathLike,
+                       fps: float = 10.0, every: int = 1, show_sensors: bool = True, trails: bool = True,
+                       width_px: int = 640, progress: bool = False) -> int:
+    """Write an animated GIF from `ArenaFrame`s (rendered here) or ready RGB images.
+
+    Returns the number of frames written: len(gif_frame_indices(len(frames), every)).
+    """
+    import imageio.v3 as iio
+
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    p = Path(path)
+    if p.suffix.lower() != ".gif":
+        raise ValueError(f"GIF path must end in .gif: {p}")
+    if len(frames) == 0:
+        raise ValueError("no frames to write")
+    if isinstance(frames[0], ArenaFrame):
+        images = list(iter_rendered(frames, every=every, show_sensors=show_sensors, trails=trails,
+                                    width_px=width_px, progress=progress))
+    else:
+        images = [np.asarray(frames[i]) for i in gif_frame_indices(len(frames), every)]
+    p.parent.mkdir(parents=True, exist_ok=True)
+    # Note: the GIF encoder merges identical consecutive images (adding up their display time).
+    # Rendered ArenaFrames never are identical (the title carries the step number).
+    iio.imwrite(p, np.stack(images), extension=".gif", duration=1000.0 / fps, loop=0)
+    return len(images)
+
+
+class EpisodeRecorder:
+    """Captures arena states step by step (cheap array copies) for rendering later."""
+
+    def __init__(self, arena: int = 0, max_frames: int | None = None) -> None:
+        self.arena = arena
+        self.max_frames = max_frames
+        self.frames: list[ArenaFrame] = []
+
+    def capture(self, world: Any) -> None:
+        """Append a snapshot of the world's arena; drops the oldest beyond `max_frames`."""
+        self.frames.append(frame_from_world(world, self.arena))
+        if self.max_frames is not None and len(self.frames) > self.max_frames:
+            del self.frames[0]
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def save_gif(self, path: str | os.PathLike, fps: float = 10.0, every: int = 1, **kwargs: Any) -> int:
+        """Render the captured frames to an animated GIF; returns the frame count written."""
+        return render_episode_gif(self.frames, path, fps=fps, every=every, **kwargs)

@@ -25,24 +25,25 @@ from typing import Callable
 import numpy as np
 from scipy import stats
 
-from .features import MAX_DISTANCE, NUM_FEATURES, check_task
+from epuck_sim import tasks as sim_tasks
+
+from .features import NUM_FEATURES, check_task, denormalise
 
 RewardFn = Callable[[np.ndarray], np.ndarray]
 
-BOX_REWARD = 1.1     # Eq. 1
-GOAL_REWARD = 0.1    # Eq. 3
 
+def true_reward(task: str, features: np.ndarray, goal_radius: float = 0.25) -> np.ndarray:
+    """The hand-made reward (Eqs. 1-4) of normalised continuous feature rows.
 
-def true_reward(task: str, features: np.ndarray) -> np.ndarray:
-    """The hand-made reward (Eqs. 1-4, DESIGN.md s.4) of continuous feature rows."""
+    Rows are mapped back to brightness / metres / radians and handed to the simulator's own
+    reward functions, so metrics and training share one definition of the true reward.
+    """
     check_task(task)
     f = _check_rows(features, "features")
-    flag = (f[:, 4] > 0.5).astype(np.float64)
-    if task == "searching":
-        return ((f[:, 1] - f[:, 0]) + (f[:, 3] - f[:, 2])) / 2.0 + BOX_REWARD * flag
-    d_prev, d = f[:, 0] * MAX_DISTANCE, f[:, 1] * MAX_DISTANCE
-    theta = f[:, 3] * 2.0 * math.pi - math.pi
-    return (d_prev - d) + GOAL_REWARD * flag + np.cos(theta) / 1000.0
+    if task == "navigation":
+        q = denormalise(task, f)
+        f = np.stack([q["D_prev"], q["D"], q["theta_prev"], q["theta"], q["flag"]], axis=1)
+    return np.asarray(sim_tasks.true_reward_from_features(task, f, goal_radius), dtype=np.float64)
 
 
 def pearson(a: np.ndarray, b: np.ndarray) -> float:
@@ -132,9 +133,10 @@ def coverage_mix(sets: dict[str, np.ndarray], per_set: int, seed: int) -> np.nda
 
 
 def reward_recovery(task: str, learned: RewardFn, transitions: np.ndarray,
-                    gamma: float = 0.99, num_samples: int = 256, seed: int = 0) -> dict[str, float]:
+                    gamma: float = 0.99, num_samples: int = 256, seed: int = 0,
+                    goal_radius: float = 0.25) -> dict[str, float]:
     """Pearson, Spearman and EPIC distance of learned vs true reward on coverage transitions."""
-    truth: RewardFn = lambda f: true_reward(task, f)
+    truth: RewardFn = lambda f: true_reward(task, f, goal_radius)
     r_true = truth(transitions)
     r_learned = np.asarray(learned(transitions), dtype=np.float64)
     return {"pearson": pearson(r_learned, r_true), "spearman": spearman(r_learned, r_true),

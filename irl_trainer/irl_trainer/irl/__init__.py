@@ -1,0 +1,1 @@
+"""IRL-RL loop helpers: learned-reward env wrapper, rollouts, scripted controllers, data path."""

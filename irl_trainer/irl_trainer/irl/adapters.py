@@ -1,0 +1,101 @@
+"""Thin adapters onto the other packages' public APIs, in one place.
+
+The loop talks to the simulator (BatchedSwarmEnv), PPO (policy_node.train.train), the
+actor (ActorPolicy) and the bag layer (write_rollout_bag, the data loader) only through
+these functions, so an interface change elsewhere is absorbed here.
+"""
+from __future__ import annotations
+
+import inspect
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from epuck_sim.config import SimConfig
+
+from .rollouts import Rollout
+from .sequences import StateSequence, from_observations
+
+
+def make_env(sim_cfg: SimConfig, num_arenas: int, seed: int) -> Any:
+    """The batched embedded simulator (M arenas x N robots, auto-reset)."""
+    from epuck_sim.vec_env import BatchedSwarmEnv
+    return BatchedSwarmEnv(sim_cfg, num_arenas=num_arenas, seed=seed)
+
+
+def make_world(sim_cfg: SimConfig, num_arenas: int, seed: int) -> Any:
+    """The simulator core without auto-reset (for complete, bag-ready episodes)."""
+    from epuck_sim.world import SwarmWorld
+    return SwarmWorld(sim_cfg, num_arenas=num_arenas, seed=seed)
+
+
+def train_policy(ppo_cfg: Any, env: Any, init_actor: Any | None, out_dir: Path,
+                 progress: bool) -> Any:
+    """Run PPO on env and return an ActorPolicy; warm-starts from init_actor when given."""
+    from policy_node.train import train
+    params = inspect.signature(train).parameters
+    kwargs: dict[str, Any] = {}
+    if "out_dir" in params:
+        kwargs["out_dir"] = out_dir
+    if "progress" in params:
+        kwargs["progress"] = progress
+    if init_actor is not None:
+        for name in ("init_actor", "initial_actor", "actor"):
+            if name in params:
+                kwargs[name] = init_actor
+                break
+    result = train(ppo_cfg, env, **kwargs)
+    return as_actor_policy(result, out_dir)
+
+
+def as_actor_policy(result: Any, out_dir: Path) -> Any:
+    """Accept what train() returns (ActorPolicy, a result object or a path) as an ActorPolicy."""
+    from policy_node.actor import ActorPolicy, load_actor
+    if isinstance(result, ActorPolicy):
+        return result
+    for attr in ("policy", "actor_policy", "actor"):
+        value = getattr(result, attr, None)
+        if isinstance(value, ActorPolicy):
+            return value
+    for attr in ("actor_path", "path"):
+        value = getattr(result, attr, None)
+        if value is not None and Path(value).is_file():
+            return load_actor(value)
+    if isinstance(result, (str, Path)) and Path(result).is_file():
+        return load_actor(result)
+    candidate = Path(out_dir) / "actor.safetensors"
+    if candidate.is_file():
+        return load_actor(candidate)
+    raise TypeError(f"policy_node.train.train returned {type(result).__name__}; "
+                    "no ActorPolicy or actor.safetensors found")
+
+
+def load_actor_policy(path: str | Path) -> Any:
+    """ActorPolicy from an actor.safetensors file."""
+    from policy_node.actor import load_actor
+    return load_actor(path)
+
+
+def rollout_to_sequences(task: str, rollout: Rollout) -> list[StateSequence]:
+    """Simulated rollout -> StateSequence list (episode key = arena * 100000 + episode)."""
+    return [from_observations(task, s.obs, s.flags, s.arena * 100000 + s.episode, s.robot,
+                              s.complete) for s in rollout.sequences]
+
+
+def write_states_bag(path: Path, task: str, episodes: list[Any], sim_cfg: SimConfig,
+                     seed: int) -> Path:
+    """Write complete arena episodes (rollouts.ArenaEpisode) as contract rosbag2 directories."""
+    from irl_trainer.data import write_rollout_bag
+    return Path(write_rollout_bag(path, episodes, sim_cfg, seed=seed))
+
+
+def read_states_bags(paths: list[Path], task: str) -> list[StateSequence]:
+    """Read rosbag2 directories with the data loader -> StateSequence list."""
+    from irl_trainer.data import load_bags
+    sequences: list[StateSequence] = []
+    for i, traj in enumerate(load_bags([Path(p) for p in paths], task=task)):
+        obs = np.asarray(traj.observations, dtype=np.float64)
+        sequences.append(from_observations(task, obs, traj.flags, i * 0 + int(traj.episode),
+                                           int(traj.robot), bool(getattr(traj, "complete", True))))
+    return sequences

@@ -1,0 +1,347 @@
+"""The IRL-RL loop of Section 3.2 (Fig. 3), offline on the batched embedded simulator.
+
+    omega_0 random
+    for k = 0 .. rounds-1:
+        pi_k   <- PPO on the learned reward R_omega_k          (LearnedRewardEnv)
+        D_k    <- states of pi_k, written as a bag, read back   (the real-data path)
+        report  metrics of round k (pi_k's task score, omega_k's reward recovery, ...)
+        omega_{k+1} <- BCE training on expert states vs D_k     (not after the last round)
+
+The final IRL policy is pi_{rounds-1}. Every phase is timed (RoundTiming) for bench_irl.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import time
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+
+from epuck_sim.config import SimConfig
+
+from . import metrics as M
+from .features import apply_mode, check_mode, check_task
+from .irl import adapters
+from .irl.controllers import RandomController
+from .irl.reward_env import LearnedRewardEnv
+from .irl.rollouts import collect_episodes
+from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, true_returns
+from .reward_net import (RewardNet, RewardTrainConfig, discriminator_accuracy, init_reward_net,
+                         save_reward_net, train_reward_net)
+
+log = logging.getLogger("swarm_irl.loop")
+
+HISTORIES = ("all", "last")
+
+
+@dataclass(frozen=True)
+class IRLConfig:
+    """Hyperparameters of one offline IRL-RL run; defaults are the paper's budget."""
+
+    task: str = "searching"
+    mode: str = "segmented"
+    rounds: int = 3                       # PPO trainings (pi_0 .. pi_{rounds-1})
+    robot_steps_per_round: int = 250_000  # PPO budget per round (Table 1, IRL-RL)
+    num_robots: int = 5
+    ppo_arenas: int = 4                   # arenas stepped together during PPO
+    collect_episodes: int = 8             # arena-episodes of pi_k states per round
+    eval_episodes: int = 8                # deterministic arena-episodes per evaluation
+    episode_steps: int = 800
+    ppo_epochs: int = 80                  # PPO K (Table 1)
+    warm_start: bool = True               # pi_k starts from pi_{k-1}'s weights
+    learner_history: str = "all"          # reward trained vs all previous rounds' states or the last
+    reward_scale: float = 1.0             # multiplies R_omega before PPO sees it
+    coverage_per_source: int = 3000       # EPIC coverage rows from expert / learner / random
+    epic_samples: int = 256
+    gamma: float = 0.99
+    stochastic_collection: bool = True    # collect pi_k's states with its exploration noise
+    seed: int = 0
+    reward_train: RewardTrainConfig = field(default_factory=RewardTrainConfig)
+
+    def __post_init__(self) -> None:
+        check_task(self.task)
+        check_mode(self.mode)
+        for name in ("rounds", "robot_steps_per_round", "num_robots", "ppo_arenas",
+                     "collect_episodes", "eval_episodes", "episode_steps", "ppo_epochs",
+                     "coverage_per_source", "epic_samples"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"IRLConfig.{name} must be >= 1, got {getattr(self, name)}")
+        if self.learner_history not in HISTORIES:
+            raise ValueError(f"IRLConfig.learner_history must be one of {HISTORIES}")
+        if not (math.isfinite(self.reward_scale) and self.reward_scale > 0):
+            raise ValueError("IRLConfig.reward_scale must be finite and > 0")
+        if not 0.0 <= self.gamma <= 1.0:
+            raise ValueError("IRLConfig.gamma must be in [0, 1]")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready view."""
+        d = dataclasses.asdict(self)
+        return d
+
+
+class PhaseTimer:
+    """Accumulates wall time per named phase."""
+
+    def __init__(self) -> None:
+        self.totals: dict[str, float] = defaultdict(float)
+
+    def time(self, phase: str):
+        timer = self
+
+        class _Ctx:
+            def __enter__(self):
+                self.t0 = time.perf_counter()
+
+            def __exit__(self, *exc):
+                timer.totals[phase] += time.perf_counter() - self.t0
+                return False
+
+        return _Ctx()
+
+
+@dataclass
+class ExpertData:
+    """Expert demonstrations: states from bags, their features and scores."""
+
+    sequences: list[StateSequence]
+    bags: list[str]
+    features: np.ndarray = field(init=False)
+    continuous: np.ndarray = field(init=False)
+
+    def prepare(self, mode: str) -> "ExpertData":
+        self.continuous = features(self.sequences, "continuous")
+        self.features = apply_mode(self.continuous, mode)
+        return self
+
+
+def load_expert(bags: list[Path], task: str, mode: str) -> ExpertData:
+    """Read expert bag directories into features; errors name the missing path."""
+    if not bags:
+        raise ValueError("no expert bags given")
+    for b in bags:
+        if not Path(b).exists():
+            raise FileNotFoundError(f"expert bag not found: {b}")
+    seqs = adapters.read_states_bags([Path(b) for b in bags], task)
+    data = ExpertData(seqs, [str(b) for b in bags]).prepare(mode)
+    if len(data.features) < 2:
+        raise ValueError(f"expert bags {', '.join(map(str, bags))} hold fewer than 2 transitions "
+                         f"for task {task!r}")
+    return data
+
+
+def sim_config(cfg: IRLConfig, goal_radius: float = 0.25) -> SimConfig:
+    """The simulator configuration of a run."""
+    return SimConfig(task=cfg.task, num_robots=cfg.num_robots, episode_steps=cfg.episode_steps)
+
+
+def make_ppo_config(cfg: IRLConfig, round_index: int) -> Any:
+    """PPOConfig of one round: the round budget, K epochs, a per-round seed."""
+    from policy_node.ppo.config import PPOConfig
+    fields = {f.name for f in dataclasses.fields(PPOConfig)}
+    kwargs: dict[str, Any] = {"total_robot_steps": cfg.robot_steps_per_round,
+                              "epochs": cfg.ppo_epochs, "seed": cfg.seed + 1000 * round_index}
+    # keep the action-noise decay proportional to the round's budget (Table 1 scaling)
+    if "action_std_decay_every" in fields:
+        kwargs["action_std_decay_every"] = max(1, cfg.robot_steps_per_round // 10)
+    for name in ("eval_every", "checkpoint_every"):
+        if name in fields:
+            kwargs[name] = 0
+    return PPOConfig(**kwargs)
+
+
+def run_episodes(task: str, act: Callable[[np.ndarray], np.ndarray], sim_cfg: SimConfig,
+                 episodes: int, seed: int, goal_radius: float):
+    """One complete episode per arena: task score, true return, sequences, arena records."""
+    world = adapters.make_world(sim_cfg, num_arenas=episodes, seed=seed)
+    rollout, arena_eps = collect_episodes(world, act, seed=seed)
+    seqs = adapters.rollout_to_sequences(task, rollout)
+    scores = task_scores(task, seqs)
+    scores["true_return"] = true_returns(task, seqs, goal_radius)
+    scores["env_episode_metrics"] = _mean_metrics(rollout.episode_metrics)
+    return scores, seqs, rollout, arena_eps
+
+
+def evaluate_policy(task: str, act: Callable[[np.ndarray], np.ndarray], sim_cfg: SimConfig,
+                    episodes: int, seed: int, goal_radius: float) -> tuple[dict, np.ndarray]:
+    """Scores of complete episodes and their continuous feature rows."""
+    scores, seqs, _, _ = run_episodes(task, act, sim_cfg, episodes, seed, goal_radius)
+    return scores, features(seqs, "continuous")
+
+
+def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path,
+            progress: bool = True, write_bags: bool = True) -> dict[str, Any]:
+    """Run the loop, write reward_round<k>.safetensors, policy_round<k>/, bags, metrics.json."""
+    from tqdm.auto import tqdm
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    timer = PhaseTimer()
+    torch.manual_seed(cfg.seed)
+    sim_cfg = sim_config(cfg)
+    goal_radius = sim_cfg.goal_radius
+
+    with timer.time("bag_io"):
+        expert = load_expert(expert_bags, cfg.task, cfg.mode)
+    expert_scores = task_scores(cfg.task, expert.sequences)
+    expert_scores["true_return"] = true_returns(cfg.task, expert.sequences, goal_radius)
+    log.info("expert: %d transitions from %d bag(s); %s", len(expert.features), len(expert.bags),
+             expert_scores)
+
+    with timer.time("collection"):
+        rnd_scores, random_rows = evaluate_policy(cfg.task, RandomController(cfg.seed), sim_cfg,
+                                                  episodes=2, seed=cfg.seed + 7, goal_radius=goal_radius)
+
+    net = init_reward_net(cfg.seed)                     # omega_0
+    actor = None
+    learner_history: list[np.ndarray] = []
+    rounds: list[dict[str, Any]] = []
+    bar = tqdm(range(cfg.rounds), desc=f"IRL {cfg.task}/{cfg.mode}", unit="round",
+               disable=not progress)
+    for k in bar:
+        rec: dict[str, Any] = {"round": k}
+        reward_path = save_reward_net(net, out_dir / f"reward_round{k}.safetensors", cfg.task,
+                                      cfg.mode, {"round": k})
+        rec["reward"] = str(reward_path)
+
+        bar.set_postfix_str(f"PPO pi_{k}")
+        log.info("round %d: PPO on R_omega_%d for %d robot-steps", k, k, cfg.robot_steps_per_round)
+        with timer.time("ppo"):
+            env = LearnedRewardEnv(adapters.make_env(sim_cfg, cfg.ppo_arenas, cfg.seed + 100 * k),
+                                   net, cfg.task, cfg.mode, cfg.reward_scale)
+            policy_dir = out_dir / f"policy_round{k}"
+            actor = adapters.train_policy(make_ppo_config(cfg, k), env,
+                                          actor if cfg.warm_start else None, policy_dir, progress)
+            actor.task = cfg.task
+            actor.save(policy_dir / "actor.safetensors")
+        rec["policy"] = str(policy_dir / "actor.safetensors")
+
+        bar.set_postfix_str(f"collect pi_{k}")
+        with timer.time("collection"):
+            det = not cfg.stochastic_collection
+            seed_k = cfg.seed + 100 * k + 1
+            _, sim_seqs, rollout, arena_eps = run_episodes(
+                cfg.task, lambda o: actor.act(o, deterministic=det), sim_cfg,
+                cfg.collect_episodes, seed_k, goal_radius)
+        with timer.time("bag_io"):
+            if write_bags:
+                bag = adapters.write_states_bag(out_dir / "bags" / f"round{k}_learner", cfg.task,
+                                                arena_eps, sim_cfg, seed=seed_k)
+                learner_seqs = adapters.read_states_bags([bag], cfg.task)
+                rec["bag"] = str(bag)
+            else:
+                learner_seqs = sim_seqs
+        learner_rows = features(learner_seqs, cfg.mode)
+        learner_history.append(learner_rows)
+
+        bar.set_postfix_str(f"evaluate pi_{k}")
+        with timer.time("evaluation"):
+            scores, eval_rows = evaluate_policy(cfg.task, lambda o: actor.act(o, deterministic=True),
+                                                sim_cfg, cfg.eval_episodes, cfg.seed + 100 * k + 2,
+                                                goal_radius)
+        metric = TASK_METRIC[cfg.task]
+        rec["policy_scores"] = scores
+        rec["expert_scores"] = expert_scores
+        rec["task_metric"] = metric
+        rec["task_metric_ratio"] = M.ratio(scores[metric], expert_scores[metric])
+        rec["true_return_ratio"] = M.ratio(scores["true_return"], expert_scores["true_return"])
+
+        with timer.time("metrics"):
+            rec["reward_recovery"] = reward_recovery(cfg, net, expert.continuous, eval_rows,
+                                                     random_rows, goal_radius)
+            rec["discriminator_accuracy"] = discriminator_accuracy(net, expert.features, learner_rows)
+
+        if k < cfg.rounds - 1:
+            bar.set_postfix_str(f"train omega_{k + 1}")
+            with timer.time("reward_training"):
+                training = (np.concatenate(learner_history) if cfg.learner_history == "all"
+                            else learner_rows)
+                rec["reward_training"] = train_reward_net(net, expert.features, training,
+                                                          cfg.reward_train, seed=cfg.seed + k)
+            log.info("round %d: omega_%d trained, %s", k, k + 1, rec["reward_training"])
+        log.info("round %d: %s=%.3f (expert %.3f, ratio %s), epic=%.3f", k, metric, scores[metric],
+                 expert_scores[metric], rec["task_metric_ratio"], rec["reward_recovery"]["epic"])
+        rounds.append(rec)
+        _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer)
+
+    return _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer)
+
+
+def reward_recovery(cfg: IRLConfig, net: RewardNet, expert_rows: np.ndarray,
+                    learner_rows: np.ndarray, random_rows: np.ndarray,
+                    goal_radius: float) -> dict[str, float]:
+    """Pearson, Spearman, EPIC of R_omega vs the true reward on the coverage mix."""
+    coverage = M.coverage_mix({"expert": expert_rows, "learner": learner_rows,
+                               "random": random_rows}, cfg.coverage_per_source, cfg.seed)
+    learned = lambda f: net.reward(apply_mode(f, cfg.mode))
+    return M.reward_recovery(cfg.task, learned, coverage, cfg.gamma, cfg.epic_samples, cfg.seed,
+                             goal_radius)
+
+
+def versions() -> dict[str, str]:
+    """Versions of the packages that shape the results."""
+    from importlib import metadata
+    out = {}
+    for name in ("epuck_sim", "policy_node", "irl_trainer", "torch", "numpy", "pymunk"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "unknown"
+    return out
+
+
+def _write_metrics(out_dir: Path, cfg: IRLConfig, expert: ExpertData, expert_scores: dict,
+                   random_scores: dict, rounds: list[dict], timer: PhaseTimer) -> dict[str, Any]:
+    result = {"task": cfg.task, "mode": cfg.mode, "config": cfg.to_dict(), "versions": versions(),
+              "expert": {"bags": expert.bags, "transitions": int(len(expert.features)),
+                         "scores": expert_scores},
+              "random_policy_scores": random_scores,
+              "rounds": rounds, "final": _final(rounds),
+              "timing_s": {k: round(v, 3) for k, v in timer.totals.items()}}
+    path = out_dir / "metrics.json"
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(_jsonable(result), indent=2, sort_keys=False))
+    tmp.replace(path)
+    return result
+
+
+def _final(rounds: list[dict]) -> dict[str, Any]:
+    if not rounds:
+        return {}
+    last = rounds[-1]
+    first = rounds[0]
+    metric = last["task_metric"]
+    return {"round": last["round"], "task_metric": metric,
+            "policy": last["policy_scores"][metric],
+            "expert": last["expert_scores"][metric],
+            "omega0_policy": first["policy_scores"][metric],
+            "task_metric_ratio": last["task_metric_ratio"],
+            "true_return_ratio": last["true_return_ratio"],
+            **{k: last["reward_recovery"][k] for k in ("pearson", "spearman", "epic")},
+            "discriminator_accuracy": last["discriminator_accuracy"]}
+
+
+def _mean_metrics(items: list[dict]) -> dict[str, float]:
+    """Mean of each numeric field over episode-metric dicts (None and lists skipped)."""
+    numeric = (int, float, bool, np.number)
+    keys = {k for d in items for k, v in d.items() if isinstance(v, numeric)}
+    return {k: float(np.mean([float(d[k]) for d in items if isinstance(d.get(k), numeric)]))
+            for k in sorted(keys)}
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x

@@ -1,0 +1,90 @@
+"""LearnedRewardEnv and rollouts on the real batched simulator: no shift across episodes."""
+import numpy as np
+import pytest
+
+from epuck_sim.config import SimConfig
+from epuck_sim.vec_env import BatchedSwarmEnv
+from epuck_sim.world import SwarmWorld
+from irl_trainer.features import features_from_obs
+from irl_trainer.irl.controllers import RandomController, expert_controller
+from irl_trainer.irl.reward_env import LearnedRewardEnv, arrived_observation
+from irl_trainer.irl.rollouts import collect, collect_episodes
+from irl_trainer.irl.sequences import from_observations, task_scores, true_returns
+from irl_trainer.reward_net import init_reward_net
+
+
+class _RecordingNet:
+    """Stands in for RewardNet and keeps every feature batch it is asked about."""
+
+    def __init__(self):
+        self.batches = []
+
+    def reward(self, feats):
+        self.batches.append(np.array(feats))
+        return np.zeros(len(feats), dtype=np.float32)
+
+
+@pytest.mark.parametrize("task", ["navigation", "searching"])
+def test_wrapper_features_use_terminal_obs_and_restart_after_reset(task):
+    cfg = SimConfig(task=task, num_robots=2, episode_steps=3)
+    env = BatchedSwarmEnv(cfg, num_arenas=2, seed=4)
+    rec = _RecordingNet()
+    wrapped = LearnedRewardEnv(env, rec, task, "continuous")
+    obs = wrapped.reset()
+    ctrl = RandomController(1)
+    history = [obs]
+    for step in range(7):
+        nxt, r, flags, dones, info = wrapped.step(ctrl(obs))
+        cur = np.where(dones[:, None], info["terminal_observation"], nxt)
+        expected = features_from_obs(task, history[-1], cur, flags, "continuous")
+        np.testing.assert_allclose(rec.batches[-1], expected)
+        np.testing.assert_allclose(info["true_reward"], info.get("true_reward"))
+        if dones.any():
+            # next step's t-1 state must be the *new* episode's first observation
+            assert not np.allclose(nxt[dones], info["terminal_observation"][dones])
+        history.append(nxt)
+        obs = nxt
+    assert (step + 1) // 3 >= 2         # two episode boundaries crossed
+
+
+def test_wrapper_true_reward_kept_and_learned_reward_used():
+    cfg = SimConfig(task="navigation", num_robots=3, episode_steps=10)
+    env = LearnedRewardEnv(BatchedSwarmEnv(cfg, 1, seed=0), init_reward_net(0), "navigation", "segmented")
+    obs = env.reset()
+    _, r, _, _, info = env.step(np.zeros((3, 2), np.float32))
+    assert r.dtype == np.float32 and r.shape == (3,)
+    assert not np.allclose(r, info["true_reward"])
+    assert env.num_envs == 3 and env.obs_dim == 2      # attributes delegate to the wrapped env
+
+
+def test_arrived_observation_rejects_bad_terminal_shape():
+    with pytest.raises(ValueError, match="terminal_observation"):
+        arrived_observation(np.zeros((4, 2)), np.array([1, 0, 0, 0], bool),
+                            {"terminal_observation": np.zeros((3, 3))})
+    with pytest.raises(KeyError, match="terminal_observation"):
+        arrived_observation(np.zeros((4, 2)), np.array([1, 0, 0, 0], bool), {})
+
+
+def test_env_collect_sequences_split_at_episode_boundaries():
+    cfg = SimConfig(task="navigation", num_robots=2, episode_steps=4)
+    env = BatchedSwarmEnv(cfg, num_arenas=1, seed=2)
+    roll = collect(env, RandomController(0), env_steps=10, num_robots=2, seed=2)
+    complete = [s for s in roll.sequences if s.complete]
+    assert len(complete) == 4 and all(len(s.obs) == 5 for s in complete)
+    assert sorted({(s.robot, s.episode) for s in complete}) == [(0, 0), (0, 1), (1, 0), (1, 1)]
+    assert len(roll.episode_metrics) == 2
+
+
+@pytest.mark.parametrize("task", ["navigation", "searching"])
+def test_scores_from_states_match_simulator_metrics(task):
+    cfg = SimConfig(task=task, episode_steps=200)
+    roll, episodes = collect_episodes(SwarmWorld(cfg, 2, 0), expert_controller(task), seed=5)
+    seqs = [from_observations(task, s.obs, s.flags, s.arena, s.robot) for s in roll.sequences]
+    key = {"searching": "boxes_collected", "navigation": "fraction_in_goal_at_end"}[task]
+    mine = task_scores(task, seqs)
+    assert mine["episodes"] == 2
+    assert mine[{"searching": "boxes_collected", "navigation": "fraction_in_goal"}[task]] == \
+        pytest.approx(np.mean([m[key] for m in roll.episode_metrics]))
+    env_return = np.mean([m["episode_return_mean"] for m in roll.episode_metrics])
+    assert true_returns(task, seqs, cfg.goal_radius) == pytest.approx(env_return, rel=1e-3, abs=1e-3)
+    assert episodes[0].poses.shape == (201, cfg.num_robots, 3)

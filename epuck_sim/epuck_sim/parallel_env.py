@@ -6,7 +6,6 @@ All robots step together; an episode ends for all of them at `config.episode_ste
 """
 from __future__ import annotations
 
-import functools
 from typing import Any
 
 import numpy as np
@@ -38,10 +37,10 @@ class EpuckParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.possible_agents = list(robot_names(self.config.num_robots))
         self.agents: list[str] = []
         self._index = {name: i for i, name in enumerate(self.possible_agents)}
-        self._obs_space = observation_space_for(self.config)
-        self._act_space = action_space_for()
-        self.observation_spaces = {a: self._obs_space for a in self.possible_agents}
-        self.action_spaces = {a: self._act_space for a in self.possible_agents}
+        # One space object per robot (equal, not shared), so seeding one robot's space
+        # does not change the samples of another.
+        self.observation_spaces = {a: observation_space_for(self.config) for a in self.possible_agents}
+        self.action_spaces = {a: action_space_for() for a in self.possible_agents}
         n = self.config.num_robots
         h = self.config.arena_size / 2
         self.state_space = spaces.Box(np.tile(np.array([-h, -h, -np.pi], np.float32), n),
@@ -52,17 +51,15 @@ class EpuckParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self._renderer: Any = None
 
     # -- spaces (the same object every call, as PettingZoo requires) ---------------------
-    @functools.lru_cache(maxsize=None)
     def observation_space(self, agent: str) -> spaces.Box:
-        """Observation space of robot `agent` (identical for all robots)."""
+        """Observation space of robot `agent` (equal for all robots)."""
         self._require_known(agent)
-        return self._obs_space
+        return self.observation_spaces[agent]
 
-    @functools.lru_cache(maxsize=None)
     def action_space(self, agent: str) -> spaces.Box:
         """Action space of robot `agent`: (left, right) wheel commands in [-1, 1]."""
         self._require_known(agent)
-        return self._act_space
+        return self.action_spaces[agent]
 
     # -- PettingZoo API ------------------------------------------------------------------
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None

@@ -34,7 +34,7 @@ class SimConfig:
     episode_steps: int = C.EPISODE_STEPS
     arena_size: float = C.ARENA_SIZE
     # physics
-    physics_substeps: int = 4
+    physics_substeps: int = 3
     collision_slop: float = 0.001
     box_size: float = 0.05
     # light model (docs/simulator.md, "Light calibration")

@@ -11,6 +11,10 @@ stays exactly dark. The sensor saturates smoothly: brightness b = E / (1 + E), a
 value is the e-puck raw count raw = round(4095 * (1 - b)) = round(4095 / (1 + E)), where
 4095 = dark. Observations use b = (4095 - raw) / 4095, i.e. exactly what a ROS subscriber
 recovers from the published raw counts. Calibration numbers are in docs/simulator.md.
+
+The batched kernel works in float32 on arrays laid out (sensor, box, robot) so that every
+numpy operation runs over long contiguous rows; :func:`box_contributions` is the plain
+float64 reference of the same formula (used by tests and single-robot tools).
 """
 from __future__ import annotations
 
@@ -18,13 +22,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .constants import RAW_DARK, RAW_MAX, SENSOR_HEADINGS, SENSOR_RADIUS
+from .constants import NUM_LIGHT_SENSORS, RAW_DARK, RAW_MAX, SENSOR_HEADINGS, SENSOR_RADIUS
 
-__all__ = ["RAW_DARK", "RAW_MAX", "LightModel", "raw_to_brightness", "brightness_to_raw",
-           "irradiance_to_raw", "sensor_frames", "box_contributions"]
+__all__ = ["RAW_DARK", "RAW_MAX", "LightModel", "LightReading", "raw_to_brightness", "brightness_to_raw",
+           "irradiance_to_raw", "irradiance_to_brightness", "sensor_frames", "box_contributions"]
 
-_SENSOR_COS = np.cos(SENSOR_HEADINGS)
-_SENSOR_SIN = np.sin(SENSOR_HEADINGS)
+_F32 = np.float32
+_COS = np.cos(SENSOR_HEADINGS)
+_SIN = np.sin(SENSOR_HEADINGS)
+_COS32 = _COS.astype(_F32)[:, None, None]
+_SIN32 = _SIN.astype(_F32)[:, None, None]
+_RS32 = _F32(SENSOR_RADIUS)
+_FRONT = [0, NUM_LIGHT_SENSORS - 1]
 
 
 def raw_to_brightness(raw: np.ndarray | float) -> np.ndarray:
@@ -40,13 +49,19 @@ def raw_to_brightness(raw: np.ndarray | float) -> np.ndarray:
 
 def brightness_to_raw(brightness: np.ndarray | float) -> np.ndarray:
     """Brightness in [0, 1] -> raw counts (int32, 4095 = dark); the inverse of
-    :func:`raw_to_brightness` up to the rounding to whole counts."""
+    :func:`raw_to_brightness` up to the rounding to whole counts. NaN maps to dark."""
     b = np.asarray(brightness, dtype=np.float64)
     b = np.where(np.isnan(b), 0.0, b)
     return np.rint(RAW_MAX * (1.0 - np.clip(b, 0.0, 1.0))).astype(np.int32)
 
 
-def irradiance_to_raw(irradiance: np.ndarray) -> np.ndarray:
+def irradiance_to_brightness(irradiance: np.ndarray | float) -> np.ndarray:
+    """The sensor's saturation curve b = E / (1 + E) (before rounding to counts)."""
+    e = np.maximum(np.asarray(irradiance, dtype=np.float64), 0.0)
+    return e / (1.0 + e)
+
+
+def irradiance_to_raw(irradiance: np.ndarray | float) -> np.ndarray:
     """Irradiance E >= 0 -> raw counts round(4095 / (1 + E)) as int32 (saturating sensor)."""
     e = np.maximum(np.asarray(irradiance, dtype=np.float64), 0.0)
     return np.rint(RAW_MAX / (1.0 + e)).astype(np.int32)
@@ -57,34 +72,54 @@ def sensor_frames(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
     Returns (sx, sy, nx, ny), each of shape (..., 8), sensor order ls0..ls7.
     """
-    x = poses[..., 0:1]
-    y = poses[..., 1:2]
-    yaw = poses[..., 2:3]
+    poses = np.asarray(poses, dtype=np.float64)
+    x, y, yaw = poses[..., 0:1], poses[..., 1:2], poses[..., 2:3]
     c, s = np.cos(yaw), np.sin(yaw)
-    # rotate the body-frame sensor directions by yaw
-    nx = c * _SENSOR_COS - s * _SENSOR_SIN
-    ny = s * _SENSOR_COS + c * _SENSOR_SIN
+    nx = c * _COS - s * _SIN
+    ny = s * _COS + c * _SIN
     return x + SENSOR_RADIUS * nx, y + SENSOR_RADIUS * ny, nx, ny
 
 
 def box_contributions(poses: np.ndarray, boxes: np.ndarray, lit: np.ndarray,
                       intensity: float, softening: float) -> tuple[np.ndarray, np.ndarray]:
-    """Noise-free irradiance of each box at each sensor.
+    """Reference (float64) irradiance of each box at each sensor, noise-free.
 
     poses (M, N, 3), boxes (M, B, 2), lit (M, B) bool -> (contrib (M, N, 8, B), dist2 (M, N, 8, B))
     where dist2 is the squared sensor-to-box distance (m^2).
     """
     sx, sy, nx, ny = sensor_frames(poses)
-    bx = boxes[:, None, None, :, 0]
-    by = boxes[:, None, None, :, 1]
-    dx = bx - sx[..., None]
-    dy = by - sy[..., None]
+    dx = boxes[:, None, None, :, 0] - sx[..., None]
+    dy = boxes[:, None, None, :, 1] - sy[..., None]
     d2 = dx * dx + dy * dy
-    dot = dx * nx[..., None] + dy * ny[..., None]          # = r * cos(angle)
-    np.maximum(dot, 0.0, out=dot)
-    # I * cos / (r^2 + s^2) with cos = dot / r; r > 0 guarded by the tiny epsilon
+    dot = np.maximum(dx * nx[..., None] + dy * ny[..., None], 0.0)      # = r cos(angle)
     contrib = dot * (intensity * lit[:, None, None, :]) / (np.sqrt(d2 + 1e-18) * (d2 + softening * softening))
     return contrib, d2
+
+
+@dataclass
+class LightReading:
+    """One batched light measurement.
+
+    raw (M, N, 8) int32 counts; irradiance (M, N, 8) noisy E; front_contrib and front_dist2
+    (M, N, 2, B): noise-free per-box irradiance at and squared distance to LS0 and LS7
+    (what the find rule needs), computed only when asked for.
+    """
+
+    raw: np.ndarray
+    irradiance: np.ndarray
+    _q: np.ndarray
+    _d2: np.ndarray
+    _shape: tuple[int, int]
+    _intensity: float
+
+    def front(self) -> tuple[np.ndarray, np.ndarray]:
+        """(front_contrib, front_dist2), each (M, N, 2, B), for sensors LS0 and LS7."""
+        m, n = self._shape
+        b = self._q.shape[1]
+        q = self._q[_FRONT].astype(np.float64) * self._intensity            # (2, B, R)
+        d2 = self._d2[_FRONT].astype(np.float64)
+        to_mn = lambda a: a.reshape(2, b, m, n).transpose(2, 3, 0, 1)       # noqa: E731
+        return to_mn(q), to_mn(d2)
 
 
 @dataclass(frozen=True)
@@ -95,15 +130,43 @@ class LightModel:
     softening: float
     noise: float
 
-    def irradiance(self, contrib: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
-        """Total irradiance per sensor (M, N, 8) from per-box contributions, with noise if rng."""
-        e = contrib.sum(axis=-1)
-        if rng is not None and self.noise > 0.0:
-            e = e * np.exp(self.noise * rng.standard_normal(e.shape))
-        return e
-
     def measure(self, poses: np.ndarray, boxes: np.ndarray, lit: np.ndarray,
-                rng: np.random.Generator | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Raw counts (M, N, 8) int32, per-box contributions and squared distances."""
-        contrib, d2 = box_contributions(poses, boxes, lit, self.intensity, self.softening)
-        return irradiance_to_raw(self.irradiance(contrib, rng)), contrib, d2
+                rng: np.random.Generator | None) -> LightReading:
+        """Batched measurement for poses (M, N, 3), boxes (M, B, 2), lit (M, B); noise from
+        rng (None = noise-free)."""
+        m, n, _ = poses.shape
+        b = boxes.shape[1]
+        r = m * n
+        if b == 0:
+            e = np.zeros((m, n, NUM_LIGHT_SENSORS), dtype=np.float64)
+            empty = np.zeros((NUM_LIGHT_SENSORS, 0, r), dtype=_F32)
+            return LightReading(irradiance_to_raw(e), e, empty, empty, (m, n), self.intensity)
+        px = poses[..., 0].reshape(1, r)
+        py = poses[..., 1].reshape(1, r)
+        c = np.cos(poses[..., 2]).reshape(1, r)
+        s = np.sin(poses[..., 2]).reshape(1, r)
+        lit_r = np.repeat(lit.T, n, axis=1)                                  # (B, R)
+        # collected boxes are moved onto the robot centre: then n . l < 0 for every sensor,
+        # so they contribute exactly zero without a mask multiply on the big arrays
+        relx = np.where(lit_r, np.repeat(boxes[..., 0].T, n, axis=1) - px, 0.0)
+        rely = np.where(lit_r, np.repeat(boxes[..., 1].T, n, axis=1) - py, 0.0)
+        u = (relx * c + rely * s).astype(_F32)                               # forward, robot frame
+        w = (rely * c - relx * s).astype(_F32)                               # left
+        rel2 = u * u
+        rel2 += w * w
+        rel2 += _RS32 * _RS32
+        q = _COS32 * u                                                       # (8, B, R): rel . n
+        q += _SIN32 * w
+        d2 = q * _F32(-2.0 * SENSOR_RADIUS)
+        d2 += rel2                                                           # |box - sensor|^2
+        q -= _RS32                                                           # (box - sensor) . n
+        np.maximum(q, _F32(0.0), out=q)
+        den = np.sqrt(d2)
+        den *= d2 + _F32(self.softening * self.softening)
+        q /= den                                                             # cos / (r^2 + s^2)
+        e = q.sum(axis=1).astype(np.float64)                                 # (8, R)
+        e *= self.intensity
+        if rng is not None and self.noise > 0.0:
+            e *= np.exp(self.noise * rng.standard_normal(e.shape))
+        e = np.ascontiguousarray(e.T).reshape(m, n, NUM_LIGHT_SENSORS)
+        return LightReading(irradiance_to_raw(e), e, q, d2, (m, n), self.intensity)

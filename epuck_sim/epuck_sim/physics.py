@@ -25,8 +25,8 @@ WALL_THICKNESS: float = 0.10
 """Walls are segments of radius WALL_THICKNESS / 2 whose inner face is the arena edge."""
 ARENA_GAP: float = 1.0
 """Free space (m) between neighbouring arenas in the shared space."""
-PIVOT_MAX_FORCE: float = 4.0
-"""N; lets the control body accelerate the 0.16 kg robot to full speed within one step."""
+PIVOT_MAX_FORCE: float = 2.0
+"""N; accelerates the 0.16 kg robot to full speed in about 20 ms (a third of a step)."""
 GEAR_MAX_TORQUE: float = 0.02
 """N m; full yaw rate within about one control step (moment of inertia 1.1e-4 kg m^2)."""
 ROBOT_FRICTION: float = 0.3
@@ -231,3 +231,25 @@ class SwarmPhysics:
             if shape is not None:
                 self.space.remove(shape)
                 self.box_shapes[m][b] = None
+
+
+def penetrations(cfg: SimConfig, poses: np.ndarray, boxes: np.ndarray, present: np.ndarray
+                 ) -> dict[str, np.ndarray]:
+    """Overlap depths (m, >= 0) of a state, for tests and benchmarks.
+
+    poses (M, N, 3), boxes (M, B, 2), present (M, B) bool -> {"wall": (M, N) how far each
+    robot's disc reaches past the nearest wall, "robot": (M, N, N) pairwise disc overlap,
+    "box": (M, N, B) disc-into-square overlap (0 for absent boxes)}.
+    """
+    half = 0.5 * cfg.arena_size
+    xy = poses[..., :2]
+    wall = np.maximum(np.abs(xy).max(axis=-1) + ROBOT_RADIUS - half, 0.0)
+    d = np.linalg.norm(xy[:, :, None, :] - xy[:, None, :, :], axis=-1)
+    robot = np.maximum(2 * ROBOT_RADIUS - d, 0.0)
+    n = poses.shape[1]
+    robot[:, np.arange(n), np.arange(n)] = 0.0
+    rel = np.abs(xy[:, :, None, :] - boxes[:, None, :, :]) - 0.5 * cfg.box_size      # (M, N, B, 2)
+    outside = np.linalg.norm(np.maximum(rel, 0.0), axis=-1)
+    inside = np.minimum(rel.max(axis=-1), 0.0)        # negative depth of a centre inside the square
+    box = np.maximum(ROBOT_RADIUS - outside - inside, 0.0) * present[:, None, :]
+    return {"wall": wall, "robot": robot, "box": box}

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .constants import LS_FRONT_LEFT, LS_FRONT_RIGHT, RAW_MAX
+from .constants import RAW_MAX
 
 R_BOX: float = 1.1
 R_GOAL: float = 0.1
@@ -87,8 +87,8 @@ def true_reward_from_features(task: str, features: np.ndarray, goal_radius: floa
     raise ValueError(f"true_reward_from_features: unknown task {task!r}")
 
 
-def resolve_finds(brightness: np.ndarray, contrib: np.ndarray, dist2: np.ndarray, lit: np.ndarray,
-                  threshold: float, find_radius: float) -> tuple[np.ndarray, np.ndarray]:
+def resolve_finds(front_brightness: np.ndarray, front_contrib: np.ndarray, front_dist2: np.ndarray,
+                  lit: np.ndarray, threshold: float, find_radius: float) -> tuple[np.ndarray, np.ndarray]:
     """Which robots find which boxes this step.
 
     A robot finds a box when the brightness of LS0 or LS7 exceeds ``threshold`` and the box
@@ -96,20 +96,19 @@ def resolve_finds(brightness: np.ndarray, contrib: np.ndarray, dist2: np.ndarray
     claimed by several robots in the same step is credited to the lowest robot index only,
     so every box is collected exactly once.
 
-    brightness (M, N, 8), contrib and dist2 (M, N, 8, B), lit (M, B)
+    front_brightness (M, N, 2) for (LS0, LS7); front_contrib and front_dist2 (M, N, 2, B):
+    each box's irradiance at, and squared distance (m^2) to, those sensors; lit (M, B)
     -> found (M, N) bool, collected (M, B) bool (newly collected boxes).
     """
-    m, n, _, b = contrib.shape
+    m, n, _, b = front_contrib.shape
     if b == 0:
         return np.zeros((m, n), dtype=bool), np.zeros((m, 0), dtype=bool)
-    sensors = [LS_FRONT_RIGHT, LS_FRONT_LEFT]
-    c = contrib[:, :, sensors, :]                           # (M, N, 2, B)
-    cand = np.argmax(c, axis=-1)                            # (M, N, 2)
+    c = np.where(lit[:, None, None, :], front_contrib, -1.0)
+    cand = np.argmax(c, axis=-1)                                    # (M, N, 2)
     cmax = np.take_along_axis(c, cand[..., None], axis=-1)[..., 0]
-    d2 = np.take_along_axis(dist2[:, :, sensors, :], cand[..., None], axis=-1)[..., 0]
-    valid = (brightness[:, :, sensors] > threshold) & (cmax > 0.0) & (d2 <= find_radius * find_radius)
-    claims = (cand[..., None] == np.arange(b)) & valid[..., None]   # (M, N, 2, B)
-    claims = claims.any(axis=2) & lit[:, None, :]                   # (M, N, B)
+    d2 = np.take_along_axis(front_dist2, cand[..., None], axis=-1)[..., 0]
+    valid = (front_brightness > threshold) & (cmax > 0.0) & (d2 <= find_radius * find_radius)
+    claims = ((cand[..., None] == np.arange(b)) & valid[..., None]).any(axis=2)   # (M, N, B)
     collected = claims.any(axis=1)                                  # (M, B)
     finder = np.argmax(claims, axis=1)                              # first claiming robot, (M, B)
     credited = claims & (finder[:, None, :] == np.arange(n)[None, :, None])

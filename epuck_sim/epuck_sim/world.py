@@ -175,7 +175,7 @@ class SwarmWorld:
     def _sense(self, mask: np.ndarray) -> None:
         """Recompute sensors and navigation state for arenas in mask, as a reset state: the
         t-1 values of the first reward equal these."""
-        raw, _, _ = self.light.measure(self.poses, self.boxes, ~self.box_collected, self._noise_rng)
+        raw = self.light.measure(self.poses, self.boxes, ~self.box_collected, self._noise_rng).raw
         self.raw_light[mask] = raw[mask]
         self.brightness[mask] = raw_to_brightness(raw[mask])
         d, th = navigation_state(self.poses, self.cfg.goal_center)
@@ -207,14 +207,20 @@ class SwarmWorld:
         self.step_count += 1
         self.arena_steps += 1
         lit = ~self.box_collected
-        raw, contrib, d2 = self.light.measure(self.poses, self.boxes, lit, self._noise_rng)
+        reading = self.light.measure(self.poses, self.boxes, lit, self._noise_rng)
         b_prev = self.brightness
-        self.raw_light = raw
+        raw = self.raw_light = reading.raw
         self.brightness = raw_to_brightness(raw)
         d_prev = self.nav_distance
         self.nav_distance, self.nav_theta = navigation_state(self.poses, cfg.goal_center)
         if cfg.task == "searching":
-            found, collected = resolve_finds(self.brightness, contrib, d2, lit, cfg.find_threshold, cfg.find_radius)
+            front = self.brightness[..., [LS_FRONT_RIGHT, LS_FRONT_LEFT]]
+            if (front > cfg.find_threshold).any():     # rare: only then resolve which box
+                contrib, d2 = reading.front()
+                found, collected = resolve_finds(front, contrib, d2, lit, cfg.find_threshold, cfg.find_radius)
+            else:
+                found = np.zeros((self.num_arenas, self.num_robots), dtype=bool)
+                collected = np.zeros((self.num_arenas, self.num_boxes), dtype=bool)
             if collected.any():
                 self.box_collected |= collected
                 self.box_collect_step[collected] = np.broadcast_to(self.arena_steps[:, None], collected.shape)[collected]

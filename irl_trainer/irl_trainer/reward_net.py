@@ -11,6 +11,7 @@ shapes and finiteness and never unpickles anything.
 from __future__ import annotations
 
 import json
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -79,6 +80,18 @@ class RewardTrainConfig:
             raise ValueError("RewardTrainConfig.holdout must be in [0, 1)")
 
 
+@contextmanager
+def torch_threads(n: int):
+    """Run a block with n intra-op threads. Tiny networks on a shared 2-core machine run
+    ~30x slower with 2 contended threads than with one, so training pins itself to one."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
 def bce_loss(r_expert: torch.Tensor, r_training: torch.Tensor) -> torch.Tensor:
     """Mean of -log sigmoid(R_expert) - log(1 - sigmoid(R_training)), numerically stable."""
     return (nn.functional.softplus(-r_expert).mean()
@@ -101,8 +114,13 @@ def train_reward_net(net: RewardNet, expert: np.ndarray, training: np.ndarray,
 
     Returns loss and balanced accuracies on the training split and the held-out split.
     """
-    expert = _check_features(expert, "expert features")
-    training = _check_features(training, "training features")
+    with torch_threads(1):
+        return _train(net, _check_features(expert, "expert features"),
+                      _check_features(training, "training features"), cfg, seed)
+
+
+def _train(net: RewardNet, expert: np.ndarray, training: np.ndarray, cfg: RewardTrainConfig,
+           seed: int) -> dict[str, float]:
     rng = np.random.default_rng(seed)
     e_fit, e_val = _split(expert, cfg.holdout, rng)
     t_fit, t_val = _split(training, cfg.holdout, rng)

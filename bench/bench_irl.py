@@ -1,0 +1,77 @@
+"""Benchmark: wall time of the offline IRL-RL loop per task, split by phase; prints JSON.
+
+    python bench/bench_irl.py                      # paper budget: 3 rounds x 250k robot-steps
+    python bench/bench_irl.py --preset quick       # the reproduce quick preset
+    python bench/bench_irl.py --tasks navigation --rounds 1 --robot-steps-per-round 20000
+
+Expert demonstrations: recordings/demos/<task>_expert when present, else a bag of the
+scripted demonstrator written to a temporary folder (the JSON says which).
+Phases: ppo, collection (pi_k and random-policy episodes), bag_io (write + read back),
+reward_training, evaluation, metrics (correlations, EPIC, discriminator accuracy).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from irl_trainer.cli import DEFAULT_DEMOS, PAPER_SETTINGS, PRESETS, expert_dir
+from irl_trainer.loop import IRLConfig, run_irl
+
+
+def expert_bags(task: str, demos: Path, tmp: Path) -> tuple[Path, str]:
+    """Shipped demonstrations, or scripted-controller ones written now."""
+    shipped = expert_dir(demos, task)
+    if shipped.exists():
+        return shipped, "shipped"
+    from irl_trainer.cli import main as cli_main
+    out = tmp / f"{task}_expert"
+    cli_main(["demos", "--task", task, "--episodes", "8", "--out", str(out)])
+    return out, "scripted controller (shipped bags missing)"
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--preset", choices=sorted(PRESETS), default="paper")
+    p.add_argument("--tasks", nargs="+", default=[t for t, _ in PAPER_SETTINGS])
+    p.add_argument("--rounds", type=int, default=None)
+    p.add_argument("--robot-steps-per-round", type=int, default=None)
+    p.add_argument("--demos", type=Path, default=DEFAULT_DEMOS)
+    p.add_argument("--out", type=Path, default=None, help="keep outputs here (default: temp)")
+    args = p.parse_args()
+    modes = dict(PAPER_SETTINGS)
+    overrides = dict(PRESETS[args.preset])
+    if args.rounds is not None:
+        overrides["rounds"] = args.rounds
+    if args.robot_steps_per_round is not None:
+        overrides["robot_steps_per_round"] = args.robot_steps_per_round
+    report = {"benchmark": "bench_irl", "preset": args.preset, "overrides": overrides,
+              "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                          "load_avg_1m_at_start": os.getloadavg()[0]},
+              "tasks": {}}
+    with tempfile.TemporaryDirectory() as tmpdir:
+        tmp = Path(tmpdir)
+        root = args.out or tmp / "runs"
+        for task in args.tasks:
+            bags, source = expert_bags(task, args.demos, tmp)
+            cfg = IRLConfig(task=task, mode=modes.get(task, "continuous"), **overrides)
+            t0 = time.perf_counter()
+            result = run_irl(cfg, [bags], root / task, progress=False)
+            wall = time.perf_counter() - t0
+            report["tasks"][task] = {"mode": cfg.mode, "expert_source": source,
+                                     "wall_s": round(wall, 2), "phases_s": result["timing_s"],
+                                     "robot_steps_ppo": cfg.rounds * cfg.robot_steps_per_round,
+                                     "final": result["final"]}
+    report["machine"]["load_avg_1m_at_end"] = os.getloadavg()[0]
+    json.dump(report, sys.stdout, indent=2)
+    print()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -127,7 +127,8 @@ def frame_from_world(world: Any, arena: int = 0, trails: np.ndarray | None = Non
         box_collected=np.array(world.box_collected[arena]),
         goal_center=cfg.goal_center if navigation else None,
         goal_radius=cfg.goal_radius if navigation else 0.0,
-        brightness=np.array(world.brightness[arena]),
+        # Navigation has no lights: its sensors read dark everywhere, so they are not drawn.
+        brightness=None if navigation else np.array(world.brightness[arena]),
         flags=np.array(world.flags[arena]),
         trails=trails,
         half_size=cfg.arena_size / 2,
@@ -272,7 +273,8 @@ class ArenaRenderer:
         handles.append(Line2D([], [], marker="o", ls="none", mfc="white", mec="#00c853", mew=2.5, ms=8,
                               label="task flag set"))
         if self.show_trails:
-            handles.append(Line2D([], [], color="#4c72b0", lw=1.2, alpha=0.6, label="path"))
+            handles.append(Line2D([], [], color="#4c72b0", lw=1.2, alpha=0.6, marker="o", mfc="white",
+                                  markevery=[0], ms=4, label="path (o = start)"))
         return handles
 
     # -- moving layer -----------------------------------------------------------------------
@@ -314,6 +316,9 @@ class ArenaRenderer:
             colors = [_robot_color(i) for i, t in enumerate(frame.trails) if t.shape[0] > 1]
             self._keep(ax.add_collection(LineCollection(trails, colors=colors, linewidths=1.2, alpha=0.6,
                                                         zorder=3)))
+            starts = np.array([t[0] for t in trails])
+            self._keep(ax.scatter(starts[:, 0], starts[:, 1], s=18, facecolors="white", edgecolors=colors,
+                                  linewidths=1.2, zorder=3.5))
 
     def _draw_sensors(self, ax: Any, frame: ArenaFrame) -> None:
         from matplotlib.collections import LineCollection
@@ -411,33 +416,60 @@ def _write_png(image: np.ndarray, path: str | os.PathLike) -> None:
     iio.imwrite(p, image)
 
 
-def with_trails(frames: Sequence[ArenaFrame]) -> list[ArenaFrame]:
-    """Copy of `frames` where each frame carries the path of every robot since its episode began.
+def episode_starts(frames: Sequence[ArenaFrame]) -> list[int]:
+    """Index of the first frame of the episode each frame belongs to.
 
-    An episode boundary is where the step counter goes back (a reset between recorded frames).
+    An episode boundary is where the step counter goes back (a reset between recorded frames)
+    or the number of robots changes.
     """
-    out: list[ArenaFrame] = []
+    starts: list[int] = []
     start = 0
     for i, frame in enumerate(frames):
-        if i > 0 and (frame.step < frames[i - 1].step
-                      or frame.poses.shape != frames[i - 1].poses.shape):
+        if i > 0 and (frame.step < frames[i - 1].step or frame.poses.shape != frames[i - 1].poses.shape):
             start = i
-        xy = np.stack([f.poses[:, :2] for f in frames[start:i + 1]], axis=1)  # (N, T, 2)
-        out.append(replace(frame, trails=xy))
-    return out
+        starts.append(start)
+    return starts
+
+
+class _TrailIndex:
+    """Robot positions of a frame sequence, stacked once per episode so a trail is a cheap slice."""
+
+    def __init__(self, frames: Sequence[ArenaFrame]) -> None:
+        self.starts = episode_starts(frames)
+        self._xy: dict[int, np.ndarray] = {}  # episode start -> (N, T, 2)
+        bounds = sorted(set(self.starts)) + [len(frames)]
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            self._xy[a] = np.stack([f.poses[:, :2] for f in frames[a:b]], axis=1)
+
+    def trail(self, i: int) -> np.ndarray:
+        """(N, T, 2) path of every robot from its episode's first frame up to frame i."""
+        start = self.starts[i]
+        return self._xy[start][:, : i - start + 1]
+
+
+def with_trails(frames: Sequence[ArenaFrame]) -> list[ArenaFrame]:
+    """Copy of `frames` where each frame carries the path of every robot since its episode began."""
+    index = _TrailIndex(frames)
+    return [replace(frame, trails=index.trail(i)) for i, frame in enumerate(frames)]
+
+
+def gif_frame_indices(num_frames: int, every: int) -> list[int]:
+    """Indices that get rendered: every `every`-th frame plus the last one."""
+    if every < 1:
+        raise ValueError(f"every must be >= 1, got {every}")
+    idx = list(range(0, num_frames, every))
+    if num_frames and idx[-1] != num_frames - 1:
+        idx.append(num_frames - 1)
+    return idx
 
 
 def iter_rendered(frames: Sequence[ArenaFrame], every: int = 1, show_sensors: bool = True,
                   trails: bool = True, width_px: int = 640, progress: bool = False) -> Iterator[np.ndarray]:
-    """Yield RGB images of every `every`-th frame (and always the last one), one figure reused."""
-    if every < 1:
-        raise ValueError(f"every must be >= 1, got {every}")
+    """Yield RGB images of frames `gif_frame_indices(len(frames), every)`, reusing one figure."""
     if len(frames) == 0:
         raise ValueError("no frames to render")
-    indices = list(range(0, len(frames), every))
-    if indices[-1] != len(frames) - 1:
-        indices.append(len(frames) - 1)
-    source = with_trails(frames) if trails else list(frames)
+    indices = gif_frame_indices(len(frames), every)
+    trail_index = _TrailIndex(frames) if trails else None
     renderer = ArenaRenderer(width_px=width_px, show_sensors=show_sensors, show_trails=trails)
     iterator: Iterable[int] = indices
     if progress:
@@ -446,17 +478,42 @@ def iter_rendered(frames: Sequence[ArenaFrame], every: int = 1, show_sensors: bo
         iterator = tqdm(indices, desc="rendering", unit="frame")
     try:
         for i in iterator:
-            yield renderer.draw(source[i])
+            frame = frames[i] if trail_index is None else replace(frames[i], trails=trail_index.trail(i))
+            yield renderer.draw(frame)
     finally:
         renderer.close()
 
 
-def gif_frame_indices(num_frames: int, every: int) -> list[int]:
-    """Indices `render_episode_gif` renders: every `every`-th frame plus the last one."""
-    idx = list(range(0, num_frames, every))
-    if num_frames and idx[-1] != num_frames - 1:
-        idx.append(num_frames - 1)
-    return idx
+def write_gif(images: Iterable[np.ndarray], path: str | os.PathLike, fps: float,
+              palette_from: Sequence[np.ndarray] = ()) -> int:
+    """Write RGB images as a looping GIF with one shared 256-colour palette; returns frames written.
+
+    The palette comes from `palette_from` (or the first image): one median-cut quantisation
+    instead of one per frame, several times faster. Images are consumed one at a time, so a
+    generator keeps memory at one RGB frame plus the 1-byte-per-pixel GIF frames.
+    Note: the encoder merges identical consecutive images (their display times add up).
+    """
+    from PIL import Image
+
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    p = Path(path)
+    if p.suffix.lower() != ".gif":
+        raise ValueError(f"GIF path must end in .gif: {p}")
+    frames: list[Any] = []
+    palette: Any = None
+    for image in images:
+        rgb = np.ascontiguousarray(np.asarray(image, dtype=np.uint8)[..., :3])
+        if palette is None:
+            sources = [np.asarray(s, dtype=np.uint8)[..., :3] for s in palette_from] or [rgb]
+            palette = Image.fromarray(np.concatenate(sources, axis=0)).quantize(
+                colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+        frames.append(Image.fromarray(rgb).quantize(palette=palette, dither=Image.Dither.NONE))
+    if not frames:
+        raise ValueError("no frames to write")
+    p.parent.mkdir(parents=True, exist_ok=True)
+    frames[0].save(p, save_all=True, append_images=frames[1:], duration=1000.0 / fps, loop=0)
+    return len(frames)
 
 
 def render_episode_gif(frames: Sequence[ArenaFrame] | Sequence[np.ndarray], path: str | os.PathLike,
@@ -464,27 +521,31 @@ def render_episode_gif(frames: Sequence[ArenaFrame] | Sequence[np.ndarray], path
                        width_px: int = 640, progress: bool = False) -> int:
     """Write an animated GIF from `ArenaFrame`s (rendered here) or ready RGB images.
 
-    Returns the number of frames written: len(gif_frame_indices(len(frames), every)).
+    Renders frames `gif_frame_indices(len(frames), every)` and returns how many were written.
     """
-    import imageio.v3 as iio
-
     if not fps > 0:
         raise ValueError(f"fps must be positive, got {fps}")
-    p = Path(path)
-    if p.suffix.lower() != ".gif":
-        raise ValueError(f"GIF path must end in .gif: {p}")
+    if Path(path).suffix.lower() != ".gif":
+        raise ValueError(f"GIF path must end in .gif: {path}")
     if len(frames) == 0:
         raise ValueError("no frames to write")
+    indices = gif_frame_indices(len(frames), every)
     if isinstance(frames[0], ArenaFrame):
-        images = list(iter_rendered(frames, every=every, show_sensors=show_sensors, trails=trails,
-                                    width_px=width_px, progress=progress))
-    else:
-        images = [np.asarray(frames[i]) for i in gif_frame_indices(len(frames), every)]
-    p.parent.mkdir(parents=True, exist_ok=True)
-    # Note: the GIF encoder merges identical consecutive images (adding up their display time).
-    # Rendered ArenaFrames never are identical (the title carries the step number).
-    iio.imwrite(p, np.stack(images), extension=".gif", duration=1000.0 / fps, loop=0)
-    return len(images)
+        # Palette from the first and last frames: between them they show every kind of object.
+        ends = [frames[0], frames[-1]]
+        if trails:
+            ends = [replace(f, trails=f.poses[:, None, :2]) for f in ends]
+        probe = ArenaRenderer(width_px=width_px, show_sensors=show_sensors, show_trails=trails)
+        try:
+            palette_from = [probe.draw(f) for f in ends]
+        finally:
+            probe.close()
+        images: Iterable[np.ndarray] = iter_rendered(frames, every=every, show_sensors=show_sensors,
+                                                     trails=trails, width_px=width_px, progress=progress)
+        return write_gif(images, path, fps, palette_from)
+    sample = sorted({indices[int(round(k))] for k in np.linspace(0, len(indices) - 1, min(4, len(indices)))})
+    return write_gif((np.asarray(frames[i]) for i in indices), path, fps,
+                     palette_from=[np.asarray(frames[i]) for i in sample])
 
 
 class EpisodeRecorder:

@@ -95,6 +95,8 @@ class EpuckEnv(gym.Env[np.ndarray, np.ndarray]):
     Action: (left, right) wheel commands in [-1, 1], mapped by `wheels_to_twist`.
     Reward: the hand-made task reward (Eqs. 1-4). `terminated` is always False (the tasks
     have no terminal state); `truncated` is True at `config.episode_steps`.
+    Info: task_flag, step, time_s and boxes_collected (searching) or distance_to_goal
+    (navigation) every step; episode_metrics (SwarmWorld.episode_metrics) on the last step.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / CONTROL_PERIOD, 3)}
@@ -151,7 +153,7 @@ class EpuckEnv(gym.Env[np.ndarray, np.ndarray]):
         truncated = self._step_count() >= self.config.episode_steps
         self._needs_reset = truncated
         reward = float(self.world.rewards[0, self.controlled_robot])
-        return self._obs(), reward, False, truncated, self._info()
+        return self._obs(), reward, False, truncated, self._info(final=truncated)
 
     def render(self) -> np.ndarray | None:
         """RGB image of the arena (render_mode "rgb_array"), with sensor rays and paths."""
@@ -178,13 +180,20 @@ class EpuckEnv(gym.Env[np.ndarray, np.ndarray]):
     def _obs(self) -> np.ndarray:
         return np.array(self.world.observations[0, self.controlled_robot], dtype=np.float32)
 
-    def _info(self) -> dict[str, Any]:
-        return {
-            "task_flag": bool(self.world.flags[0, self.controlled_robot]),
-            "step": self._step_count(),
-            "time_s": self._step_count() * self.config.control_period,
-            "metrics": plain(self.world.episode_metrics()[0]),
-        }
+    def _info(self, final: bool = False) -> dict[str, Any]:
+        """Per-step task progress; the full episode metrics on the last step only (they cost
+        ~60 us to build, as much as a navigation physics step)."""
+        step = self._step_count()
+        i = self.controlled_robot
+        info: dict[str, Any] = {"task_flag": bool(self.world.flags[0, i]), "step": step,
+                                "time_s": step * self.config.control_period}
+        if self.config.task == "searching":
+            info["boxes_collected"] = int(self.world.box_collected[0].sum())
+        else:
+            info["distance_to_goal"] = float(self.world.nav_distance[0, i])
+        if final:
+            info["episode_metrics"] = plain(self.world.episode_metrics()[0])
+        return info
 
     def _other_actions(self) -> np.ndarray:
         k = self._others.size

@@ -73,14 +73,23 @@ def test_truncated_exactly_at_the_episode_limit_then_reset_required() -> None:
         env.step(np.zeros(2, np.float32))
 
 
-def test_info_carries_task_metrics() -> None:
-    env = EpuckEnv(task="searching", num_boxes=3)
+def test_info_carries_task_progress_and_final_metrics() -> None:
+    env = EpuckEnv(task="searching", num_boxes=3, episode_steps=4)
     _, info = env.reset(seed=0)
-    assert info["step"] == 0 and info["task_flag"] is False
-    _, _, _, _, info = env.step(np.array([1.0, 1.0], np.float32))
-    assert info["step"] == 1
-    assert info["metrics"]["num_boxes"] == 3
-    assert info["metrics"]["steps"] == 1
+    assert info["step"] == 0 and info["task_flag"] is False and info["boxes_collected"] == 0
+    _, _, _, truncated, info = env.step(np.array([1.0, 1.0], np.float32))
+    assert info["step"] == 1 and not truncated and "episode_metrics" not in info
+    for _ in range(3):
+        _, _, _, truncated, info = env.step(np.array([1.0, 1.0], np.float32))
+    assert truncated
+    assert info["episode_metrics"]["num_boxes"] == 3
+    assert info["episode_metrics"]["steps"] == 4
+
+
+def test_navigation_info_has_distance_to_goal() -> None:
+    env = EpuckEnv(task="navigation")
+    obs, info = env.reset(seed=0)
+    assert info["distance_to_goal"] == pytest.approx(float(obs[0]), abs=1e-5)
 
 
 def test_bad_action_is_rejected_with_its_shape() -> None:

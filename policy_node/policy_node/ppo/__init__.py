@@ -1,0 +1,1 @@
+"""PPO for a swarm sharing one actor: config, networks, rollout maths, update, checkpoints."""

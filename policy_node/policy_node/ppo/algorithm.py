@@ -1,0 +1,149 @@
+"""PPO maths: rollout storage, GAE returns/advantages, Gaussian log-probs and the clipped update.
+
+Read top to bottom like CleanRL: `RolloutBuffer` is filled by the training loop, then
+`compute_gae` turns rewards into advantages and returns, then `ppo_update` runs K full-batch
+epochs of the clipped surrogate objective on actor and critic together.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from .config import PPOConfig
+from .networks import ACTION_DIM, Actor, Critic
+
+LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
+
+
+class RolloutBuffer:
+    """Preallocated (T, B) arrays for one rollout of B robots over T steps."""
+
+    def __init__(self, steps: int, num_robots: int, obs_dim: int) -> None:
+        self.steps, self.num_robots = steps, num_robots
+        self.obs = np.zeros((steps, num_robots, obs_dim), np.float32)
+        self.actions = np.zeros((steps, num_robots, ACTION_DIM), np.float32)
+        self.log_probs = np.zeros((steps, num_robots), np.float32)
+        self.rewards = np.zeros((steps, num_robots), np.float32)
+        self.values = np.zeros((steps, num_robots), np.float32)
+        # V of the state reached after step t: V(obs_{t+1}), or V(terminal obs) when an episode ended.
+        self.next_values = np.zeros((steps, num_robots), np.float32)
+        self.episode_ends = np.zeros((steps, num_robots), bool)
+        self.terminated = np.zeros((steps, num_robots), bool)
+
+
+def compute_gae(rewards: np.ndarray, values: np.ndarray, next_values: np.ndarray,
+                episode_ends: np.ndarray, gamma: float, lam: float,
+                terminated: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Generalised advantage estimates and value targets for arrays of shape (T, B).
+
+    `episode_ends[t]` cuts the advantage recursion after step t (any episode end, also a time
+    limit); `terminated[t]` additionally drops the bootstrap V(s_{t+1}) (a true terminal state).
+    Time-limit ends keep the bootstrap from `next_values`, the value of the terminal observation.
+    """
+    rewards = np.asarray(rewards, np.float64)
+    values = np.asarray(values, np.float64)
+    next_values = np.asarray(next_values, np.float64)
+    ends = np.asarray(episode_ends, bool)
+    term = np.zeros_like(ends) if terminated is None else np.asarray(terminated, bool)
+    if not (rewards.shape == values.shape == next_values.shape == ends.shape == term.shape):
+        raise ValueError("compute_gae: rewards, values, next_values, episode_ends and terminated "
+                         f"must share one shape, got {[a.shape for a in (rewards, values, next_values, ends, term)]}")
+    deltas = rewards + gamma * next_values * (~term) - values
+    advantages = np.zeros_like(rewards)
+    running = np.zeros(rewards.shape[1:], np.float64)
+    for t in range(rewards.shape[0] - 1, -1, -1):
+        running = deltas[t] + gamma * lam * (~ends[t]) * running
+        advantages[t] = running
+    returns = advantages + values
+    return advantages.astype(np.float32), returns.astype(np.float32)
+
+
+def gaussian_log_prob(actions: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """Log-density of a diagonal Gaussian, summed over the action dimensions -> (B,)."""
+    z = (actions - mean) * torch.exp(-log_std)
+    return (-0.5 * z.pow(2) - log_std - LOG_SQRT_2PI).sum(-1)
+
+
+def gaussian_entropy(log_std: torch.Tensor) -> torch.Tensor:
+    """Entropy of the diagonal Gaussian (independent of the mean)."""
+    return (0.5 + LOG_SQRT_2PI + log_std).sum(-1)
+
+
+def policy_log_std(actor: Actor, action_std: float | None) -> torch.Tensor:
+    """The actor's learned log-std, or the log of the scheduled fixed std."""
+    if actor.log_std is not None:
+        return actor.log_std
+    if action_std is None:
+        raise ValueError("policy_log_std: a fixed-std actor needs action_std")
+    return torch.full((ACTION_DIM,), math.log(action_std))
+
+
+@dataclass
+class Batch:
+    """Flat (n, ...) tensors of one rollout, constant during the K epochs."""
+
+    obs: torch.Tensor
+    actions: torch.Tensor
+    old_log_probs: torch.Tensor
+    advantages: torch.Tensor
+    returns: torch.Tensor
+
+    @classmethod
+    def from_buffer(cls, buf: RolloutBuffer, advantages: np.ndarray, returns: np.ndarray) -> "Batch":
+        flat = lambda a: torch.from_numpy(np.ascontiguousarray(a.reshape(-1, *a.shape[2:])))
+        return cls(flat(buf.obs), flat(buf.actions), flat(buf.log_probs), flat(advantages), flat(returns))
+
+
+def clipped_surrogate_loss(actor: Actor, batch: Batch, advantages: torch.Tensor, clip: float,
+                           log_std: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """PPO's clipped policy loss (to minimise) and the probability ratios."""
+    log_probs = gaussian_log_prob(batch.actions, actor(batch.obs), log_std)
+    ratio = torch.exp(log_probs - batch.old_log_probs)
+    surrogate = torch.minimum(ratio * advantages, torch.clamp(ratio, 1.0 - clip, 1.0 + clip) * advantages)
+    return -surrogate.mean(), ratio
+
+
+def make_optimizer(actor: Actor, critic: Critic, cfg: PPOConfig) -> torch.optim.Adam:
+    """One Adam with the actor's and the critic's learning rates as two parameter groups."""
+    return torch.optim.Adam([
+        {"params": list(actor.parameters()), "lr": cfg.lr_actor},
+        {"params": list(critic.parameters()), "lr": cfg.lr_critic},
+    ], foreach=True)
+
+
+def ppo_update(actor: Actor, critic: Critic, optimizer: torch.optim.Optimizer, batch: Batch,
+               cfg: PPOConfig, action_std: float | None = None) -> dict[str, float]:
+    """K full-batch epochs of the clipped PPO objective; returns statistics of the update."""
+    advantages = batch.advantages
+    if cfg.normalize_advantages and advantages.numel() > 1:
+        advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+    fixed_log_std = None if actor.log_std is not None else policy_log_std(actor, action_std)
+    first_loss = float("nan")
+    for epoch in range(cfg.epochs):
+        log_std = actor.log_std if fixed_log_std is None else fixed_log_std
+        policy_loss, ratio = clipped_surrogate_loss(actor, batch, advantages, cfg.clip, log_std)
+        value_loss = (critic(batch.obs) - batch.returns).pow(2).mean()
+        entropy = gaussian_entropy(log_std)
+        loss = policy_loss + cfg.value_coef * value_loss - cfg.entropy_coef * entropy
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if cfg.max_grad_norm > 0:
+            nn.utils.clip_grad_norm_(actor.parameters(), cfg.max_grad_norm)
+            nn.utils.clip_grad_norm_(critic.parameters(), cfg.max_grad_norm)
+        optimizer.step()
+        if epoch == 0:
+            first_loss = float(policy_loss.detach())
+    with torch.no_grad():
+        log_ratio = torch.log(ratio)
+        return {
+            "policy_loss_first": first_loss,
+            "policy_loss": float(policy_loss),
+            "value_loss": float(value_loss),
+            "entropy": float(entropy),
+            "approx_kl": float(((ratio - 1) - log_ratio).mean()),
+            "clip_fraction": float(((ratio - 1).abs() > cfg.clip).float().mean()),
+        }

@@ -1,0 +1,156 @@
+"""Training checkpoints: safetensors (actor, critic, Adam moments, sampler RNG) + a JSON sidecar.
+
+Files are `ckpt_<update:06d>.safetensors` then `ckpt_<update:06d>.json`, each written to a
+temporary name and renamed, the JSON last: a checkpoint exists only once its JSON does, and the
+JSON holds the SHA-256 of its tensor file. So a run killed at any instant (SIGKILL included)
+leaves either the new checkpoint complete or the previous one intact, and `latest_checkpoint`
+skips anything damaged. Loading validates every tensor before touching the live modules.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+from pathlib import Path
+from typing import Any
+
+import torch
+from safetensors.torch import save as _st_save
+
+from ..actor import ACTOR_PREFIX, CHECKPOINT_FORMAT
+from .networks import Actor, Critic
+from .tensorfile import check_tensors, load_tensors
+
+CRITIC_PREFIX = "critic."
+OPTIM_PREFIX = "optim."
+RNG_KEY = "rng.sampler"
+MAX_CHECKPOINT_BYTES = 256 * 1024 * 1024
+_NAME = re.compile(r"^ckpt_(\d{6,})\.json$")
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _flat_params(actor: Actor, critic: Critic) -> list[torch.nn.Parameter]:
+    return [*actor.parameters(), *critic.parameters()]
+
+
+def checkpoint_tensors(actor: Actor, critic: Critic, optimizer: torch.optim.Optimizer,
+                       generator: torch.Generator) -> dict[str, torch.Tensor]:
+    """Everything needed to continue training exactly, as named tensors."""
+    tensors = {ACTOR_PREFIX + k: v.detach().clone() for k, v in actor.state_dict().items()}
+    tensors.update({CRITIC_PREFIX + k: v.detach().clone() for k, v in critic.state_dict().items()})
+    state = optimizer.state_dict()["state"]
+    for i, st in state.items():
+        tensors[f"{OPTIM_PREFIX}{i}.exp_avg"] = st["exp_avg"].detach().clone()
+        tensors[f"{OPTIM_PREFIX}{i}.exp_avg_sq"] = st["exp_avg_sq"].detach().clone()
+        tensors[f"{OPTIM_PREFIX}{i}.step"] = torch.as_tensor(st["step"], dtype=torch.float32).reshape(())
+    tensors[RNG_KEY] = generator.get_state().clone()
+    return tensors
+
+
+def save_checkpoint(ckpt_dir: str | os.PathLike, update: int, actor: Actor, critic: Critic,
+                    optimizer: torch.optim.Optimizer, generator: torch.Generator,
+                    meta: dict[str, Any], header: dict[str, str], keep: int = 2) -> Path:
+    """Write checkpoint `update` atomically; keep the newest `keep` checkpoints. Returns the JSON path."""
+    ckpt_dir = Path(ckpt_dir)
+    ckpt_dir.mkdir(parents=True, exist_ok=True)
+    data = _st_save(checkpoint_tensors(actor, critic, optimizer, generator),
+                    metadata={**header, "format": CHECKPOINT_FORMAT})
+    stem = f"ckpt_{update:06d}"
+    _atomic_write(ckpt_dir / f"{stem}.safetensors", data)
+    record = {**meta, "format": CHECKPOINT_FORMAT, "update": update,
+              "tensors": f"{stem}.safetensors", "sha256": _sha256(data)}
+    json_path = ckpt_dir / f"{stem}.json"
+    _atomic_write(json_path, json.dumps(record, indent=2, sort_keys=True).encode())
+    for old in list_checkpoints(ckpt_dir)[:-keep] if keep > 0 else []:
+        old.unlink(missing_ok=True)
+        old.with_suffix(".safetensors").unlink(missing_ok=True)
+    return json_path
+
+
+def list_checkpoints(ckpt_dir: str | os.PathLike) -> list[Path]:
+    """JSON sidecars of the checkpoints in a directory, oldest first."""
+    ckpt_dir = Path(ckpt_dir)
+    if not ckpt_dir.is_dir():
+        return []
+    found = [(int(m.group(1)), p) for p in ckpt_dir.iterdir() if (m := _NAME.match(p.name))]
+    return [p for _, p in sorted(found)]
+
+
+def read_checkpoint(json_path: str | os.PathLike, actor: Actor, critic: Critic
+                    ) -> tuple[dict[str, Any], dict[str, torch.Tensor]]:
+    """Read and validate a checkpoint against the given module shapes; ValueError names the problem."""
+    json_path = Path(json_path)
+    try:
+        record = json.loads(json_path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{json_path}: unreadable checkpoint metadata ({exc})") from None
+    if not isinstance(record, dict) or record.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"{json_path}: not a {CHECKPOINT_FORMAT} metadata file")
+    tensor_path = json_path.with_name(str(record.get("tensors", "")))
+    try:
+        data = tensor_path.read_bytes()
+    except OSError as exc:
+        raise ValueError(f"{tensor_path}: cannot read checkpoint tensors ({exc})") from None
+    if _sha256(data) != record.get("sha256"):
+        raise ValueError(f"{tensor_path}: SHA-256 differs from {json_path.name} (truncated or modified)")
+    tensors, _ = load_tensors(data, str(tensor_path), MAX_CHECKPOINT_BYTES)
+    validate_checkpoint_tensors(tensors, actor, critic, str(tensor_path))
+    return record, tensors
+
+
+def validate_checkpoint_tensors(tensors: dict[str, torch.Tensor], actor: Actor, critic: Critic, source: str) -> None:
+    """Names, shapes, dtypes and finiteness of every tensor a checkpoint must hold."""
+    expected = {ACTOR_PREFIX + k: tuple(v.shape) for k, v in actor.state_dict().items()}
+    expected.update({CRITIC_PREFIX + k: tuple(v.shape) for k, v in critic.state_dict().items()})
+    params = _flat_params(actor, critic)
+    if any(k.startswith(OPTIM_PREFIX) for k in tensors):
+        for i, p in enumerate(params):
+            expected[f"{OPTIM_PREFIX}{i}.exp_avg"] = tuple(p.shape)
+            expected[f"{OPTIM_PREFIX}{i}.exp_avg_sq"] = tuple(p.shape)
+            expected[f"{OPTIM_PREFIX}{i}.step"] = ()
+    if RNG_KEY not in tensors:
+        raise ValueError(f"{source}: missing tensor(s) ['{RNG_KEY}']")
+    rng = tensors[RNG_KEY]
+    if rng.dtype != torch.uint8 or rng.ndim != 1:
+        raise ValueError(f"{source}: tensor '{RNG_KEY}' must be a 1-D uint8 RNG state")
+    check_tensors({k: v for k, v in tensors.items() if k != RNG_KEY}, expected, source)
+
+
+def apply_checkpoint(tensors: dict[str, torch.Tensor], actor: Actor, critic: Critic,
+                     optimizer: torch.optim.Optimizer, generator: torch.Generator) -> None:
+    """Load validated tensors into the live modules, optimizer and sampler RNG."""
+    actor.load_state_dict({k[len(ACTOR_PREFIX):]: v for k, v in tensors.items() if k.startswith(ACTOR_PREFIX)})
+    critic.load_state_dict({k[len(CRITIC_PREFIX):]: v for k, v in tensors.items() if k.startswith(CRITIC_PREFIX)})
+    sd = optimizer.state_dict()
+    state = {}
+    for i in range(len(_flat_params(actor, critic))):
+        if f"{OPTIM_PREFIX}{i}.step" in tensors:
+            state[i] = {"step": tensors[f"{OPTIM_PREFIX}{i}.step"].clone(),
+                        "exp_avg": tensors[f"{OPTIM_PREFIX}{i}.exp_avg"].clone(),
+                        "exp_avg_sq": tensors[f"{OPTIM_PREFIX}{i}.exp_avg_sq"].clone()}
+    optimizer.load_state_dict({"state": state, "param_groups": sd["param_groups"]})
+    generator.set_state(tensors[RNG_KEY].clone())
+
+
+def latest_checkpoint(ckpt_dir: str | os.PathLike, actor: Actor, critic: Critic
+                      ) -> tuple[dict[str, Any], dict[str, torch.Tensor]] | None:
+    """The newest checkpoint that validates, skipping damaged ones; None if there is none."""
+    for json_path in reversed(list_checkpoints(ckpt_dir)):
+        try:
+            return read_checkpoint(json_path, actor, critic)
+        except ValueError as exc:
+            print(f"[swarm-train] skipping checkpoint: {exc}")
+    return None

@@ -77,22 +77,31 @@ class RandomController:
         return self.rng.uniform(-1.0, 1.0, size=(np.asarray(obs).shape[0], 2))
 
 
-def actor_controller(path: str, obs_dim: int) -> Controller:
-    """Load a trained actor (safetensors) with policy_node's loader, imported lazily."""
+def actor_controller(path: str, cfg: SimConfig) -> Controller:
+    """Load a trained actor (safetensors) with policy_node's loader, imported lazily.
+
+    Raises ValueError naming the file when it cannot be used for `cfg.task`.
+    """
     try:
         from policy_node.actor import load_actor
     except ImportError as exc:
-        raise SystemExit(f"--actor needs the policy_node package (import failed: {exc})") from None
-    policy = load_actor(path)
-    if policy.obs_dim != obs_dim:
-        raise SystemExit(f"--actor {path}: the actor takes {policy.obs_dim} inputs, the task gives {obs_dim}")
+        raise ValueError(f"--actor needs the policy_node package (import failed: {exc})") from None
+    try:
+        policy = load_actor(path)
+    except OSError as exc:
+        raise ValueError(f"--actor {path}: {exc}") from None
+    if policy.obs_dim != cfg.obs_dim:
+        raise ValueError(f"--actor {path}: the actor takes {policy.obs_dim} inputs, "
+                         f"task {cfg.task!r} gives {cfg.obs_dim}")
+    if policy.task and policy.task != cfg.task:
+        raise ValueError(f"--actor {path}: trained for task {policy.task!r}, not {cfg.task!r}")
     return lambda obs: policy.act(np.asarray(obs, dtype=np.float32), deterministic=True)
 
 
 def make_controller(name: str, cfg: SimConfig, seed: int, actor_path: str | None) -> Controller:
     """The controller the CLI options ask for."""
     if actor_path is not None:
-        return actor_controller(actor_path, cfg.obs_dim)
+        return actor_controller(actor_path, cfg)
     if name == "random":
         return RandomController(seed)
     if cfg.task == "searching":
@@ -148,7 +157,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.every < 1 or not args.fps > 0:
         print("swarm-sim-demo: --every must be >= 1 and --fps > 0", file=sys.stderr)
         return 2
-    controller = make_controller(args.controller, cfg, args.seed, args.actor)
+    try:
+        controller = make_controller(args.controller, cfg, args.seed, args.actor)
+    except ValueError as exc:
+        print(f"swarm-sim-demo: {exc}", file=sys.stderr)
+        return 2
     recorder = EpisodeRecorder() if (args.png or args.gif) else None
     t0 = time.perf_counter()
     metrics = run_episode(cfg, controller, args.seed, recorder)

@@ -46,3 +46,21 @@ def test_goal_seeking_turns_towards_p() -> None:
     # theta > 0: P is on the robot's right, so the right wheel must be slower (turn right).
     wheels = GoalSeekingController(0.25)(np.array([[1.0, 0.5], [1.0, -0.5]]))
     assert wheels[0, 1] < wheels[0, 0] and wheels[1, 1] > wheels[1, 0]
+
+
+def test_demo_drives_robots_with_a_saved_actor(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    actor_mod = pytest.importorskip("policy_node.actor")
+    networks = pytest.importorskip("policy_node.ppo.networks")
+    import torch
+
+    torch.manual_seed(0)
+    path = tmp_path / "actor.safetensors"
+    actor_mod.ActorPolicy(networks.Actor(2), task="navigation").save(path)
+    rc = main(["--task", "navigation", "--steps", "20", "--actor", str(path), "--no-png", "--no-gif",
+               "--out", str(tmp_path)])
+    assert rc == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["controller"] == "actor" and report["metrics"]["steps"] == 20
+    # The same actor cannot drive the searching task (8 inputs): a clear error, exit code 2.
+    assert main(["--task", "searching", "--actor", str(path), "--out", str(tmp_path)]) == 2
+    assert "takes 2 inputs" in capsys.readouterr().err

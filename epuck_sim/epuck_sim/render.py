@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections import deque
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Sequence
@@ -111,26 +112,33 @@ class ArenaFrame:
 
 def frame_from_world(world: Any, arena: int = 0, trails: np.ndarray | None = None) -> ArenaFrame:
     """Snapshot arena `arena` of a `SwarmWorld` as an `ArenaFrame` (arrays are copied)."""
+    return ArenaFrame(**world_snapshot(world, arena), trails=trails)
+
+
+def world_snapshot(world: Any, arena: int = 0) -> dict[str, Any]:
+    """ArenaFrame keyword arguments for arena `arena` of a `SwarmWorld`: copies, not validated.
+
+    A few microseconds: what `EpisodeRecorder` stores per step (validation waits for rendering).
+    """
     m = world.num_arenas
     if not 0 <= arena < m:
         raise IndexError(f"arena index {arena} out of range: the world has {m} arena(s)")
     cfg = world.cfg
     step = int(world.arena_steps[arena])
     navigation = cfg.task == "navigation"
-    return ArenaFrame(
+    return dict(
         task=cfg.task,
-        poses=np.array(world.poses[arena], dtype=np.float64),
+        poses=world.poses[arena].copy(),
         step=step,
         time_s=step * cfg.control_period,
         names=robot_names(world.num_robots),
-        boxes=np.array(world.boxes[arena]),
-        box_collected=np.array(world.box_collected[arena]),
+        boxes=world.boxes[arena].copy(),
+        box_collected=world.box_collected[arena].copy(),
         goal_center=cfg.goal_center if navigation else None,
         goal_radius=cfg.goal_radius if navigation else 0.0,
         # Navigation has no lights: its sensors read dark everywhere, so they are not drawn.
-        brightness=None if navigation else np.array(world.brightness[arena]),
-        flags=np.array(world.flags[arena]),
-        trails=trails,
+        brightness=None if navigation else world.brightness[arena].copy(),
+        flags=world.flags[arena].copy(),
         half_size=cfg.arena_size / 2,
         robot_radius=ROBOT_RADIUS,
         box_size=cfg.box_size,
@@ -549,21 +557,39 @@ def render_episode_gif(frames: Sequence[ArenaFrame] | Sequence[np.ndarray], path
 
 
 class EpisodeRecorder:
-    """Captures arena states step by step (cheap array copies) for rendering later."""
+    """Captures arena states step by step for rendering later.
+
+    `capture` only copies a few small arrays (world_snapshot); the `ArenaFrame`s are built
+    and validated when `frames` is read, so recording costs little next to a world step.
+    """
 
     def __init__(self, arena: int = 0, max_frames: int | None = None) -> None:
+        if max_frames is not None and max_frames < 1:
+            raise ValueError(f"max_frames must be >= 1 or None, got {max_frames}")
         self.arena = arena
         self.max_frames = max_frames
-        self.frames: list[ArenaFrame] = []
+        self._snapshots: deque[dict[str, Any]] = deque(maxlen=max_frames)
+        self._frames: list[ArenaFrame] | None = None
 
     def capture(self, world: Any) -> None:
         """Append a snapshot of the world's arena; drops the oldest beyond `max_frames`."""
-        self.frames.append(frame_from_world(world, self.arena))
-        if self.max_frames is not None and len(self.frames) > self.max_frames:
-            del self.frames[0]
+        self._snapshots.append(world_snapshot(world, self.arena))
+        self._frames = None
+
+    @property
+    def frames(self) -> list[ArenaFrame]:
+        """The captured states as validated frames, oldest first."""
+        if self._frames is None:
+            self._frames = [ArenaFrame(**snap) for snap in self._snapshots]
+        return self._frames
+
+    def clear(self) -> None:
+        """Forget all captured states."""
+        self._snapshots.clear()
+        self._frames = None
 
     def __len__(self) -> int:
-        return len(self.frames)
+        return len(self._snapshots)
 
     def save_gif(self, path: str | os.PathLike, fps: float = 10.0, every: int = 1, **kwargs: Any) -> int:
         """Render the captured frames to an animated GIF; returns the frame count written."""

@@ -125,6 +125,12 @@ class SwarmPhysics:
         self._read_buf = pb.Buffer()
         self._write_buf = pb.Buffer()
         self._write = np.zeros((self._num_rows, self._wstride), dtype=np.float64)
+        self._rows = np.zeros((self._num_rows, self._rstride), dtype=np.float64)
+        self._rows_fresh = False
+        # robots and their control bodies were added alternately, so their rows are usually
+        # a regular stride: use basic slicing (views) instead of fancy indexing then
+        self._robot_sel = _as_slice(self._rows_robot)
+        self._control_sel = _as_slice(self._rows_control)
 
     def rebuild(self) -> None:
         """Throw the space away and build a fresh one (used on a full, seeded reset so that
@@ -133,24 +139,28 @@ class SwarmPhysics:
 
     # -- state access ----------------------------------------------------------------------
     def _read_rows(self) -> np.ndarray:
-        buf = self._read_buf
-        buf.clear()
-        pb.get_space_bodies(self.space, _READ_FIELDS, buf)
-        return np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._num_rows, self._rstride)
+        """All bodies' (angle, x, y, vx, vy, w) rows, copied out of pymunk (cached until the
+        space changes)."""
+        if not self._rows_fresh:
+            buf = self._read_buf
+            buf.clear()
+            pb.get_space_bodies(self.space, _READ_FIELDS, buf)
+            src = np.frombuffer(buf.float_buf(), dtype=np.float64)
+            self._rows[...] = src.reshape(self._num_rows, self._rstride)
+            self._rows_fresh = True
+        return self._rows
 
-    def read_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """World-frame robot rows: (angle (M, N), xyv (M, N, 5) = x, y, vx, vy, w)."""
-        rows = self._read_rows()[self._rows_robot]
-        mn = (self.num_arenas, self.num_robots)
-        angle = rows[:, self._ri_angle].reshape(mn)
-        rest = np.concatenate([rows[:, self._ri_pos:self._ri_pos + 2], rows[:, self._ri_vel:self._ri_vel + 2],
-                               rows[:, self._ri_avel:self._ri_avel + 1]], axis=1).reshape(*mn, 5)
-        return angle, rest
+    def velocities(self) -> np.ndarray:
+        """Robot velocities (M, N, 3) = (vx, vy, yaw rate) in m/s, rad/s (arena axes)."""
+        rows = self._read_rows()[self._robot_sel]
+        out = np.empty((self.num_arenas, self.num_robots, 3), dtype=np.float64)
+        out[..., 0:2] = rows[:, self._ri_vel:self._ri_vel + 2].reshape(self.num_arenas, self.num_robots, 2)
+        out[..., 2] = rows[:, self._ri_avel].reshape(self.num_arenas, self.num_robots)
+        return out
 
     def poses(self) -> np.ndarray:
         """Robot poses (M, N, 3) in each arena's own frame, yaw wrapped to [-pi, pi)."""
-        rows = self._read_rows()[self._rows_robot]
-        return self._rows_to_poses(rows)
+        return self._rows_to_poses(self._read_rows()[self._robot_sel])
 
     def _rows_to_poses(self, rows: np.ndarray) -> np.ndarray:
         mn = (self.num_arenas, self.num_robots)
@@ -168,7 +178,7 @@ class SwarmPhysics:
         the chord direction of the commanded arc, and turns at w. Returns the new poses.
         """
         rows = self._read_rows()
-        yaw = rows[self._rows_robot, self._ri_angle]
+        yaw = rows[self._robot_sel, self._ri_angle]
         vf = v.reshape(-1)
         wf = w.reshape(-1)
         heading = yaw + 0.5 * wf * self.cfg.control_period
@@ -176,12 +186,13 @@ class SwarmPhysics:
         # untouched rows keep their current velocities (the solver's state)
         write[:, self._wi_vel:self._wi_vel + 2] = rows[:, self._ri_vel:self._ri_vel + 2]
         write[:, self._wi_avel] = rows[:, self._ri_avel]
-        rc = self._rows_control
+        rc = self._control_sel
         write[rc, self._wi_vel] = vf * np.cos(heading)
         write[rc, self._wi_vel + 1] = vf * np.sin(heading)
         write[rc, self._wi_avel] = wf
         self._write_buf.set_float_buf(write.reshape(-1))
         pb.set_space_bodies(self.space, _WRITE_FIELDS, self._write_buf)
+        self._rows_fresh = False
         step = self.space.step
         dt = self.dt
         for _ in range(self.cfg.physics_substeps):
@@ -205,6 +216,7 @@ class SwarmPhysics:
             control.velocity = (0.0, 0.0)
             control.angular_velocity = 0.0
             self.space.reindex_shapes_for_body(body)
+        self._rows_fresh = False
 
     def set_boxes(self, m: int, boxes: np.ndarray) -> None:
         """Replace arena m's boxes by squares centred at boxes (B, 2) (arena frame)."""
@@ -231,6 +243,17 @@ class SwarmPhysics:
             if shape is not None:
                 self.space.remove(shape)
                 self.box_shapes[m][b] = None
+
+
+def _as_slice(rows: np.ndarray) -> slice | np.ndarray:
+    """A slice equal to the index array rows when it is an arithmetic progression."""
+    if len(rows) >= 2:
+        step = int(rows[1] - rows[0])
+        if step > 0 and np.array_equal(rows, np.arange(rows[0], rows[0] + step * len(rows), step)):
+            return slice(int(rows[0]), int(rows[0]) + step * len(rows), step)
+    elif len(rows) == 1:
+        return slice(int(rows[0]), int(rows[0]) + 1)
+    return rows
 
 
 def penetrations(cfg: SimConfig, poses: np.ndarray, boxes: np.ndarray, present: np.ndarray

@@ -163,6 +163,40 @@ class SwarmWorld:
         if bool((self.arena_steps == 0).all()):
             self.step_count = 0
 
+    def place(self, robot_poses: np.ndarray | None = None, boxes: np.ndarray | None = None) -> None:
+        """Put robots (M, N, 3) and/or boxes (M, B, 2) at given arena-frame positions.
+
+        For scripted scenarios and tests: robots are stopped, all given boxes become lit
+        (uncollected), and sensors and navigation state are recomputed as a reset state, so
+        the next reward's t-1 values are those of the new placement. Step counters and
+        episode statistics are left unchanged. Positions must lie inside the arena.
+        """
+        half = 0.5 * self.cfg.arena_size
+        if robot_poses is not None:
+            p = np.asarray(robot_poses, dtype=np.float64)
+            if p.shape != (self.num_arenas, self.num_robots, 3) or not np.isfinite(p).all():
+                raise ValueError(f"SwarmWorld.place: robot_poses must be finite with shape "
+                                 f"{(self.num_arenas, self.num_robots, 3)} (got {p.shape})")
+            if (np.abs(p[..., :2]) >= half).any():
+                raise ValueError(f"SwarmWorld.place: robot_poses must lie inside the arena (|x|, |y| < {half} m)")
+            for m in range(self.num_arenas):
+                self.physics.place_robots(m, p[m])
+            self.poses = p.copy()
+            self.poses[..., 2] = (p[..., 2] + np.pi) % (2 * np.pi) - np.pi
+        if boxes is not None:
+            bx = np.asarray(boxes, dtype=np.float64)
+            if bx.shape != (self.num_arenas, self.num_boxes, 2) or not np.isfinite(bx).all():
+                raise ValueError(f"SwarmWorld.place: boxes must be finite with shape "
+                                 f"{(self.num_arenas, self.num_boxes, 2)} (got {bx.shape})")
+            if (np.abs(bx) >= half).any():
+                raise ValueError(f"SwarmWorld.place: boxes must lie inside the arena (|x|, |y| < {half} m)")
+            for m in range(self.num_arenas):
+                self.physics.set_boxes(m, bx[m])
+            self.boxes = bx.copy()
+            self.box_collected[:] = False
+            self.box_collect_step[:] = -1
+        self._sense(np.ones(self.num_arenas, dtype=bool))
+
     def _layout_arena(self, m: int) -> None:
         rng = np.random.default_rng([self.seed, _LAYOUT_STREAM, m, int(self.arena_episode[m])])
         robots, boxes = sample_layout(self.cfg, rng)

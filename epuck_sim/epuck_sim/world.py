@@ -164,47 +164,71 @@ class SwarmWorld:
             self.step_count = 0
 
     def place(self, robot_poses: np.ndarray | None = None, boxes: np.ndarray | None = None) -> None:
-        """Put robots (M, N, 3) and/or boxes (M, B, 2) at given arena-frame positions.
-
-        For scripted scenarios and tests: robots are stopped, all given boxes become lit
-        (uncollected), and sensors and navigation state are recomputed as a reset state, so
-        the next reward's t-1 values are those of the new placement. Step counters and
-        episode statistics are left unchanged. Positions must lie inside the arena.
-        """
-        half = 0.5 * self.cfg.arena_size
-        if robot_poses is not None:
-            p = np.asarray(robot_poses, dtype=np.float64)
-            if p.shape != (self.num_arenas, self.num_robots, 3) or not np.isfinite(p).all():
-                raise ValueError(f"SwarmWorld.place: robot_poses must be finite with shape "
-                                 f"{(self.num_arenas, self.num_robots, 3)} (got {p.shape})")
-            if (np.abs(p[..., :2]) >= half).any():
-                raise ValueError(f"SwarmWorld.place: robot_poses must lie inside the arena (|x|, |y| < {half} m)")
-            for m in range(self.num_arenas):
-                self.physics.place_robots(m, p[m])
-            self.poses = p.copy()
-            self.poses[..., 2] = (p[..., 2] + np.pi) % (2 * np.pi) - np.pi
-        if boxes is not None:
-            bx = np.asarray(boxes, dtype=np.float64)
-            if bx.shape != (self.num_arenas, self.num_boxes, 2) or not np.isfinite(bx).all():
-                raise ValueError(f"SwarmWorld.place: boxes must be finite with shape "
-                                 f"{(self.num_arenas, self.num_boxes, 2)} (got {bx.shape})")
-            if (np.abs(bx) >= half).any():
-                raise ValueError(f"SwarmWorld.place: boxes must lie inside the arena (|x|, |y| < {half} m)")
-            for m in range(self.num_arenas):
-                self.physics.set_boxes(m, bx[m])
-            self.boxes = bx.copy()
-            self.box_collected[:] = False
-            self.box_collect_step[:] = -1
+        """Put robots (M, N, 3) and/or boxes (M, B, 2) of every arena at given arena-frame
+        positions; see :meth:`set_robot_poses` and :meth:`set_boxes`."""
+        for m in range(self.num_arenas):
+            if robot_poses is not None:
+                self._check_arena_array(robot_poses, (self.num_arenas, self.num_robots, 3), "robot_poses")
+                self._place_robots(m, np.asarray(robot_poses, dtype=np.float64)[m])
+            if boxes is not None:
+                self._check_arena_array(boxes, (self.num_arenas, self.num_boxes, 2), "boxes")
+                self._place_boxes(m, np.asarray(boxes, dtype=np.float64)[m])
         self._sense(np.ones(self.num_arenas, dtype=bool))
+
+    def set_robot_poses(self, arena: int, poses: np.ndarray) -> None:
+        """Teleport arena `arena`'s robots to poses (N, 3) (arena frame) and stop them.
+
+        For scripted scenarios and tests: sensors and navigation state are recomputed as a
+        reset state (the next reward's t-1 values are those of the new placement); step
+        counters and episode statistics are unchanged. Poses must lie inside the arena.
+        """
+        m = self._check_arena_index(arena)
+        self._check_arena_array(poses, (self.num_robots, 3), "poses")
+        self._place_robots(m, np.asarray(poses, dtype=np.float64))
+        self._sense(self._mask(m))
+
+    def set_boxes(self, arena: int, boxes: np.ndarray) -> None:
+        """Replace arena `arena`'s boxes by boxes (B, 2) (arena frame; B = num_boxes), all lit
+        and uncollected; sensors are recomputed as a reset state."""
+        m = self._check_arena_index(arena)
+        self._check_arena_array(boxes, (self.num_boxes, 2), "boxes")
+        self._place_boxes(m, np.asarray(boxes, dtype=np.float64))
+        self._sense(self._mask(m))
+
+    def _mask(self, m: int) -> np.ndarray:
+        mask = np.zeros(self.num_arenas, dtype=bool)
+        mask[m] = True
+        return mask
+
+    def _check_arena_index(self, arena: int) -> int:
+        if isinstance(arena, bool) or not isinstance(arena, (int, np.integer)) or not 0 <= arena < self.num_arenas:
+            raise ValueError(f"SwarmWorld: arena must be an int in 0..{self.num_arenas - 1} (got {arena!r})")
+        return int(arena)
+
+    def _check_arena_array(self, value: Any, shape: tuple[int, ...], name: str) -> None:
+        a = np.asarray(value, dtype=np.float64)
+        if a.shape != shape or not np.isfinite(a).all():
+            raise ValueError(f"SwarmWorld: {name} must be finite with shape {shape} (got shape {a.shape})")
+        half = 0.5 * self.cfg.arena_size
+        if a.size and (np.abs(a[..., :2]) >= half).any():
+            raise ValueError(f"SwarmWorld: {name} must lie inside the arena (|x|, |y| < {half} m)")
+
+    def _place_robots(self, m: int, poses: np.ndarray) -> None:
+        self.physics.place_robots(m, poses)
+        self.poses[m] = poses
+        self.poses[m, :, 2] = (poses[:, 2] + np.pi) % (2 * np.pi) - np.pi
+
+    def _place_boxes(self, m: int, boxes: np.ndarray) -> None:
+        self.physics.set_boxes(m, boxes)
+        self.boxes[m] = boxes
+        self.box_collected[m] = False
+        self.box_collect_step[m] = -1
 
     def _layout_arena(self, m: int) -> None:
         rng = np.random.default_rng([self.seed, _LAYOUT_STREAM, m, int(self.arena_episode[m])])
         robots, boxes = sample_layout(self.cfg, rng)
-        self.physics.place_robots(m, robots)
-        self.physics.set_boxes(m, boxes)
-        self.boxes[m] = boxes
-        self.poses[m] = robots
-        self.poses[m, :, 2] = (robots[:, 2] + np.pi) % (2 * np.pi) - np.pi
+        self._place_robots(m, robots)
+        self._place_boxes(m, boxes)
 
     def _sense(self, mask: np.ndarray) -> None:
         """Recompute sensors and navigation state for arenas in mask, as a reset state: the

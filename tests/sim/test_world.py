@@ -159,3 +159,20 @@ def test_place_validates_input():
         world.place(robot_poses=np.array([[[2.0, 0, 0], [0, 0, 0]]]))
     with pytest.raises(ValueError, match="boxes"):
         world.place(boxes=np.array([[[np.nan, 0.0]]]))
+    with pytest.raises(ValueError, match="arena must be"):
+        world.set_boxes(1, np.zeros((1, 2)))
+    with pytest.raises(ValueError, match="boxes must be finite with shape"):
+        world.set_boxes(0, np.zeros((2, 2)))
+
+
+def test_set_boxes_and_robot_poses_per_arena():
+    world = SwarmWorld(SimConfig(num_robots=1, num_boxes=2), 2, seed=0)
+    for _ in range(3):
+        world.step(0.1, 0.0)
+    other = world.boxes[1].copy()
+    world.set_boxes(0, np.array([[0.3, 0.0], [-1.0, 1.0]]))
+    world.set_robot_poses(0, np.array([[0.0, 0.0, 0.0]]))
+    np.testing.assert_array_equal(world.boxes[0], [[0.3, 0.0], [-1.0, 1.0]])
+    np.testing.assert_array_equal(world.boxes[1], other)
+    assert world.brightness[0, 0, 0] > 0.2                     # re-sensed: facing the new box
+    assert world.arena_steps.tolist() == [3, 3]

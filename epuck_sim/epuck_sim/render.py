@@ -16,17 +16,20 @@ from typing import Any, Iterable, Iterator, Sequence
 
 import numpy as np
 
+from .config import SimConfig
 from .constants import ARENA_SIZE, ROBOT_RADIUS, SENSOR_HEADINGS_DEG
 
 DEFAULT_SENSOR_HEADINGS_DEG: tuple[float, ...] = SENSOR_HEADINGS_DEG
-DEFAULT_HALF_SIZE = ARENA_SIZE / 2
-DEFAULT_ROBOT_RADIUS = ROBOT_RADIUS
-DEFAULT_BOX_SIZE = 0.05
-"""Side (m) a box is drawn with when its size is not known (the simulator's is used when it is)."""
+DEFAULT_HALF_SIZE: float = ARENA_SIZE / 2
+DEFAULT_ROBOT_RADIUS: float = ROBOT_RADIUS
+DEFAULT_BOX_SIZE: float = SimConfig.box_size
+"""Side (m) of a box when a frame does not say (the simulator's default)."""
 
 # Rays drawn for the light sensors: length from the body edge = MIN + SPAN * brightness (m).
 _RAY_MIN_M = 0.012
 _RAY_SPAN_M = 0.10
+_HALO_DIAMETER_M = 0.16
+"""Diameter of the glow drawn round a lit box (m)."""
 
 
 def _as_array(name: str, value: Any, shape_tail: tuple[int, ...], dtype: Any) -> np.ndarray:
@@ -43,7 +46,7 @@ def _as_array(name: str, value: Any, shape_tail: tuple[int, ...], dtype: Any) ->
     return arr
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ArenaFrame:
     """One arena state as plain arrays: everything the renderer needs, nothing simulator-specific.
 
@@ -159,7 +162,7 @@ class ArenaRenderer:
     """
 
     def __init__(self, width_px: int = 800, show_sensors: bool = True, show_names: bool = True,
-                 show_trails: bool = True, dpi: int = 100) -> None:
+                 show_trails: bool = True) -> None:
         if width_px < 200:
             raise ValueError(f"width_px must be at least 200, got {width_px}")
         from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -168,9 +171,10 @@ class ArenaRenderer:
         self.show_sensors = show_sensors
         self.show_names = show_names
         self.show_trails = show_trails
-        width_in = width_px / dpi
+        # A fixed 8-inch layout whose dpi sets the pixel size: every width looks the same, scaled.
+        width_in = 8.0
         aspect = 1.04  # figure height / width: room for the title above and the legend below
-        self._fig = Figure(figsize=(width_in, width_in * aspect), dpi=dpi)
+        self._fig = Figure(figsize=(width_in, width_in * aspect), dpi=width_px / width_in)
         self._canvas = FigureCanvasAgg(self._fig)
         ax_w = 0.74
         ax_h = ax_w / aspect  # a square axes box, so aspect="equal" leaves no gaps
@@ -181,6 +185,7 @@ class ArenaRenderer:
         self._layout_key: tuple | None = None
         self._dynamic: list[Any] = []
         self._background: Any = None
+        self._pt_per_m = 1.0
 
     @property
     def size(self) -> tuple[int, int]:
@@ -218,7 +223,7 @@ class ArenaRenderer:
         return np.array(rgba[..., :3])
 
     def close(self) -> None:
-        """Release the figure."""
+        """Release the figure; the renderer cannot draw afterwards."""
         self._fig.clear()
         self._dynamic = []
         self._layout_key = None
@@ -264,6 +269,8 @@ class ArenaRenderer:
             self._cax.set_visible(False)
         self._canvas.draw()
         self._background = self._canvas.copy_from_bbox(self._fig.bbox)
+        # Points per metre on screen, to size scatter markers in metres.
+        self._pt_per_m = ax.get_window_extent().width * 72.0 / self._fig.dpi / (2 * (h + pad))
 
     def _legend_handles(self, frame: ArenaFrame) -> list[Any]:
         """Proxy artists for every kind of thing the frames of this layout can show."""
@@ -278,8 +285,9 @@ class ArenaRenderer:
             handles.append(Patch(facecolor="#ffe14d", edgecolor="#b59a00", label="goal area P"))
         handles.append(Line2D([], [], marker="o", ls="none", mfc="#4c72b0", mec="black", ms=8,
                               label="robot (arrow = heading)"))
+        flag_meaning = {"searching": "found a box", "navigation": "inside P"}.get(frame.task, "task flag")
         handles.append(Line2D([], [], marker="o", ls="none", mfc="white", mec="#00c853", mew=2.5, ms=8,
-                              label="task flag set"))
+                              label=f"task flag ({flag_meaning})"))
         if self.show_trails:
             handles.append(Line2D([], [], color="#4c72b0", lw=1.2, alpha=0.6, marker="o", mfc="white",
                                   markevery=[0], ms=4, label="path (o = start)"))
@@ -303,7 +311,8 @@ class ArenaRenderer:
         if lit.any():
             pts = frame.boxes[lit]
             # Soft halo: the box is a point light.
-            self._keep(ax.scatter(pts[:, 0], pts[:, 1], s=380, color="#ffd23f", alpha=0.35,
+            halo_pt = _HALO_DIAMETER_M * self._pt_per_m
+            self._keep(ax.scatter(pts[:, 0], pts[:, 1], s=halo_pt ** 2, color="#ffd23f", alpha=0.35,
                                   linewidths=0, zorder=2))
             self._keep(ax.add_collection(PatchCollection(
                 [sq for sq, on in zip(squares, lit) if on], facecolor="#ff9f1c", edgecolor="#8a4b00",
@@ -396,6 +405,8 @@ def _brightness_cmap() -> Any:
 def render_frame(frame: ArenaFrame, path: str | os.PathLike | None = None, show_sensors: bool = True,
                  width_px: int = 800) -> np.ndarray:
     """Render one `ArenaFrame` to an RGB array; also write a PNG when `path` is given."""
+    if path is not None and Path(path).suffix.lower() != ".png":
+        raise ValueError(f"PNG path must end in .png: {path}")
     renderer = ArenaRenderer(width_px=width_px, show_sensors=show_sensors)
     try:
         image = renderer.draw(frame)

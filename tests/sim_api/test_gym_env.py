@@ -143,3 +143,21 @@ def test_render_rgb_array() -> None:
     assert image.dtype == np.uint8 and image.ndim == 3 and image.shape[1] == 400 and image.shape[2] == 3
     env.close()
     env.close()
+
+
+def test_non_finite_action_stops_the_robot() -> None:
+    env = EpuckEnv(task="navigation")
+    env.reset(seed=0)
+    before = env.world.poses[0, 0].copy()
+    obs, reward, _, _, _ = env.step(np.array([np.nan, 1.0], np.float32))
+    np.testing.assert_allclose(env.world.poses[0, 0], before, atol=1e-6)
+    assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+
+
+def test_works_in_a_gymnasium_vector_env() -> None:
+    envs = gym.make_vec(ENV_IDS["searching"], num_envs=2, vectorization_mode="sync", num_boxes=4)
+    obs, _ = envs.reset(seed=[1, 2])
+    assert obs.shape == (2, 8) and obs.dtype == np.float32
+    obs, rewards, _, _, _ = envs.step(np.zeros((2, 2), np.float32))
+    assert rewards.shape == (2,)
+    envs.close()

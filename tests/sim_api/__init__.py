@@ -1,0 +1,1 @@
+"""Tests of the user-facing simulator APIs: Gymnasium/PettingZoo wrappers, rendering, demo."""

@@ -149,6 +149,48 @@ def world_snapshot(world: Any, arena: int = 0) -> dict[str, Any]:
     )
 
 
+def frame_from_description(description: dict[str, Any], poses: np.ndarray, step: int = 0,
+                           raw_light: np.ndarray | None = None, flags: np.ndarray | None = None,
+                           box_collected: np.ndarray | None = None,
+                           trails: np.ndarray | None = None) -> ArenaFrame:
+    """Build a frame from recorded data: the `/arena/description` dict plus per-step arrays.
+
+    poses (N, 3) from the robots' `pose` topics; raw_light (N, 8) raw e-puck counts
+    (4095 = dark) as published on `ls0..ls7`; flags (N,) from `task_flag`; box_collected
+    (B,) if known (default: every box lit). Optional `arena_size` / `box_size` keys of the
+    description are honoured. Missing fields raise KeyError naming them.
+    """
+    from .light import raw_to_brightness
+
+    for key in ("task", "robots", "boxes", "goal", "control_period", "episode_steps"):
+        if key not in description:
+            raise KeyError(f"arena description has no field {key!r}")
+    task = str(description["task"])
+    boxes = np.asarray(description["boxes"], dtype=np.float64).reshape(-1, 2)
+    goal = description["goal"]
+    navigation = task == "navigation"
+    brightness = None
+    if raw_light is not None and not navigation:
+        brightness = raw_to_brightness(raw_light)
+    return ArenaFrame(
+        task=task,
+        poses=poses,
+        step=int(step),
+        time_s=int(step) * float(description["control_period"]),
+        names=tuple(description["robots"]),
+        boxes=boxes,
+        box_collected=np.zeros(len(boxes), bool) if box_collected is None else box_collected,
+        goal_center=tuple(goal["center"]) if navigation else None,
+        goal_radius=float(goal["radius"]) if navigation else 0.0,
+        brightness=brightness,
+        flags=flags,
+        trails=trails,
+        half_size=float(description.get("arena_size", ARENA_SIZE)) / 2,
+        box_size=float(description.get("box_size", DEFAULT_BOX_SIZE)),
+        episode_steps=int(description["episode_steps"]),
+    )
+
+
 def robot_names(num_robots: int) -> tuple[str, ...]:
     """Robot names as on the ROS graph: epuck_0 .. epuck_{N-1}."""
     return tuple(f"epuck_{i}" for i in range(num_robots))

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from epuck_sim.config import SimConfig
-from epuck_sim.render import (ArenaFrame, ArenaRenderer, EpisodeRecorder, frame_from_world, gif_frame_indices,
+from epuck_sim.render import (ArenaFrame, ArenaRenderer, EpisodeRecorder, frame_from_description,
+                              frame_from_world, gif_frame_indices,
                               render_episode_gif, render_frame, render_state, with_trails)
 from epuck_sim.world import SwarmWorld
 
@@ -146,3 +147,19 @@ def test_recorder_keeps_at_most_max_frames(world: SwarmWorld) -> None:
     for _ in range(5):
         recorder.capture(world)
     assert len(recorder) == 3
+
+
+def test_frame_from_recorded_description_and_raw_light() -> None:
+    desc = {"task": "searching", "num_robots": 2, "robots": ["epuck_0", "epuck_1"],
+            "boxes": [[0.5, 0.5], [-0.5, 0.2]], "goal": {"center": [1.0, 1.0], "radius": 0.25},
+            "seed": 0, "episode": 0, "control_period": 0.064, "episode_steps": 800}
+    raw = np.full((2, 8), 4095)
+    raw[0, 0] = 0  # fully bright
+    frame = frame_from_description(desc, np.zeros((2, 3)), step=10, raw_light=raw,
+                                   box_collected=np.array([True, False]))
+    assert frame.time_s == pytest.approx(0.64) and frame.goal_center is None
+    assert frame.brightness[0, 0] == 1.0 and frame.brightness[1].max() == 0.0
+    image = render_frame(frame, width_px=300)
+    assert image.shape == (312, 300, 3)
+    with pytest.raises(KeyError, match="episode_steps"):
+        frame_from_description({k: v for k, v in desc.items() if k != "episode_steps"}, np.zeros((2, 3)))

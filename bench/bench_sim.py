@@ -8,6 +8,7 @@ same states), so the JSON says where the time goes. CPU time (process_time) is r
 next to wall time because the machine may be shared: CPU time is the better cost figure.
 
     python bench/bench_sim.py [--task searching] [--configs 1x5,16x5,64x5,8x20] [--seconds 3]
+    python bench/bench_sim.py --light-table     # the light calibration table of docs/simulator.md
 """
 from __future__ import annotations
 
@@ -76,13 +77,43 @@ def bench_config(task: str, m: int, n: int, seconds: float, repeats: int) -> dic
     }
 
 
+def light_table(samples: int = 2000) -> dict:
+    """LS0 reading of a robot facing one box, by centre-to-centre distance: noise-free raw
+    count and brightness, and mean/std of the noisy raw count over `samples` draws."""
+    from epuck_sim.constants import ROBOT_RADIUS
+    from epuck_sim.light import LightModel
+
+    cfg = SimConfig()
+    model = LightModel(cfg.light_intensity, cfg.light_softening, cfg.light_noise)
+    rng = np.random.default_rng(0)
+    rows = []
+    for d in (0.07, 0.10, 0.12, 0.137, 0.15, 0.20, 0.30, 0.50, 0.75, 1.00, 1.50, 2.00, 3.00):
+        poses = np.zeros((1, samples, 3))
+        boxes = np.array([[[d, 0.0]]])
+        lit = np.ones((1, 1), dtype=bool)
+        clean = int(model.measure(poses[:, :1], boxes, lit, None).raw[0, 0, 0])
+        noisy = model.measure(poses, boxes, lit, rng).raw[0, :, 0]
+        rows.append({"center_distance_m": d, "front_distance_m": round(d - ROBOT_RADIUS, 3),
+                     "raw_ls0": clean, "brightness_ls0": round((4095 - clean) / 4095, 4),
+                     "noisy_raw_mean": round(float(noisy.mean()), 1), "noisy_raw_std": round(float(noisy.std()), 2),
+                     "above_find_threshold": (4095 - clean) / 4095 > cfg.find_threshold})
+    return {"light_intensity": cfg.light_intensity, "light_softening_m": cfg.light_softening,
+            "light_noise_rel": cfg.light_noise, "find_threshold": cfg.find_threshold,
+            "find_radius_m": cfg.find_radius, "rows": rows}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--task", default="searching", choices=["searching", "navigation"])
     ap.add_argument("--configs", default="1x5,16x5,64x5,8x20", help="comma-separated MxN list")
     ap.add_argument("--seconds", type=float, default=2.0, help="approximate length of one timed run")
     ap.add_argument("--repeats", type=int, default=3, help="timed runs per configuration (best CPU time kept)")
+    ap.add_argument("--light-table", action="store_true", help="print the light calibration table instead")
     args = ap.parse_args(argv)
+    if args.light_table:
+        json.dump(light_table(), sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
     try:
         configs = [tuple(int(x) for x in c.lower().split("x")) for c in args.configs.split(",")]
         if any(len(c) != 2 or min(c) < 1 for c in configs):

@@ -18,11 +18,14 @@ def clip_twist(v: np.ndarray | float, w: np.ndarray | float) -> tuple[np.ndarray
     """
     v_arr = np.asarray(v, dtype=np.float64)
     w_arr = np.asarray(w, dtype=np.float64)
-    v_arr, w_arr = np.broadcast_arrays(v_arr, w_arr)
+    if v_arr.shape != w_arr.shape:
+        v_arr, w_arr = np.broadcast_arrays(v_arr, w_arr)
     ok = np.isfinite(v_arr) & np.isfinite(w_arr)
-    v_out = np.where(ok, np.clip(np.where(ok, v_arr, 0.0), 0.0, V_MAX), 0.0)
-    w_out = np.where(ok, np.clip(np.where(ok, w_arr, 0.0), -OMEGA_MAX, OMEGA_MAX), 0.0)
-    return v_out, w_out
+    if not ok.all():
+        v_arr = np.where(ok, v_arr, 0.0)
+        w_arr = np.where(ok, w_arr, 0.0)
+    # minimum/maximum instead of np.clip: same result, a fraction of the call overhead
+    return np.minimum(np.maximum(v_arr, 0.0), V_MAX), np.minimum(np.maximum(w_arr, -OMEGA_MAX), OMEGA_MAX)
 
 
 def wheels_to_twist(actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -35,11 +38,13 @@ def wheels_to_twist(actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     a = np.asarray(actions, dtype=np.float64)
     if a.ndim == 0 or a.shape[-1] != 2:
         raise ValueError(f"wheels_to_twist: actions must have a last axis of size 2 (got shape {a.shape})")
-    ok = np.all(np.isfinite(a), axis=-1)
-    a = np.clip(np.where(ok[..., None], a, 0.0), -1.0, 1.0) * WHEEL_SPEED_MAX
+    finite = np.isfinite(a)
+    if not finite.all():
+        a = np.where(finite.all(axis=-1, keepdims=True), a, 0.0)
+    a = np.minimum(np.maximum(a, -1.0), 1.0) * WHEEL_SPEED_MAX
     vl, vr = a[..., 0], a[..., 1]
-    v = np.clip(0.5 * (vl + vr), 0.0, V_MAX)
-    w = np.clip((vr - vl) / AXLE_LENGTH, -OMEGA_MAX, OMEGA_MAX)
+    v = np.minimum(np.maximum(0.5 * (vl + vr), 0.0), V_MAX)
+    w = np.minimum(np.maximum((vr - vl) * (1.0 / AXLE_LENGTH), -OMEGA_MAX), OMEGA_MAX)
     return v, w
 
 

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from .config import PLACEMENT_CLEARANCE, SimConfig
-from .constants import LS_FRONT_LEFT, LS_FRONT_RIGHT, ROBOT_RADIUS
+from .constants import LS_FRONT_LEFT, LS_FRONT_RIGHT, RAW_MAX, ROBOT_RADIUS
 from .kinematics import clip_twist
 from .light import LightModel, raw_to_brightness
 from .physics import SwarmPhysics
@@ -246,6 +246,8 @@ class SwarmWorld:
     def _as_command(self, value: Any, name: str) -> np.ndarray:
         arr = np.asarray(value, dtype=np.float64)
         shape = (self.num_arenas, self.num_robots)
+        if arr.shape == shape:
+            return arr
         try:
             return np.broadcast_to(arr, shape)
         except ValueError:
@@ -267,8 +269,8 @@ class SwarmWorld:
         lit = ~self.box_collected
         reading = self.light.measure(self.poses, self.boxes, lit, self._noise_rng)
         b_prev = self.brightness
-        raw = self.raw_light = reading.raw
-        self.brightness = raw_to_brightness(raw)
+        self.raw_light = reading.raw
+        self.brightness = (RAW_MAX - reading.raw) / RAW_MAX      # = raw_to_brightness, bit for bit
         d_prev = self.nav_distance
         self.nav_distance, self.nav_theta = navigation_state(self.poses, cfg.goal_center)
         if cfg.task == "searching":

@@ -149,7 +149,8 @@ class EpuckEnv(gym.Env[np.ndarray, np.ndarray]):
             actions[self._others] = self._other_actions()
         v, w = wheels_to_twist(actions)
         self.world.step(v[None, :], w[None, :])
-        self._trail.append(self.world.poses[0, :, :2].copy())
+        if self.render_mode is not None:  # paths are only needed for pictures
+            self._trail.append(self.world.poses[0, :, :2].copy())
         truncated = self._step_count() >= self.config.episode_steps
         self._needs_reset = truncated
         reward = float(self.world.rewards[0, self.controlled_robot])

@@ -80,7 +80,8 @@ class EpuckParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         wheel = self._action_array(actions)
         v, w = wheels_to_twist(wheel)
         self.world.step(v[None, :], w[None, :])
-        self._trail.append(self.world.poses[0, :, :2].copy())
+        if self.render_mode is not None:  # paths are only needed for pictures
+            self._trail.append(self.world.poses[0, :, :2].copy())
         done = self._step_count() >= self.config.episode_steps
         obs = self._observations()
         rewards = {a: float(self.world.rewards[0, i]) for a, i in self._live()}

@@ -101,3 +101,16 @@ def test_state_is_flattened_poses() -> None:
     env.reset(seed=2)
     state = env.state()
     assert state.shape == (9,) and env.state_space.contains(state)
+
+
+def test_render_rgb_array_draws_paths() -> None:
+    env = EpuckParallelEnv(task="searching", num_robots=2, render_mode="rgb_array", render_width=300)
+    env.reset(seed=0)
+    first = env.render()
+    for _ in range(10):
+        env.step({a: np.ones(2) for a in env.agents})
+    later = env.render()
+    assert first.shape == later.shape == (312, 300, 3) and first.dtype == np.uint8
+    assert not np.array_equal(first, later)
+    env.close()
+    assert EpuckParallelEnv(task="searching", num_robots=1).render() is None

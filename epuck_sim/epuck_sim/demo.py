@@ -154,8 +154,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f"swarm-sim-demo: {exc}", file=sys.stderr)
         return 2
-    if args.every < 1 or not args.fps > 0:
-        print("swarm-sim-demo: --every must be >= 1 and --fps > 0", file=sys.stderr)
+    if args.every < 1 or not args.fps > 0 or args.width < 200:
+        print("swarm-sim-demo: --every must be >= 1, --fps > 0 and --width >= 200", file=sys.stderr)
         return 2
     try:
         controller = make_controller(args.controller, cfg, args.seed, args.actor)

@@ -27,6 +27,8 @@ def test_demo_rejects_bad_options(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert main(["--robots", "0", "--out", str(tmp_path)]) == 2
     assert "num_robots" in capsys.readouterr().err
     assert main(["--every", "0", "--out", str(tmp_path), "--no-png", "--no-gif"]) == 2
+    assert main(["--width", "50", "--out", str(tmp_path)]) == 2
+    assert "--width" in capsys.readouterr().err
 
 
 def test_goal_seeking_brings_most_robots_into_p() -> None:

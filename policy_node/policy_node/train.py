@@ -25,8 +25,9 @@ import torch
 
 from .actor import ActorPolicy
 from .ppo import checkpoint as ckpt
-from .ppo.algorithm import (Batch, RolloutBuffer, compute_gae, gaussian_log_prob, make_optimizer,
-                            policy_log_std, ppo_update)
+from .ppo.algorithm import (LOG_SQRT_2PI, Batch, RolloutBuffer, compute_gae, make_optimizer, policy_log_std,
+                            ppo_update)
+from .ppo.fast_mlp import NumpyMLP
 from .ppo.config import PPOConfig, add_arguments, from_args
 from .ppo.metadata import git_revision, package_versions
 from .ppo.networks import Actor, Critic
@@ -202,40 +203,40 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
         t_roll = time.perf_counter()
         t_inf = 0.0
         with torch.no_grad():
-            log_std = policy_log_std(actor, action_std).detach()
-            std = torch.exp(log_std)
-            for t in range(steps_per_rollout):
+            log_std = policy_log_std(actor, action_std).detach().numpy().astype(np.float32)
+        std = np.exp(log_std)
+        log_norm = np.float32(-(log_std + LOG_SQRT_2PI).sum())
+        actor_np, critic_np = NumpyMLP(actor.layers, tanh_output=True), NumpyMLP(critic.layers, tanh_output=False)
+        for t in range(steps_per_rollout):
+            t0 = time.perf_counter()
+            mean = actor_np(obs)
+            noise = torch.randn(mean.shape, generator=learner.generator).numpy()
+            action = mean + std * noise
+            buf.log_probs[t] = log_norm - 0.5 * (noise * noise).sum(1)   # log N(action | mean, std)
+            buf.values[t] = critic_np(obs)[:, 0]
+            t_inf += time.perf_counter() - t0
+            next_obs, rewards, _flags, dones, info = env.step(np.clip(action, -1.0, 1.0))
+            rewards = np.asarray(rewards, np.float32)
+            dones = np.asarray(dones, bool)
+            if not np.isfinite(rewards).all():
+                raise ValueError(f"env.step returned non-finite rewards at update {update}, step {t}")
+            buf.obs[t], buf.actions[t] = obs, action
+            buf.rewards[t], buf.episode_ends[t] = rewards, dones
+            ep_return += rewards
+            if dones.any():
                 t0 = time.perf_counter()
-                obs_t = torch.from_numpy(obs)
-                mean = actor(obs_t)
-                value = critic(obs_t)
-                action = mean + std * torch.randn(mean.shape, generator=learner.generator)
-                log_prob = gaussian_log_prob(action, mean, log_std)
-                env_action = action.clamp(-1.0, 1.0).numpy()
+                term_obs = np.asarray(info["terminal_observation"], np.float32)[dones]
+                terminal_values[t, dones] = critic_np(term_obs)[:, 0]
                 t_inf += time.perf_counter() - t0
-                next_obs, rewards, _flags, dones, info = env.step(env_action)
-                rewards = np.asarray(rewards, np.float32)
-                dones = np.asarray(dones, bool)
-                if not np.isfinite(rewards).all():
-                    raise ValueError(f"env.step returned non-finite rewards at update {update}, step {t}")
-                buf.obs[t], buf.actions[t] = obs, action.numpy()
-                buf.log_probs[t], buf.values[t] = log_prob.numpy(), value.numpy()
-                buf.rewards[t], buf.episode_ends[t] = rewards, dones
-                ep_return += rewards
-                if dones.any():
-                    t0 = time.perf_counter()
-                    term_obs = np.asarray(info["terminal_observation"], np.float32)[dones]
-                    terminal_values[t, dones] = critic(torch.from_numpy(term_obs)).numpy()
-                    t_inf += time.perf_counter() - t0
-                    finished_returns.extend(ep_return[dones].tolist())
-                    ep_return[dones] = 0.0
-                    for m in info.get("episode_metrics", []):
-                        head = headline_metric(m)
-                        if head is not None:
-                            metric_name = head[0]
-                            finished_metrics.append(head[1])
-                obs = np.asarray(next_obs, np.float32)
-            last_values = critic(torch.from_numpy(obs)).numpy()
+                finished_returns.extend(ep_return[dones].tolist())
+                ep_return[dones] = 0.0
+                for m in info.get("episode_metrics", []):
+                    head = headline_metric(m)
+                    if head is not None:
+                        metric_name = head[0]
+                        finished_metrics.append(head[1])
+            obs = np.asarray(next_obs, np.float32)
+        last_values = critic_np(obs)[:, 0]
         buf.next_values[:-1] = buf.values[1:]
         buf.next_values[-1] = last_values
         buf.next_values[buf.episode_ends] = terminal_values[buf.episode_ends]

@@ -44,7 +44,7 @@ def wheels_to_twist(actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     a = np.minimum(np.maximum(a, -1.0), 1.0) * WHEEL_SPEED_MAX
     vl, vr = a[..., 0], a[..., 1]
     v = np.minimum(np.maximum(0.5 * (vl + vr), 0.0), V_MAX)
-    w = np.minimum(np.maximum((vr - vl) * (1.0 / AXLE_LENGTH), -OMEGA_MAX), OMEGA_MAX)
+    w = np.minimum(np.maximum((vr - vl) / AXLE_LENGTH, -OMEGA_MAX), OMEGA_MAX)
     return v, w
 
 

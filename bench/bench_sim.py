@@ -37,7 +37,10 @@ def _timed(fn, steps: int) -> tuple[float, float]:
 
 
 def bench_config(task: str, m: int, n: int, seconds: float, repeats: int) -> dict:
-    """Time one (M, N) configuration; best of `repeats` runs of about `seconds` each."""
+    """Time one (M, N) configuration; best of `repeats` runs of about `seconds` each.
+
+    The timed runs are shorter than an episode, so the per-arena auto-reset (every 800
+    steps) is timed separately and reported amortised over an episode."""
     cfg = SimConfig(task=task, num_robots=n)
     env = BatchedSwarmEnv(cfg, num_arenas=m, seed=0)
     rng = np.random.default_rng(0)
@@ -61,6 +64,9 @@ def bench_config(task: str, m: int, n: int, seconds: float, repeats: int) -> dic
     _, cpu_phys = _timed(lambda i: world.physics.step(v[i % 64], w[i % 64]), k)
     lit = ~world.box_collected
     _, cpu_light = _timed(lambda i: world.light.measure(world.poses, world.boxes, lit, world._noise_rng), k)
+    resets = 5
+    _, cpu_reset = _timed(lambda i: world.reset_arenas(np.arange(m)), resets)
+    reset_us = cpu_reset / resets / (cfg.episode_steps * env.num_envs) * 1e6     # amortised per robot-step
     us = 1e6 / (k * env.num_envs)
     per_step_us = cpu / robot_steps * 1e6
     phys_us, light_us = cpu_phys * us, cpu_light * us
@@ -69,6 +75,8 @@ def bench_config(task: str, m: int, n: int, seconds: float, repeats: int) -> dic
         "robot_steps_per_s_cpu": round(robot_steps / cpu),
         "robot_steps_per_s_wall": round(robot_steps / wall),
         "us_per_robot_step_cpu": round(per_step_us, 3),
+        "auto_reset_ms_cpu": round(cpu_reset / resets * 1e3, 2),
+        "robot_steps_per_s_cpu_incl_auto_reset": round(1e6 / (per_step_us + reset_us)),
         "breakdown_us_per_robot_step_cpu": {
             "physics": round(phys_us, 3),
             "light_sensors": round(light_us, 3),

@@ -33,8 +33,11 @@ ROBOT_FRICTION: float = 0.3
 STATIC_FRICTION: float = 0.5
 SOLVER_ITERATIONS: int = 10
 
+_DISABLED = pymunk.ShapeFilter(categories=0, mask=0)
+_ENABLED = pymunk.ShapeFilter()
 _READ_FIELDS = pb.BodyFields.ANGLE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
 _WRITE_FIELDS = pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
+_PLACE_FIELDS = _READ_FIELDS
 
 
 class SwarmPhysics:
@@ -85,7 +88,7 @@ class SwarmPhysics:
                 space.add(body, shape, control, pivot, gear)
                 self.robot_bodies.append(body)
                 self.control_bodies.append(control)
-        self.box_shapes: list[list[pymunk.Shape | None]] = [[] for _ in range(self.num_arenas)]
+        self.box_shapes: list[list[pymunk.Poly]] = [self._add_box_slots(m) for m in range(self.num_arenas)]
         self._index_rows()
 
     def _add_walls(self, m: int) -> None:
@@ -101,6 +104,21 @@ class SwarmPhysics:
             wall.friction = STATIC_FRICTION
             wall.elasticity = 0.0
             self.space.add(wall)
+
+    def _add_box_slots(self, m: int) -> list[pymunk.Poly]:
+        """Create arena m's box shapes once, disabled; layouts move and enable them."""
+        slots = []
+        half = 0.5 * self.cfg.box_size
+        ox, oy = self.offsets[m]
+        for _ in range(self.cfg.effective_num_boxes):
+            verts = [(ox - half, oy - half), (ox + half, oy - half), (ox + half, oy + half), (ox - half, oy + half)]
+            shape = pymunk.Poly(self.space.static_body, verts, radius=0.0)
+            shape.friction = STATIC_FRICTION
+            shape.elasticity = 0.0
+            shape.filter = _DISABLED
+            self.space.add(shape)
+            slots.append(shape)
+        return slots
 
     def _index_rows(self) -> None:
         """Find each robot's and control body's row in pymunk.batch's native body order."""
@@ -202,47 +220,52 @@ class SwarmPhysics:
     # -- layout ----------------------------------------------------------------------------
     def place_robots(self, m: int, poses: np.ndarray) -> None:
         """Teleport arena m's robots to poses (N, 3) (arena frame) and stop them."""
-        ox, oy = self.offsets[m]
-        for n in range(self.num_robots):
-            i = m * self.num_robots + n
-            body = self.robot_bodies[i]
-            body.position = (float(poses[n, 0] + ox), float(poses[n, 1] + oy))
-            body.angle = float(poses[n, 2])
-            body.velocity = (0.0, 0.0)
-            body.angular_velocity = 0.0
-            control = self.control_bodies[i]
-            control.position = body.position
-            control.angle = body.angle
-            control.velocity = (0.0, 0.0)
-            control.angular_velocity = 0.0
-            self.space.reindex_shapes_for_body(body)
+        self.place_robots_many(np.array([m]), np.asarray(poses, dtype=np.float64)[None])
+
+    def place_robots_many(self, arenas: np.ndarray, poses: np.ndarray) -> None:
+        """Teleport the robots of several arenas at once: poses (len(arenas), N, 3), arena
+        frame. Robots and their control bodies are put on the pose and stopped, in one
+        batched write (every other body is rewritten with its own current values)."""
+        rows = self._read_rows().copy()
+        n = self.num_robots
+        idx = (np.asarray(arenas, dtype=np.intp)[:, None] * n + np.arange(n)[None, :]).reshape(-1)
+        world_xy = (poses[..., :2] + self.offsets[np.asarray(arenas)][:, None, :]).reshape(-1, 2)
+        yaw = poses[..., 2].reshape(-1)
+        for sel in (self._rows_robot[idx], self._rows_control[idx]):
+            rows[sel, self._ri_pos:self._ri_pos + 2] = world_xy
+            rows[sel, self._ri_angle] = yaw
+            rows[sel, self._ri_vel:self._ri_vel + 2] = 0.0
+            rows[sel, self._ri_avel] = 0.0
+        self._place_rows = rows                     # keep the memory alive while pymunk reads it
+        self._place_buf = pb.Buffer()
+        self._place_buf.set_float_buf(rows.reshape(-1))
+        pb.set_space_bodies(self.space, _PLACE_FIELDS, self._place_buf)
         self._rows_fresh = False
 
     def set_boxes(self, m: int, boxes: np.ndarray) -> None:
-        """Replace arena m's boxes by squares centred at boxes (B, 2) (arena frame)."""
-        for shape in self.box_shapes[m]:
-            if shape is not None:
-                self.space.remove(shape)
+        """Move arena m's boxes to squares centred at boxes (B, 2) (arena frame) and enable
+        them; B must be cfg.effective_num_boxes."""
+        slots = self.box_shapes[m]
+        if len(boxes) != len(slots):
+            raise ValueError(f"SwarmPhysics.set_boxes: expected {len(slots)} boxes (got {len(boxes)})")
         half = 0.5 * self.cfg.box_size
         ox, oy = self.offsets[m]
-        shapes: list[pymunk.Shape | None] = []
-        for bx, by in boxes:
+        for shape, (bx, by) in zip(slots, boxes):
             cx, cy = float(bx + ox), float(by + oy)
-            verts = [(cx - half, cy - half), (cx + half, cy - half), (cx + half, cy + half), (cx - half, cy + half)]
-            shape = pymunk.Poly(self.space.static_body, verts, radius=0.0)
-            shape.friction = STATIC_FRICTION
-            shape.elasticity = 0.0
-            self.space.add(shape)
-            shapes.append(shape)
-        self.box_shapes[m] = shapes
+            shape.unsafe_set_vertices([(cx - half, cy - half), (cx + half, cy - half),
+                                       (cx + half, cy + half), (cx - half, cy + half)])
+            shape.filter = _ENABLED
+            self.space.reindex_shape(shape)
 
     def remove_boxes(self, collected: np.ndarray) -> None:
-        """Remove the shapes of boxes flagged in collected (M, B) bool."""
+        """Take the boxes flagged in collected (M, B) bool out of the collision pipeline."""
         for m, b in zip(*np.nonzero(collected)):
-            shape = self.box_shapes[m][b]
-            if shape is not None:
-                self.space.remove(shape)
-                self.box_shapes[m][b] = None
+            self.box_shapes[m][b].filter = _DISABLED
+
+    def box_enabled(self) -> np.ndarray:
+        """(M, B) bool: which box shapes currently collide (for tests)."""
+        return np.array([[s.filter.mask != 0 for s in slots] for slots in self.box_shapes], dtype=bool).reshape(
+            self.num_arenas, self.cfg.effective_num_boxes)
 
 
 def _as_slice(rows: np.ndarray) -> slice | np.ndarray:

@@ -8,7 +8,8 @@ a generator seeded by the world seed, so ``SwarmWorld(cfg, M, seed=s)`` replays 
 """
 from __future__ import annotations
 
-from typing import Any
+import math
+from typing import Any, Callable
 
 import numpy as np
 
@@ -22,59 +23,63 @@ from .tasks import navigation_reward, navigation_state, resolve_finds, searching
 _LAYOUT_STREAM = 0x1A70
 _NOISE_STREAM = 0x2015E
 _MAX_PLACEMENT_DRAWS = 20000
+_PLACEMENT_CHUNK = 16
 
 
 def sample_layout(cfg: SimConfig, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Random free initial layout: robot poses (N, 3) and box centres (B, 2), arena frame.
 
     Robots keep PLACEMENT_CLEARANCE from walls and each other (and, for navigation, start
-    outside the goal area); boxes keep clear of walls, other boxes, and keep at least
+    outside the goal area); boxes keep clear of walls and other boxes, and keep at least
     find_radius of free space in front of every robot so nothing is found at step 0.
+    Rejection sampling: candidates come from rng in chunks of 16; the checks are plain
+    Python on a handful of objects, which is much cheaper than numpy calls at this size.
     """
     half = 0.5 * cfg.arena_size
     gap = PLACEMENT_CLEARANCE
-    box_r = cfg.box_size / np.sqrt(2.0)
-    goal = np.asarray(cfg.goal_center)
+    box_r = cfg.box_size / math.sqrt(2.0)
+    gx, gy = cfg.goal_center
+    nav_keepout2 = (cfg.goal_radius + ROBOT_RADIUS + gap) ** 2 if cfg.task == "navigation" else -1.0
 
-    def place(count: int, margin: float, ok: Any, what: str) -> np.ndarray:
-        out = np.empty((count, 2))
+    def place(out: list[tuple[float, float]], count: int, margin: float, fits: Callable[[float, float], bool],
+              what: str) -> None:
+        """Append `count` accepted points to `out` (which `fits` checks against)."""
+        lo, hi = -half + margin, half - margin
         for i in range(count):
             drawn = 0
             while True:
-                cand = rng.uniform(-half + margin, half - margin, size=(64, 2))
-                good = ok(cand, out[:i])
-                if good.any():
-                    out[i] = cand[np.argmax(good)]
+                cand = rng.uniform(lo, hi, size=(_PLACEMENT_CHUNK, 2)).tolist()
+                hit = next(((x, y) for x, y in cand if fits(x, y)), None)
+                if hit is not None:
+                    out.append(hit)
                     break
-                drawn += 64
+                drawn += _PLACEMENT_CHUNK
                 if drawn >= _MAX_PLACEMENT_DRAWS:
                     raise ValueError(f"SimConfig.num_robots/num_boxes: could not place {what} {i} in a "
                                      f"{cfg.arena_size} m arena after {drawn} random draws")
-        return out
 
-    def robot_ok(cand: np.ndarray, placed: np.ndarray) -> np.ndarray:
-        good = np.ones(len(cand), dtype=bool)
-        if len(placed):
-            d = np.linalg.norm(cand[:, None, :] - placed[None, :, :], axis=-1)
-            good &= (d >= 2 * ROBOT_RADIUS + gap).all(axis=1)
-        if cfg.task == "navigation":
-            good &= np.linalg.norm(cand - goal, axis=-1) >= cfg.goal_radius + ROBOT_RADIUS + gap
-        return good
+    robots: list[tuple[float, float]] = []
+    rr2 = (2 * ROBOT_RADIUS + gap) ** 2
 
-    robots = place(cfg.num_robots, ROBOT_RADIUS + gap, robot_ok, "robot")
+    def robot_fits(x: float, y: float) -> bool:
+        if (x - gx) ** 2 + (y - gy) ** 2 < nav_keepout2:
+            return False
+        return all((x - px) ** 2 + (y - py) ** 2 >= rr2 for px, py in robots)
+
+    place(robots, cfg.num_robots, ROBOT_RADIUS + gap, robot_fits, "robot")
     headings = rng.uniform(-np.pi, np.pi, size=cfg.num_robots)
-    min_robot_box = max(ROBOT_RADIUS + box_r + gap, ROBOT_RADIUS + cfg.find_radius)
 
-    def box_ok(cand: np.ndarray, placed: np.ndarray) -> np.ndarray:
-        d = np.linalg.norm(cand[:, None, :] - robots[None, :, :], axis=-1)
-        good = (d >= min_robot_box).all(axis=1)
-        if len(placed):
-            d = np.linalg.norm(cand[:, None, :] - placed[None, :, :], axis=-1)
-            good &= (d >= 2 * box_r + gap).all(axis=1)
-        return good
+    boxes: list[tuple[float, float]] = []
+    rb2 = max(ROBOT_RADIUS + box_r + gap, ROBOT_RADIUS + cfg.find_radius) ** 2
+    bb2 = (2 * box_r + gap) ** 2
 
-    boxes = place(cfg.effective_num_boxes, box_r + gap, box_ok, "box")
-    return np.concatenate([robots, headings[:, None]], axis=1), boxes
+    def box_fits(x: float, y: float) -> bool:
+        return (all((x - px) ** 2 + (y - py) ** 2 >= rb2 for px, py in robots)
+                and all((x - qx) ** 2 + (y - qy) ** 2 >= bb2 for qx, qy in boxes))
+
+    place(boxes, cfg.effective_num_boxes, box_r + gap, box_fits, "box")
+    poses = np.column_stack([np.asarray(robots, dtype=np.float64).reshape(-1, 2), headings])
+    return poses, np.asarray(boxes, dtype=np.float64).reshape(-1, 2)
 
 
 class SwarmWorld:
@@ -134,8 +139,7 @@ class SwarmWorld:
         self.nav_distance = np.zeros(shape)
         self.nav_theta = np.zeros(shape)
         self.step_count = 0
-        for m in range(self.num_arenas):
-            self._layout_arena(m)
+        self._layout_arenas(np.arange(self.num_arenas))
         self._sense(np.ones(self.num_arenas, dtype=bool))
 
     def reset_arenas(self, arenas: np.ndarray | list[int]) -> None:
@@ -156,7 +160,7 @@ class SwarmWorld:
             self.episode_returns[m] = 0.0
             self.path_length[m] = 0.0
             self.first_reach_step[m] = -1
-            self._layout_arena(int(m))
+        self._layout_arenas(idx)
         mask = np.zeros(self.num_arenas, dtype=bool)
         mask[idx] = True
         self._sense(mask)
@@ -224,11 +228,16 @@ class SwarmWorld:
         self.box_collected[m] = False
         self.box_collect_step[m] = -1
 
-    def _layout_arena(self, m: int) -> None:
-        rng = np.random.default_rng([self.seed, _LAYOUT_STREAM, m, int(self.arena_episode[m])])
-        robots, boxes = sample_layout(self.cfg, rng)
-        self._place_robots(m, robots)
-        self._place_boxes(m, boxes)
+    def _layout_arenas(self, arenas: np.ndarray) -> None:
+        """Fresh random layouts for the given arenas, robots teleported in one batched write."""
+        poses = np.empty((len(arenas), self.num_robots, 3))
+        for k, m in enumerate(arenas):
+            rng = np.random.default_rng([self.seed, _LAYOUT_STREAM, int(m), int(self.arena_episode[m])])
+            poses[k], boxes = sample_layout(self.cfg, rng)
+            self._place_boxes(int(m), boxes)
+        self.physics.place_robots_many(np.asarray(arenas), poses)
+        self.poses[arenas] = poses
+        self.poses[arenas, :, 2] = (poses[..., 2] + np.pi) % (2 * np.pi) - np.pi
 
     def _sense(self, mask: np.ndarray) -> None:
         """Recompute sensors and navigation state for arenas in mask, as a reset state: the

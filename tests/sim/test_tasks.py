@@ -92,6 +92,7 @@ def test_world_searching_reward_flag_and_single_collection():
         assert world.rewards[0, 0] == pytest.approx(expected, abs=1e-12)
     assert len(found_steps) == 1                       # found once, never again
     assert world.box_collected[0].tolist() == [True, False]
+    assert world.physics.box_enabled()[0].tolist() == [False, True]
     assert world.box_collect_step[0, 0] == found_steps[0]
     m = world.episode_metrics()[0]
     assert m["boxes_collected"] == 1

@@ -139,6 +139,20 @@ def test_vec_env_seeded_runs_are_identical():
             np.testing.assert_array_equal(u, v)
 
 
+def test_auto_reset_layouts_are_valid_and_boxes_come_back():
+    cfg = SimConfig(num_robots=8, num_boxes=12)
+    world = SwarmWorld(cfg, 4, seed=8)
+    world.box_collected[:, :5] = True                  # as if found
+    world.physics.remove_boxes(world.box_collected)
+    world.reset_arenas([0, 2])
+    assert world.physics.box_enabled().tolist() == [[True] * 12, [False] * 5 + [True] * 7,
+                                                    [True] * 12, [False] * 5 + [True] * 7]
+    p = world.poses
+    d = np.linalg.norm(p[:, :, None, :2] - p[:, None, :, :2], axis=-1) + np.eye(8) * 9
+    assert d.min() > 2 * 0.037
+    np.testing.assert_allclose(world.physics.poses(), world.poses, atol=1e-12)
+
+
 def test_reset_arenas_only_touches_the_given_arenas():
     world = SwarmWorld(SimConfig(), 3, seed=2)
     for _ in range(5):

@@ -13,11 +13,13 @@ about that much data; see docs/bags.md for reading or repairing such a bag.
 """
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import rclpy
+import rclpy.executors
 import rclpy.experimental
 from rcl_interfaces.msg import (IntegerRange, FloatingPointRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -28,6 +30,9 @@ from std_srvs.srv import Trigger
 
 from epuck_sim import ros_contract as rc
 from irl_trainer.bags import BagError, BagWriter
+
+EXECUTORS = {"events": rclpy.experimental.EventsExecutor,
+             "single": rclpy.executors.SingleThreadedExecutor}
 
 # Receive-queue depth of the recorder's own subscriptions: deep enough to ride out a
 # burst while a chunk is compressed (publishers' depths are in the contract).
@@ -67,7 +72,14 @@ class RecorderNode(Node):
         self.declare_parameter("flush_interval", 0.5, ParameterDescriptor(
             description="seconds between flushes: the most data a SIGKILL can lose",
             floating_point_range=[FloatingPointRange(from_value=0.05, to_value=10.0)]))
+        self.declare_parameter("executor", "events", ParameterDescriptor(
+            description="events (rclpy EventsExecutor, default) or single "
+                        "(SingleThreadedExecutor); read once by main()", read_only=True))
         self.add_on_set_parameters_callback(self._check_parameters)
+        executor = self.get_parameter("executor").value
+        if executor not in EXECUTORS:
+            raise ValueError(f"parameter executor must be one of {sorted(EXECUTORS)}, "
+                             f"got {executor!r}")
         self._writer: BagWriter | None = None
         self._subs: list = []
         self._pending: dict[str, str] = {}   # topic -> type, no channel registered yet
@@ -221,19 +233,25 @@ def main(args: list[str] | None = None) -> None:
     """
     rclpy.init(args=args)
     node = None
+    status = 0
     try:
         node = RecorderNode()
-        executor = rclpy.experimental.EventsExecutor()
+        executor = EXECUTORS[node.get_parameter("executor").value]()
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (RuntimeError, ValueError, rc.ContractError) as exc:
+        print(f"recorder_node: {exc}", file=sys.stderr)
+        status = 1
     finally:
         if node is not None:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+    if status:
+        sys.exit(status)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,113 @@
+"""Benchmark: messages per second recorder_node writes with no loss, fed by a publisher process.
+
+For each target rate the recorder (a real subprocess) records 5 robots' contract sensor
+topics (11 per robot) while tests/bags/contract_publisher.py publishes at that rate; then the
+bag's per-topic counts are compared with what was published. Prints one JSON object.
+Figures are noisy on a shared 2-core machine.
+
+    python bench/bench_recorder.py [--rates 2000 5000 8000 12000] [--seconds 4] [--executor events]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PUBLISHER = ROOT / "tests" / "bags" / "contract_publisher.py"
+TOPICS_PER_ROBOT = 11
+
+
+def _process_cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a live process (Linux /proc), including start-up."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def run_once(rate: float, seconds: float, robots: int, executor: str, workdir: Path) -> dict:
+    """Record one publisher run at `rate` messages/s; return counts and loss."""
+    from irl_trainer.bags import BagReader
+
+    steps_per_s = rate / (robots * TOPICS_PER_ROBOT)
+    steps = max(10, int(steps_per_s * seconds))
+    bag = workdir / f"bench_{executor}_{int(rate)}"
+    rec = subprocess.Popen([sys.executable, "-m", "irl_trainer.recorder_node", "--ros-args",
+                            "-p", f"output_path:={bag}", "-p", f"num_robots:={robots}",
+                            "-p", "autostart:=true", "-p", f"executor:={executor}"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    cpu0 = os.times()
+    pub = subprocess.run([sys.executable, str(PUBLISHER), "--robots", str(robots), "--steps",
+                          str(steps), "--rate", str(steps_per_s)], capture_output=True, text=True,
+                         timeout=seconds * 10 + 60)
+    lines = [json.loads(x) for x in pub.stdout.splitlines() if x.startswith("{")]
+    done = lines[-1] if lines else {}
+    if "elapsed" not in done:
+        rec.kill()
+        raise RuntimeError(f"publisher failed: {pub.stdout} {pub.stderr}")
+    # Let the recorder drain its queues: wait until metadata.yaml's count stops moving.
+    meta = bag / "metadata.yaml"
+    last, still = -1, 0
+    while still < 4:
+        time.sleep(0.25)
+        text = meta.read_text() if meta.exists() else ""
+        count = text.count("\n")
+        still = still + 1 if count == last else 0
+        last = count
+    rec_cpu = _process_cpu_seconds(rec.pid)
+    rec.send_signal(signal.SIGINT)
+    _, err = rec.communicate(timeout=60)
+    cpu1 = os.times()
+    counts = BagReader(bag).message_counts()
+    sensor_counts = [c for t, c in counts.items() if t.rsplit("/", 1)[-1] in
+                     ("ls0", "ls1", "ls2", "ls3", "ls4", "ls5", "ls6", "ls7", "odom", "pose",
+                      "task_flag")]
+    published = steps * robots * TOPICS_PER_ROBOT
+    recorded = sum(sensor_counts)
+    return {
+        "target_rate": rate,
+        "achieved_publish_rate": round(published / done["elapsed"], 1),
+        "published": published,
+        "recorded": recorded,
+        "lost": published - recorded,
+        "loss_free": recorded == published,
+        "recorder_exit": rec.returncode,
+        "recorder_cpu_s": round(rec_cpu, 2),
+        "recorder_cpu_us_per_msg": round(1e6 * rec_cpu / max(recorded, 1), 1),
+        "all_processes_cpu_s": round((cpu1.children_user + cpu1.children_system)
+                                     - (cpu0.children_user + cpu0.children_system), 2),
+        "stderr_tail": err.strip().splitlines()[-1:] if rec.returncode else [],
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rates", type=float, nargs="+", default=[2000, 5000, 8000, 12000])
+    ap.add_argument("--seconds", type=float, default=4.0)
+    ap.add_argument("--robots", type=int, default=5)
+    ap.add_argument("--executor", nargs="+", default=["events"], choices=["events", "single"])
+    args = ap.parse_args()
+    os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    results = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for executor in args.executor:
+            for rate in args.rates:
+                r = run_once(rate, args.seconds, args.robots, executor, Path(tmp))
+                r["executor"] = executor
+                results.append(r)
+    best = {e: max([r["achieved_publish_rate"] for r in results
+                    if r["executor"] == e and r["loss_free"]], default=0.0)
+            for e in args.executor}
+    print(json.dumps({"benchmark": "recorder_node", "robots": args.robots,
+                      "seconds_per_run": args.seconds, "max_loss_free_msgs_per_s": best,
+                      "runs": results, "note": "shared 2-core machine; noisy"}, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,166 @@
+"""Find and validate IRL run directories (what `run_irl` writes) for the report.
+
+A run directory holds metrics.json (task, mode, config, versions, expert, rounds[]) beside
+reward_round<k>.safetensors, policy_round<k>/ and bags/round<k>_learner/. `swarm-irl
+reproduce` writes one such directory per setting under a common root; `find_runs` accepts
+either form. Paths stored in metrics.json may be relative to wherever the run was started,
+so each is resolved against the working directory, then the run directory.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable
+
+METRICS_FILE = "metrics.json"
+TASKS = ("searching", "navigation")
+MODES = ("segmented", "continuous")
+ROUND_FIELDS = ("round", "policy_scores", "expert_scores", "task_metric", "task_metric_ratio",
+                "true_return_ratio", "reward_recovery", "discriminator_accuracy")
+
+
+class ReportError(ValueError):
+    """Input the report cannot use; the message names the file and the field."""
+
+
+@dataclass(frozen=True)
+class Run:
+    """One validated IRL run: its directory and parsed metrics.json."""
+
+    directory: Path
+    metrics: dict[str, Any]
+
+    @property
+    def task(self) -> str:
+        return str(self.metrics["task"])
+
+    @property
+    def mode(self) -> str:
+        return str(self.metrics["mode"])
+
+    @property
+    def name(self) -> str:
+        """Setting label used in file names and headings: <task>_<mode>."""
+        return f"{self.task}_{self.mode}"
+
+    @property
+    def rounds(self) -> list[dict[str, Any]]:
+        return list(self.metrics["rounds"])
+
+    @property
+    def final_round(self) -> int:
+        return int(self.rounds[-1]["round"])
+
+    def expert_bags(self) -> list[Path]:
+        """Expert bag directories named in metrics.json, resolved; errors name the missing one."""
+        bags = self.metrics["expert"].get("bags")
+        if not isinstance(bags, list) or not bags:
+            raise ReportError(f"{self.metrics_path}: field expert.bags must be a non-empty list")
+        return [self._resolve(str(b), None, "expert.bags") for b in bags]
+
+    def learner_bag(self, k: int) -> Path:
+        """rosbag2 directory of round k's learner states."""
+        rec = self._round(k)
+        return self._resolve(rec.get("bag"), Path("bags") / f"round{k}_learner", f"rounds[{k}].bag")
+
+    def reward_path(self, k: int) -> Path:
+        """reward_round<k>.safetensors of round k."""
+        rec = self._round(k)
+        return self._resolve(rec.get("reward"), Path(f"reward_round{k}.safetensors"),
+                             f"rounds[{k}].reward")
+
+    @property
+    def metrics_path(self) -> Path:
+        return self.directory / METRICS_FILE
+
+    def _round(self, k: int) -> dict[str, Any]:
+        for rec in self.rounds:
+            if int(rec["round"]) == k:
+                return rec
+        raise ReportError(f"{self.metrics_path}: no round {k} in field rounds")
+
+    def _resolve(self, stored: Any, default: Path | None, field: str) -> Path:
+        candidates: list[Path] = []
+        if isinstance(stored, str) and stored:
+            p = Path(stored)
+            candidates += [p] if p.is_absolute() else [p, self.directory / p,
+                                                       self.directory / p.name]
+            if not p.is_absolute() and default is not None:
+                candidates.append(self.directory / default)
+        elif default is not None:
+            candidates.append(self.directory / default)
+        for c in candidates:
+            if c.exists():
+                return c
+        tried = ", ".join(str(c) for c in candidates) or "nothing"
+        raise ReportError(f"{self.metrics_path}: field {field} points to a missing path "
+                          f"(tried {tried})")
+
+
+def load_run(directory: str | Path) -> Run:
+    """Parse and validate <directory>/metrics.json."""
+    directory = Path(directory)
+    path = directory / METRICS_FILE
+    if not path.is_file():
+        raise ReportError(f"{directory}: no {METRICS_FILE} (not an IRL run directory)")
+    try:
+        metrics = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ReportError(f"{path}: not readable JSON ({exc})") from exc
+    validate_metrics(metrics, path)
+    return Run(directory, metrics)
+
+
+def validate_metrics(metrics: Any, path: Path) -> None:
+    """Check the fields the report reads; the error names the file and the field."""
+    if not isinstance(metrics, dict):
+        raise ReportError(f"{path}: top level must be a JSON object")
+    for key, kind in (("task", str), ("mode", str), ("config", dict), ("versions", dict),
+                      ("expert", dict), ("rounds", list)):
+        if not isinstance(metrics.get(key), kind):
+            raise ReportError(f"{path}: field {key!r} missing or not a {kind.__name__}")
+    if metrics["task"] not in TASKS:
+        raise ReportError(f"{path}: field 'task' is {metrics['task']!r}, expected one of {TASKS}")
+    if metrics["mode"] not in MODES:
+        raise ReportError(f"{path}: field 'mode' is {metrics['mode']!r}, expected one of {MODES}")
+    if not metrics["rounds"]:
+        raise ReportError(f"{path}: field 'rounds' is empty (the run finished no round)")
+    for i, rec in enumerate(metrics["rounds"]):
+        if not isinstance(rec, dict):
+            raise ReportError(f"{path}: rounds[{i}] is not an object")
+        for key in ROUND_FIELDS:
+            if key not in rec:
+                raise ReportError(f"{path}: rounds[{i}] has no field {key!r}")
+        rr = rec["reward_recovery"]
+        for key in ("pearson", "spearman", "epic"):
+            if not isinstance(rr, dict) or not _number(rr.get(key)):
+                raise ReportError(f"{path}: rounds[{i}].reward_recovery.{key} missing or not a number")
+        metric = rec["task_metric"]
+        for side in ("policy_scores", "expert_scores"):
+            if not isinstance(rec[side], dict) or not _number(rec[side].get(metric)):
+                raise ReportError(f"{path}: rounds[{i}].{side}.{metric} missing or not a number")
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and (math.isfinite(v) or math.isnan(v))
+
+
+def find_runs(paths: str | Path | Iterable[str | Path]) -> list[Run]:
+    """Runs in the given directories: each is a run itself or a root of run subdirectories."""
+    if isinstance(paths, (str, Path)):
+        paths = [paths]
+    runs: list[Run] = []
+    for p in map(Path, paths):
+        if not p.is_dir():
+            raise ReportError(f"{p}: not a directory")
+        if (p / METRICS_FILE).exists():
+            runs.append(load_run(p))
+            continue
+        subs = sorted(d for d in p.iterdir() if d.is_dir() and (d / METRICS_FILE).exists())
+        if not subs:
+            raise ReportError(f"{p}: no {METRICS_FILE} here or in its subdirectories "
+                              "(expected the output of `swarm-irl train` or `reproduce`)")
+        runs.extend(load_run(d) for d in subs)
+    return runs

@@ -129,7 +129,6 @@ class SwarmPhysics:
         self._rows_robot = np.array([row_of[b.id] for b in self.robot_bodies], dtype=np.intp)
         self._rows_control = np.array([row_of[b.id] for b in self.control_bodies], dtype=np.intp)
         self._num_rows = len(ids)
-        self._body_ids = ids
         rl = pb.get_body_layout(_READ_FIELDS)
         wl = pb.get_body_layout(_WRITE_FIELDS)
         self._rstride = rl.float_stride
@@ -151,8 +150,8 @@ class SwarmPhysics:
         self._control_sel = _as_slice(self._rows_control)
 
     def rebuild(self) -> None:
-        """Throw the space away and build a fresh one (used on a full, seeded reset so that
-        no contact cache or spatial-index history leaks from earlier episodes)."""
+        """Throw the space away and build a fresh one (used on every full reset, so that no
+        contact cache or spatial-index history leaks from earlier episodes)."""
         self._build()
 
     # -- state access ----------------------------------------------------------------------

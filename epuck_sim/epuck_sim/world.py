@@ -116,13 +116,14 @@ class SwarmWorld:
         ``SwarmWorld(cfg, M, seed)``. Without, every arena moves on to its next episode.
         """
         shape = (self.num_arenas, self.num_robots)
-        if seed is not None or not hasattr(self, "arena_episode"):
+        first = not hasattr(self, "arena_episode")
+        if seed is not None or first:
             self.seed = self._check_seed(seed if seed is not None else self.seed)
             self.arena_episode = np.zeros(self.num_arenas, dtype=np.int64)
             self._noise_rng = np.random.default_rng([self.seed, _NOISE_STREAM])
-            self.physics.rebuild()
         else:
             self.arena_episode += 1
+        if not first:                    # the constructor's space is still fresh
             self.physics.rebuild()
         self.poses = np.zeros((*shape, 3))
         self.boxes = np.zeros((self.num_arenas, self.num_boxes, 2))

@@ -107,3 +107,13 @@ def test_step_rejects_wrong_command_shape():
     with pytest.raises(ValueError, match="v must broadcast"):
         world.step(np.zeros((2, 4)), 0.0)
     world.step(np.zeros(3), np.zeros((2, 3)))     # broadcasting is fine
+
+
+def test_arc_has_radius_v_over_w():
+    world = _single_robot((0.0, 0.0, 0.0))
+    pts = []
+    for _ in range(200):                              # two full circles of radius 0.2 m
+        world.step(0.2, 1.0)
+        pts.append(world.poses[0, 0, :2].copy())
+    r = np.linalg.norm(np.asarray(pts) - np.array([0.0, 0.2]), axis=1)
+    assert np.abs(r - 0.2).max() < 0.01                # centre offset by the spin-up only

@@ -143,3 +143,26 @@ def test_first_reward_uses_reset_state_as_t_minus_1():
     world.step(0.0, 0.0)                           # standing still: only the heading term
     np.testing.assert_allclose(world.rewards, np.cos(world.nav_theta) / 1000, atol=1e-12)
     np.testing.assert_allclose(world.nav_distance, d0, atol=1e-12)
+
+
+def test_a_light_seeker_collects_the_boxes():
+    """The calibration gives a usable gradient: turning towards the brighter side and
+    driving on collects (nearly) every box of every arena within one episode."""
+    world = SwarmWorld(SimConfig(), num_arenas=4, seed=0)
+    rng = np.random.default_rng(0)
+    while not world.done:
+        b = world.brightness
+        left, right, back = b[..., 5:8].sum(-1), b[..., 0:3].sum(-1), b[..., 3:5].sum(-1)
+        total = b.sum(-1)
+        w = np.clip(20 * (left - right) / (total + 1e-3), -3.14, 3.14)
+        w = np.where(back > left + right, 3.0, w)
+        w = np.where(total < 0.02, rng.uniform(-1, 1, w.shape), w)
+        world.step(0.2, w)
+    metrics = world.episode_metrics()
+    assert all(m["boxes_collected"] >= 9 for m in metrics), [m["boxes_collected"] for m in metrics]
+    assert all(m["episode_return_mean"] > 1.0 for m in metrics)
+    random_world = SwarmWorld(SimConfig(), num_arenas=4, seed=0)
+    while not random_world.done:
+        random_world.step(rng.uniform(0, 0.25, (4, 5)), rng.uniform(-3.14, 3.14, (4, 5)))
+    assert sum(m["boxes_collected"] for m in random_world.episode_metrics()) < sum(
+        m["boxes_collected"] for m in metrics)

@@ -70,8 +70,7 @@ def heatmap_figure(path: str | Path, x_edges: np.ndarray, y_edges: np.ndarray,
     """Fig. 5 / 8: recovered (left) and true (right) mean reward per cell, own colour bars."""
     from matplotlib import colormaps
 
-    cmap = colormaps["RdYlBu_r"].copy()
-    cmap.set_bad("#d9d9d9")
+    cmap = colormaps["RdYlBu_r"].with_extremes(bad="#d9d9d9")
     fig = _figure(11, 4.8)
     panels = (("recovered reward $R_\\omega$ (IRL)", learned), ("true reward (hand-made)", true))
     for i, (name, grid) in enumerate(panels):

@@ -82,15 +82,13 @@ class Run:
         raise ReportError(f"{self.metrics_path}: no round {k} in field rounds")
 
     def _resolve(self, stored: Any, default: Path | None, field: str) -> Path:
-        candidates: list[Path] = []
+        """The run's own copy (default layout) first, so a moved run stays self-contained;
+        then the stored path as given, relative to the run directory, or by its name there."""
+        candidates: list[Path] = [self.directory / default] if default is not None else []
         if isinstance(stored, str) and stored:
             p = Path(stored)
-            candidates += [p] if p.is_absolute() else [p, self.directory / p,
-                                                       self.directory / p.name]
-            if not p.is_absolute() and default is not None:
-                candidates.append(self.directory / default)
-        elif default is not None:
-            candidates.append(self.directory / default)
+            candidates += [p] if p.is_absolute() else [p, self.directory / p]
+            candidates.append(self.directory / p.name)
         for c in candidates:
             if c.exists():
                 return c

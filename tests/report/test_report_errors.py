@@ -1,0 +1,97 @@
+"""Bad input fails with an error that names the file and the field."""
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from irl_trainer.report import ReportError, build_report
+from irl_trainer.report.__main__ import main
+from irl_trainer.reward_net import init_reward_net, save_reward_net
+
+
+def _copy(runs_root: Path, setting: str, tmp_path: Path) -> Path:
+    """A copy of a run whose metrics.json points into the copy (relative paths)."""
+    dst = tmp_path / setting
+    shutil.copytree(runs_root / setting, dst)
+
+    def relative(m: dict) -> None:
+        for rec in m["rounds"]:
+            for key in ("bag", "reward", "policy"):
+                rec[key] = str(Path(rec[key]).relative_to(runs_root / setting))
+    _edit(dst, relative)
+    return dst
+
+
+def _edit(run: Path, change) -> None:
+    path = run / "metrics.json"
+    m = json.loads(path.read_text())
+    change(m)
+    path.write_text(json.dumps(m))
+
+
+def test_missing_metrics_json(tmp_path: Path) -> None:
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ReportError, match=r"no metrics\.json"):
+        build_report(tmp_path / "empty", tmp_path / "out")
+
+
+def test_cli_reports_missing_metrics_with_exit_2(tmp_path: Path, capsys) -> None:
+    (tmp_path / "empty").mkdir()
+    assert main([str(tmp_path / "empty")]) == 2
+    assert "no metrics.json" in capsys.readouterr().err
+
+
+def test_unreadable_metrics_json(tmp_path: Path) -> None:
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "metrics.json").write_text("{not json")
+    with pytest.raises(ReportError, match=r"metrics\.json: not readable JSON"):
+        build_report(tmp_path / "run", tmp_path / "out")
+
+
+@pytest.mark.parametrize("change, field", [
+    (lambda m: m["rounds"][1]["reward_recovery"].pop("epic"), r"rounds\[1\]\.reward_recovery\.epic"),
+    (lambda m: m.update(task="flying"), r"field 'task' is 'flying'"),
+    (lambda m: m.update(rounds=[]), r"field 'rounds' is empty"),
+    (lambda m: m["rounds"][0].pop("discriminator_accuracy"), r"rounds\[0\] has no field 'discriminator_accuracy'"),
+])
+def test_bad_metrics_field_is_named(runs_root: Path, tmp_path: Path, change, field) -> None:
+    run = _copy(runs_root, "searching_segmented", tmp_path)
+    _edit(run, change)
+    with pytest.raises(ReportError, match=field):
+        build_report(run, tmp_path / "out")
+
+
+def test_expert_bag_of_the_other_task(runs_root: Path, tmp_path: Path) -> None:
+    run = _copy(runs_root, "searching_segmented", tmp_path)
+    nav_bag = json.loads((runs_root / "navigation_continuous" / "metrics.json").read_text())[
+        "expert"]["bags"][0]
+    _edit(run, lambda m: m["expert"].update(bags=[nav_bag]))
+    with pytest.raises(ReportError, match=r"'navigation' episode, expected 'searching'"):
+        build_report(run, tmp_path / "out")
+
+
+def test_missing_learner_bag_names_the_field(runs_root: Path, tmp_path: Path) -> None:
+    run = _copy(runs_root, "navigation_continuous", tmp_path)
+    shutil.rmtree(run / "bags" / "round1_learner")
+    with pytest.raises(ReportError, match=r"rounds\[1\]\.bag points to a missing path"):
+        build_report(run, tmp_path / "out")
+
+
+def test_reward_net_of_another_mode(runs_root: Path, tmp_path: Path) -> None:
+    run = _copy(runs_root, "navigation_continuous", tmp_path)
+    save_reward_net(init_reward_net(0), run / "reward_round1.safetensors", "navigation", "segmented")
+    with pytest.raises(ReportError, match=r"reward_round1\.safetensors: reward network mode is 'segmented'"):
+        build_report(run, tmp_path / "out")
+
+
+def test_not_a_bag(runs_root: Path, tmp_path: Path) -> None:
+    run = _copy(runs_root, "navigation_continuous", tmp_path)
+    bag = run / "bags" / "round1_learner"
+    for f in bag.iterdir():
+        f.unlink()
+    (bag / "notes.txt").write_text("nothing here")
+    with pytest.raises(ReportError, match=r"round1_learner: cannot read it"):
+        build_report(run, tmp_path / "out")

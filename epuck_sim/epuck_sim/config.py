@@ -16,6 +16,8 @@ from . import constants as C
 # cover. Random sequential placement of discs jams near 55 % coverage; 35 % keeps
 # rejection sampling fast and reliable.
 MAX_PACKING_FRACTION: float = 0.35
+MAX_SUBSTEP: float = 0.05
+"""Longest physics substep (s): at 0.25 m/s a robot moves 12.5 mm, a third of its radius."""
 PLACEMENT_CLEARANCE: float = 0.02
 """Minimum free gap (m) between robots, boxes and walls in an initial layout."""
 
@@ -85,6 +87,12 @@ class SimConfig:
         self._require(1 <= self.physics_substeps <= 64, "physics_substeps", "in [1, 64]", self.physics_substeps)
         self._require(self.control_period > 0, "control_period", "> 0 s", self.control_period)
         self._require(self.control_period <= 1.0, "control_period", "<= 1 s", self.control_period)
+        substep = self.control_period / self.physics_substeps
+        if substep > MAX_SUBSTEP:
+            raise ValueError(
+                f"SimConfig.physics_substeps={self.physics_substeps} is too few for control_period="
+                f"{self.control_period} s: substeps of {substep:.3f} s exceed {MAX_SUBSTEP} s, which lets a robot "
+                f"at full speed move more than {C.V_MAX * MAX_SUBSTEP * 1000:.1f} mm between contact checks")
         self._require(self.arena_size > 4 * C.ROBOT_RADIUS, "arena_size", f"> {4 * C.ROBOT_RADIUS} m",
                       self.arena_size)
         self._require(0 < self.collision_slop <= 0.01, "collision_slop", "in (0, 0.01] m", self.collision_slop)

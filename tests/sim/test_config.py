@@ -32,6 +32,7 @@ def test_defaults_are_the_design_values():
     ({"control_period": float("nan")}, "control_period"),
     ({"episode_steps": 0}, "episode_steps"),
     ({"physics_substeps": 0}, "physics_substeps"),
+    ({"physics_substeps": 1, "control_period": 0.2}, "physics_substeps"),
     ({"collision_slop": 0.1}, "collision_slop"),
     ({"task": "foraging"}, "task"),
     ({"find_threshold": 1.5}, "find_threshold"),

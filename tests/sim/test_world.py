@@ -190,3 +190,26 @@ def test_set_boxes_and_robot_poses_per_arena():
     np.testing.assert_array_equal(world.boxes[1], other)
     assert world.brightness[0, 0, 0] > 0.2                     # re-sensed: facing the new box
     assert world.arena_steps.tolist() == [3, 3]
+
+
+_DIGEST_SCRIPT = """
+import hashlib, numpy as np
+from epuck_sim.config import SimConfig
+from epuck_sim.vec_env import BatchedSwarmEnv
+env = BatchedSwarmEnv(SimConfig(episode_steps=40), num_arenas=3, seed=21)
+rng = np.random.default_rng(5)
+h = hashlib.sha256()
+for _ in range(100):
+    obs, rew, flags, dones, info = env.step(rng.uniform(-1, 1, (15, 2)))
+    for a in (obs, rew, flags, env.world.poses, env.world.raw_light):
+        h.update(np.ascontiguousarray(a).tobytes())
+print(h.hexdigest())
+"""
+
+
+def test_seeded_runs_agree_across_processes():
+    import subprocess
+    import sys
+    digests = {subprocess.run([sys.executable, "-c", _DIGEST_SCRIPT], capture_output=True, text=True,
+                              check=True, timeout=120).stdout.strip() for _ in range(2)}
+    assert len(digests) == 1 and len(next(iter(digests))) == 64

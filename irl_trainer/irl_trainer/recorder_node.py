@@ -72,6 +72,10 @@ class RecorderNode(Node):
         self.declare_parameter("flush_interval", 0.5, ParameterDescriptor(
             description="seconds between flushes: the most data a SIGKILL can lose",
             floating_point_range=[FloatingPointRange(from_value=0.05, to_value=10.0)]))
+        self.declare_parameter("metadata_interval", 2.0, ParameterDescriptor(
+            description="seconds between metadata.yaml refreshes (counts after a SIGKILL lag "
+                        "by at most this much; the topic list is always current)",
+            floating_point_range=[FloatingPointRange(from_value=0.1, to_value=60.0)]))
         self.declare_parameter("executor", "events", ParameterDescriptor(
             description="events (rclpy EventsExecutor, default) or single "
                         "(SingleThreadedExecutor); read once by main()", read_only=True))
@@ -149,8 +153,9 @@ class RecorderNode(Node):
         except rc.ContractError as exc:
             return False, f"parameter topics: {exc}"
         try:
-            self._writer = BagWriter(Path(path), flush_interval=float(
-                self.get_parameter("flush_interval").value),
+            self._writer = BagWriter(
+                Path(path), flush_interval=float(self.get_parameter("flush_interval").value),
+                metadata_interval=float(self.get_parameter("metadata_interval").value),
                 custom_data={"recorder": "irl_trainer/recorder_node",
                              "software": ",".join(f"{k}={v}" for k, v in
                                                   rc.software_versions().items())})

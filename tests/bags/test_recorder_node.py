@@ -67,7 +67,7 @@ def _call(node, name: str) -> Trigger.Response:
 
 def test_records_expected_counts_over_services(tmp_path, ros_node):
     bag = tmp_path / "rec"
-    rec = _recorder(f"output_path:={bag}", "num_robots:=2")
+    rec = _recorder(f"output_path:={bag}", "num_robots:=2", "metadata_interval:=0.3")
     try:
         first = _call(ros_node, "/recorder_node/start")
         assert first.success, first.message

@@ -16,6 +16,12 @@ ROS_DISTRO = "jazzy"
 STORAGE_ID = "mcap"
 
 
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 class MetadataError(ValueError):
     """Raised when metadata.yaml is missing a field or has an unusable value."""
 
@@ -78,8 +84,8 @@ def to_dict(info: BagInfo) -> dict[str, Any]:
 
 
 def dump(info: BagInfo) -> str:
-    """metadata.yaml text."""
-    return yaml.safe_dump(to_dict(info), default_flow_style=False, sort_keys=False)
+    """metadata.yaml text (libyaml's emitter when available: ~4x faster)."""
+    return yaml.dump(to_dict(info), Dumper=_DUMPER, default_flow_style=False, sort_keys=False)
 
 
 def write_atomic(directory: Path, info: BagInfo) -> None:
@@ -99,7 +105,7 @@ def _get(d: Mapping[str, Any], key: str, where: str) -> Any:
 def parse(text: str, source: str = METADATA_FILE) -> BagInfo:
     """Parse metadata.yaml text; errors name the source and the field."""
     try:
-        doc = yaml.safe_load(text)
+        doc = yaml.load(text, Loader=_LOADER)
     except yaml.YAMLError as exc:
         raise MetadataError(f"{source}: not valid YAML: {exc}") from exc
     info = _get(doc, "rosbag2_bagfile_information", source)
@@ -116,7 +122,7 @@ def parse(text: str, source: str = METADATA_FILE) -> BagInfo:
         raw_qos = tm.get("offered_qos_profiles", [])
         try:
             if isinstance(raw_qos, str):
-                profiles = yaml.safe_load(raw_qos) or []
+                profiles = yaml.load(raw_qos, Loader=_LOADER) or []
             else:
                 profiles = raw_qos or []
             qos = [qos_to_dict(q) for q in profiles]

@@ -29,6 +29,9 @@ _KEYS = ("history", "depth", "reliability", "durability", "deadline", "lifespan"
          "liveliness_lease_duration", "avoid_ros_namespace_conventions")
 
 
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 class QosError(ValueError):
     """Raised when a QoS profile cannot be represented in rosbag2 form."""
 
@@ -102,7 +105,7 @@ def parse_qos_yaml(text: str) -> list[QosDict]:
     if not text.strip():
         return []
     try:
-        items = yaml.safe_load(text)
+        items = yaml.load(text, Loader=_LOADER)
     except yaml.YAMLError as exc:
         raise QosError(f"offered_qos_profiles is not valid YAML: {exc}") from exc
     if not isinstance(items, list):

@@ -8,11 +8,13 @@ empty attachment index trips validators).
 
 Crash safety: the open chunk is closed and written to the file at least every
 ``flush_interval`` seconds of wall time (on :meth:`write`, and whenever the owner calls
-:meth:`maybe_flush` from a timer), and metadata.yaml is rewritten atomically at the same
-moments. A process killed with SIGKILL therefore loses only the open chunk (at most about one
-flush interval of data) and leaves: a metadata.yaml listing every topic written so far, and an
-MCAP file without summary/footer that :class:`~irl_trainer.bags.reader.BagReader` reads up
-to the damage, and that ``pymcap-cli recover`` turns into a complete file.
+:meth:`maybe_flush` from a timer). metadata.yaml is rewritten atomically whenever a topic is
+added (at the next flush) and at least every ``metadata_interval`` seconds (its counts may lag
+by that much; the topic list never does). A process killed with SIGKILL therefore loses only
+the open chunk (at most about one flush interval of data) and leaves: a metadata.yaml listing
+every topic, and an MCAP file without summary/footer that
+:class:`~irl_trainer.bags.reader.BagReader` reads up to the damage, and that
+``pymcap-cli recover`` turns into a complete file.
 """
 from __future__ import annotations
 
@@ -45,18 +47,22 @@ class BagWriter:
     def __init__(self, path: str | Path, topics: Mapping[str, str] | None = None,
                  qos: Mapping[str, QosLike | Sequence[QosLike]] | None = None,
                  custom_data: Mapping[str, str] | None = None, compression: str = "zstd",
-                 chunk_size: int = 1 << 20, flush_interval: float = 0.5) -> None:
+                 chunk_size: int = 1 << 20, flush_interval: float = 0.5,
+                 metadata_interval: float = 5.0) -> None:
         self.path = Path(path)
         if self.path.exists():
             raise BagError(f"bag output {self.path} already exists; refusing to overwrite it")
         if not flush_interval > 0:
             raise ValueError(f"flush_interval must be > 0 s, got {flush_interval}")
+        if not metadata_interval > 0:
+            raise ValueError(f"metadata_interval must be > 0 s, got {metadata_interval}")
         comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}.get(compression)
         if comp is None:
             raise ValueError(f"compression must be zstd, lz4 or none, got {compression!r}")
         self.custom_data = self._check_custom(custom_data or {})
         self.flush_interval = float(flush_interval)
+        self.metadata_interval = float(metadata_interval)
         self.path.mkdir(parents=True)
         self.file_name = f"{self.path.name}_0.mcap"
         self._stream = open(self.path / self.file_name, "wb")
@@ -70,11 +76,13 @@ class BagWriter:
         self._end_ns = 0
         self._count = 0
         self._dirty = True
-        self._last_flush = time.monotonic()
+        self._topics_changed = False
+        self._last_flush = self._last_metadata = time.monotonic()
         self._closed = False
         for name, type_name in (topics or {}).items():
             self.add_topic(name, type_name, (qos or {}).get(name))
         self._write_metadata_yaml()
+        self._topics_changed = False
 
     @staticmethod
     def _check_custom(custom: Mapping[str, str]) -> dict[str, str]:
@@ -103,6 +111,7 @@ class BagWriter:
         self._topics[topic] = md.TopicInfo(name=topic, type=full, offered_qos_profiles=profiles,
                                            type_description_hash=digest)
         self._dirty = True
+        self._topics_changed = True
 
     def has_topic(self, topic: str) -> bool:
         """True if `topic` is registered."""
@@ -152,14 +161,21 @@ class BagWriter:
         return False
 
     def flush(self) -> None:
-        """Close the open chunk, push it to the OS and refresh metadata.yaml."""
+        """Close the open chunk and push it to the OS; refresh metadata.yaml when due.
+
+        No fsync: data handed to the OS survives the death of this process (SIGKILL), only a
+        power cut could lose it.
+        """
         self._check_open()
-        self._last_flush = time.monotonic()
+        now = self._last_flush = time.monotonic()
         if not self._dirty:
             return
         self._mcap.flush()
-        self._write_metadata_yaml()
         self._dirty = False
+        if self._topics_changed or now - self._last_metadata >= self.metadata_interval:
+            self._write_metadata_yaml()
+            self._topics_changed = False
+            self._last_metadata = now
 
     # ------------------------------------------------------------------ finish
 

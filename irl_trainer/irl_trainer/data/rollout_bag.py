@@ -1,0 +1,133 @@
+"""Write simulated rollouts as contract bags, so learner data takes the same path as real data.
+
+The bag has the topics, types and frames the live graph records (the recorder's default set):
+per step and robot 8 Illuminance (raw counts, one stamp), Odometry, PoseStamped and the task
+flag, plus cmd_vel when twists are given; the description (latched) and /arena/episode at
+each episode start. Log time = header stamp (simulated time). Encoding uses the fast CDR
+codecs (bags/cdr.py); rclpy is not needed on this path.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+from epuck_sim import ros_contract as rc
+
+from ..bags import BagWriter
+from ..bags import cdr
+
+
+def _check(name: str, arr: np.ndarray, shape: tuple) -> np.ndarray:
+    a = np.asarray(arr)
+    if a.ndim != len(shape) or any(s is not None and a.shape[i] != s for i, s in enumerate(shape)):
+        raise ValueError(f"write_contract_bag: {name} has shape {a.shape}, expected {shape}")
+    return a
+
+
+def write_contract_bag(path: str | Path, descriptions: Sequence[Mapping[str, Any]],
+                       stamps_ns: np.ndarray, raw_light: np.ndarray, poses: np.ndarray,
+                       flags: np.ndarray, episode_starts: Sequence[int],
+                       twists: np.ndarray | None = None,
+                       custom_data: Mapping[str, str] | None = None) -> Path:
+    """Write T steps of N robots as a contract bag.
+
+    descriptions[e] describes the episode starting at step episode_starts[e] (its
+    ``episode`` field is published on /arena/episode). stamps_ns (T,) strictly increasing;
+    raw_light (T, N, 8) raw counts; poses (T, N, 3); flags (T, N); twists (T, N, 2) or None
+    (NaN rows are skipped: no command was issued there).
+    """
+    stamps = _check("stamps_ns", stamps_ns, (None,)).astype(np.int64)
+    t_len = len(stamps)
+    if t_len == 0:
+        raise ValueError("write_contract_bag: no steps")
+    if np.any(np.diff(stamps) <= 0) or stamps[0] < 0:
+        raise ValueError("write_contract_bag: stamps_ns must be non-negative and strictly increasing")
+    raw = _check("raw_light", raw_light, (t_len, None, 8)).astype(np.float64)
+    n = raw.shape[1]
+    pose = _check("poses", poses, (t_len, n, 3)).astype(np.float64)
+    flag = _check("flags", flags, (t_len, n)).astype(bool)
+    tw = None if twists is None else _check("twists", twists, (t_len, n, 2)).astype(np.float64)
+    if not np.all(np.isfinite(raw)) or raw.min() < 0 or raw.max() > rc.RAW_MAX:
+        raise ValueError("write_contract_bag: raw_light must be finite counts in [0, 4095]")
+    if not np.all(np.isfinite(pose)):
+        raise ValueError("write_contract_bag: poses must be finite")
+    starts = [int(s) for s in episode_starts]
+    if len(starts) != len(descriptions) or not starts or starts[0] != 0 or \
+            any(b <= a for a, b in zip(starts, starts[1:])) or starts[-1] >= t_len:
+        raise ValueError(f"write_contract_bag: episode_starts {starts} must begin at 0, increase, "
+                         f"stay below {t_len} and match the {len(descriptions)} descriptions")
+    descs = [rc.validate_description(d) for d in descriptions]
+    robots = descs[0]["robots"]
+    if len(robots) != n or any(d["robots"] != robots for d in descs):
+        raise ValueError(f"write_contract_bag: descriptions must all list the {n} robots")
+    topics = rc.recorded_topics(robots)
+    # Offline: chunks close by size only, metadata.yaml is written at open and close.
+    with BagWriter(path, topics, qos={t: rc.topic_qos(t) for t in topics},
+                   custom_data=dict(custom_data or {}), flush_interval=math.inf,
+                   metadata_interval=math.inf) as w:
+        names = [rc.robot_topics(r) for r in robots]
+        light_frames = [[rc.light_frame(r, i) for i in range(8)] for r in robots]
+        odom_frames = [(rc.odom_frame(r), rc.base_frame(r)) for r in robots]
+        next_episode = 0
+        for k in range(t_len):
+            t = int(stamps[k])
+            if next_episode < len(starts) and k == starts[next_episode]:
+                d = descs[next_episode]
+                w.write(rc.DESCRIPTION_TOPIC, cdr.encode_string(rc.description_to_json(d)), t)
+                w.write(rc.EPISODE_TOPIC, cdr.encode_uint32(d["episode"]), t)
+                next_episode += 1
+            for j, topics_j in enumerate(names):
+                for i in range(8):
+                    w.write(topics_j.ls[i], cdr.encode_illuminance(t, light_frames[j][i],
+                                                                  raw[k, j, i]), t)
+                x, y, yaw = pose[k, j]
+                v, om = (0.0, 0.0) if tw is None or not np.all(np.isfinite(tw[k, j])) else tw[k, j]
+                w.write(topics_j.odom, cdr.encode_odometry(t, *odom_frames[j], x, y, yaw, v, om), t)
+                w.write(topics_j.pose, cdr.encode_pose_stamped(t, rc.ARENA_FRAME, x, y, yaw), t)
+                w.write(topics_j.task_flag, cdr.encode_bool(flag[k, j]), t)
+                if tw is not None and np.all(np.isfinite(tw[k, j])):
+                    w.write(topics_j.cmd_vel, cdr.encode_twist(*tw[k, j]), t)
+    return Path(path)
+
+
+def write_rollout_bag(path: str | Path, episodes: Sequence[Any], sim_cfg: Any,
+                      seed: int | None = None) -> Path:
+    """Write complete simulated episodes one after another as one contract bag.
+
+    episodes: objects with ``boxes`` (B, 2), ``poses`` (T, N, 3), ``raw_light`` (T, N, 8),
+    ``flags`` (T, N), optional ``twists`` (T, N, 2), ``arena``, ``episode``, ``seed``
+    (irl_trainer.irl.rollouts.ArenaEpisode). sim_cfg: the SimConfig they ran with. The
+    episodes are numbered 0.. in the bag; each description keeps ``arena`` and
+    ``source_episode``. Simulated time runs on across episodes, one control period apart.
+    """
+    if not episodes:
+        raise ValueError("write_rollout_bag: no episodes")
+    period_ns = int(round(float(sim_cfg.control_period) * 1e9))
+    robots = rc.robot_names(int(np.asarray(episodes[0].poses).shape[1]))
+    descs, starts, stamps, raws, poses, flags, twists = [], [], [], [], [], [], []
+    step = 0
+    for e, ep in enumerate(episodes):
+        t_len = len(ep.poses)
+        starts.append(step)
+        stamps.append((step + np.arange(t_len, dtype=np.int64)) * period_ns)
+        step += t_len
+        ep_seed = getattr(ep, "seed", seed)
+        descs.append(rc.build_description(
+            sim_cfg.task, robots, np.asarray(ep.boxes).reshape(-1, 2).tolist(),
+            sim_cfg.goal_center, sim_cfg.goal_radius,
+            None if ep_seed is None else int(ep_seed), e, sim_cfg.control_period,
+            sim_cfg.episode_steps, arena=int(getattr(ep, "arena", 0)),
+            source_episode=int(getattr(ep, "episode", e)),
+            num_boxes=int(getattr(sim_cfg, "num_boxes", len(ep.boxes)))))
+        raws.append(np.asarray(ep.raw_light))
+        poses.append(np.asarray(ep.poses))
+        flags.append(np.asarray(ep.flags))
+        tw = getattr(ep, "twists", None)
+        twists.append(np.full((t_len, len(robots), 2), np.nan) if tw is None else np.asarray(tw))
+    custom = {"source": "irl_trainer.data.write_rollout_bag", "task": sim_cfg.task,
+              "seed": "" if seed is None else str(seed)}
+    return write_contract_bag(path, descs, np.concatenate(stamps), np.concatenate(raws),
+                              np.concatenate(poses), np.concatenate(flags), starts,
+                              twists=np.concatenate(twists), custom_data=custom)

@@ -160,5 +160,7 @@ def find_runs(paths: str | Path | Iterable[str | Path]) -> list[Run]:
         if not subs:
             raise ReportError(f"{p}: no {METRICS_FILE} here or in its subdirectories "
                               "(expected the output of `swarm-irl train` or `reproduce`)")
-        runs.extend(load_run(d) for d in subs)
+        # the paper's order: searching before navigation, then by mode
+        runs.extend(sorted((load_run(d) for d in subs),
+                           key=lambda r: (TASKS.index(r.task), MODES.index(r.mode), r.directory.name)))
     return runs

@@ -1,0 +1,60 @@
+"""Executor choice and a signal-aware spin loop shared by this project's node processes.
+
+rclpy's EventsExecutor (measured: several times the message rate of the default executor) does
+not return from ``spin()`` or ``spin_until_future_complete()`` on SIGINT/SIGTERM in this rclpy
+version, and busy-polls a Python future. So the nodes install plain Python handlers for
+SIGINT and SIGTERM that set a flag, and spin with ``spin_once(timeout)`` in a loop, which
+returns to Python often enough to see the flag (and costs no CPU when idle).
+"""
+from __future__ import annotations
+
+import signal
+from typing import Any, Callable
+
+from rclpy.executors import SingleThreadedExecutor
+
+EXECUTORS = ("events", "single")
+
+
+def make_executor(kind: str) -> Any:
+    """`events` (rclpy.experimental.EventsExecutor) or `single` (SingleThreadedExecutor)."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    if kind == "single":
+        return SingleThreadedExecutor()
+    raise ValueError(f"--executor must be one of {EXECUTORS} (got {kind!r})")
+
+
+class StopFlag:
+    """Set by SIGINT or SIGTERM; remembers which signal arrived."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        signal.signal(signal.SIGINT, self._on_signal)
+        signal.signal(signal.SIGTERM, self._on_signal)
+
+    def _on_signal(self, signum: int, _frame: Any) -> None:
+        self.signal = signum
+
+    def __bool__(self) -> bool:
+        return self.signal is not None
+
+
+def spin_until(executor: Any, stop: StopFlag, done: Callable[[], bool] = lambda: False,
+               poll: float = 0.1) -> None:
+    """Process callbacks until a stop signal arrives or `done()` is true."""
+    while not stop and not done():
+        executor.spin_once(timeout_sec=poll)
+
+
+def pop_option(argv: list[str], name: str, default: str) -> str:
+    """Remove ``name value`` from argv (before --ros-args) and return value, or the default."""
+    if name not in argv:
+        return default
+    i = argv.index(name)
+    if i + 1 >= len(argv) or argv[i + 1].startswith("-"):
+        raise ValueError(f"{name} needs a value")
+    value = argv[i + 1]
+    del argv[i:i + 2]
+    return value

@@ -1,0 +1,469 @@
+"""sim_node: the E-puck swarm simulator on the ROS graph (DESIGN.md section 5).
+
+Wraps one arena of :class:`epuck_sim.world.SwarmWorld`. For every robot ``<ns>`` it publishes
+``/<ns>/ls0..ls7`` (raw e-puck counts), ``odom``, ``pose`` and ``task_flag``; globally
+``/clock`` (simulated time), ``/arena`` (markers), ``/arena/description`` (JSON, latched) and
+``/arena/episode``. It subscribes ``/<ns>/cmd_vel``. Services: ``~/reset`` (std_srvs/Trigger:
+end the episode, start a new one) and ``~/pause`` (std_srvs/SetBool: true pauses, false resumes).
+
+Every observation is one publish of, per robot in order, task_flag, pose, odom, ls0..ls7, all
+stamped with the step's simulated time; /clock is published first. An episode is
+``episode_steps + 1`` observations (the start and one per step); its first observation is
+preceded by ``/arena/episode`` and ``/arena/description``.
+
+mode=lockstep: after publishing, the node waits until every robot answered with one cmd_vel
+(see :mod:`epuck_sim.lockstep`), or ``lockstep_timeout`` wall seconds, after which the missing
+robots get a zero command and are no longer waited for; then it steps. Nothing is published
+before every robot's cmd_vel has a publisher and its sensor topics have ``min_subscribers``
+subscribers, so the first observation is not lost to discovery.
+mode=realtime: a steady-clock timer steps every ``control_period`` with each robot's latest
+command; a robot whose command is older than ``cmd_timeout`` stops.
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+from std_srvs.srv import SetBool, Trigger
+
+from . import ros_contract as rc
+from .arena_markers import arena_markers
+from .config import SimConfig
+from .constants import ROBOT_RADIUS, TASKS
+from .lockstep import CommandBook
+from .ros_spin import StopFlag, make_executor, pop_option, spin_until
+from .world import SwarmWorld
+
+MODES = ("lockstep", "realtime")
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+class TickStats:
+    """Wall-clock timing of realtime ticks (lateness against the ideal grid, missed periods)."""
+
+    def __init__(self, period: float) -> None:
+        self.period = period
+        self.t0: float | None = None
+        self.last_index = -1
+        self.lateness: list[float] = []
+        self.work: list[float] = []
+        self.missed = 0
+
+    def tick(self, now: float) -> None:
+        if self.t0 is None:
+            self.t0 = now
+        index = int(round((now - self.t0) / self.period))
+        if index <= self.last_index:
+            index = self.last_index + 1
+        if self.last_index >= 0:
+            self.missed += max(0, index - self.last_index - 1)
+        self.last_index = index
+        self.lateness.append(now - self.t0 - index * self.period)
+
+    def summary(self) -> dict[str, Any]:
+        lat = np.abs(np.asarray(self.lateness)) if self.lateness else np.zeros(1)
+        work = np.asarray(self.work) if self.work else np.zeros(1)
+        return {"ticks": len(self.lateness), "missed_periods": self.missed,
+                "jitter_p50_ms": float(np.percentile(lat, 50) * 1e3),
+                "jitter_p99_ms": float(np.percentile(lat, 99) * 1e3),
+                "jitter_max_ms": float(lat.max() * 1e3),
+                "work_p50_ms": float(np.percentile(work, 50) * 1e3),
+                "work_p99_ms": float(np.percentile(work, 99) * 1e3)}
+
+
+class SimNode(Node):
+    """One simulated arena with its robots, in lockstep or realtime mode."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("sim_node", **kwargs)
+        self._declare_parameters()
+        self.cfg = self._make_config()
+        self.mode: str = self._p("mode")
+        self.seed: int = self._p("seed")
+        self.names = rc.robot_names(self.cfg.num_robots, self._p("robot_prefix"))
+        self.max_episodes: int = self._p("max_episodes")
+        self.lockstep_timeout: float = self._p("lockstep_timeout")
+        self.min_subscribers: int = self._p("min_subscribers")
+        self.marker_period: float = self._p("marker_period")
+        self.stats_path: str = self._p("stats_path")
+        self.fixed_boxes = self._fixed_boxes()
+
+        self.world = SwarmWorld(self.cfg, num_arenas=1, seed=self.seed)
+        self.book = CommandBook(self.cfg.num_robots, self._p("cmd_timeout"))
+        self.period_ns = int(round(self.cfg.control_period * 1e9))
+        self.published = 0            # observations published (the stamp of the next is published * period)
+        self.episode = -1
+        self.paused: bool = self._p("start_paused")
+        self.started = False
+        self.pending_reset = True     # the first advance begins episode 0
+        self.done: Future = Future()
+        self.ticks = TickStats(self.cfg.control_period)
+        self.step_times: list[float] = []
+        self._last_marker = -math.inf
+        self._odom_origin = np.zeros((self.cfg.num_robots, 3))
+        self._prev_pose = np.zeros((self.cfg.num_robots, 3))
+
+        self._make_interfaces()
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        if self.mode == "realtime":
+            self.create_timer(self.cfg.control_period, self._on_tick, clock=steady)
+        poll = min(0.05, self.lockstep_timeout / 5.0)
+        self.create_timer(poll, self._on_watchdog, clock=steady)
+        self.get_logger().info(
+            f"{self.mode} {self.cfg.task}, {self.cfg.num_robots} robots {self.names[0]}..{self.names[-1]}, "
+            f"seed {self.seed}, period {self.cfg.control_period} s, {self.cfg.episode_steps} steps/episode"
+            + (", paused" if self.paused else ""))
+
+    # -- parameters ------------------------------------------------------------------------
+    def _declare_parameters(self) -> None:
+        def d(text: str, read_only: bool = True, **kw: Any) -> ParameterDescriptor:
+            return ParameterDescriptor(description=text, read_only=read_only, **kw)
+
+        def frange(lo: float, hi: float) -> list[FloatingPointRange]:
+            return [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+
+        def irange(lo: int, hi: int) -> list[IntegerRange]:
+            return [IntegerRange(from_value=lo, to_value=hi, step=1)]
+
+        self.declare_parameter("task", "searching", d(f"task, one of {TASKS}"))
+        self.declare_parameter("num_robots", 5, d("number of robots", integer_range=irange(1, 200)))
+        self.declare_parameter("robot_prefix", rc.ROBOT_PREFIX, d(
+            "robot namespace prefix: robots are /<prefix>_0 ... /<prefix>_<n-1>"))
+        self.declare_parameter("seed", 0, d("seed of layouts and sensor noise (same seed, same episodes)",
+                                            integer_range=irange(0, 2 ** 31 - 1)))
+        self.declare_parameter("mode", "lockstep", d(f"stepping mode, one of {MODES}"))
+        self.declare_parameter("control_period", 0.064, d("simulated seconds per step",
+                                                          floating_point_range=frange(0.001, 1.0)))
+        self.declare_parameter("episode_steps", 800, d("steps per episode", integer_range=irange(1, 10 ** 7)))
+        self.declare_parameter("num_boxes", 10, d("light boxes per episode (searching; random positions)",
+                                                  integer_range=irange(0, 1000)))
+        self.declare_parameter("boxes", Parameter.Type.DOUBLE_ARRAY, d(
+            "fixed box positions as a flat list [x0, y0, x1, y1, ...] (m); unset = random layouts"))
+        self.declare_parameter("goal", [1.0, 1.0], d("goal area centre [x, y] (m)"))
+        self.declare_parameter("goal_radius", 0.25, d("goal area radius (m)", floating_point_range=frange(0.01, 1.5)))
+        self.declare_parameter("cmd_timeout", 0.5, d(
+            "realtime: a robot whose last command is older than this (wall s) stops",
+            floating_point_range=frange(0.001, 60.0)))
+        self.declare_parameter("lockstep_timeout", 1.0, d(
+            "lockstep: wall seconds to wait for every robot's command before stepping without it",
+            floating_point_range=frange(0.005, 600.0)))
+        self.declare_parameter("min_subscribers", 1, d(
+            "lockstep: subscribers every robot's sensor topics need before the first step",
+            integer_range=irange(0, 100)))
+        self.declare_parameter("start_paused", False, d("start paused (resume with ~/pause false)"))
+        self.declare_parameter("max_episodes", 0, d("exit after this many episodes (0 = run until stopped)",
+                                                    integer_range=irange(0, 10 ** 6)))
+        self.declare_parameter("marker_period", 0.2, d("wall seconds between /arena marker updates",
+                                                       floating_point_range=frange(0.0, 3600.0)))
+        self.declare_parameter("stats_path", "", d("write timing statistics (JSON) to this file at exit"))
+
+    def _p(self, name: str) -> Any:
+        return self.get_parameter(name).value
+
+    def _make_config(self) -> SimConfig:
+        task = self._p("task")
+        if task not in TASKS:
+            raise ValueError(f"parameter 'task' must be one of {TASKS} (got {task!r})")
+        mode = self._p("mode")
+        if mode not in MODES:
+            raise ValueError(f"parameter 'mode' must be one of {MODES} (got {mode!r})")
+        goal = list(self._p("goal"))
+        if len(goal) != 2:
+            raise ValueError(f"parameter 'goal' must be [x, y] (got {goal!r})")
+        boxes = self._boxes_param()
+        num_boxes = self._p("num_boxes") if boxes is None else len(boxes) // 2
+        try:
+            return SimConfig(task=task, num_robots=self._p("num_robots"), num_boxes=num_boxes,
+                             goal_center=(goal[0], goal[1]), goal_radius=self._p("goal_radius"),
+                             control_period=self._p("control_period"),
+                             episode_steps=self._p("episode_steps"))
+        except ValueError as exc:
+            raise ValueError(f"sim_node parameters: {exc}") from None
+
+    def _boxes_param(self) -> list[float] | None:
+        try:
+            return list(self._p("boxes"))
+        except ParameterUninitializedException:
+            return None
+
+    def _fixed_boxes(self) -> np.ndarray | None:
+        boxes = self._boxes_param()
+        if boxes is None:
+            return None
+        if len(boxes) % 2 or not all(math.isfinite(b) for b in boxes):
+            raise ValueError(f"parameter 'boxes' must be finite pairs [x0, y0, x1, y1, ...] (got {boxes!r})")
+        arr = np.asarray(boxes, dtype=np.float64).reshape(-1, 2)
+        half = 0.5 * self.cfg.arena_size - 0.5 * self.cfg.box_size
+        if np.any(np.abs(arr) > half):
+            raise ValueError(f"parameter 'boxes': every box must lie inside the arena (|x|, |y| <= {half} m)")
+        return arr
+
+    # -- ROS interfaces --------------------------------------------------------------------
+    def _make_interfaces(self) -> None:
+        illum = rc.message_class(rc.KIND_TYPES["ls0"])
+        odom_t = rc.message_class(rc.KIND_TYPES["odom"])
+        pose_t = rc.message_class(rc.KIND_TYPES["pose"])
+        flag_t = rc.message_class(rc.KIND_TYPES["task_flag"])
+        twist_t = rc.message_class(rc.KIND_TYPES["cmd_vel"])
+        q = rc.SENSOR_QOS
+        self.ls_pubs, self.odom_pubs, self.pose_pubs, self.flag_pubs, self.cmd_subs = [], [], [], [], []
+        self.ls_msgs, self.odom_msgs, self.pose_msgs, self.flag_msgs = [], [], [], []
+        for i, name in enumerate(self.names):
+            t = rc.robot_topics(name)
+            self.ls_pubs.append([self.create_publisher(illum, topic, q) for topic in t.ls])
+            self.odom_pubs.append(self.create_publisher(odom_t, t.odom, q))
+            self.pose_pubs.append(self.create_publisher(pose_t, t.pose, q))
+            self.flag_pubs.append(self.create_publisher(flag_t, t.task_flag, q))
+            self.cmd_subs.append(self.create_subscription(twist_t, t.cmd_vel, self._cmd_callback(i),
+                                                          rc.COMMAND_QOS))
+            # Messages are built once and updated in place each step (cheaper than new ones).
+            self.ls_msgs.append(rc.light_messages(name, np.full(8, 4095.0), 0))
+            self.odom_msgs.append(rc.odom_message(name, (0.0, 0.0, 0.0), (0.0, 0.0), 0))
+            self.pose_msgs.append(rc.pose_message((0.0, 0.0, 0.0), 0))
+            self.flag_msgs.append(rc.flag_message(False))
+        self.clock_pub = self.create_publisher(rc.message_class(rc.GLOBAL_TYPES[rc.CLOCK_TOPIC]),
+                                               rc.CLOCK_TOPIC, rc.CLOCK_QOS)
+        self.arena_pub = self.create_publisher(rc.message_class(rc.GLOBAL_TYPES[rc.ARENA_TOPIC]),
+                                               rc.ARENA_TOPIC, rc.ARENA_QOS)
+        self.desc_pub = self.create_publisher(rc.message_class(rc.GLOBAL_TYPES[rc.DESCRIPTION_TOPIC]),
+                                              rc.DESCRIPTION_TOPIC, rc.DESCRIPTION_QOS)
+        self.episode_pub = self.create_publisher(rc.message_class(rc.GLOBAL_TYPES[rc.EPISODE_TOPIC]),
+                                                 rc.EPISODE_TOPIC, rc.EPISODE_QOS)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(SetBool, "~/pause", self._on_pause)
+        self._clock_msg = rc.clock_message(0)
+
+    def robots_matched(self) -> bool:
+        """Every robot has a command publisher and enough subscribers on its sensor topics."""
+        for i in range(self.cfg.num_robots):
+            if self.cmd_subs[i].get_publisher_count() < 1:
+                return False
+            pubs = self.ls_pubs[i] + [self.pose_pubs[i], self.flag_pubs[i]]
+            if any(p.get_subscription_count() < self.min_subscribers for p in pubs):
+                return False
+        return True
+
+    # -- callbacks -------------------------------------------------------------------------
+    def _cmd_callback(self, index: int) -> Callable[[Any], None]:
+        def callback(msg: Any) -> None:
+            if not self.book.on_command(index, msg.linear.x, msg.angular.z, time.monotonic()):
+                self.get_logger().warning(f"{self.names[index]}: non-finite cmd_vel, robot stopped",
+                                          throttle_duration_sec=5.0)
+            if self.mode == "lockstep" and self.started:
+                self._try_advance()
+        return callback
+
+    def _on_watchdog(self) -> None:
+        if self.done.done() or self.mode != "lockstep" or self.paused:
+            return
+        if not self.started:
+            if self.min_subscribers == 0 or self.robots_matched():
+                self.started = True
+                self._try_advance()
+            return
+        late = self.book.expire(time.monotonic(), self.lockstep_timeout)
+        if late:
+            self.get_logger().warning(
+                f"no command within {self.lockstep_timeout} s from {[self.names[i] for i in late]}: "
+                "stopping them and no longer waiting for them")
+            self._try_advance()
+
+    def _on_tick(self) -> None:
+        if self.done.done() or self.paused:
+            return
+        now = time.monotonic()
+        self.ticks.tick(now)
+        self.started = True
+        v, w = self.book.realtime_commands(now)
+        self._advance(v, w)
+        self.ticks.work.append(time.monotonic() - now)
+
+    def _on_reset(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        self.pending_reset = True
+        resp.success = True
+        resp.message = f"episode {self.episode} ends; the next step starts episode {self.episode + 1}"
+        return resp
+
+    def _on_pause(self, req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:
+        self.paused = bool(req.data)
+        resp.success = True
+        resp.message = "paused" if self.paused else "running"
+        if not self.paused and self.mode == "lockstep" and self.started:
+            self._try_advance()
+        return resp
+
+    # -- stepping --------------------------------------------------------------------------
+    def _try_advance(self) -> None:
+        if self.paused or self.done.done() or not self.book.complete():
+            return
+        v, w = self.book.lockstep_commands()
+        self._advance(v, w)
+
+    def _advance(self, v: np.ndarray, w: np.ndarray) -> None:
+        """Begin an episode or step the world, then publish the new observation."""
+        t0 = time.perf_counter()
+        if self.pending_reset or self.world.step_count >= self.cfg.episode_steps:
+            if self.max_episodes and self.episode + 1 >= self.max_episodes:
+                self.get_logger().info(f"{self.max_episodes} episode(s) done")
+                self.done.set_result(True)
+                return
+            self._begin_episode()
+        else:
+            self.world.step(v[None, :], w[None, :])
+        self._publish_step()
+        self.step_times.append(time.perf_counter() - t0)
+
+    def _begin_episode(self) -> None:
+        self.pending_reset = False
+        self.episode += 1
+        if self.episode > 0:          # the world starts with episode 0 laid out
+            self.world.reset()
+        if self.fixed_boxes is not None:
+            self._apply_fixed_boxes(self.fixed_boxes)
+        self._odom_origin = self.world.poses[0].copy()
+        self._prev_pose = self._odom_origin.copy()
+        self.episode_pub.publish(rc.episode_message(self.episode))
+        self.desc_pub.publish(rc.description_message(self.description()))
+        self._last_marker = -math.inf
+
+    def _apply_fixed_boxes(self, boxes: np.ndarray) -> None:
+        """Replace the random box layout of the episode by the `boxes` parameter."""
+        setter = getattr(self.world, "set_boxes", None)
+        if setter is not None:
+            setter(0, boxes)
+            return
+        # SwarmWorld has no public setter yet: set the layout and re-sense the reset state.
+        self.world.boxes[0] = boxes
+        self.world.physics.set_boxes(0, boxes)
+        self.world._sense(np.ones(1, dtype=bool))
+
+    def description(self) -> dict[str, Any]:
+        """The /arena/description of the current episode."""
+        boxes = self.world.boxes[0].tolist() if self.cfg.task == "searching" else []
+        return rc.build_description(
+            task=self.cfg.task, robots=self.names, boxes=boxes, goal_center=self.cfg.goal_center,
+            goal_radius=self.cfg.goal_radius, seed=self.seed, episode=self.episode,
+            control_period=self.cfg.control_period, episode_steps=self.cfg.episode_steps,
+            mode=self.mode, sim_config=self.cfg.to_dict())
+
+    def _publish_step(self) -> None:
+        stamp = rc.ns_to_stamp(self.published * self.period_ns)
+        self._clock_msg.clock = stamp
+        self.clock_pub.publish(self._clock_msg)
+        poses = self.world.poses[0]
+        raw = self.world.raw_light[0]
+        flags = self.world.flags[0]
+        dt = self.cfg.control_period
+        delta = poses - self._prev_pose
+        o = self._odom_origin
+        for i in range(self.cfg.num_robots):
+            x, y, yaw = (float(c) for c in poses[i])
+            self.flag_msgs[i].data = bool(flags[i])
+            self.flag_pubs[i].publish(self.flag_msgs[i])
+            pm = self.pose_msgs[i]
+            pm.header.stamp = stamp
+            pm.pose.position.x, pm.pose.position.y = x, y
+            pm.pose.orientation.z, pm.pose.orientation.w = math.sin(yaw / 2.0), math.cos(yaw / 2.0)
+            self.pose_pubs[i].publish(pm)
+            om = self.odom_msgs[i]
+            om.header.stamp = stamp
+            c, s = math.cos(o[i, 2]), math.sin(o[i, 2])
+            dx, dy = x - o[i, 0], y - o[i, 1]
+            om.pose.pose.position.x, om.pose.pose.position.y = c * dx + s * dy, -s * dx + c * dy
+            oyaw = float(_wrap(yaw - o[i, 2]))
+            om.pose.pose.orientation.z, om.pose.pose.orientation.w = math.sin(oyaw / 2.0), math.cos(oyaw / 2.0)
+            om.twist.twist.linear.x = float(delta[i, 0] * math.cos(yaw) + delta[i, 1] * math.sin(yaw)) / dt
+            om.twist.twist.angular.z = float(_wrap(delta[i, 2])) / dt
+            self.odom_pubs[i].publish(om)
+            for k, (m, pub) in enumerate(zip(self.ls_msgs[i], self.ls_pubs[i])):
+                m.header.stamp = stamp
+                m.illuminance = float(raw[i, k])
+                pub.publish(m)
+        self._prev_pose = poses.copy()
+        self.published += 1
+        self.book.on_published(time.monotonic())
+        now = time.monotonic()
+        if now - self._last_marker >= self.marker_period:
+            self._last_marker = now
+            self.arena_pub.publish(self.markers(stamp))
+
+    def markers(self, stamp: Any) -> Any:
+        """The /arena MarkerArray of the current state."""
+        searching = self.cfg.task == "searching"
+        boxes = self.world.boxes[0] if searching else np.zeros((0, 2))
+        lit = ~self.world.box_collected[0] if searching else np.zeros(0, dtype=bool)
+        return arena_markers(rc.ARENA_FRAME, stamp, self.cfg.arena_size, boxes, lit, self.cfg.box_size,
+                             None if searching else self.cfg.goal_center, self.cfg.goal_radius,
+                             self.world.poses[0], self.names, ROBOT_RADIUS)
+
+    # -- statistics ------------------------------------------------------------------------
+    def stats(self) -> dict[str, Any]:
+        """Timing and protocol statistics of this run (what the graph benchmarks read)."""
+        steps = np.asarray(self.step_times) if self.step_times else np.zeros(1)
+        out: dict[str, Any] = {"mode": self.mode, "num_robots": self.cfg.num_robots,
+                               "observations": self.published, "episodes": self.episode + 1,
+                               "command_timeouts": self.book.timeouts,
+                               "rejected_commands": self.book.rejected,
+                               "advance_p50_ms": float(np.percentile(steps, 50) * 1e3),
+                               "advance_p99_ms": float(np.percentile(steps, 99) * 1e3)}
+        if self.mode == "realtime":
+            out.update(self.ticks.summary())
+        return out
+
+    def write_stats(self) -> None:
+        if self.stats_path:
+            path = Path(self.stats_path)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(self.stats(), indent=2))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point: ``sim_node [--executor events|single] --ros-args -p name:=value ...``."""
+    argv = list(sys.argv if args is None else args)
+    try:
+        executor = make_executor(pop_option(argv, "--executor", "events"))
+    except ValueError as exc:
+        print(f"sim_node: {exc}", file=sys.stderr)
+        return 2
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopFlag()
+    node = None
+    code = 0
+    try:
+        node = SimNode()
+        executor.add_node(node)
+        spin_until(executor, stop, node.done.done)
+    except ExternalShutdownException:
+        pass
+    except (ValueError, ParameterException) as exc:
+        print(f"sim_node: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.write_stats()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,102 @@
+"""Assembling one robot's observation from its sensor topics (no ROS objects, unit-testable).
+
+The simulator (or a robot driver) publishes ls0..ls7 and the pose of one control step as
+separate messages that share one ``header.stamp``. :class:`ObservationAssembler` collects them
+per stamp and hands out a :class:`StepReading` once the step is complete: all 8 light values,
+plus the pose when the task needs it. A newer stamp discards an incomplete older step (counted
+in ``dropped``); messages older than the step being assembled are ignored (``stale``).
+
+The light encoding turns the wire values into brightness in [0, 1]:
+``epuck_raw`` (default) is the e-puck raw count, 0..4095, higher = darker, b = (4095 - raw) / 4095;
+``lux`` is an irradiance E >= 0 from a driver that reports light physically,
+b = E / (E + lux_half), the saturating response the simulator's sensor model uses (lux_half is
+the irradiance at which b = 0.5; 1.0 matches the simulator's units).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+NUM_LIGHTS = 8
+RAW_MAX = 4095.0
+LIGHT_ENCODINGS: tuple[str, ...] = ("epuck_raw", "lux")
+
+
+def to_brightness(values: np.ndarray, encoding: str, lux_half: float = 1.0) -> np.ndarray:
+    """Wire light values (8,) -> brightness (8,) in [0, 1]; NaN reads as dark."""
+    v = np.asarray(values, dtype=np.float64)
+    v = np.where(np.isfinite(v), v, np.nan)
+    if encoding == "epuck_raw":
+        b = (RAW_MAX - np.clip(np.nan_to_num(v, nan=RAW_MAX), 0.0, RAW_MAX)) / RAW_MAX
+    elif encoding == "lux":
+        if not (lux_half > 0 and math.isfinite(lux_half)):
+            raise ValueError(f"lux_half must be a positive number (got {lux_half})")
+        e = np.maximum(np.nan_to_num(v, nan=0.0, posinf=0.0), 0.0)
+        b = e / (e + lux_half)
+    else:
+        raise ValueError(f"light encoding {encoding!r} is not one of {LIGHT_ENCODINGS}")
+    return b
+
+
+@dataclass(frozen=True)
+class StepReading:
+    """Everything one control step delivered for one robot."""
+
+    stamp_ns: int
+    light: np.ndarray          # (8,) wire values in sensor order ls0..ls7
+    pose: np.ndarray | None    # (3,) x, y, yaw in frame `arena`, if received for this stamp
+
+
+class ObservationAssembler:
+    """Collects the light (and pose) messages of one stamp into a complete step."""
+
+    def __init__(self, need_pose: bool) -> None:
+        self.need_pose = need_pose
+        self.dropped = 0
+        self.stale = 0
+        self._stamp = -1
+        self._done_stamp = -1
+        self._light = np.zeros(NUM_LIGHTS, dtype=np.float64)
+        self._have = np.zeros(NUM_LIGHTS, dtype=bool)
+        self._pose: np.ndarray | None = None
+
+    def _begin(self, stamp_ns: int) -> bool:
+        """Make `stamp_ns` the step being assembled; False if the message is stale."""
+        if stamp_ns <= self._done_stamp or stamp_ns < self._stamp:
+            self.stale += 1
+            return False
+        if stamp_ns > self._stamp:
+            if self._have.any() or self._pose is not None:
+                self.dropped += 1
+            self._stamp = stamp_ns
+            self._have[:] = False
+            self._pose = None
+        return True
+
+    def _emit(self) -> StepReading | None:
+        if not self._have.all() or (self.need_pose and self._pose is None):
+            return None
+        reading = StepReading(self._stamp, self._light.copy(), self._pose)
+        self._done_stamp = self._stamp
+        self._have[:] = False
+        self._pose = None
+        return reading
+
+    def add_light(self, index: int, stamp_ns: int, value: float) -> StepReading | None:
+        """Add sensor `index`'s value for `stamp_ns`; returns the step when it became complete."""
+        if not 0 <= index < NUM_LIGHTS:
+            raise ValueError(f"light sensor index must be in 0..7 (got {index})")
+        if not self._begin(stamp_ns):
+            return None
+        self._light[index] = value
+        self._have[index] = True
+        return self._emit()
+
+    def add_pose(self, stamp_ns: int, pose: np.ndarray) -> StepReading | None:
+        """Add the pose (x, y, yaw) for `stamp_ns`; returns the step when it became complete."""
+        if not self._begin(stamp_ns):
+            return None
+        self._pose = np.asarray(pose, dtype=np.float64).copy()
+        return self._emit()

@@ -1,0 +1,324 @@
+"""policy_node: runs one robot's actor on the live ROS graph (one process per robot).
+
+Run it in the robot's namespace, e.g.
+``policy_node --ros-args -r __ns:=/epuck_3 -p task:=searching -p actor_path:=actor.safetensors``.
+
+It subscribes ``ls0..ls7`` and ``pose`` (relative names, so the namespace applies), builds the
+task's observation once every message of one stamp has arrived (8 brightness values for
+searching; (D, theta) to the goal for navigation), runs the actor and publishes exactly one
+``cmd_vel`` per complete observation (the lockstep simulator counts on that), then the
+hand-made reward of the step on ``reward``. The goal follows ``/arena/description`` unless
+``follow_arena_description`` is false; ``/arena/episode`` marks episode starts (no reward is
+published for the first observation of an episode: there is no previous step).
+
+Actor weights come from the ``actor_path`` file at start, and can be replaced at run time by
+setting ``actor_weights`` (a byte array holding safetensors data) or ``actor_path`` over the
+standard parameter service. New weights are validated (size cap, tensor names and shapes,
+finite values, observation size of this task) before they replace the old ones in one
+assignment; bad weights are rejected with the reason and the node keeps driving with the old
+ones. Without weights the node answers every observation with a stop command.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any, Callable
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from epuck_sim import ros_contract as rc
+from epuck_sim import tasks
+from epuck_sim.constants import OBS_DIM, TASKS
+from epuck_sim.kinematics import wheels_to_twist
+from epuck_sim.ros_spin import StopFlag, make_executor, pop_option, spin_until
+
+from .actor import ActorPolicy, load_actor
+from .observation import LIGHT_ENCODINGS, ObservationAssembler, StepReading, to_brightness
+
+DEFAULT_MAX_WEIGHTS_BYTES = 4 * 1024 * 1024
+
+
+def weights_bytes(value: Any) -> bytes:
+    """The bytes of a BYTE_ARRAY parameter value (rclpy gives a list of 1-byte `bytes`)."""
+    if isinstance(value, (bytes, bytearray, memoryview)):
+        return bytes(value)
+    if isinstance(value, (list, tuple)):
+        return b"".join(bytes(v) for v in value)
+    raise ValueError(f"actor_weights must be a byte array, got {type(value).__name__}")
+
+
+class PolicyNode(Node):
+    """One robot's actor: sensor topics in, cmd_vel and the hand-made reward out."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("policy_node", **kwargs)
+        self._declare_parameters()
+        self.task: str = self._param("task")
+        self.obs_dim = OBS_DIM[self.task]
+        self.light_encoding: str = self._param("light_encoding")
+        self.lux_half: float = self._param("lux_half_brightness")
+        self.deterministic: bool = self._param("deterministic")
+        self.max_weights_bytes: int = self._param("max_weights_bytes")
+        self.seed: int = self._param("seed")
+        goal = self._param("goal")
+        self.goal_center = (float(goal[0]), float(goal[1]))
+        self.goal_radius: float = self._param("goal_radius")
+        self.follow_description: bool = self._param("follow_arena_description")
+
+        self.policy: ActorPolicy | None = None
+        self.weights_source = ""
+        path = self._param("actor_path")
+        if path:
+            # A bad file at start is a configuration error: fail loudly rather than drive blind.
+            self.policy = self._load_path(path)
+            self.weights_source = path
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self.assembler = ObservationAssembler(need_pose=self.task == "navigation")
+        self.flag = False
+        self.pose: np.ndarray | None = None
+        self.prev: np.ndarray | None = None      # reward state of the previous step
+        self.steps = 0
+        self.rewards_published = 0
+        self._warned_no_policy = False
+
+        qos = rc.SENSOR_QOS
+        # The flag subscription is created first: the simulator publishes it first in a step.
+        self.create_subscription(rc.message_class(rc.KIND_TYPES["task_flag"]), "task_flag",
+                                 self._on_flag, qos)
+        self.create_subscription(rc.message_class(rc.KIND_TYPES["pose"]), "pose", self._on_pose, qos)
+        light_type = rc.message_class(rc.KIND_TYPES["ls0"])
+        for i, kind in enumerate(rc.LIGHT_KINDS):
+            self.create_subscription(light_type, kind, self._light_callback(i), qos)
+        self.create_subscription(rc.message_class(rc.GLOBAL_TYPES[rc.EPISODE_TOPIC]), rc.EPISODE_TOPIC,
+                                 self._on_episode, rc.EPISODE_QOS)
+        self.create_subscription(rc.message_class(rc.GLOBAL_TYPES[rc.DESCRIPTION_TOPIC]),
+                                 rc.DESCRIPTION_TOPIC, self._on_description, rc.DESCRIPTION_QOS)
+        self.cmd_pub = self.create_publisher(rc.message_class(rc.KIND_TYPES["cmd_vel"]), "cmd_vel",
+                                             rc.COMMAND_QOS)
+        self.reward_pub = None
+        if self._param("publish_reward"):
+            self.reward_pub = self.create_publisher(rc.message_class(rc.KIND_TYPES["reward"]), "reward",
+                                                    rc.REWARD_QOS)
+        self._twist = rc.twist_message(0.0, 0.0)
+        self.get_logger().info(
+            f"task={self.task} light_encoding={self.light_encoding} deterministic={self.deterministic} "
+            f"weights={'<none: stop commands>' if self.policy is None else self.weights_source}")
+
+    # -- parameters ------------------------------------------------------------------------
+    def _declare_parameters(self) -> None:
+        def desc(text: str, read_only: bool = True, **kw: Any) -> ParameterDescriptor:
+            return ParameterDescriptor(description=text, read_only=read_only, **kw)
+
+        self.declare_parameter("task", "searching", desc(f"task, one of {TASKS}"))
+        self.declare_parameter("actor_path", "", desc(
+            "safetensors actor file (or a directory holding actor.safetensors) to load; "
+            "setting it at run time loads that file", read_only=False))
+        self.declare_parameter("actor_weights", Parameter.Type.BYTE_ARRAY, desc(
+            "safetensors bytes of new actor weights, pushed at run time; validated, then swapped "
+            "in atomically or rejected with a reason", read_only=False))
+        self.declare_parameter("max_weights_bytes", DEFAULT_MAX_WEIGHTS_BYTES, desc(
+            "size cap of actor weights (bytes)",
+            integer_range=[IntegerRange(from_value=1024, to_value=256 * 1024 * 1024, step=1)]))
+        self.declare_parameter("deterministic", True, desc(
+            "act with the actor's mean (true) or sample from the policy (false)", read_only=False))
+        self.declare_parameter("seed", 0, desc("seed of the action noise when sampling"))
+        self.declare_parameter("light_encoding", "epuck_raw", desc(
+            f"what the ls topics carry, one of {LIGHT_ENCODINGS}: e-puck raw counts "
+            "(0..4095, higher = darker) or irradiance"))
+        self.declare_parameter("lux_half_brightness", 1.0, desc(
+            "irradiance at which brightness is 0.5 (light_encoding=lux)",
+            floating_point_range=[FloatingPointRange(from_value=1e-9, to_value=1e9, step=0.0)]))
+        self.declare_parameter("goal", [1.0, 1.0], desc("goal area centre [x, y] in frame arena (m)"))
+        self.declare_parameter("goal_radius", 0.25, desc(
+            "goal area radius (m)", floating_point_range=[FloatingPointRange(from_value=1e-3, to_value=10.0, step=0.0)]))
+        self.declare_parameter("follow_arena_description", True, desc(
+            "take the goal from /arena/description when it arrives"))
+        self.declare_parameter("publish_reward", True, desc("publish the hand-made reward on reward"))
+        self._validate_parameters()
+
+    def _param(self, name: str) -> Any:
+        return self.get_parameter(name).value
+
+    def _validate_parameters(self) -> None:
+        task = self._param("task")
+        if task not in TASKS:
+            raise ValueError(f"parameter 'task' must be one of {TASKS} (got {task!r})")
+        enc = self._param("light_encoding")
+        if enc not in LIGHT_ENCODINGS:
+            raise ValueError(f"parameter 'light_encoding' must be one of {LIGHT_ENCODINGS} (got {enc!r})")
+        goal = list(self._param("goal"))
+        if len(goal) != 2 or not all(math.isfinite(g) for g in goal):
+            raise ValueError(f"parameter 'goal' must be two finite numbers [x, y] (got {goal!r})")
+
+    def _load_path(self, path: str) -> ActorPolicy:
+        policy = load_actor(path, max_bytes=self.max_weights_bytes, expected_obs_dim=self.obs_dim)
+        self._reseed(policy)
+        return policy
+
+    def _reseed(self, policy: ActorPolicy) -> None:
+        # ActorPolicy samples with its own generator; reseed it so stochastic runs repeat.
+        import torch
+        policy._gen = torch.Generator().manual_seed(int(self.seed))
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Validate run-time parameter changes; new weights are swapped in only if all are valid."""
+        new_policy: ActorPolicy | None = None
+        source = ""
+        deterministic = self.deterministic
+        for p in params:
+            if p.name == "actor_weights":
+                if p.type_ != Parameter.Type.BYTE_ARRAY:
+                    return self._reject(f"actor_weights must be a byte array, got type {p.type_.name}")
+                try:
+                    data = weights_bytes(p.value)
+                    if not data:
+                        raise ValueError("actor_weights is empty")
+                    new_policy = ActorPolicy.from_safetensors_bytes(
+                        data, max_bytes=self.max_weights_bytes, expected_obs_dim=self.obs_dim,
+                        source="actor_weights")
+                except ValueError as exc:
+                    return self._reject(str(exc))
+                source = f"actor_weights ({len(data)} bytes)"
+            elif p.name == "actor_path":
+                if p.type_ != Parameter.Type.STRING:
+                    return self._reject(f"actor_path must be a string, got type {p.type_.name}")
+                if not p.value:
+                    return self._reject("actor_path is empty")
+                try:
+                    new_policy = load_actor(p.value, max_bytes=self.max_weights_bytes,
+                                            expected_obs_dim=self.obs_dim)
+                except ValueError as exc:
+                    return self._reject(str(exc))
+                source = p.value
+            elif p.name == "deterministic":
+                if p.type_ != Parameter.Type.BOOL:
+                    return self._reject(f"deterministic must be a bool, got type {p.type_.name}")
+                deterministic = bool(p.value)
+        if new_policy is not None:
+            self._reseed(new_policy)
+            self.policy = new_policy          # one assignment: the swap is atomic
+            self.weights_source = source
+            self.get_logger().info(f"new actor weights from {source}")
+        self.deterministic = deterministic
+        return SetParametersResult(successful=True)
+
+    def _reject(self, reason: str) -> SetParametersResult:
+        self.get_logger().warning(f"rejected parameter change, keeping the current weights: {reason}")
+        return SetParametersResult(successful=False, reason=reason)
+
+    # -- topics ----------------------------------------------------------------------------
+    def _light_callback(self, index: int) -> Callable[[Any], None]:
+        def callback(msg: Any) -> None:
+            stamp = rc.stamp_to_ns(msg.header.stamp)
+            reading = self.assembler.add_light(index, stamp, float(msg.illuminance))
+            if reading is not None:
+                self._on_step(reading)
+        return callback
+
+    def _on_pose(self, msg: Any) -> None:
+        pose = rc.pose_to_array(msg)
+        if not np.all(np.isfinite(pose)):
+            self.get_logger().warning("ignoring a pose with non-finite values", throttle_duration_sec=5.0)
+            return
+        self.pose = pose
+        if self.assembler.need_pose:
+            reading = self.assembler.add_pose(rc.stamp_to_ns(msg.header.stamp), pose)
+            if reading is not None:
+                self._on_step(reading)
+
+    def _on_flag(self, msg: Any) -> None:
+        self.flag = bool(msg.data)
+
+    def _on_episode(self, _msg: Any) -> None:
+        self.prev = None
+
+    def _on_description(self, msg: Any) -> None:
+        try:
+            desc = rc.parse_description(msg.data)
+        except rc.ContractError as exc:
+            self.get_logger().error(f"ignoring a bad /arena/description: {exc}")
+            return
+        if desc["task"] != self.task:
+            self.get_logger().error(f"/arena/description says task {desc['task']!r}, this node runs "
+                                    f"{self.task!r}; keeping its own goal")
+            return
+        if self.follow_description:
+            self.goal_center = tuple(desc["goal"]["center"])
+            self.goal_radius = desc["goal"]["radius"]
+
+    # -- the step --------------------------------------------------------------------------
+    def observation(self, reading: StepReading) -> tuple[np.ndarray, np.ndarray]:
+        """(actor observation (obs_dim,), reward state) of one complete step."""
+        if self.task == "searching":
+            b = to_brightness(reading.light, self.light_encoding, self.lux_half)
+            return b.astype(np.float32), np.array([b[0], b[7]])
+        d, theta = tasks.navigation_state(reading.pose, self.goal_center)
+        return np.array([d, theta], dtype=np.float32), np.array([float(d), float(theta)])
+
+    def _on_step(self, reading: StepReading) -> None:
+        obs, state = self.observation(reading)
+        policy = self.policy
+        if policy is None:
+            v, w = 0.0, 0.0
+            if not self._warned_no_policy:
+                self.get_logger().warning("no actor weights yet: answering with stop commands")
+                self._warned_no_policy = True
+        else:
+            action = policy.act(obs[None, :], deterministic=self.deterministic)
+            v_arr, w_arr = wheels_to_twist(action[0])
+            v, w = float(v_arr), float(w_arr)
+        self._twist.linear.x = v
+        self._twist.angular.z = w
+        self.cmd_pub.publish(self._twist)
+        self.steps += 1
+        if self.reward_pub is not None and self.prev is not None:
+            self.reward_pub.publish(rc.reward_message(self.reward(self.prev, state)))
+            self.rewards_published += 1
+        self.prev = state
+
+    def reward(self, prev: np.ndarray, state: np.ndarray) -> float:
+        """Hand-made reward of the step prev -> state (Eqs. 1-2 or 3-4)."""
+        if self.task == "searching":
+            return float(tasks.searching_reward(prev[0], state[0], prev[1], state[1], self.flag))
+        return float(tasks.navigation_reward(prev[0], state[0], state[1], self.goal_radius))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point: ``policy_node [--executor events|single] --ros-args -r __ns:=/epuck_0 ...``."""
+    argv = list(sys.argv if args is None else args)
+    try:
+        executor = make_executor(pop_option(argv, "--executor", "events"))
+    except ValueError as exc:
+        print(f"policy_node: {exc}", file=sys.stderr)
+        return 2
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopFlag()
+    node = None
+    code = 0
+    try:
+        node = PolicyNode()
+        executor.add_node(node)
+        spin_until(executor, stop)
+    except ExternalShutdownException:
+        pass
+    except (ValueError, ParameterException) as exc:
+        print(f"policy_node: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,386 @@
+#!/usr/bin/env python3
+"""Start the whole swarm graph: sim_node, one policy_node per robot, optionally the recorder.
+
+There is no ros2 launch here, so this script is the launcher: it starts every node as a
+child process (each in its own process group, so a Ctrl-C reaches only this script), waits
+for discovery by counting publishers and subscribers of the contract topics, then unpauses
+the simulator. It stops when the simulator exits (``--episodes`` reached) or on Ctrl-C /
+SIGTERM, and then stops the children in order (policy nodes and simulator first, the recorder
+last so it closes its bag after the final messages) with SIGINT, escalating to SIGTERM and
+SIGKILL for a child that does not exit.
+
+Nodes run from the colcon install tree (``--install-base ros_ws/install``, i.e.
+``install/<pkg>/lib/<pkg>/<exe>``, what ``ros2 run`` runs) or, by default, from the console
+scripts next to this Python interpreter.
+
+Example: record 10 expert episodes of searching in lockstep:
+    python ros_ws/scripts/launch_graph.py --task searching --episodes 10 \\
+        --actor recordings/experts/searching/actor.safetensors --record /tmp/demo_bag
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any, Sequence
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from graph_tools import Expectation, GraphProbe  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[2]
+TASKS = ("searching", "navigation")
+LIGHTS = tuple(f"ls{i}" for i in range(8))
+
+
+def ros_value(value: Any) -> str:
+    """A Python value as a ``-p name:=value`` literal (YAML)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(ros_value(v) for v in value) + "]"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def ros_args(params: dict[str, Any], namespace: str | None = None, node_name: str | None = None) -> list[str]:
+    """``--ros-args`` list with namespace/name remaps and parameters."""
+    out = ["--ros-args"]
+    if namespace:
+        out += ["-r", f"__ns:={namespace}"]
+    if node_name:
+        out += ["-r", f"__node:={node_name}"]
+    for k, v in params.items():
+        out += ["-p", f"{k}:={ros_value(v)}"]
+    return out
+
+
+def node_command(package: str, executable: str, install_base: str | None = None) -> list[str]:
+    """Command that runs a node: from a colcon install tree, else the venv console script."""
+    if install_base:
+        exe = Path(install_base) / package / "lib" / package / executable
+        if not exe.is_file():
+            raise FileNotFoundError(f"{exe} does not exist: build the workspace first "
+                                    "(bash scripts/build_overlay.sh)")
+        return [str(exe)]
+    local = Path(sys.executable).parent / executable
+    if local.is_file():
+        return [str(local)]
+    found = shutil.which(executable)
+    if found:
+        return [found]
+    raise FileNotFoundError(f"executable {executable!r} of package {package!r} not found next to "
+                            f"{sys.executable} nor on PATH")
+
+
+def default_actor(task: str) -> str | None:
+    """The shipped expert of a task, if present."""
+    path = REPO / "recordings" / "experts" / task / "actor.safetensors"
+    return str(path) if path.is_file() else None
+
+
+@dataclass
+class GraphConfig:
+    """What to start."""
+
+    task: str = "searching"
+    num_robots: int = 5
+    mode: str = "lockstep"
+    seed: int = 0
+    episodes: int = 0                     # 0 = run until stopped
+    episode_steps: int = 800
+    actor: str | None = None              # safetensors path; None = the shipped expert if any
+    deterministic: bool = True
+    record: str | None = None             # bag directory; None = no recorder
+    policy_robots: Sequence[int] | None = None   # robots that get a policy node (default all)
+    install_base: str | None = None
+    executor: str = "events"
+    log_dir: str | None = None
+    robot_prefix: str = "epuck"
+    discovery_timeout: float = 60.0
+    sim_params: dict[str, Any] = field(default_factory=dict)
+    policy_params: dict[str, Any] = field(default_factory=dict)
+    recorder_params: dict[str, Any] = field(default_factory=dict)
+
+    def robots(self) -> list[str]:
+        return [f"{self.robot_prefix}_{i}" for i in range(self.num_robots)]
+
+    def with_policy(self) -> list[int]:
+        return list(range(self.num_robots)) if self.policy_robots is None else list(self.policy_robots)
+
+
+class Child:
+    """One node process."""
+
+    def __init__(self, name: str, cmd: list[str], log_dir: str | None) -> None:
+        self.name = name
+        self.cmd = cmd
+        self.log: IO[bytes] | None = None
+        out: Any = None
+        if log_dir:
+            Path(log_dir).mkdir(parents=True, exist_ok=True)
+            self.log = open(Path(log_dir) / f"{name}.log", "wb")
+            out = self.log
+        self.proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT if out else None,
+                                     start_new_session=True)
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def poll(self) -> int | None:
+        return self.proc.poll()
+
+    def signal(self, sig: int) -> None:
+        if self.proc.poll() is None:
+            try:
+                os.kill(self.proc.pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def close_log(self) -> None:
+        if self.log is not None:
+            self.log.close()
+            self.log = None
+
+
+class Graph:
+    """The started graph; use as a context manager so children are always reaped."""
+
+    def __init__(self, cfg: GraphConfig) -> None:
+        if cfg.task not in TASKS:
+            raise ValueError(f"task must be one of {TASKS} (got {cfg.task!r})")
+        if cfg.num_robots < 1:
+            raise ValueError(f"num_robots must be >= 1 (got {cfg.num_robots})")
+        self.cfg = cfg
+        self.sim: Child | None = None
+        self.policies: dict[int, Child] = {}
+        self.recorder: Child | None = None
+        self.actor = cfg.actor if cfg.actor is not None else default_actor(cfg.task)
+
+    # -- start -----------------------------------------------------------------------------
+    def sim_command(self) -> list[str]:
+        c = self.cfg
+        params: dict[str, Any] = {
+            "task": c.task, "num_robots": c.num_robots, "robot_prefix": c.robot_prefix, "seed": c.seed,
+            "mode": c.mode, "episode_steps": c.episode_steps, "max_episodes": c.episodes,
+            "start_paused": True, "min_subscribers": 1 + (1 if c.record else 0)}
+        params.update(c.sim_params)
+        return node_command("epuck_sim", "sim_node", c.install_base) + ["--executor", c.executor] + ros_args(params)
+
+    def policy_command(self, index: int) -> list[str]:
+        c = self.cfg
+        params: dict[str, Any] = {"task": c.task, "deterministic": c.deterministic, "seed": c.seed + index,
+                                  "use_sim_time": True}
+        if self.actor:
+            params["actor_path"] = self.actor
+        params.update(c.policy_params)
+        return (node_command("policy_node", "policy_node", c.install_base) + ["--executor", c.executor]
+                + ros_args(params, namespace=f"/{c.robot_prefix}_{index}"))
+
+    def recorder_command(self) -> list[str]:
+        c = self.cfg
+        params: dict[str, Any] = {"output": str(c.record), "robots": self.cfg.robots()}
+        params.update(c.recorder_params)
+        return node_command("irl_trainer", "recorder_node", c.install_base) + ros_args(params)
+
+    def start(self) -> None:
+        """Start every process (the simulator paused)."""
+        c = self.cfg
+        if c.record:
+            self.recorder = Child("recorder_node", self.recorder_command(), c.log_dir)
+        self.sim = Child("sim_node", self.sim_command(), c.log_dir)
+        for i in c.with_policy():
+            self.policies[i] = Child(f"policy_node_{i}", self.policy_command(i), c.log_dir)
+
+    def start_policy(self, index: int) -> Child:
+        """(Re)start the policy node of one robot."""
+        self.policies[index] = Child(f"policy_node_{index}", self.policy_command(index), self.cfg.log_dir)
+        return self.policies[index]
+
+    def children(self) -> list[Child]:
+        out = list(self.policies.values())
+        if self.sim is not None:
+            out.append(self.sim)
+        if self.recorder is not None:
+            out.append(self.recorder)
+        return out
+
+    def dead_child(self) -> str:
+        """'' if every child runs, else which one exited and how."""
+        for child in self.children():
+            code = child.poll()
+            if code is not None:
+                return f"{child.name} (pid {child.pid}) exited with code {code}"
+        return ""
+
+    def expectation(self) -> Expectation:
+        """Counts the running graph must reach before the simulator may start."""
+        c = self.cfg
+        rec = 1 if c.record else 0
+        exp = Expectation()
+        policies = c.with_policy()
+        for i, name in enumerate(c.robots()):
+            has_policy = 1 if i in policies else 0
+            ns = f"/{name}"
+            for kind in LIGHTS + ("pose",):
+                exp.need_publishers(f"{ns}/{kind}", 1)
+                exp.need_subscribers(f"{ns}/{kind}", has_policy + rec)
+            for kind in ("odom", "task_flag"):
+                exp.need_publishers(f"{ns}/{kind}", 1)
+                exp.need_subscribers(f"{ns}/{kind}", rec + (has_policy if kind == "task_flag" else 0))
+            exp.need_subscribers(f"{ns}/cmd_vel", 1 + rec)
+            exp.need_publishers(f"{ns}/cmd_vel", has_policy)
+            exp.need_publishers(f"{ns}/reward", has_policy)
+            exp.need_subscribers(f"{ns}/reward", rec if has_policy else 0)
+        exp.need_publishers("/arena/description", 1)
+        exp.need_subscribers("/arena/description", len(policies) + rec)
+        exp.need_subscribers("/arena/episode", len(policies) + rec)
+        exp.need_publishers("/clock", 1)
+        return exp
+
+    def wait_ready(self, probe: GraphProbe, timeout: float | None = None) -> float:
+        """Wait for discovery; returns the seconds it took."""
+        return probe.wait_for(self.expectation(), self.cfg.discovery_timeout if timeout is None else timeout,
+                              alive=self.dead_child)
+
+    def set_paused(self, probe: GraphProbe, paused: bool) -> None:
+        from std_srvs.srv import SetBool
+        resp = probe.call(SetBool, "/sim_node/pause", SetBool.Request(data=paused))
+        if not resp.success:
+            raise RuntimeError(f"/sim_node/pause refused: {resp.message}")
+
+    def run(self, probe: GraphProbe) -> None:
+        """start + wait for discovery + unpause."""
+        self.start()
+        waited = self.wait_ready(probe)
+        print(f"[launch_graph] discovery complete after {waited:.2f} s; starting the simulation", flush=True)
+        self.set_paused(probe, False)
+
+    # -- stop ------------------------------------------------------------------------------
+    @staticmethod
+    def _stop_group(children: list[Child], grace: float) -> None:
+        for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            alive = [c for c in children if c.poll() is None]
+            if not alive:
+                return
+            for c in alive:
+                c.signal(sig)
+            end = time.monotonic() + wait
+            while time.monotonic() < end and any(c.poll() is None for c in alive):
+                time.sleep(0.02)
+            if sig != signal.SIGINT:
+                name = signal.Signals(sig).name
+                for c in alive:
+                    print(f"[launch_graph] {c.name} needed {name}", file=sys.stderr, flush=True)
+
+    def stop(self, grace: float = 10.0) -> None:
+        """Stop every child: policy nodes and the simulator, then the recorder."""
+        self._stop_group(list(self.policies.values()) + ([self.sim] if self.sim else []), grace)
+        if self.recorder is not None:
+            self._stop_group([self.recorder], grace)
+        for c in self.children():
+            c.close_log()
+
+    def __enter__(self) -> "Graph":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.stop()
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--task", choices=TASKS, default="searching")
+    p.add_argument("--num-robots", type=int, default=5)
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--episodes", type=int, default=0, help="stop after this many episodes (0 = until Ctrl-C)")
+    p.add_argument("--episode-steps", type=int, default=800)
+    p.add_argument("--actor", default=None,
+                   help="actor safetensors for every robot (default: recordings/experts/<task>/actor.safetensors)")
+    p.add_argument("--stochastic", action="store_true", help="sample actions instead of the actor's mean")
+    p.add_argument("--record", default=None, help="record a rosbag2 (MCAP) into this directory")
+    p.add_argument("--install-base", default=None,
+                   help="run nodes from a colcon install tree (e.g. ros_ws/install) instead of the venv")
+    p.add_argument("--executor", choices=("events", "single"), default="events")
+    p.add_argument("--log-dir", default=None, help="write each node's output to <dir>/<node>.log")
+    p.add_argument("--discovery-timeout", type=float, default=60.0)
+    p.add_argument("--sim-param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="extra sim_node parameter (repeatable)")
+    p.add_argument("--policy-param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="extra policy_node parameter for every robot (repeatable)")
+    p.add_argument("--recorder-param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="extra recorder_node parameter (repeatable)")
+    return p.parse_args(argv)
+
+
+def _kv(items: list[str], what: str) -> dict[str, str]:
+    out = {}
+    for item in items:
+        if ":=" not in item:
+            raise SystemExit(f"launch_graph: {what} {item!r} must look like name:=value")
+        k, v = item.split(":=", 1)
+        out[k] = v
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    a = parse_args(argv)
+    cfg = GraphConfig(task=a.task, num_robots=a.num_robots, mode=a.mode, seed=a.seed, episodes=a.episodes,
+                      episode_steps=a.episode_steps, actor=a.actor, deterministic=not a.stochastic,
+                      record=a.record, install_base=a.install_base, executor=a.executor, log_dir=a.log_dir,
+                      discovery_timeout=a.discovery_timeout,
+                      sim_params=_kv(a.sim_param, "--sim-param"),
+                      policy_params=_kv(a.policy_param, "--policy-param"),
+                      recorder_params=_kv(a.recorder_param, "--recorder-param"))
+    stop = {"signal": None}
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop["signal"] = signum
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    graph = Graph(cfg)
+    if graph.actor is None:
+        print("[launch_graph] no actor weights: robots will stand still", file=sys.stderr, flush=True)
+    code = 0
+    probe = GraphProbe("launch_graph")
+    try:
+        graph.start()
+        waited = probe.wait_for(graph.expectation(), cfg.discovery_timeout,
+                                alive=lambda: graph.dead_child() or (
+                                    f"interrupted by {signal.Signals(stop['signal']).name}" if stop["signal"] else ""))
+        print(f"[launch_graph] discovery complete after {waited:.2f} s; starting the simulation", flush=True)
+        graph.set_paused(probe, False)
+        while stop["signal"] is None:
+            if graph.sim is not None and graph.sim.poll() is not None:
+                code = graph.sim.poll() or 0
+                print(f"[launch_graph] sim_node finished (code {code})", flush=True)
+                break
+            problem = graph.dead_child()
+            if problem:
+                print(f"[launch_graph] {problem}; stopping the graph", file=sys.stderr, flush=True)
+                code = 1
+                break
+            time.sleep(0.1)
+    except (TimeoutError, RuntimeError, FileNotFoundError) as exc:
+        print(f"[launch_graph] {exc}", file=sys.stderr, flush=True)
+        code = 1
+    finally:
+        probe.close()
+        graph.stop()
+    if stop["signal"] is not None:
+        print(f"[launch_graph] stopped by {signal.Signals(stop['signal']).name}", flush=True)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

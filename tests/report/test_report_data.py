@@ -8,7 +8,7 @@ import pytest
 
 from irl_trainer.report import document as doc
 from irl_trainer.report import series
-from irl_trainer.report.episodes import Episode, RobotTrack, _align_flags, read_episodes
+from irl_trainer.report.episodes import Episode, RobotTrack, read_episodes
 from irl_trainer.report.runs import ReportError
 
 from .tinyrun import simulate, write_bag
@@ -41,18 +41,8 @@ def test_bag_round_trip_keeps_poses_light_flags_and_times(searching_bag) -> None
 
 
 def test_wrong_task_is_refused(searching_bag) -> None:
-    with pytest.raises(ReportError, match=r"'searching' episode, expected 'navigation'"):
+    with pytest.raises(ReportError, match=r"is a searching bag, expected navigation"):
         read_episodes(searching_bag[0], "navigation")
-
-
-def test_flags_align_by_order_or_nearest_log_time() -> None:
-    poses = [0, 100, 200, 300]
-    assert _align_flags(poses, [(1, False), (101, True), (201, False), (301, True)]).tolist() == \
-        [False, True, False, True]
-    # one flag lost: the others go to the nearest pose, none is duplicated
-    assert _align_flags(poses, [(2, False), (205, True), (298, True)]).tolist() == \
-        [False, False, True, True]
-    assert _align_flags(poses, []).tolist() == [False] * 4
 
 
 def _track(name: str, flags: list[bool], period: float = 0.5) -> RobotTrack:

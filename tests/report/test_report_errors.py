@@ -69,7 +69,7 @@ def test_expert_bag_of_the_other_task(runs_root: Path, tmp_path: Path) -> None:
     nav_bag = json.loads((runs_root / "navigation_continuous" / "metrics.json").read_text())[
         "expert"]["bags"][0]
     _edit(run, lambda m: m["expert"].update(bags=[nav_bag]))
-    with pytest.raises(ReportError, match=r"'navigation' episode, expected 'searching'"):
+    with pytest.raises(ReportError, match=r"is a navigation bag, expected searching"):
         build_report(run, tmp_path / "out")
 
 

@@ -41,8 +41,8 @@ def reward_trace_figure(path: str | Path, times_s: np.ndarray, true_norm: np.nda
     times_s, true_norm, learned_norm = map(np.asarray, (times_s, true_norm, learned_norm))
     if not (len(times_s) == len(true_norm) == len(learned_norm)):
         raise ValueError("reward trace: times, true and learned lengths differ")
-    fig = _figure(10, 4.4)
-    ax = fig.add_axes((0.07, 0.13, 0.9, 0.69))
+    fig = _figure(10, 4.6)
+    ax = fig.add_axes((0.07, 0.12, 0.9, 0.66))
     def note(x: np.ndarray) -> str:
         # a min-max normalised series reaches 1 unless it was constant
         return " - constant here" if len(x) and float(np.max(x)) < 1.0 else ""
@@ -55,11 +55,11 @@ def reward_trace_figure(path: str | Path, times_s: np.ndarray, true_norm: np.nda
         ax.axvline(b, color="#555555", ls="--", lw=1, label="episode boundary" if i == 0 else None)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("normalised reward [0-1]")
-    ax.set_ylim(-0.05, 1.12)
+    ax.set_ylim(-0.05, 1.05)
     if len(times_s):
         ax.set_xlim(0, float(times_s.max()))
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, 1.0), ncol=3, fontsize=9, framealpha=0.9)
+    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3, fontsize=9, frameon=False)
     fig.suptitle(title, fontsize=11)
     return _save(fig, path)
 
@@ -106,13 +106,13 @@ def boxes_figure(path: str | Path, expert_times: Sequence[np.ndarray],
         for t in times:
             ax.step(np.concatenate([[0.0], np.sort(t), [duration_s]]),
                     np.concatenate([[0], np.arange(1, len(t) + 1), [len(t)]]),
-                    where="post", color=color, alpha=0.25, lw=0.8)
+                    where="post", color=color, alpha=0.45, lw=1.0)
         ax.plot(grid, mean_cumulative(times, grid), color=color, lw=2.2,
                 label=f"{who} swarm, mean of {len(times)} episodes")
     ax.set_xlabel("time since episode start [s]")
     ax.set_ylabel("boxes collected")
     ax.set_xlim(0, duration_s)
-    ax.set_ylim(0, max(1, num_boxes) + 0.5)
+    ax.set_ylim(-0.2, max(1, num_boxes) + 0.5)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title("cumulative (thin: single episodes)", fontsize=10)

@@ -16,6 +16,7 @@ from std_srvs.srv import Trigger
 
 from epuck_sim import ros_contract as rc
 from irl_trainer.bags import BagError, BagReader
+from irl_trainer.data import load_bag
 
 HERE = Path(__file__).parent
 PYMCAP = shutil.which("pymcap-cli")
@@ -96,6 +97,12 @@ def test_records_expected_counts_over_services(tmp_path, ros_node):
     assert BagReader(bag).message_counts()["/epuck_1/cmd_vel"] == 0
     with RosbagsReader(bag) as reader:   # channel QoS (as offered) equals metadata.yaml's
         assert sum(1 for _ in reader.messages()) == 1322
+    # The loader aligns the live recording into one episode of 60 steps per robot.
+    eps = load_bag(bag, task="searching")
+    assert [(e.robot_name, len(e), e.episode_index, e.complete) for e in eps] == \
+        [("epuck_0", 60, 0, True), ("epuck_1", 60, 0, True)]
+    assert eps[1].raw_light[:, 4].tolist() == list(range(60))
+    assert eps[0].flags.tolist() == [k % 2 == 1 for k in range(60)]
 
 
 def test_refuses_to_overwrite(tmp_path, ros_node):

@@ -101,8 +101,8 @@ def _section(run: Run, out: Path, heat_bins: int, trace_episodes: int,
         if meta.get(key) != getattr(run, key):
             raise ReportError(f"{reward_path}: reward network {key} is {meta.get(key)!r}, "
                               f"but {run.metrics_path} says {getattr(run, key)!r}")
-    expert = read_many(run.expert_bags(), run.task)
-    learner = read_episodes(run.learner_bag(k), run.task)
+    expert = _complete_first(read_many(run.expert_bags(), run.task))
+    learner = _complete_first(read_episodes(run.learner_bag(k), run.task))
     goal_radius = float(learner[0].description["goal"]["radius"])
     true_fn = series.true_reward_fn(run.task, goal_radius)
     learned_fn = series.learned_reward_fn(net, run.mode)
@@ -134,6 +134,13 @@ def _section(run: Run, out: Path, heat_bins: int, trace_episodes: int,
     blocks += _rounds_block(run, out, label)
     blocks += _config_block(run)
     return blocks
+
+
+def _complete_first(episodes: list[Episode]) -> list[Episode]:
+    """Episodes that ran to their end first (stable), so single-episode figures show whole ones."""
+    def complete(e: Episode) -> bool:
+        return all(len(t.times_s) > int(e.description["episode_steps"]) for t in e.tracks)
+    return sorted(episodes, key=lambda e: not complete(e))
 
 
 def _metric_text(task: str) -> str:

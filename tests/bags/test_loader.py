@@ -90,7 +90,8 @@ def test_load_bags_numbers_episodes_across_bags(tmp_path):
 # --------------------------------------------------------------------------- alignment rules
 
 def _manual_bag(path, drop=(), flag_every=1, desc_late=False, pose_stride=1, types=None,
-                robots=2, t_len=12, task="searching", write_desc=True, skip_robot=None):
+                robots=2, t_len=12, task="searching", write_desc=True, skip_robot=None,
+                flag_offset=10):
     """A bag written message by message, as another recorder might."""
     topics = rc.recorded_topics(rc.robot_names(robots))
     topics.update(types or {})
@@ -116,7 +117,7 @@ def _manual_bag(path, drop=(), flag_every=1, desc_late=False, pose_stride=1, typ
                     if topic.endswith("task_flag"):
                         if k % flag_every:
                             continue
-                        log_flag = log + 10
+                        log_flag = log + flag_offset
                         w.write(topic, m, log_flag)
                         continue
                     w.write(topic, m, log + (1 if "ls" in topic else 5))
@@ -135,8 +136,9 @@ def test_incomplete_step_is_dropped_and_reported(tmp_path):
     np.testing.assert_array_equal(e1.flags, np.delete(flags[:, 1], 5))
 
 
-def test_flags_by_log_time_when_some_are_missing(tmp_path):
-    _raw, _p, flags = _manual_bag(tmp_path / "b", flag_every=2)
+@pytest.mark.parametrize("flag_offset", [10, -10])   # flag sent after / before the light
+def test_flags_by_log_time_when_some_are_missing(tmp_path, flag_offset):
+    _raw, _p, flags = _manual_bag(tmp_path / "b", flag_every=2, flag_offset=flag_offset)
     rep = LoadReport("b")
     e0 = load_bag(tmp_path / "b", report=rep)[0]
     expected = flags[:, 0].copy()

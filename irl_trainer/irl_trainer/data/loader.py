@@ -13,8 +13,8 @@ Alignment rules (docs/bags.md):
   messages was logged at or after the marker. Steps before the first marker form a partial
   episode (the recording started mid-episode).
 * Flags (std_msgs/Bool has no stamp): if a robot has exactly one flag per step, the n-th flag
-  belongs to the n-th step; otherwise each flag goes to the last step whose first light
-  message was logged at or before it, and a step without a flag gets False.
+  belongs to the n-th step; otherwise each flag goes to the step whose light messages were
+  logged nearest to it (before or after), and a step without a flag gets False.
 * Poses: the PoseStamped with the latest stamp at or before the step's stamp (the first pose
   if none precedes it); NaN if the robot has no pose topic (searching only).
 """
@@ -121,23 +121,31 @@ def _light_steps(bag: Path, name: str, per_sensor: list[list[tuple[int, bytes]]]
     return stamps, table[:, :8], table[:, 8].astype(np.int64), table[:, 9].astype(np.int64), dropped
 
 
-def _flags(bag: Path, topic: str, msgs: list[tuple[int, bytes]], first_log: np.ndarray
-           ) -> tuple[np.ndarray, int]:
+def _flags(bag: Path, topic: str, msgs: list[tuple[int, bytes]], first_log: np.ndarray,
+           last_log: np.ndarray) -> tuple[np.ndarray, int]:
     """Flag per step and the number of steps that had none."""
     n = len(first_log)
-    flags = np.zeros(n, dtype=bool)
     ordered = sorted(msgs, key=lambda x: x[0])
     values = [_decode(bag, topic, cdr.decode_bool, d) for _, d in ordered]
     if len(values) == n:
         return np.array(values, dtype=bool), 0
+    # Counts differ: give each flag to the step whose light messages were logged nearest to it
+    # (a publisher may send the flag just before or just after the step's light messages).
+    flags = np.zeros(n, dtype=bool)
     seen = np.zeros(n, dtype=bool)
     order = np.argsort(first_log, kind="stable")
-    logs_sorted = first_log[order]
+    lo, hi = first_log[order], last_log[order]
     for (log, _), value in zip(ordered, values):
-        k = int(np.searchsorted(logs_sorted, log, side="right")) - 1
-        if k >= 0:
-            flags[order[k]] = value
-            seen[order[k]] = True
+        k = int(np.searchsorted(lo, log, side="right"))
+        best, best_gap = -1, None
+        for c in (k - 1, k):
+            if 0 <= c < n:
+                gap = max(lo[c] - log, log - hi[c], 0)
+                if best_gap is None or gap < best_gap:
+                    best, best_gap = c, gap
+        if best >= 0:
+            flags[order[best]] = value
+            seen[order[best]] = True
     return flags, int(n - seen.sum())
 
 
@@ -210,7 +218,7 @@ def load_bag(path: str | Path, task: str | None = None, *, allow_truncated: bool
             raise _fail(bag, t.ls[0], f"robot {name} has no step with all 8 light sensors")
         if bag_task == "navigation" and not by_topic[t.pose]:
             raise _fail(bag, t.pose, f"robot {name} has no pose messages (navigation needs them)")
-        flags, missing = _flags(bag, t.task_flag, by_topic[t.task_flag], first_log)
+        flags, missing = _flags(bag, t.task_flag, by_topic[t.task_flag], first_log, last_log)
         poses = _poses(bag, t.pose, by_topic.get(t.pose, []), stamps)
         rep.dropped_steps[name] = dropped
         rep.missing_flags[name] = missing

@@ -48,10 +48,14 @@ def _add_loop_args(p: argparse.ArgumentParser, defaults: dict[str, Any] | None =
         default = (defaults or {}).get(name, getattr(base, name))
         g.add_argument("--" + name.replace("_", "-"), dest=name, type=int, default=None,
                        help=f"default {default}")
-    g.add_argument("--reward-scale", type=float, default=None, help=f"default {base.reward_scale}")
+    g.add_argument("--reward-std", type=float, default=None,
+                   help=f"std of the standardised learned reward PPO sees, default {base.reward_std}")
     g.add_argument("--learner-history", choices=("all", "last"), default=None,
                    help=f"default {base.learner_history}")
-    g.add_argument("--no-warm-start", action="store_true", help="train each pi_k from scratch")
+    g.add_argument("--warm-start", action="store_true",
+                   help="start PPO of round k from pi_{k-1} (default: a fresh policy per round)")
+    g.add_argument("--no-random-negatives", action="store_true",
+                   help="train the reward against learner states only (no random-policy states)")
     g.add_argument("--no-bags", action="store_true",
                    help="keep learner states in memory instead of writing/reading bags")
     g.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -60,10 +64,12 @@ def _add_loop_args(p: argparse.ArgumentParser, defaults: dict[str, Any] | None =
 def _loop_overrides(args: argparse.Namespace) -> dict[str, Any]:
     out = {k: getattr(args, k) for k in ("rounds", "robot_steps_per_round", "ppo_epochs",
                                          "ppo_arenas", "collect_episodes", "eval_episodes",
-                                         "num_robots", "episode_steps", "seed", "reward_scale",
+                                         "num_robots", "episode_steps", "seed", "reward_std",
                                          "learner_history") if getattr(args, k) is not None}
-    if args.no_warm_start:
-        out["warm_start"] = False
+    if args.warm_start:
+        out["warm_start"] = True
+    if args.no_random_negatives:
+        out["random_negatives"] = False
     return out
 
 

@@ -34,7 +34,7 @@ from .irl.reward_env import LearnedRewardEnv
 from .irl.rollouts import collect_episodes
 from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, true_returns
 from .reward_net import (RewardNet, RewardTrainConfig, discriminator_accuracy, init_reward_net,
-                         save_reward_net, train_reward_net)
+                         save_reward_net, torch_threads, train_reward_net)
 
 log = logging.getLogger("swarm_irl.loop")
 
@@ -55,9 +55,10 @@ class IRLConfig:
     eval_episodes: int = 8                # deterministic arena-episodes per evaluation
     episode_steps: int = 800
     ppo_epochs: int = 80                  # PPO K (Table 1)
-    warm_start: bool = True               # pi_k starts from pi_{k-1}'s weights
+    warm_start: bool = False              # pi_k starts from pi_{k-1}'s weights (else fresh, as the paper)
     learner_history: str = "all"          # reward trained vs all previous rounds' states or the last
-    reward_scale: float = 1.0             # multiplies R_omega before PPO sees it
+    random_negatives: bool = True         # random-policy states join the training (label 0) set
+    reward_std: float = 0.1               # PPO sees R_omega standardised to this std (see docs)
     coverage_per_source: int = 3000       # EPIC coverage rows from expert / learner / random
     epic_samples: int = 256
     gamma: float = 0.99
@@ -75,8 +76,8 @@ class IRLConfig:
                 raise ValueError(f"IRLConfig.{name} must be >= 1, got {getattr(self, name)}")
         if self.learner_history not in HISTORIES:
             raise ValueError(f"IRLConfig.learner_history must be one of {HISTORIES}")
-        if not (math.isfinite(self.reward_scale) and self.reward_scale > 0):
-            raise ValueError("IRLConfig.reward_scale must be finite and > 0")
+        if not (math.isfinite(self.reward_std) and self.reward_std > 0):
+            raise ValueError("IRLConfig.reward_std must be finite and > 0")
         if not 0.0 <= self.gamma <= 1.0:
             raise ValueError("IRLConfig.gamma must be in [0, 1]")
 
@@ -177,7 +178,17 @@ def evaluate_policy(task: str, act: Callable[[np.ndarray], np.ndarray], sim_cfg:
 
 def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path,
             progress: bool = True, write_bags: bool = True) -> dict[str, Any]:
-    """Run the loop, write reward_round<k>.safetensors, policy_round<k>/, bags, metrics.json."""
+    """Run the loop, write reward_round<k>.safetensors, policy_round<k>/, bags, metrics.json.
+
+    torch runs single-threaded throughout: every network here is small, and on a shared
+    2-core machine contended intra-op threads made updates many times slower.
+    """
+    with torch_threads(1):
+        return _run_irl(cfg, expert_bags, out_dir, progress, write_bags)
+
+
+def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: bool,
+             write_bags: bool) -> dict[str, Any]:
     from tqdm.auto import tqdm
 
     out_dir = Path(out_dir)
@@ -199,6 +210,7 @@ def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path,
                                                   episodes=2, seed=cfg.seed + 7, goal_radius=goal_radius)
 
     net = init_reward_net(cfg.seed)                     # omega_0
+    norm_rows = apply_mode(random_rows, cfg.mode)       # learner-side rows for the standardisation
     actor = None
     learner_history: list[np.ndarray] = []
     rounds: list[dict[str, Any]] = []
@@ -206,15 +218,17 @@ def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path,
                disable=not progress)
     for k in bar:
         rec: dict[str, Any] = {"round": k}
+        offset, scale = standardisation(net, expert.features, norm_rows, cfg.reward_std)
+        rec["ppo_reward"] = {"offset": offset, "scale": scale}
         reward_path = save_reward_net(net, out_dir / f"reward_round{k}.safetensors", cfg.task,
-                                      cfg.mode, {"round": k})
+                                      cfg.mode, {"round": k, "ppo_offset": offset, "ppo_scale": scale})
         rec["reward"] = str(reward_path)
 
         bar.set_postfix_str(f"PPO pi_{k}")
         log.info("round %d: PPO on R_omega_%d for %d robot-steps", k, k, cfg.robot_steps_per_round)
         with timer.time("ppo"):
             env = LearnedRewardEnv(adapters.make_env(sim_cfg, cfg.ppo_arenas, cfg.seed + 100 * k),
-                                   net, cfg.task, cfg.mode, cfg.reward_scale)
+                                   net, cfg.task, cfg.mode, scale, offset)
             policy_dir = out_dir / f"policy_round{k}"
             actor = adapters.train_policy(make_ppo_config(cfg, k), env,
                                           actor if cfg.warm_start else None, policy_dir, progress)
@@ -260,10 +274,13 @@ def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path,
         if k < cfg.rounds - 1:
             bar.set_postfix_str(f"train omega_{k + 1}")
             with timer.time("reward_training"):
-                training = (np.concatenate(learner_history) if cfg.learner_history == "all"
-                            else learner_rows)
+                parts = learner_history if cfg.learner_history == "all" else [learner_rows]
+                if cfg.random_negatives:
+                    parts = [*parts, apply_mode(random_rows, cfg.mode)]
+                training = np.concatenate(parts)
                 rec["reward_training"] = train_reward_net(net, expert.features, training,
                                                           cfg.reward_train, seed=cfg.seed + k)
+                norm_rows = training
             log.info("round %d: omega_%d trained, %s", k, k + 1, rec["reward_training"])
         log.info("round %d: %s=%.3f (expert %.3f, ratio %s), epic=%.3f", k, metric, scores[metric],
                  expert_scores[metric], rec["task_metric_ratio"], rec["reward_recovery"]["epic"])
@@ -271,6 +288,19 @@ def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path,
         _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer)
 
     return _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer)
+
+
+def standardisation(net: RewardNet, expert_rows: np.ndarray, learner_rows: np.ndarray,
+                    target_std: float) -> tuple[float, float]:
+    """(offset, scale) so that scale * (R - offset) has mean 0 and std target_std over an
+    equal mix of expert and learner rows (the states the reward was trained to separate)."""
+    n = min(len(expert_rows), len(learner_rows), 20000)
+    rng = np.random.default_rng(0)
+    mix = np.concatenate([expert_rows[rng.choice(len(expert_rows), n, replace=False)],
+                          learner_rows[rng.choice(len(learner_rows), n, replace=False)]])
+    r = net.reward(mix).astype(np.float64)
+    std = float(r.std())
+    return float(r.mean()), float(target_std / max(std, 1e-6))
 
 
 def reward_recovery(cfg: IRLConfig, net: RewardNet, expert_rows: np.ndarray,

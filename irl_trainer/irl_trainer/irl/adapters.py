@@ -6,7 +6,6 @@ these functions, so an interface change elsewhere is absorbed here.
 """
 from __future__ import annotations
 
-import inspect
 from pathlib import Path
 from typing import Any
 
@@ -32,21 +31,19 @@ def make_world(sim_cfg: SimConfig, num_arenas: int, seed: int) -> Any:
 
 def train_policy(ppo_cfg: Any, env: Any, init_actor: Any | None, out_dir: Path,
                  progress: bool) -> Any:
-    """Run PPO on env and return an ActorPolicy; warm-starts from init_actor when given."""
+    """Run PPO on env and return an ActorPolicy; warm-starts from init_actor when given.
+
+    PPO's own periodic evaluation is switched off (the loop evaluates on its own seeds) and
+    so is resuming, so a rerun into the same folder starts fresh.
+    """
     from policy_node.train import train
-    params = inspect.signature(train).parameters
-    kwargs: dict[str, Any] = {}
-    if "out_dir" in params:
-        kwargs["out_dir"] = out_dir
-    if "progress" in params:
-        kwargs["progress"] = progress
-    if init_actor is not None:
-        for name in ("init_actor", "initial_actor", "actor"):
-            if name in params:
-                kwargs[name] = init_actor
-                break
-    result = train(ppo_cfg, env, **kwargs)
+    result = train(ppo_cfg, env, out_dir=out_dir, progress=progress, eval_fn=_no_eval,
+                   init_actor=init_actor, resume=False)
     return as_actor_policy(result, out_dir)
+
+
+def _no_eval(policy: Any) -> dict:
+    return {}
 
 
 def as_actor_policy(result: Any, out_dir: Path) -> Any:

@@ -6,6 +6,9 @@ wrapper returned last (after an auto-reset that is the new episode's first obser
 on a step that ends an episode obs_t is info["terminal_observation"], not the next
 episode's first observation, so the shift never crosses an episode boundary. The env's own
 (true, hand-made) reward stays available as info["true_reward"] for metrics.
+PPO sees reward_scale * (R_omega - reward_offset): with fixed-length episodes a constant
+offset and a positive scale leave the optimal policy unchanged, and they keep value targets
+in a range the critic learns quickly.
 """
 from __future__ import annotations
 
@@ -21,12 +24,13 @@ class LearnedRewardEnv:
     """Wraps env (BatchedSwarmEnv API) and replaces its rewards with a reward network's."""
 
     def __init__(self, env: Any, net: RewardNet, task: str, mode: str,
-                 reward_scale: float = 1.0) -> None:
+                 reward_scale: float = 1.0, reward_offset: float = 0.0) -> None:
         self.env = env
         self.net = net
         self.task = task
         self.mode = mode
         self.reward_scale = float(reward_scale)
+        self.reward_offset = float(reward_offset)
         self._last_obs: np.ndarray | None = None
 
     def __getattr__(self, name: str) -> Any:
@@ -49,7 +53,7 @@ class LearnedRewardEnv:
         prev = self._last_obs
         cur = arrived_observation(obs, dones, info)
         feats = features_from_obs(self.task, prev, cur, flags, self.mode)
-        rewards = self.reward_scale * self.net.reward(feats)
+        rewards = self.reward_scale * (self.net.reward(feats) - self.reward_offset)
         info = dict(info)
         info["true_reward"] = np.asarray(true_rewards)
         self._last_obs = np.array(obs, copy=True)

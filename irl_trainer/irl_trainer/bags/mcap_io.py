@@ -1,0 +1,361 @@
+"""Minimal, fast MCAP (v0) writer and sequential record reader for rosbag2 bags.
+
+The reference Python ``mcap`` package spends 30-50 us of interpreter time per message here,
+which made writing and loading long simulated rollouts slow. This module builds and parses
+records with ``struct`` directly: only the record kinds a rosbag2 bag uses (header, schema,
+channel, message, chunk, message index, metadata, data end, statistics, chunk index,
+metadata index, summary offset, footer). Layout follows the MCAP specification; the
+tests validate files with ``pymcap-cli doctor``, the ``mcap`` package's reader and rosbags.
+
+Schemas and channels are written into the chunk that is open when they are added, and repeated
+in the summary, so every complete chunk of a truncated file is readable on its own terms.
+"""
+from __future__ import annotations
+
+import struct
+import zlib
+from dataclasses import dataclass
+from typing import BinaryIO, Iterator, Union
+
+import lz4.frame
+import zstandard
+
+MAGIC = b"\x89MCAP0\r\n"
+
+OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
+OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX = 0x06, 0x07, 0x08
+OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX = 0x0B, 0x0C, 0x0D
+OP_SUMMARY_OFFSET, OP_DATA_END = 0x0E, 0x0F
+
+_REC = struct.Struct("<BQ")
+_MSG_HEAD = struct.Struct("<BQHIQQ")       # opcode, length, channel, sequence, log, publish
+_MSG_BODY = struct.Struct("<HIQQ")
+_U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
+_QQ = struct.Struct("<QQ")
+
+
+class McapFormatError(ValueError):
+    """Raised when bytes are not a well-formed MCAP file (or end before its footer)."""
+
+
+# --------------------------------------------------------------------------- encoding
+
+def _s(text: str) -> bytes:
+    b = text.encode()
+    return _U32.pack(len(b)) + b
+
+
+def _map(d: dict[str, str]) -> bytes:
+    body = b"".join(_s(k) + _s(v) for k, v in d.items())
+    return _U32.pack(len(body)) + body
+
+
+def _record(op: int, body: bytes) -> bytes:
+    return _REC.pack(op, len(body)) + body
+
+
+def _schema(sid: int, name: str, encoding: str, data: bytes) -> bytes:
+    return _record(OP_SCHEMA, _U16.pack(sid) + _s(name) + _s(encoding) + _U32.pack(len(data)) + data)
+
+
+def _channel(cid: int, sid: int, topic: str, encoding: str, meta: dict[str, str]) -> bytes:
+    return _record(OP_CHANNEL, _U16.pack(cid) + _U16.pack(sid) + _s(topic) + _s(encoding) + _map(meta))
+
+
+class McapWriter:
+    """Writes a chunked MCAP file: zstd, lz4 or uncompressed chunks, full summary and indexes.
+
+    Not thread-safe. `flush()` closes the open chunk and flushes the stream, so everything
+    added so far is in the file (readable up to there if the process dies).
+    """
+
+    def __init__(self, stream: BinaryIO, compression: str = "zstd", chunk_size: int = 1 << 20,
+                 profile: str = "ros2", library: str = "") -> None:
+        if compression not in ("zstd", "lz4", ""):
+            raise ValueError(f"compression must be 'zstd', 'lz4' or '', got {compression!r}")
+        self._out = stream
+        self._compression = compression
+        self._zstd = zstandard.ZstdCompressor() if compression == "zstd" else None
+        self._chunk_size = int(chunk_size)
+        self._pos = 0
+        self._schemas: list[bytes] = []
+        self._channels: list[bytes] = []
+        self._chunk_indexes: list[bytes] = []
+        self._metadata_indexes: list[bytes] = []
+        self._channel_counts: dict[int, int] = {}
+        self._count = 0
+        self._start = self._end = 0
+        self._metadata_count = 0
+        self._reset_chunk()
+        self._emit(MAGIC + _record(OP_HEADER, _s(profile) + _s(library)))
+
+    def _emit(self, data: bytes) -> None:
+        self._out.write(data)
+        self._pos += len(data)
+
+    def _reset_chunk(self) -> None:
+        self._buf = bytearray()
+        self._index: dict[int, bytearray] = {}
+        self._c_start: int | None = None
+        self._c_end = 0
+        self._c_messages = 0
+
+    # ------------------------------------------------------------------ content
+
+    def add_schema(self, name: str, encoding: str, data: bytes) -> int:
+        """Register a schema; returns its id (1, 2, ...)."""
+        sid = len(self._schemas) + 1
+        rec = _schema(sid, name, encoding, data)
+        self._schemas.append(rec)
+        self._buf += rec
+        return sid
+
+    def add_channel(self, topic: str, message_encoding: str, schema_id: int,
+                    metadata: dict[str, str]) -> int:
+        """Register a channel; returns its id (1, 2, ...)."""
+        cid = len(self._channels) + 1
+        rec = _channel(cid, schema_id, topic, message_encoding, dict(metadata))
+        self._channels.append(rec)
+        self._channel_counts[cid] = 0
+        self._buf += rec
+        return cid
+
+    def add_message(self, channel_id: int, log_time: int, publish_time: int, data: bytes,
+                    sequence: int = 0) -> None:
+        """Append one message to the open chunk (closing it when it reaches chunk_size)."""
+        buf = self._buf
+        idx = self._index.get(channel_id)
+        if idx is None:
+            idx = self._index[channel_id] = bytearray()
+        idx += _QQ.pack(log_time, len(buf))
+        buf += _MSG_HEAD.pack(OP_MESSAGE, 22 + len(data), channel_id, sequence & 0xFFFFFFFF,
+                              log_time, publish_time)
+        buf += data
+        if self._c_start is None or log_time < self._c_start:
+            self._c_start = log_time
+        if log_time > self._c_end:
+            self._c_end = log_time
+        self._c_messages += 1
+        self._channel_counts[channel_id] += 1
+        if self._count == 0 or log_time < self._start:
+            self._start = log_time
+        if log_time > self._end:
+            self._end = log_time
+        self._count += 1
+        if len(buf) >= self._chunk_size:
+            self._close_chunk()
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """Write a metadata record (outside chunks) and index it."""
+        self._close_chunk()
+        rec = _record(OP_METADATA, _s(name) + _map(data))
+        offset = self._pos
+        self._emit(rec)
+        self._metadata_indexes.append(_record(OP_METADATA_INDEX, _QQ.pack(offset, len(rec)) + _s(name)))
+        self._metadata_count += 1
+
+    # ------------------------------------------------------------------ chunks
+
+    def _close_chunk(self) -> None:
+        if self._c_messages == 0:
+            return                     # schema/channel records wait for the first message
+        raw = bytes(self._buf)
+        if self._compression == "zstd":
+            packed = self._zstd.compress(raw)
+        elif self._compression == "lz4":
+            packed = lz4.frame.compress(raw)
+        else:
+            packed = raw
+        body = (struct.pack("<QQQI", self._c_start, self._c_end, len(raw), zlib.crc32(raw))
+                + _s(self._compression) + _U64.pack(len(packed)) + packed)
+        chunk_start = self._pos
+        self._emit(_record(OP_CHUNK, body))
+        chunk_length = self._pos - chunk_start
+        offsets = bytearray()
+        index_start = self._pos
+        for cid in sorted(self._index):
+            entries = self._index[cid]
+            offsets += _U16.pack(cid) + _U64.pack(self._pos)
+            self._emit(_record(OP_MESSAGE_INDEX, _U16.pack(cid) + _U32.pack(len(entries)) + entries))
+        self._chunk_indexes.append(_record(OP_CHUNK_INDEX, struct.pack(
+            "<QQQQ", self._c_start, self._c_end, chunk_start, chunk_length)
+            + _U32.pack(len(offsets)) + bytes(offsets) + _U64.pack(self._pos - index_start)
+            + _s(self._compression) + _QQ.pack(len(packed), len(raw))))
+        self._reset_chunk()
+
+    def flush(self) -> None:
+        """Close the open chunk and flush the stream."""
+        self._close_chunk()
+        self._out.flush()
+
+    def finish(self) -> None:
+        """Write the data end, the summary (schemas, channels, statistics, indexes) and footer."""
+        self._close_chunk()
+        if self._buf:                  # schemas/channels added after the last message
+            for rec in (self._buf,):
+                self._emit(bytes(rec))
+            self._buf = bytearray()
+        self._emit(_record(OP_DATA_END, _U32.pack(0)))
+        summary_start = self._pos
+        summary = bytearray()
+        groups = []
+        counts = b"".join(_U16.pack(c) + _U64.pack(n) for c, n in sorted(self._channel_counts.items()))
+        stats = _record(OP_STATISTICS, _U64.pack(self._count) + _U16.pack(len(self._schemas))
+                        + struct.pack("<IIII", len(self._channels), 0, self._metadata_count,
+                                      len(self._chunk_indexes))
+                        + _QQ.pack(self._start, self._end) + _U32.pack(len(counts)) + counts)
+        for op, records in ((OP_SCHEMA, self._schemas), (OP_CHANNEL, self._channels),
+                            (OP_STATISTICS, [stats]), (OP_CHUNK_INDEX, self._chunk_indexes),
+                            (OP_METADATA_INDEX, self._metadata_indexes)):
+            if not records:
+                continue
+            start = summary_start + len(summary)
+            for rec in records:
+                summary += rec
+            groups.append((op, start, summary_start + len(summary) - start))
+        offsets_start = summary_start + len(summary)
+        for op, start, length in groups:
+            summary += _record(OP_SUMMARY_OFFSET, struct.pack("<BQQ", op, start, length))
+        footer_head = struct.pack("<BQQQ", OP_FOOTER, 20, summary_start, offsets_start)
+        crc = zlib.crc32(footer_head, zlib.crc32(bytes(summary)))
+        self._emit(bytes(summary) + footer_head + _U32.pack(crc) + MAGIC)
+        self._out.flush()
+
+
+# --------------------------------------------------------------------------- reading
+
+@dataclass(frozen=True)
+class SchemaRecord:
+    id: int
+    name: str
+    encoding: str
+    data: bytes
+
+
+@dataclass(frozen=True)
+class ChannelRecord:
+    id: int
+    schema_id: int
+    topic: str
+    message_encoding: str
+    metadata: dict
+
+
+@dataclass(frozen=True)
+class MetadataRecord:
+    name: str
+    metadata: dict
+
+
+Record = Union[SchemaRecord, ChannelRecord, MetadataRecord, tuple]
+
+
+class _Cursor:
+    """Reads MCAP primitives from a bytes-like body."""
+
+    def __init__(self, data: memoryview) -> None:
+        self.d, self.o = data, 0
+
+    def take(self, n: int) -> memoryview:
+        if self.o + n > len(self.d):
+            raise McapFormatError("record body ends early")
+        v = self.d[self.o:self.o + n]
+        self.o += n
+        return v
+
+    def u16(self) -> int:
+        return _U16.unpack(self.take(2))[0]
+
+    def u32(self) -> int:
+        return _U32.unpack(self.take(4))[0]
+
+    def u64(self) -> int:
+        return _U64.unpack(self.take(8))[0]
+
+    def s(self) -> str:
+        return bytes(self.take(self.u32())).decode()
+
+    def smap(self) -> dict:
+        end = self.u32() + self.o
+        out = {}
+        while self.o < end:
+            k = self.s()
+            out[k] = self.s()
+        return out
+
+
+def _parse(op: int, body: memoryview) -> Record | None:
+    c = _Cursor(body)
+    if op == OP_SCHEMA:
+        sid, name, enc = c.u16(), c.s(), c.s()
+        return SchemaRecord(sid, name, enc, bytes(c.take(c.u32())))
+    if op == OP_CHANNEL:
+        cid, sid, topic, enc = c.u16(), c.u16(), c.s(), c.s()
+        return ChannelRecord(cid, sid, topic, enc, c.smap())
+    if op == OP_METADATA:
+        return MetadataRecord(c.s(), c.smap())
+    return None
+
+
+def _chunk_records(body: memoryview) -> Iterator[Record]:
+    c = _Cursor(body)
+    c.take(16)                                     # message start / end time
+    size, crc = c.u64(), c.u32()
+    compression = c.s()
+    packed = c.take(c.u64())
+    if compression == "zstd":
+        data = zstandard.ZstdDecompressor().decompress(bytes(packed), max_output_size=size)
+    elif compression == "lz4":
+        data = lz4.frame.decompress(bytes(packed))
+    elif compression == "":
+        data = bytes(packed)
+    else:
+        raise McapFormatError(f"unsupported chunk compression {compression!r}")
+    if len(data) != size or (crc and zlib.crc32(data) != crc):
+        raise McapFormatError("chunk size or CRC does not match (corrupt chunk)")
+    view = memoryview(data)
+    off, end = 0, len(data)
+    unpack_rec, unpack_msg = _REC.unpack_from, _MSG_BODY.unpack_from
+    while off < end:
+        if off + 9 > end:
+            raise McapFormatError("record header crosses the end of a chunk")
+        op, length = unpack_rec(view, off)
+        start = off + 9
+        off = start + length
+        if off > end:
+            raise McapFormatError("record crosses the end of a chunk")
+        if op == OP_MESSAGE:
+            ch, _seq, log, pub = unpack_msg(view, start)
+            yield (ch, log, pub, data[start + 22:off])
+        else:
+            rec = _parse(op, view[start:off])
+            if rec is not None:
+                yield rec
+
+
+def iter_records(stream: BinaryIO) -> Iterator[Record]:
+    """Schema/Channel/Metadata records and messages as (channel_id, log, publish, data), in
+    file order; stops after the footer. Raises McapFormatError at the first damage, after
+    everything before it has been yielded."""
+    if stream.read(8) != MAGIC:
+        raise McapFormatError("not an MCAP file (bad magic)")
+    while True:
+        head = stream.read(9)
+        if len(head) < 9:
+            raise McapFormatError("file ends before the footer (truncated)")
+        op, length = _REC.unpack(head)
+        if op == OP_FOOTER:
+            return
+        body = stream.read(length)
+        if len(body) < length:
+            raise McapFormatError("file ends inside a record (truncated)")
+        view = memoryview(body)
+        if op == OP_CHUNK:
+            yield from _chunk_records(view)
+        elif op == OP_MESSAGE:
+            ch, _seq, log, pub = _MSG_BODY.unpack_from(view, 0)
+            yield (ch, log, pub, body[22:])
+        elif op in (OP_SCHEMA, OP_CHANNEL, OP_METADATA):
+            yield _parse(op, view)
+        elif op == OP_DATA_END:
+            return                      # the summary repeats what the data section held

@@ -192,14 +192,14 @@ class McapWriter:
         """Write the data end, the summary (schemas, channels, statistics, indexes) and footer."""
         self._close_chunk()
         if self._buf:                  # schemas/channels added after the last message
-            for rec in (self._buf,):
-                self._emit(bytes(rec))
+            self._emit(bytes(self._buf))
             self._buf = bytearray()
         self._emit(_record(OP_DATA_END, _U32.pack(0)))
         summary_start = self._pos
         summary = bytearray()
         groups = []
-        counts = b"".join(_U16.pack(c) + _U64.pack(n) for c, n in sorted(self._channel_counts.items()))
+        counts = b"".join(_U16.pack(c) + _U64.pack(n)
+                          for c, n in sorted(self._channel_counts.items()) if n)
         stats = _record(OP_STATISTICS, _U64.pack(self._count) + _U16.pack(len(self._schemas))
                         + struct.pack("<IIII", len(self._channels), 0, self._metadata_count,
                                       len(self._chunk_indexes))

@@ -1,6 +1,6 @@
 """rosbag2 MCAP reader: any bag written by ``ros2 bag record -s mcap``, rosbags or BagWriter.
 
-Reads the MCAP records in file order (so it needs neither the summary nor the indexes), which
+Reads the MCAP records in file order (bags/mcap_io.py; neither summary nor indexes needed), which
 also makes a truncated file readable: with ``allow_truncated=True`` every complete chunk before
 the damage is returned and :attr:`BagReader.damage` says where and why reading stopped.
 Without it a truncated or corrupt file is an error naming the file and the recovery command.
@@ -14,11 +14,10 @@ from typing import Any, Iterator
 
 import yaml
 from epuck_sim.ros_contract import ContractError, message_class
-from mcap.records import Channel, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
 from rclpy.serialization import deserialize_message
 
 from . import metadata as md
+from .mcap_io import ChannelRecord, MetadataRecord, SchemaRecord, iter_records
 from .qos import QosError, parse_qos_yaml
 from .writer import BagError
 
@@ -105,11 +104,9 @@ class BagReader:
     def _records(self, path: Path) -> Iterator[Any]:
         """MCAP records of one file in order; stops at damage if allowed, else raises."""
         with open(path, "rb") as f:
-            reader = StreamReader(f, validate_crcs=True)
             try:
-                for record in reader.records:
-                    yield record
-            except Exception as exc:  # mcap raises several types for truncated/corrupt data
+                yield from iter_records(f)
+            except Exception as exc:  # truncated or corrupt data: format, zstd, lz4 errors
                 where = f"{path}: reading stopped at byte {f.tell()} ({type(exc).__name__}: {exc})"
                 if not self.allow_truncated:
                     raise BagError(f"bag {self.path}: {where}. Repair it with "
@@ -118,18 +115,16 @@ class BagReader:
 
     def _scan_channels(self) -> None:
         for path in self.files:
-            schemas: dict[int, Schema] = {}
+            schemas: dict[int, SchemaRecord] = {}
             for record in self._records(path):
-                if isinstance(record, Schema):
+                if isinstance(record, SchemaRecord):
                     schemas[record.id] = record
-                elif isinstance(record, Channel):
+                elif isinstance(record, ChannelRecord):
                     self._add_channel(path, record, schemas)
-                elif isinstance(record, Metadata) and record.name == "rosbag2":
+                elif isinstance(record, MetadataRecord) and record.name == "rosbag2":
                     self.rosbag2_metadata = dict(record.metadata)
-                elif isinstance(record, Footer):
-                    break
 
-    def _add_channel(self, path: Path, ch: Channel, schemas: dict[int, Schema]) -> None:
+    def _add_channel(self, path: Path, ch: ChannelRecord, schemas: dict[int, SchemaRecord]) -> None:
         schema = schemas.get(ch.schema_id)
         if schema is None:
             raise BagError(f"bag {self.path}: channel {ch.topic} in {path.name} refers to "
@@ -188,23 +183,19 @@ class BagReader:
         classes: dict[str, type] = {}
         for path in self.files:
             channels: dict[int, ChannelInfo] = {}
-            schemas: dict[int, Schema] = {}
             for record in self._records(path):
-                if isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    channels[record.id] = self._channels[f"{path.name}:{record.id}"]
-                elif isinstance(record, Message):
-                    ch = channels.get(record.channel_id)
+                if type(record) is tuple:
+                    channel_id, log_time, publish_time, data = record
+                    ch = channels.get(channel_id)
                     if ch is None:
                         raise BagError(f"bag {self.path}: message on unknown channel "
-                                       f"{record.channel_id} in {path.name}")
+                                       f"{channel_id} in {path.name}")
                     if wanted is not None and ch.topic not in wanted:
                         continue
-                    yield BagMessage(ch.topic, ch.type, record.log_time, record.publish_time,
-                                     record.data if raw else self._decode(ch, record.data, classes))
-                elif isinstance(record, Footer):
-                    break
+                    yield BagMessage(ch.topic, ch.type, log_time, publish_time,
+                                     data if raw else self._decode(ch, data, classes))
+                elif isinstance(record, ChannelRecord):
+                    channels[record.id] = self._channels[f"{path.name}:{record.id}"]
 
     def _decode(self, ch: ChannelInfo, data: bytes, classes: dict[str, type]) -> Any:
         if ch.encoding != "cdr":

@@ -3,8 +3,9 @@
 Layout: ``<dir>/metadata.yaml`` + ``<dir>/<name>_0.mcap`` (name = the directory's base name).
 MCAP profile ``ros2``; one ``ros2msg`` schema per type; one ``cdr`` channel per topic with
 metadata ``offered_qos_profiles`` and ``topic_type_hash``; zstd chunks; a ``rosbag2`` metadata
-record with ``serialized_metadata`` at close; no attachment index (the Python mcap writer's
-empty attachment index trips validators).
+record with ``serialized_metadata`` at close; no attachment index (an empty attachment index,
+as the reference Python mcap writer emits it, trips validators). MCAP records are built by
+bags/mcap_io.py (several times faster than the reference writer).
 
 Crash safety: the open chunk is closed and written to the file at least every
 ``flush_interval`` seconds of wall time (on :meth:`write`, and whenever the owner calls
@@ -22,10 +23,10 @@ import time
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from mcap.writer import CompressionType, IndexType, Writer
 from rclpy.serialization import serialize_message
 
 from . import metadata as md
+from .mcap_io import McapWriter
 from .qos import QosLike, qos_list, qos_yaml
 from .schemas import full_type_name, message_definition, type_hash
 
@@ -56,8 +57,7 @@ class BagWriter:
             raise ValueError(f"flush_interval must be > 0 s, got {flush_interval}")
         if not metadata_interval > 0:
             raise ValueError(f"metadata_interval must be > 0 s, got {metadata_interval}")
-        comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
-                "none": CompressionType.NONE}.get(compression)
+        comp = {"zstd": "zstd", "lz4": "lz4", "none": ""}.get(compression)
         if comp is None:
             raise ValueError(f"compression must be zstd, lz4 or none, got {compression!r}")
         self.custom_data = self._check_custom(custom_data or {})
@@ -66,9 +66,8 @@ class BagWriter:
         self.path.mkdir(parents=True)
         self.file_name = f"{self.path.name}_0.mcap"
         self._stream = open(self.path / self.file_name, "wb")
-        self._mcap = Writer(self._stream, chunk_size=chunk_size, compression=comp,
-                            index_types=IndexType.ALL & ~IndexType.ATTACHMENT)
-        self._mcap.start(profile="ros2", library=LIBRARY)
+        self._mcap = McapWriter(self._stream, compression=comp, chunk_size=chunk_size,
+                                profile="ros2", library=LIBRARY)
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._topics: dict[str, md.TopicInfo] = {}
@@ -102,12 +101,12 @@ class BagWriter:
         full = full_type_name(type_name)
         profiles = qos_list(qos)
         if full not in self._schemas:
-            self._schemas[full] = self._mcap.register_schema(
-                name=full, encoding="ros2msg", data=message_definition(full).encode())
+            self._schemas[full] = self._mcap.add_schema(full, "ros2msg",
+                                                        message_definition(full).encode())
         digest = type_hash(full)
-        self._channels[topic] = self._mcap.register_channel(
-            topic=topic, message_encoding="cdr", schema_id=self._schemas[full],
-            metadata={"offered_qos_profiles": qos_yaml(profiles), "topic_type_hash": digest})
+        self._channels[topic] = self._mcap.add_channel(
+            topic, "cdr", self._schemas[full],
+            {"offered_qos_profiles": qos_yaml(profiles), "topic_type_hash": digest})
         self._topics[topic] = md.TopicInfo(name=topic, type=full, offered_qos_profiles=profiles,
                                            type_description_hash=digest)
         self._dirty = True
@@ -143,9 +142,9 @@ class BagWriter:
         t = int(log_time_ns)
         if t < 0:
             raise BagError(f"log time of a message on {topic} is negative: {t}")
-        self._mcap.add_message(channel_id=self._channels[topic], log_time=t, data=bytes(data),
-                               publish_time=t if publish_time_ns is None else int(publish_time_ns),
-                               sequence=info.message_count)
+        self._mcap.add_message(self._channels[topic], t,
+                               t if publish_time_ns is None else int(publish_time_ns),
+                               bytes(data), info.message_count)
         info.message_count += 1
         self._count += 1
         self._start_ns = t if self._start_ns is None else min(self._start_ns, t)

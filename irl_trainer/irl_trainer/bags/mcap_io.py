@@ -359,3 +359,40 @@ def iter_records(stream: BinaryIO) -> Iterator[Record]:
             yield _parse(op, view)
         elif op == OP_DATA_END:
             return                      # the summary repeats what the data section held
+
+
+def read_summary(stream: BinaryIO) -> list[Record] | None:
+    """Schema, Channel and Metadata records from a complete file's summary (None if it has
+    no summary or the footer is damaged), without reading the data section."""
+    stream.seek(0, 2)
+    size = stream.tell()
+    tail = 9 + 20 + len(MAGIC)
+    if size < len(MAGIC) + tail:
+        return None
+    stream.seek(size - tail)
+    footer = stream.read(tail)
+    op, length = _REC.unpack_from(footer, 0)
+    if op != OP_FOOTER or length != 20 or footer[-8:] != MAGIC:
+        return None
+    summary_start, _offsets, crc = struct.unpack_from("<QQI", footer, 9)
+    if summary_start == 0 or summary_start >= size - tail:
+        return None
+    stream.seek(summary_start)
+    summary = stream.read(size - tail - summary_start)
+    if crc and zlib.crc32(footer[:25], zlib.crc32(summary)) != crc:
+        return None
+    out: list[Record] = []
+    view, off = memoryview(summary), 0
+    while off + 9 <= len(summary):
+        op, length = _REC.unpack_from(view, off)
+        body = view[off + 9:off + 9 + length]
+        off += 9 + length
+        if op in (OP_SCHEMA, OP_CHANNEL):
+            out.append(_parse(op, body))
+        elif op == OP_METADATA_INDEX:
+            offset, rec_len = _QQ.unpack_from(body, 0)
+            stream.seek(offset)
+            rec = stream.read(rec_len)
+            if len(rec) == rec_len and rec[0] == OP_METADATA:
+                out.append(_parse(OP_METADATA, memoryview(rec)[9:]))
+    return out

@@ -17,7 +17,7 @@ from epuck_sim.ros_contract import ContractError, message_class
 from rclpy.serialization import deserialize_message
 
 from . import metadata as md
-from .mcap_io import ChannelRecord, MetadataRecord, SchemaRecord, iter_records
+from .mcap_io import ChannelRecord, MetadataRecord, SchemaRecord, iter_records, read_summary
 from .qos import QosError, parse_qos_yaml
 from .writer import BagError
 
@@ -116,7 +116,9 @@ class BagReader:
     def _scan_channels(self) -> None:
         for path in self.files:
             schemas: dict[int, SchemaRecord] = {}
-            for record in self._records(path):
+            with open(path, "rb") as f:
+                summary = read_summary(f)
+            for record in summary if summary is not None else self._records(path):
                 if isinstance(record, SchemaRecord):
                     schemas[record.id] = record
                 elif isinstance(record, ChannelRecord):

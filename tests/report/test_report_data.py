@@ -117,3 +117,10 @@ def test_document_escapes_markdown_and_html() -> None:
     html = doc.to_html(blocks, "t")
     assert "&lt;b&gt;" in html and "<td>&lt;2&gt;</td>" in html and "<code>code</code>" in html
     assert doc.fmt(float("nan")) == "-" and doc.fmt(0.12345) == "0.123" and doc.fmt(None) == "-"
+
+
+def test_inside_fraction_holds_each_flag_until_the_next_step() -> None:
+    e = _episode(0, [_track("epuck_0", [False, True, True, False, False]),
+                     _track("epuck_1", [False, False, True, True, True])])
+    grid = np.array([0.0, 0.5, 0.75, 1.0, 1.5, 2.0])
+    np.testing.assert_allclose(series.inside_fraction([e], grid)[0], [0, 0.5, 0.5, 1.0, 0.5, 0.5])

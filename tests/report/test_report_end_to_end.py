@@ -14,7 +14,8 @@ EXPECTED_FIGURES = [
     "searching_segmented_fig4_reward_trace.png", "searching_segmented_fig5_heatmap.png",
     "searching_segmented_fig6_boxes.png", "searching_segmented_rounds.png",
     "navigation_continuous_fig7_reward_trace.png", "navigation_continuous_fig8_heatmap.png",
-    "navigation_continuous_fig9_paths.png", "navigation_continuous_rounds.png",
+    "navigation_continuous_fig9_paths.png", "navigation_continuous_goal_over_time.png",
+    "navigation_continuous_rounds.png",
 ]
 
 

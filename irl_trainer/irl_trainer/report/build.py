@@ -130,6 +130,7 @@ def _section(run: Run, out: Path, heat_bins: int, trace_episodes: int,
     if run.task == "searching":
         blocks += _boxes_block(run, out, expert, learner, nums["boxes"], label, k)
     else:
+        blocks += _goal_block(run, out, expert, learner, label, k)
         blocks += _paths_block(run, out, expert, learner, nums["paths"], label, k)
     blocks += _rounds_block(run, out, label)
     blocks += _config_block(run)
@@ -213,6 +214,21 @@ def _boxes_block(run, out, expert, learner, num, label, k):
            f"exploration noise).")
     return [doc.Heading(3, f"Fig. {num}: boxes collected over time"),
             _image(out, path, f"Fig. {num}", cap)]
+
+
+def _goal_block(run, out, expert, learner, label, k):
+    duration = max(e.duration_s for e in [*expert, *learner])
+    grid = np.linspace(0.0, duration, 400)
+    e_frac, l_frac = series.inside_fraction(expert, grid), series.inside_fraction(learner, grid)
+    path = figures.goal_figure(out / f"{run.name}_goal_over_time.png", grid, e_frac, l_frac,
+                               f"Robots inside the goal area P over time, expert vs IRL swarm "
+                               f"$\\pi_{k}$ ({label})")
+    cap = ("How to read: the share of the swarm whose task flag (inside P) is set, against "
+           "time, for each recorded episode (thin) and the mean (thick); the navigation "
+           "counterpart of Fig. 6, from the same flags and stamps. End-of-episode values: "
+           f"expert {doc.fmt(float(np.mean([f[-1] for f in e_frac])), 2)}, IRL "
+           f"{doc.fmt(float(np.mean([f[-1] for f in l_frac])), 2)}.")
+    return [doc.Heading(3, "Robots inside P over time"), _image(out, path, "inside P", cap)]
 
 
 def _render_paths(episode: Episode) -> np.ndarray:

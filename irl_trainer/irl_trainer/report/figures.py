@@ -114,7 +114,7 @@ def boxes_figure(path: str | Path, expert_times: Sequence[np.ndarray],
     ax.set_xlim(0, duration_s)
     ax.set_ylim(-0.2, max(1, num_boxes) + 0.5)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper left", fontsize=8)
+    ax.legend(loc="center right", fontsize=8, framealpha=0.9)
     ax.set_title("cumulative (thin: single episodes)", fontsize=10)
 
     bx = fig.add_axes((0.56, 0.14, 0.42, 0.7))
@@ -135,6 +135,27 @@ def boxes_figure(path: str | Path, expert_times: Sequence[np.ndarray],
     bx.grid(True, axis="y", alpha=0.3)
     bx.legend(loc="upper left", fontsize=8)
     bx.set_title("time to the k-th box (number on bar: episodes that got it)", fontsize=10)
+    fig.suptitle(title, fontsize=11)
+    return _save(fig, path)
+
+
+def goal_figure(path: str | Path, grid_s: np.ndarray, expert: Sequence[np.ndarray],
+                irl: Sequence[np.ndarray], title: str) -> Path:
+    """Navigation companion of Fig. 6: fraction of robots inside P against time."""
+    fig = _figure(10, 4.2)
+    ax = fig.add_axes((0.08, 0.14, 0.88, 0.7))
+    for series_, color, who in ((expert, EXPERT_COLOR, "expert"), (irl, IRL_COLOR, "IRL")):
+        for f in series_:
+            ax.plot(grid_s, f, color=color, alpha=0.3, lw=0.9)
+        if len(series_):
+            ax.plot(grid_s, np.mean(series_, axis=0), color=color, lw=2.2,
+                    label=f"{who} swarm, mean of {len(series_)} episodes")
+    ax.set_xlabel("time since episode start [s]")
+    ax.set_ylabel("fraction of robots inside P")
+    ax.set_ylim(-0.03, 1.03)
+    ax.set_xlim(float(grid_s[0]), float(grid_s[-1]))
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="center right", fontsize=9, framealpha=0.9)
     fig.suptitle(title, fontsize=11)
     return _save(fig, path)
 

@@ -168,6 +168,21 @@ def box_times(episodes: Sequence[Episode]) -> list[np.ndarray]:
     return out
 
 
+def inside_fraction(episodes: Sequence[Episode], grid: np.ndarray) -> list[np.ndarray]:
+    """Per episode, the fraction of robots whose task flag (inside P) is set at each grid time.
+
+    Each robot's flag is held from its step until its next step (a zero-order hold).
+    """
+    out = []
+    for e in episodes:
+        per_robot = []
+        for tr in e.tracks:
+            idx = np.searchsorted(tr.times_s, grid, side="right") - 1
+            per_robot.append(np.where(idx >= 0, tr.flags[np.clip(idx, 0, None)], False))
+        out.append(np.mean(per_robot, axis=0) if per_robot else np.zeros_like(grid))
+    return out
+
+
 @dataclass(frozen=True)
 class Paths:
     """Robot paths of one episode (Fig. 9): trails (N, T, 2) in metres, final poses (N, 3)."""

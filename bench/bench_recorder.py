@@ -3,9 +3,12 @@
 For each target rate the recorder (a real subprocess) records 5 robots' contract sensor
 topics (11 per robot) while tests/bags/contract_publisher.py publishes at that rate; then the
 bag's per-topic counts are compared with what was published. Prints one JSON object.
-Figures are noisy on a shared 2-core machine.
 
-    python bench/bench_recorder.py [--rates 2000 5000 8000 12000] [--seconds 4] [--executor events]
+It also times the offline path the IRL loop uses (write_rollout_bag + load_bags of one
+5-robot episode). Figures are noisy on a shared 2-core machine.
+
+    python bench/bench_recorder.py [--rates 2000 5000 8000 12000] [--seconds 4]
+                                   [--executor events single] [--io-steps 800] [--no-live]
 """
 from __future__ import annotations
 
@@ -85,18 +88,54 @@ def run_once(rate: float, seconds: float, robots: int, executor: str, workdir: P
     }
 
 
+def bag_io(robots: int, steps: int, workdir: Path) -> dict:
+    """Offline path of the IRL loop: write_rollout_bag then load_bags of one episode."""
+    from types import SimpleNamespace
+
+    import numpy as np
+    from irl_trainer.data import load_bags, write_rollout_bag
+
+    rng = np.random.default_rng(0)
+    t_len = steps + 1
+    cfg = SimpleNamespace(task="searching", goal_center=(1.0, 1.0), goal_radius=0.25,
+                          control_period=0.064, episode_steps=steps, num_boxes=10)
+    ep = SimpleNamespace(arena=0, episode=0, seed=0, boxes=rng.uniform(-1, 1, (10, 2)),
+                         poses=rng.uniform(-1, 1, (t_len, robots, 3)),
+                         raw_light=rng.integers(0, 4096, (t_len, robots, 8)).astype(float),
+                         flags=rng.random((t_len, robots)) < 0.1,
+                         twists=rng.uniform(0, 0.2, (t_len, robots, 2)))
+    t0 = time.perf_counter()
+    path = write_rollout_bag(workdir / "io_bag", [ep], cfg, seed=0)
+    t1 = time.perf_counter()
+    data = load_bags([path])
+    t2 = time.perf_counter()
+    robot_steps = t_len * robots
+    assert data.num_steps == robot_steps
+    return {"robot_steps": robot_steps, "messages": robot_steps * 12 + 2,
+            "write_s": round(t1 - t0, 3), "load_s": round(t2 - t1, 3),
+            "write_us_per_robot_step": round(1e6 * (t1 - t0) / robot_steps, 1),
+            "load_us_per_robot_step": round(1e6 * (t2 - t1) / robot_steps, 1),
+            "bag_bytes": sum(f.stat().st_size for f in Path(path).iterdir())}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rates", type=float, nargs="+", default=[2000, 5000, 8000, 12000])
     ap.add_argument("--seconds", type=float, default=4.0)
     ap.add_argument("--robots", type=int, default=5)
     ap.add_argument("--executor", nargs="+", default=["events"], choices=["events", "single"])
+    ap.add_argument("--io-steps", type=int, default=800,
+                    help="episode length for the offline write/load measurement (0: skip)")
+    ap.add_argument("--no-live", action="store_true", help="skip the recorder-process runs")
     args = ap.parse_args()
     os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     results = []
+    io = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for executor in args.executor:
+        if args.io_steps:
+            io = bag_io(args.robots, args.io_steps, Path(tmp))
+        for executor in ([] if args.no_live else args.executor):
             for rate in args.rates:
                 r = run_once(rate, args.seconds, args.robots, executor, Path(tmp))
                 r["executor"] = executor
@@ -106,7 +145,8 @@ def main() -> None:
             for e in args.executor}
     print(json.dumps({"benchmark": "recorder_node", "robots": args.robots,
                       "seconds_per_run": args.seconds, "max_loss_free_msgs_per_s": best,
-                      "runs": results, "note": "shared 2-core machine; noisy"}, indent=1))
+                      "runs": results, "offline_bag_io": io,
+                      "note": "shared 2-core machine; noisy"}, indent=1))
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ are written as zeros; readers ignore padding. Anything else goes through rclpy.
 """
 from __future__ import annotations
 
+import functools
 import math
 import struct
 
@@ -38,18 +39,22 @@ def _string(buf: bytearray, text: str) -> None:
     buf += data
 
 
-def _header(buf: bytearray, stamp_ns: int, frame_id: str) -> None:
-    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
-    buf += _TIME.pack(sec, nsec)
-    _string(buf, frame_id)
-
-
 def _align8(buf: bytearray) -> None:
     buf += bytes(_pad(len(buf), 8))
 
 
 def _finish(body: bytearray) -> bytes:
     return HEADER_LE + bytes(body)
+
+
+@functools.lru_cache(maxsize=4096)
+def _frames_tail(*frames: str) -> bytes:
+    """Bytes after a header's stamp: the frame strings, padded so that float64s follow."""
+    body = bytearray(8)                # stand-in for the stamp, so offsets are right
+    for f in frames:
+        _string(body, f)
+    _align8(body)
+    return bytes(body[8:])
 
 
 def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
@@ -59,34 +64,24 @@ def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
 
 def encode_illuminance(stamp_ns: int, frame_id: str, value: float, variance: float = 0.0) -> bytes:
     """sensor_msgs/msg/Illuminance."""
-    body = bytearray()
-    _header(body, stamp_ns, frame_id)
-    _align8(body)
-    body += _F64X2.pack(value, variance)
-    return _finish(body)
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    return HEADER_LE + _TIME.pack(sec, nsec) + _frames_tail(frame_id) + _F64X2.pack(value, variance)
 
 
 def encode_pose_stamped(stamp_ns: int, frame_id: str, x: float, y: float, yaw: float) -> bytes:
     """geometry_msgs/msg/PoseStamped of a planar pose."""
-    body = bytearray()
-    _header(body, stamp_ns, frame_id)
-    _align8(body)
-    body += _F64X7.pack(x, y, 0.0, *yaw_quaternion(yaw))
-    return _finish(body)
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    return (HEADER_LE + _TIME.pack(sec, nsec) + _frames_tail(frame_id)
+            + _F64X7.pack(x, y, 0.0, *yaw_quaternion(yaw)))
 
 
 def encode_odometry(stamp_ns: int, frame_id: str, child_frame_id: str, x: float, y: float,
                     yaw: float, v: float, w: float) -> bytes:
     """nav_msgs/msg/Odometry of a planar pose and twist, zero covariances."""
-    body = bytearray()
-    _header(body, stamp_ns, frame_id)
-    _string(body, child_frame_id)
-    _align8(body)
-    body += _F64X7.pack(x, y, 0.0, *yaw_quaternion(yaw))
-    body += _ZERO_COV
-    body += _F64X6.pack(v, 0.0, 0.0, 0.0, 0.0, w)
-    body += _ZERO_COV
-    return _finish(body)
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    return (HEADER_LE + _TIME.pack(sec, nsec) + _frames_tail(frame_id, child_frame_id)
+            + _F64X7.pack(x, y, 0.0, *yaw_quaternion(yaw)) + _ZERO_COV
+            + _F64X6.pack(v, 0.0, 0.0, 0.0, 0.0, w) + _ZERO_COV)
 
 
 def encode_bool(value: bool) -> bytes:

@@ -8,6 +8,8 @@ differ, so both are always produced here from one list.
 """
 from __future__ import annotations
 
+import ast
+import functools
 from typing import Any, Iterable, Mapping, Sequence, Union
 
 import yaml
@@ -30,6 +32,7 @@ _KEYS = ("history", "depth", "reliability", "durability", "deadline", "lifespan"
 
 
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
 class QosError(ValueError):
@@ -97,7 +100,13 @@ def qos_yaml(profiles: Iterable[QosDict]) -> str:
     items = list(profiles)
     if not items:
         return ""
-    return yaml.safe_dump(items, default_flow_style=False, sort_keys=False).strip()
+    return _qos_yaml_cached(repr(items))
+
+
+@functools.lru_cache(maxsize=256)
+def _qos_yaml_cached(key: str) -> str:
+    items = ast.literal_eval(key)       # repr of plain dicts/lists of str, int, bool
+    return yaml.dump(items, Dumper=_DUMPER, default_flow_style=False, sort_keys=False).strip()
 
 
 def parse_qos_yaml(text: str) -> list[QosDict]:

@@ -95,3 +95,19 @@ def test_not_a_bag(runs_root: Path, tmp_path: Path) -> None:
     (bag / "notes.txt").write_text("nothing here")
     with pytest.raises(ReportError, match=r"round1_learner: cannot read it"):
         build_report(run, tmp_path / "out")
+
+
+def test_relative_expert_path_found_from_an_ancestor(runs_root: Path, tmp_path: Path,
+                                                     monkeypatch) -> None:
+    """A path stored relative to the folder the run was started in still resolves elsewhere."""
+    from irl_trainer.report import load_run
+    project = tmp_path / "project"
+    run = _copy(runs_root, "navigation_continuous", project / "results")
+    bag = Path(json.loads((run / "metrics.json").read_text())["expert"]["bags"][0])
+    shutil.copytree(bag, project / "demos" / "nav_expert")
+    _edit(run, lambda m: m["expert"].update(bags=["demos/nav_expert"]))
+    monkeypatch.chdir(tmp_path)
+    assert load_run(run).expert_bags() == [(project / "demos" / "nav_expert").resolve()]
+    _edit(run, lambda m: m["expert"].update(bags=["demos/missing"]))
+    with pytest.raises(ReportError, match=r"expert\.bags points to a missing path"):
+        load_run(run).expert_bags()

@@ -59,6 +59,7 @@ def build_report(run_dir_or_dirs: str | Path | Iterable[str | Path], out_dir: st
 
 
 def _overview(runs: Sequence[Run]) -> doc.Table:
+    """One row per setting: the final round's headline numbers."""
     rows = []
     for run in runs:
         last = run.rounds[-1]
@@ -151,10 +152,14 @@ def _metric_text(task: str) -> str:
 
 
 def _image(out: Path, path: Path, alt: str, caption: str) -> doc.Image:
+    """An image block with its path relative to the report."""
     return doc.Image(str(path.relative_to(out)), alt, caption)
 
 
-def _trace_block(run, out, learner, true_fn, learned_fn, count, robot, num, label, k):
+def _trace_block(run: Run, out: Path, learner: list[Episode], true_fn: series.RewardFn,
+                 learned_fn: series.RewardFn, count: int, robot: int, num: int, label: str,
+                 k: int) -> list[doc.Block]:
+    """Fig. 4 / 7 and its caption."""
     tr = series.reward_trace(run.task, learner, true_fn, learned_fn, robot=robot, count=count)
     path = figures.reward_trace_figure(
         out / f"{run.name}_fig{num}_reward_trace.png", tr.times_s, series.minmax(tr.true),
@@ -171,7 +176,10 @@ def _trace_block(run, out, learner, true_fn, learned_fn, count, robot, num, labe
     return [doc.Heading(3, f"Fig. {num}: reward over time"), _image(out, path, f"Fig. {num}", cap)]
 
 
-def _heat_block(run, out, expert, learner, true_fn, learned_fn, bins, num, label, k):
+def _heat_block(run: Run, out: Path, expert: list[Episode], learner: list[Episode],
+                true_fn: series.RewardFn, learned_fn: series.RewardFn, bins: int, num: int,
+                label: str, k: int) -> list[doc.Block]:
+    """Fig. 5 / 8 over expert + final-learner transitions, and its caption."""
     rows = np.concatenate([series.episode_rows(run.task, expert),
                            series.episode_rows(run.task, learner)])
     grid = series.heat_grid(run.task, rows, true_fn, learned_fn, bins)
@@ -195,7 +203,9 @@ def _heat_block(run, out, expert, learner, true_fn, learned_fn, bins, num, label
     return [doc.Heading(3, f"Fig. {num}: reward heat maps"), _image(out, path, f"Fig. {num}", cap)]
 
 
-def _boxes_block(run, out, expert, learner, num, label, k):
+def _boxes_block(run: Run, out: Path, expert: list[Episode], learner: list[Episode], num: int,
+                 label: str, k: int) -> list[doc.Block]:
+    """Fig. 6 and its caption."""
     e_times, l_times = series.box_times(expert), series.box_times(learner)
     duration = max(e.duration_s for e in [*expert, *learner])
     boxes = max(len(e.description["boxes"]) for e in [*expert, *learner])
@@ -216,7 +226,9 @@ def _boxes_block(run, out, expert, learner, num, label, k):
             _image(out, path, f"Fig. {num}", cap)]
 
 
-def _goal_block(run, out, expert, learner, label, k):
+def _goal_block(run: Run, out: Path, expert: list[Episode], learner: list[Episode], label: str,
+                k: int) -> list[doc.Block]:
+    """Robots inside P over time (navigation) and its caption."""
     duration = max(e.duration_s for e in [*expert, *learner])
     grid = np.linspace(0.0, duration, 400)
     e_frac, l_frac = series.inside_fraction(expert, grid), series.inside_fraction(learner, grid)
@@ -232,6 +244,7 @@ def _goal_block(run, out, expert, learner, label, k):
 
 
 def _render_paths(episode: Episode) -> np.ndarray:
+    """The arena of an episode with every robot's trail, drawn by epuck_sim.render."""
     from epuck_sim.render import frame_from_description, render_frame
 
     p = series.episode_paths(episode)
@@ -240,7 +253,9 @@ def _render_paths(episode: Episode) -> np.ndarray:
     return render_frame(frame, show_sensors=False, width_px=720)
 
 
-def _paths_block(run, out, expert, learner, num, label, k):
+def _paths_block(run: Run, out: Path, expert: list[Episode], learner: list[Episode], num: int,
+                 label: str, k: int) -> list[doc.Block]:
+    """Fig. 9: first complete expert and IRL episodes, and the caption."""
     e, lr = expert[0], learner[0]
     path = figures.paths_figure(out / f"{run.name}_fig{num}_paths.png", _render_paths(e),
                                 _render_paths(lr), f"expert swarm (bag {e.bag.name}, episode {e.index})",
@@ -253,7 +268,8 @@ def _paths_block(run, out, expert, learner, num, label, k):
     return [doc.Heading(3, f"Fig. {num}: navigation paths"), _image(out, path, f"Fig. {num}", cap)]
 
 
-def _rounds_block(run, out, label):
+def _rounds_block(run: Run, out: Path, label: str) -> list[doc.Block]:
+    """Progress over rounds and its caption."""
     recs = run.rounds
     path = figures.rounds_figure(
         out / f"{run.name}_rounds.png", [r["round"] for r in recs],

@@ -87,12 +87,20 @@ class Run:
         candidates: list[Path] = [self.directory / default] if default is not None else []
         if isinstance(stored, str) and stored:
             p = Path(stored)
-            candidates += [p] if p.is_absolute() else [p, self.directory / p]
+            if p.is_absolute():
+                candidates.append(p)
+            else:
+                # relative to where the run was started: the working directory, or (when the
+                # report runs elsewhere) an ancestor of the run directory such as the repo root
+                candidates += [p, self.directory / p]
+                candidates += [a / p for a in self.directory.resolve().parents]
             candidates.append(self.directory / p.name)
         for c in candidates:
             if c.exists():
                 return c
-        tried = ", ".join(str(c) for c in candidates) or "nothing"
+        tried = ", ".join(str(c) for c in candidates[:4]) or "nothing"
+        if len(candidates) > 4:
+            tried += f" and {len(candidates) - 4} ancestor folder(s)"
         raise ReportError(f"{self.metrics_path}: field {field} points to a missing path "
                           f"(tried {tried})")
 

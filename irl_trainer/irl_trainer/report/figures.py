@@ -168,7 +168,8 @@ def paths_figure(path: str | Path, expert_image: np.ndarray, irl_image: np.ndarr
         if img.ndim != 3 or img.shape[2] not in (3, 4):
             raise ValueError(f"paths figure: images must be (H, W, 3|4), got {img.shape}")
     h, w = images[0].shape[:2]
-    fig = _figure(12, 12 * h / (2 * w) + 0.8)
+    # one image pixel per figure pixel: each panel is 49 % of the width, 92 % of the height
+    fig = _figure(w / (0.49 * DPI), h / (0.92 * DPI))
     for i, (img, label) in enumerate(zip(images, (expert_label, irl_label))):
         ax = fig.add_axes((0.005 + 0.5 * i, 0.0, 0.49, 0.92))
         ax.imshow(img)

@@ -49,7 +49,7 @@ def build_report(run_dir_or_dirs: str | Path | Iterable[str | Path], out_dir: st
         _overview(runs),
     ]
     for run in runs:
-        log.info("report: %s (%s)", run.name, run.directory)
+        log.info("section %s from %s", run.name, run.directory)
         blocks += _section(run, out, heat_bins, trace_episodes, trace_robot)
     blocks += _software(runs)
     md_path = out / REPORT_MD

@@ -13,9 +13,11 @@ preceded by ``/arena/episode`` and ``/arena/description``.
 
 mode=lockstep: after publishing, the node waits until every robot answered with one cmd_vel
 (see :mod:`epuck_sim.lockstep`), or ``lockstep_timeout`` wall seconds, after which the missing
-robots get a zero command and are no longer waited for; then it steps. Nothing is published
-before every robot's cmd_vel has a publisher and its sensor topics have ``min_subscribers``
-subscribers, so the first observation is not lost to discovery.
+robots get a zero command and are no longer waited for; then it steps. The first observation
+is published only once this node's own endpoints are matched: every robot's cmd_vel has a
+publisher and its sensor topics have ``min_subscribers`` policy subscribers plus ``recorders``
+recorder subscribers (matched counts as DDS reports them, which is what delivery needs; a
+graph listing can run ahead of matching), so nothing of episode 0 is lost to discovery.
 mode=realtime: a steady-clock timer steps every ``control_period`` with each robot's latest
 command; a robot whose command is older than ``cmd_timeout`` stops.
 """
@@ -46,7 +48,7 @@ from .arena_markers import arena_markers
 from .config import SimConfig
 from .constants import ROBOT_RADIUS, TASKS
 from .lockstep import CommandBook
-from .ros_spin import StopFlag, make_executor, pop_option, spin_until
+from .ros_spin import EXECUTORS, StopFlag, make_executor, pop_option, spin_until
 from .world import SwarmWorld
 
 MODES = ("lockstep", "realtime")
@@ -102,6 +104,7 @@ class SimNode(Node):
         self.max_episodes: int = self._p("max_episodes")
         self.lockstep_timeout: float = self._p("lockstep_timeout")
         self.min_subscribers: int = self._p("min_subscribers")
+        self.recorders: int = self._p("recorders")
         self.marker_period: float = self._p("marker_period")
         self.stats_path: str = self._p("stats_path")
         self.fixed_boxes = self._fixed_boxes()
@@ -118,6 +121,9 @@ class SimNode(Node):
         self.ticks = TickStats(self.cfg.control_period)
         self.step_times: list[float] = []
         self._last_marker = -math.inf
+        self._first_publish: float | None = None
+        self._last_publish = 0.0
+        self._first_cpu = self._last_cpu = 0.0
         self._odom_origin = np.zeros((self.cfg.num_robots, 3))
         self._prev_pose = np.zeros((self.cfg.num_robots, 3))
 
@@ -166,7 +172,10 @@ class SimNode(Node):
             "lockstep: wall seconds to wait for every robot's command before stepping without it",
             floating_point_range=frange(0.005, 600.0)))
         self.declare_parameter("min_subscribers", 1, d(
-            "lockstep: subscribers every robot's sensor topics need before the first step",
+            "lockstep: policy subscribers every robot's sensor topics need before the first step "
+            "(0: do not wait for robots)", integer_range=irange(0, 100)))
+        self.declare_parameter("recorders", 0, d(
+            "lockstep: recorders that must be matched on every recorded topic before the first step",
             integer_range=irange(0, 100)))
         self.declare_parameter("start_paused", False, d("start paused (resume with ~/pause false)"))
         self.declare_parameter("max_episodes", 0, d("exit after this many episodes (0 = run until stopped)",
@@ -251,15 +260,25 @@ class SimNode(Node):
         self.create_service(SetBool, "~/pause", self._on_pause)
         self._clock_msg = rc.clock_message(0)
 
-    def robots_matched(self) -> bool:
-        """Every robot has a command publisher and enough subscribers on its sensor topics."""
+    def unmatched(self) -> list[str]:
+        """This node's endpoints that lack the matched peers the first step needs."""
+        out = []
+        need = self.min_subscribers + self.recorders
         for i in range(self.cfg.num_robots):
-            if self.cmd_subs[i].get_publisher_count() < 1:
-                return False
-            pubs = self.ls_pubs[i] + [self.pose_pubs[i], self.flag_pubs[i]]
-            if any(p.get_subscription_count() < self.min_subscribers for p in pubs):
-                return False
-        return True
+            if self.min_subscribers and self.cmd_subs[i].get_publisher_count() < 1:
+                out.append(self.cmd_subs[i].topic_name)
+            # Policy nodes subscribe the lights and the flag, and the pose for navigation.
+            pose_need = need if self.cfg.task == "navigation" else self.recorders
+            for p, n in [(q, need) for q in self.ls_pubs[i]] + [
+                    (self.flag_pubs[i], need), (self.pose_pubs[i], pose_need),
+                    (self.odom_pubs[i], self.recorders)]:
+                if p.get_subscription_count() < n:
+                    out.append(p.topic_name)
+        for p, n in ((self.episode_pub, self.cfg.num_robots * self.min_subscribers + self.recorders),
+                     (self.desc_pub, self.recorders), (self.arena_pub, self.recorders)):
+            if p.get_subscription_count() < n:
+                out.append(p.topic_name)
+        return out
 
     # -- callbacks -------------------------------------------------------------------------
     def _cmd_callback(self, index: int) -> Callable[[Any], None]:
@@ -275,7 +294,7 @@ class SimNode(Node):
         if self.done.done() or self.mode != "lockstep" or self.paused:
             return
         if not self.started:
-            if self.min_subscribers == 0 or self.robots_matched():
+            if not self.unmatched():
                 self.started = True
                 self._try_advance()
             return
@@ -399,8 +418,13 @@ class SimNode(Node):
                 pub.publish(m)
         self._prev_pose = poses.copy()
         self.published += 1
-        self.book.on_published(time.monotonic())
         now = time.monotonic()
+        self.book.on_published(now)
+        if self._first_publish is None:
+            self._first_publish = now
+            self._first_cpu = time.process_time()
+        self._last_publish = now
+        self._last_cpu = time.process_time()
         if now - self._last_marker >= self.marker_period:
             self._last_marker = now
             self.arena_pub.publish(self.markers(stamp))
@@ -418,10 +442,14 @@ class SimNode(Node):
     def stats(self) -> dict[str, Any]:
         """Timing and protocol statistics of this run (what the graph benchmarks read)."""
         steps = np.asarray(self.step_times) if self.step_times else np.zeros(1)
+        wall = 0.0 if self._first_publish is None else self._last_publish - self._first_publish
         out: dict[str, Any] = {"mode": self.mode, "num_robots": self.cfg.num_robots,
                                "observations": self.published, "episodes": self.episode + 1,
                                "command_timeouts": self.book.timeouts,
                                "rejected_commands": self.book.rejected,
+                               "wall_s": wall,
+                               "cpu_s": self._last_cpu - self._first_cpu,
+                               "observations_per_s": (self.published - 1) / wall if wall > 0 else 0.0,
                                "advance_p50_ms": float(np.percentile(steps, 50) * 1e3),
                                "advance_p99_ms": float(np.percentile(steps, 99) * 1e3)}
         if self.mode == "realtime":
@@ -439,7 +467,9 @@ def main(args: list[str] | None = None) -> int:
     """Entry point: ``sim_node [--executor events|single] --ros-args -p name:=value ...``."""
     argv = list(sys.argv if args is None else args)
     try:
-        executor = make_executor(pop_option(argv, "--executor", "events"))
+        executor_kind = pop_option(argv, "--executor", "events")
+        if executor_kind not in EXECUTORS:
+            raise ValueError(f"--executor must be one of {EXECUTORS} (got {executor_kind!r})")
     except ValueError as exc:
         print(f"sim_node: {exc}", file=sys.stderr)
         return 2
@@ -447,6 +477,7 @@ def main(args: list[str] | None = None) -> int:
     stop = StopFlag()
     node = None
     code = 0
+    executor = make_executor(executor_kind)   # needs the initialised context
     try:
         node = SimNode()
         executor.add_node(node)

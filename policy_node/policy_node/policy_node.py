@@ -26,8 +26,10 @@ from typing import Any, Callable
 
 import numpy as np
 import rclpy
+import torch
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import ParameterException
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
@@ -37,7 +39,7 @@ from epuck_sim import ros_contract as rc
 from epuck_sim import tasks
 from epuck_sim.constants import OBS_DIM, TASKS
 from epuck_sim.kinematics import wheels_to_twist
-from epuck_sim.ros_spin import StopFlag, make_executor, pop_option, spin_until
+from epuck_sim.ros_spin import EXECUTORS, StopFlag, make_executor, pop_option, spin_until
 
 from .actor import ActorPolicy, load_actor
 from .observation import LIGHT_ENCODINGS, ObservationAssembler, StepReading, to_brightness
@@ -93,7 +95,8 @@ class PolicyNode(Node):
         # The flag subscription is created first: the simulator publishes it first in a step.
         self.create_subscription(rc.message_class(rc.KIND_TYPES["task_flag"]), "task_flag",
                                  self._on_flag, qos)
-        self.create_subscription(rc.message_class(rc.KIND_TYPES["pose"]), "pose", self._on_pose, qos)
+        if self.task == "navigation":
+            self.create_subscription(rc.message_class(rc.KIND_TYPES["pose"]), "pose", self._on_pose, qos)
         light_type = rc.message_class(rc.KIND_TYPES["ls0"])
         for i, kind in enumerate(rc.LIGHT_KINDS):
             self.create_subscription(light_type, kind, self._light_callback(i), qos)
@@ -108,6 +111,17 @@ class PolicyNode(Node):
             self.reward_pub = self.create_publisher(rc.message_class(rc.KIND_TYPES["reward"]), "reward",
                                                     rc.REWARD_QOS)
         self._twist = rc.twist_message(0.0, 0.0)
+        # Answer only once our own writers are matched (cmd_vel with the simulator and any
+        # recorder, reward with any recorder): a message sent before matching is lost, and
+        # the lockstep simulator would wait for it. Until then the latest step is held back.
+        self.cmd_subscribers: int = self._param("cmd_subscribers")
+        self.reward_subscribers: int = self._param("reward_subscribers")
+        self._pending: StepReading | None = None
+        self._links_ready = self._links_matched()
+        self._link_timer = None
+        if not self._links_ready:
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self._link_timer = self.create_timer(0.005, self._on_link_timer, clock=steady)
         self.get_logger().info(
             f"task={self.task} light_encoding={self.light_encoding} deterministic={self.deterministic} "
             f"weights={'<none: stop commands>' if self.policy is None else self.weights_source}")
@@ -142,6 +156,12 @@ class PolicyNode(Node):
         self.declare_parameter("follow_arena_description", True, desc(
             "take the goal from /arena/description when it arrives"))
         self.declare_parameter("publish_reward", True, desc("publish the hand-made reward on reward"))
+        self.declare_parameter("cmd_subscribers", 0, desc(
+            "matched cmd_vel subscribers (simulator + recorders) required before the first answer",
+            integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
+        self.declare_parameter("reward_subscribers", 0, desc(
+            "matched reward subscribers (recorders) required before the first answer",
+            integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
         self._validate_parameters()
 
     def _param(self, name: str) -> Any:
@@ -165,7 +185,6 @@ class PolicyNode(Node):
 
     def _reseed(self, policy: ActorPolicy) -> None:
         # ActorPolicy samples with its own generator; reseed it so stochastic runs repeat.
-        import torch
         policy._gen = torch.Generator().manual_seed(int(self.seed))
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -255,6 +274,23 @@ class PolicyNode(Node):
             self.goal_radius = desc["goal"]["radius"]
 
     # -- the step --------------------------------------------------------------------------
+    def _links_matched(self) -> bool:
+        if self.cmd_pub.get_subscription_count() < self.cmd_subscribers:
+            return False
+        return self.reward_pub is None or self.reward_pub.get_subscription_count() >= self.reward_subscribers
+
+    def _on_link_timer(self) -> None:
+        if not self._links_matched():
+            return
+        self._links_ready = True
+        if self._link_timer is not None:
+            self._link_timer.cancel()
+            self.destroy_timer(self._link_timer)
+            self._link_timer = None
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            self._on_step(pending)
+
     def observation(self, reading: StepReading) -> tuple[np.ndarray, np.ndarray]:
         """(actor observation (obs_dim,), reward state) of one complete step."""
         if self.task == "searching":
@@ -264,6 +300,11 @@ class PolicyNode(Node):
         return np.array([d, theta], dtype=np.float32), np.array([float(d), float(theta)])
 
     def _on_step(self, reading: StepReading) -> None:
+        if not self._links_ready:
+            if self._pending is not None:
+                self.get_logger().warning("dropping an observation while waiting for matched subscribers")
+            self._pending = reading
+            return
         obs, state = self.observation(reading)
         policy = self.policy
         if policy is None:
@@ -295,14 +336,20 @@ def main(args: list[str] | None = None) -> int:
     """Entry point: ``policy_node [--executor events|single] --ros-args -r __ns:=/epuck_0 ...``."""
     argv = list(sys.argv if args is None else args)
     try:
-        executor = make_executor(pop_option(argv, "--executor", "events"))
+        executor_kind = pop_option(argv, "--executor", "events")
+        if executor_kind not in EXECUTORS:
+            raise ValueError(f"--executor must be one of {EXECUTORS} (got {executor_kind!r})")
     except ValueError as exc:
         print(f"policy_node: {exc}", file=sys.stderr)
         return 2
+    # One intra-op thread: a batch-of-one MLP gains nothing from more, and torch's spinning
+    # worker threads made each action cost ~7 ms of CPU instead of ~65 us (measured).
+    torch.set_num_threads(1)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopFlag()
     node = None
     code = 0
+    executor = make_executor(executor_kind)   # needs the initialised context
     try:
         node = PolicyNode()
         executor.add_node(node)

@@ -104,6 +104,9 @@ class GraphConfig:
     log_dir: str | None = None
     robot_prefix: str = "epuck"
     discovery_timeout: float = 60.0
+    # Policy nodes never read the clock; with use_sim_time they would still subscribe /clock
+    # (measured: ~15 % more policy-node CPU per lockstep step), so it is off by default.
+    policy_sim_time: bool = False
     sim_params: dict[str, Any] = field(default_factory=dict)
     policy_params: dict[str, Any] = field(default_factory=dict)
     recorder_params: dict[str, Any] = field(default_factory=dict)
@@ -170,14 +173,16 @@ class Graph:
         params: dict[str, Any] = {
             "task": c.task, "num_robots": c.num_robots, "robot_prefix": c.robot_prefix, "seed": c.seed,
             "mode": c.mode, "episode_steps": c.episode_steps, "max_episodes": c.episodes,
-            "start_paused": True, "min_subscribers": 1 + (1 if c.record else 0)}
+            "start_paused": True, "recorders": 1 if c.record else 0,
+            "min_subscribers": 1 if len(c.with_policy()) == c.num_robots else 0}
         params.update(c.sim_params)
         return node_command("epuck_sim", "sim_node", c.install_base) + ["--executor", c.executor] + ros_args(params)
 
     def policy_command(self, index: int) -> list[str]:
         c = self.cfg
         params: dict[str, Any] = {"task": c.task, "deterministic": c.deterministic, "seed": c.seed + index,
-                                  "use_sim_time": True}
+                                  "use_sim_time": c.policy_sim_time, "cmd_subscribers": 1 + (1 if c.record else 0),
+                                  "reward_subscribers": 1 if c.record else 0}
         if self.actor:
             params["actor_path"] = self.actor
         params.update(c.policy_params)
@@ -186,7 +191,8 @@ class Graph:
 
     def recorder_command(self) -> list[str]:
         c = self.cfg
-        params: dict[str, Any] = {"output": str(c.record), "robots": self.cfg.robots()}
+        params: dict[str, Any] = {"output_path": str(c.record), "num_robots": c.num_robots,
+                                  "robot_prefix": c.robot_prefix, "autostart": True}
         params.update(c.recorder_params)
         return node_command("irl_trainer", "recorder_node", c.install_base) + ros_args(params)
 
@@ -229,12 +235,11 @@ class Graph:
         for i, name in enumerate(c.robots()):
             has_policy = 1 if i in policies else 0
             ns = f"/{name}"
-            for kind in LIGHTS + ("pose",):
+            # policy nodes subscribe the lights and the flag, and the pose for navigation
+            policy_kinds = LIGHTS + ("task_flag",) + (("pose",) if c.task == "navigation" else ())
+            for kind in LIGHTS + ("task_flag", "pose", "odom"):
                 exp.need_publishers(f"{ns}/{kind}", 1)
-                exp.need_subscribers(f"{ns}/{kind}", has_policy + rec)
-            for kind in ("odom", "task_flag"):
-                exp.need_publishers(f"{ns}/{kind}", 1)
-                exp.need_subscribers(f"{ns}/{kind}", rec + (has_policy if kind == "task_flag" else 0))
+                exp.need_subscribers(f"{ns}/{kind}", rec + (has_policy if kind in policy_kinds else 0))
             exp.need_subscribers(f"{ns}/cmd_vel", 1 + rec)
             exp.need_publishers(f"{ns}/cmd_vel", has_policy)
             exp.need_publishers(f"{ns}/reward", has_policy)

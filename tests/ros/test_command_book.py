@@ -1,0 +1,75 @@
+"""Unit tests of the simulator node's command bookkeeping (lockstep answers, absence, staleness)."""
+import math
+
+import numpy as np
+import pytest
+
+from epuck_sim.lockstep import CommandBook
+
+
+def test_lockstep_waits_for_every_robot_and_matches_answers_by_count():
+    book = CommandBook(3, cmd_timeout=0.5)
+    assert book.complete()                       # nothing published yet
+    book.on_published(0.0)
+    assert book.missing().tolist() == [0, 1, 2]
+    book.on_command(0, 0.1, 0.0, 0.01)
+    book.on_command(2, 0.2, 0.5, 0.01)
+    assert not book.complete() and book.missing().tolist() == [1]
+    book.on_command(1, 0.3, -0.5, 0.02)
+    assert book.complete()
+    v, w = book.lockstep_commands()
+    assert v.tolist() == [0.1, 0.3, 0.2] and w.tolist() == [0.0, -0.5, 0.5]
+
+
+def test_a_late_answer_to_an_older_observation_does_not_count_for_the_newer_one():
+    book = CommandBook(1, cmd_timeout=0.5)
+    book.on_published(0.0)
+    book.on_published(0.1)                       # two observations out, no answer yet
+    book.on_command(0, 0.1, 0.0, 0.1)            # the answer to the first one
+    assert not book.complete()
+    book.on_command(0, 0.2, 0.0, 0.2)
+    assert book.complete()
+
+
+def test_a_silent_robot_is_stopped_after_the_wait_timeout_and_no_longer_waited_for():
+    book = CommandBook(2, cmd_timeout=0.5)
+    book.on_published(0.0)
+    book.on_command(0, 0.1, 0.0, 0.0)
+    book.on_command(1, 0.2, 1.0, 0.0)
+    book.on_published(1.0)
+    book.on_command(0, 0.1, 0.0, 1.0)
+    assert book.expire(1.5, wait_timeout=1.0) == []        # not yet
+    assert book.expire(2.0, wait_timeout=1.0) == [1]
+    assert book.complete() and book.timeouts == 1
+    v, w = book.lockstep_commands()
+    assert v.tolist() == [0.1, 0.0] and w.tolist() == [0.0, 0.0]
+    book.on_published(2.1)                       # robot 1 is absent: only robot 0 is awaited
+    assert book.missing().tolist() == [0]
+    book.on_command(1, 0.25, 0.0, 2.2)           # robot 1 is back: counts for the current step
+    assert not book.absent[1] and book.missing().tolist() == [0]
+    assert book.lockstep_commands()[0].tolist() == [0.1, 0.25]
+
+
+def test_non_finite_commands_stop_the_robot_but_count_as_an_answer():
+    book = CommandBook(1, cmd_timeout=0.5)
+    book.on_published(0.0)
+    assert book.on_command(0, math.nan, 0.0, 0.0) is False
+    assert book.complete() and book.rejected == 1
+    assert book.lockstep_commands()[0].tolist() == [0.0]
+
+
+def test_realtime_commands_older_than_the_timeout_are_zero():
+    book = CommandBook(2, cmd_timeout=0.5)
+    book.on_command(0, 0.2, 0.3, 10.0)
+    book.on_command(1, 0.1, 0.1, 10.4)
+    v, w = book.realtime_commands(10.7)
+    np.testing.assert_array_equal(v, [0.0, 0.1])
+    np.testing.assert_array_equal(w, [0.0, 0.1])
+    assert book.stale(10.7).tolist() == [True, False]
+    assert CommandBook(1, 0.5).stale(0.0).tolist() == [True]
+
+
+@pytest.mark.parametrize("n, timeout", [(0, 0.5), (2, 0.0), (2, math.inf)])
+def test_bad_construction_is_rejected_with_the_reason(n, timeout):
+    with pytest.raises(ValueError, match="num_robots|cmd_timeout"):
+        CommandBook(n, timeout)

@@ -1,0 +1,55 @@
+"""Unit tests of the policy node's observation assembly and light encodings."""
+import numpy as np
+import pytest
+
+from epuck_sim.light import irradiance_to_raw, raw_to_brightness
+from policy_node.observation import ObservationAssembler, to_brightness
+
+
+def test_a_step_is_complete_once_all_eight_lights_of_one_stamp_arrived():
+    asm = ObservationAssembler(need_pose=False)
+    for i in range(7):
+        assert asm.add_light(i, 100, 4000.0 - i) is None
+    reading = asm.add_light(7, 100, 3993.0)
+    assert reading is not None and reading.stamp_ns == 100
+    np.testing.assert_array_equal(reading.light, 4000.0 - np.arange(8))
+    assert asm.add_light(0, 100, 1.0) is None and asm.stale == 1     # duplicate of a done step
+
+
+def test_navigation_needs_the_pose_of_the_same_stamp():
+    asm = ObservationAssembler(need_pose=True)
+    for i in range(8):
+        assert asm.add_light(i, 5, 4095.0) is None
+    assert asm.add_pose(4, np.array([0.0, 0.0, 0.0])) is None           # older stamp: stale
+    reading = asm.add_pose(5, np.array([0.1, 0.2, 0.3]))
+    assert reading is not None and reading.pose.tolist() == [0.1, 0.2, 0.3]
+
+
+def test_a_newer_stamp_drops_an_incomplete_step():
+    asm = ObservationAssembler(need_pose=False)
+    asm.add_light(0, 1, 4095.0)
+    for i in range(8):
+        reading = asm.add_light(i, 2, 100.0)
+    assert reading is not None and reading.stamp_ns == 2 and asm.dropped == 1
+    assert asm.add_light(3, 1, 0.0) is None and asm.stale == 1
+
+
+def test_epuck_raw_encoding_matches_the_simulator_and_clips():
+    raw = np.array([0, 1, 2047, 4095, 5000, -3, np.nan, np.inf])
+    b = to_brightness(raw, "epuck_raw")
+    np.testing.assert_allclose(b[:4], raw_to_brightness(raw[:4]))
+    assert b[4] == 0.0 and b[5] == 1.0 and b[6] == 0.0 and b[7] == 0.0
+
+
+def test_lux_encoding_gives_the_brightness_of_the_simulated_sensor():
+    e = np.array([0.0, 0.01, 0.5, 1.0, 3.0, 40.0, 500.0, 1e4])
+    via_raw = raw_to_brightness(irradiance_to_raw(e))
+    np.testing.assert_allclose(to_brightness(e, "lux", 1.0), via_raw, atol=0.6 / 4095)
+    assert to_brightness(np.array([-1.0, np.nan]), "lux").tolist() == [0.0, 0.0]
+
+
+def test_unknown_encoding_and_bad_lux_scale_are_errors():
+    with pytest.raises(ValueError, match="light encoding"):
+        to_brightness(np.zeros(8), "volts")
+    with pytest.raises(ValueError, match="lux_half"):
+        to_brightness(np.zeros(8), "lux", 0.0)

@@ -231,7 +231,7 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    """Run the recorder with the EventsExecutor (about 2x the loss-free rate of the default).
+    """Run the recorder (EventsExecutor by default: ~1.5x the loss-free rate, ~2x less CPU).
 
     ``EventsExecutor.spin()`` (rclpy 7.1.6) ignores SIGINT/SIGTERM and busy-waits once the
     context is shut down, so the node is spun with ``spin_once`` until rclpy is no longer ok.

@@ -58,8 +58,10 @@ def summarise(task: str, episodes: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def evaluate(actor: ActorPolicy, sim_cfg: SimConfig, episodes: int, seed: int,
-             render_path: str | Path | None = None, num_arenas: int | None = None) -> dict[str, Any]:
-    """Run `episodes` deterministic episodes; JSON-able {"task", "seed", "summary", "per_episode"}."""
+             render_path: str | Path | None = None, num_arenas: int | None = None,
+             deterministic: bool = True) -> dict[str, Any]:
+    """Run `episodes` episodes (mean actions unless deterministic=False); JSON-able
+    {"task", "seed", "summary", "per_episode"}."""
     if episodes < 1:
         raise ValueError(f"evaluate: episodes must be >= 1, got {episodes}")
     if actor.obs_dim != sim_cfg.obs_dim:
@@ -75,7 +77,7 @@ def evaluate(actor: ActorPolicy, sim_cfg: SimConfig, episodes: int, seed: int,
         recorder.capture(env.world)
     finished: list[dict[str, Any]] = []
     while len(finished) < episodes:
-        obs, _rewards, _flags, dones, info = env.step(actor.act(obs, deterministic=True))
+        obs, _rewards, _flags, dones, info = env.step(actor.act(obs, deterministic=deterministic))
         finished.extend(info["episode_metrics"])
         if recorder is not None:
             if dones.any():
@@ -84,7 +86,7 @@ def evaluate(actor: ActorPolicy, sim_cfg: SimConfig, episodes: int, seed: int,
             else:
                 recorder.capture(env.world)
     per_episode = finished[:episodes]
-    return {"task": sim_cfg.task, "seed": seed, "episodes": episodes, "deterministic": True,
+    return {"task": sim_cfg.task, "seed": seed, "episodes": episodes, "deterministic": deterministic,
             "sim_config": sim_cfg.to_dict(), "summary": summarise(sim_cfg.task, per_episode),
             "per_episode": per_episode}
 

@@ -153,7 +153,8 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
         actor.load_state_dict(init_actor.actor.state_dict())
 
     start_update, robot_steps, history, resumed_from = 0, 0, [], None
-    timings = {"rollout_s": 0.0, "inference_s": 0.0, "update_s": 0.0, "eval_s": 0.0, "checkpoint_s": 0.0}
+    timings = {"rollout_s": 0.0, "inference_s": 0.0, "update_s": 0.0, "update_cpu_s": 0.0, "eval_s": 0.0,
+               "checkpoint_s": 0.0}
     if out and resume:
         found = ckpt.latest_checkpoint(ckpt_dir, actor, critic)
         if found is not None:
@@ -244,12 +245,13 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
         timings["inference_s"] += t_inf
         timings["rollout_s"] += time.perf_counter() - t_roll - t_inf
 
-        t_upd = time.perf_counter()
+        t_upd, c_upd = time.perf_counter(), time.process_time()
         advantages, returns = compute_gae(buf.rewards, buf.values, buf.next_values, buf.episode_ends,
                                           cfg.gamma, cfg.gae_lambda, buf.terminated)
         stats = ppo_update(actor, critic, learner.optimizer, Batch.from_buffer(buf, advantages, returns),
                            cfg, action_std)
         timings["update_s"] += time.perf_counter() - t_upd
+        timings["update_cpu_s"] += time.process_time() - c_upd   # CPU time: robust to a busy machine
 
         row: dict[str, Any] = {
             "update": update, "robot_steps": robot_steps,
@@ -258,7 +260,7 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
             "mean_return": float(np.mean(finished_returns)) if finished_returns else "",
             "metric_name": metric_name,
             "metric": float(np.mean(finished_metrics)) if finished_metrics else "",
-            "action_std": action_std if action_std is not None else float(torch.exp(actor.log_std).mean()),
+            "action_std": action_std if action_std is not None else float(torch.exp(actor.log_std.detach()).mean()),
             **{k: round(v, 6) for k, v in stats.items()},
             **{k: round(timings[k], 3) for k in ("rollout_s", "inference_s", "update_s")},
             "eval_metric": "",

@@ -51,3 +51,16 @@ def test_gaussian_log_prob_matches_torch_distribution():
     a = torch.tensor([[0.4, 0.0]])
     ref = torch.distributions.Normal(mean, torch.exp(log_std)).log_prob(a).sum(-1)
     torch.testing.assert_close(gaussian_log_prob(a, mean, log_std), ref)
+
+
+def test_numpy_rollout_snapshot_matches_torch():
+    import numpy as np
+
+    from policy_node.ppo.fast_mlp import NumpyMLP
+    torch.manual_seed(0)
+    actor, critic = Actor(8), Critic(8)
+    obs = np.random.default_rng(0).random((20, 8), dtype=np.float32)
+    with torch.no_grad():
+        np.testing.assert_allclose(NumpyMLP(actor.layers, True)(obs), actor(torch.from_numpy(obs)).numpy(), atol=1e-6)
+        np.testing.assert_allclose(NumpyMLP(critic.layers, False)(obs)[:, 0], critic(torch.from_numpy(obs)).numpy(),
+                                   atol=1e-6)

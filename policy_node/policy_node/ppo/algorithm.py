@@ -108,11 +108,15 @@ def clipped_surrogate_loss(actor: Actor, batch: Batch, advantages: torch.Tensor,
 
 
 def make_optimizer(actor: Actor, critic: Critic, cfg: PPOConfig) -> torch.optim.Adam:
-    """One Adam with the actor's and the critic's learning rates as two parameter groups."""
+    """One Adam with the actor's and the critic's learning rates as two parameter groups.
+
+    `fused=True` runs Adam's per-parameter maths in one kernel per group: the same update
+    rule, fewer dispatches (the update runs K=80 times per rollout).
+    """
     return torch.optim.Adam([
         {"params": list(actor.parameters()), "lr": cfg.lr_actor},
         {"params": list(critic.parameters()), "lr": cfg.lr_critic},
-    ], foreach=True)
+    ], fused=True)
 
 
 def ppo_update(actor: Actor, critic: Critic, optimizer: torch.optim.Optimizer, batch: Batch,

@@ -1,0 +1,91 @@
+#!/usr/bin/env python3
+"""Benchmark PPO training wall time per 1,000,000 robot-steps, split into rollout, inference, update.
+
+Runs `policy_node.train.train` with the Table 1 defaults (K=80 full-batch epochs, 3200
+robot-transitions per update) for --robot-steps steps (default 1M; a shorter run is scaled
+linearly, which is exact for the update share since every update costs the same) and
+prints JSON. Also times a bare update on a fixed batch for each --update-threads value.
+The machine's load average is reported because other jobs on a shared CPU inflate times.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+
+import torch
+
+from epuck_sim.config import SimConfig
+from epuck_sim.vec_env import BatchedSwarmEnv
+from policy_node.ppo.algorithm import Batch, make_optimizer, ppo_update
+from policy_node.ppo.config import PPOConfig
+from policy_node.ppo.networks import Actor, Critic
+from policy_node.ppo.perf import configure_torch
+from policy_node.train import train
+
+PER = 1_000_000
+
+
+def bare_update_seconds(obs_dim: int, threads: int, repeats: int, cfg: PPOConfig) -> dict[str, float]:
+    """Wall and CPU seconds of one K-epoch update on a fixed random batch of cfg.robot_steps_per_update rows."""
+    configure_torch(threads)
+    torch.manual_seed(0)
+    actor, critic = Actor(obs_dim, cfg.hidden), Critic(obs_dim, cfg.hidden)
+    opt = make_optimizer(actor, critic, cfg)
+    n = cfg.robot_steps_per_update
+    batch = Batch(torch.randn(n, obs_dim), torch.rand(n, 2) * 2 - 1, torch.randn(n) - 2, torch.randn(n), torch.randn(n))
+    ppo_update(actor, critic, opt, batch, cfg, 0.5)  # warm-up
+    t0, c0 = time.perf_counter(), time.process_time()
+    for _ in range(repeats):
+        ppo_update(actor, critic, opt, batch, cfg, 0.5)
+    return {"wall": round((time.perf_counter() - t0) / repeats, 4),
+            "cpu": round((time.process_time() - c0) / repeats, 4)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--task", choices=("searching", "navigation"), default="searching")
+    parser.add_argument("--num-robots", type=int, default=5)
+    parser.add_argument("--num-arenas", type=int, default=4)
+    parser.add_argument("--robot-steps", type=int, default=PER, help="robot-steps actually run (default 1M)")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads of the training run")
+    parser.add_argument("--update-threads", default="1,2", help="thread counts for the bare-update timing")
+    parser.add_argument("--repeats", type=int, default=3, help="bare updates timed per thread count")
+    args = parser.parse_args()
+
+    load_before = os.getloadavg()
+    sim_cfg = SimConfig(task=args.task, num_robots=args.num_robots)
+    cfg = PPOConfig(total_robot_steps=args.robot_steps, torch_threads=args.threads, eval_every=0, checkpoint_every=0)
+    env = BatchedSwarmEnv(sim_cfg, num_arenas=args.num_arenas, seed=0)
+    t0 = time.perf_counter()
+    result = train(cfg, env, progress=False, eval_fn=lambda policy: {})
+    wall = time.perf_counter() - t0
+    scale = PER / result.robot_steps
+    t = result.timings
+    bare = {str(n): bare_update_seconds(sim_cfg.obs_dim, int(n), args.repeats, cfg)
+            for n in args.update_threads.split(",")}
+    report = {
+        "benchmark": "ppo_train", "task": args.task, "num_robots": args.num_robots, "num_arenas": args.num_arenas,
+        "epochs": cfg.epochs, "robot_steps_per_update": cfg.robot_steps_per_update, "torch_threads": args.threads,
+        "robot_steps_run": result.robot_steps, "updates_run": result.updates,
+        "wall_s_measured": round(wall, 2),
+        "per_1M_robot_steps_s": {
+            "total": round(wall * scale, 1),
+            "rollout_env": round(t["rollout_s"] * scale, 1),
+            "inference": round(t["inference_s"] * scale, 1),
+            "update": round(t["update_s"] * scale, 1),
+            "update_cpu": round(t["update_cpu_s"] * scale, 1),
+        },
+        "update_s_each": round(t["update_s"] / result.updates, 4),
+        "bare_update_s_by_threads": bare,
+        "target_s_per_1M": 180,
+        "loadavg_before": [round(x, 2) for x in load_before], "loadavg_after": [round(x, 2) for x in os.getloadavg()],
+        "cpu_count": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__,
+    }
+    print(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,122 @@
+"""Training runs: N=1 navigation beats a random policy; train() works on any env API; SIGKILL resume."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from epuck_sim.config import SimConfig
+from epuck_sim.vec_env import BatchedSwarmEnv
+from policy_node.evaluate import evaluate
+from policy_node.ppo.config import PPOConfig
+from policy_node.train import train
+
+
+class RandomPolicy:
+    obs_dim = 2
+
+    def __init__(self, seed):
+        self.rng = np.random.default_rng(seed)
+
+    def act(self, obs, deterministic=True):
+        return self.rng.uniform(-1, 1, size=(len(obs), 2)).astype(np.float32)
+
+
+def test_small_navigation_run_beats_random(tmp_path):
+    sim_cfg = SimConfig(task="navigation", num_robots=1)
+    cfg = PPOConfig(total_robot_steps=32_000, seed=1, eval_every=0, checkpoint_every=0)
+    result = train(cfg, BatchedSwarmEnv(sim_cfg, num_arenas=4, seed=1), out_dir=tmp_path, progress=False,
+                   eval_fn=lambda p: {})
+    stochastic = evaluate(result.policy, sim_cfg, episodes=8, seed=99, deterministic=False)["summary"]
+    deterministic = evaluate(result.policy, sim_cfg, episodes=8, seed=99)["summary"]
+    rand = evaluate(RandomPolicy(0), sim_cfg, episodes=8, seed=99)["summary"]
+    print("stochastic", stochastic, "deterministic", deterministic, "random", rand)
+    assert result.robot_steps == 32_000 and len(result.history) == 10
+    assert rand["fraction_in_goal_at_end"] <= 0.125
+    # the policy PPO optimised (std 0.6 this early) and its mean action both beat random widely
+    assert stochastic["fraction_in_goal_at_end"] >= 0.6
+    assert deterministic["fraction_in_goal_at_end"] >= 0.4
+    assert (tmp_path / "actor.safetensors").is_file()
+    meta = json.loads((tmp_path / "metadata.json").read_text())
+    assert meta["task"] == "navigation" and meta["ppo_config"]["epochs"] == 80 and "git_revision" in meta
+
+
+class TargetEnv:
+    """Minimal env with the BatchedSwarmEnv API whose reward only the env knows: -|a - target|^2."""
+
+    target = np.array([0.5, -0.5], np.float32)
+
+    def __init__(self, num=8, horizon=25):
+        self.num, self.horizon, self.t = num, horizon, 0
+        self.rng = np.random.default_rng(0)
+
+    def reset(self, seed=None):
+        self.rng = np.random.default_rng(seed)
+        self.t = 0
+        return self.rng.normal(size=(self.num, 3)).astype(np.float32)
+
+    def step(self, actions):
+        assert actions.shape == (self.num, 2) and np.all(np.abs(actions) <= 1)
+        self.t += 1
+        rewards = -((actions - self.target) ** 2).sum(1).astype(np.float32)
+        obs = self.rng.normal(size=(self.num, 3)).astype(np.float32)
+        done = self.t % self.horizon == 0
+        dones = np.full(self.num, done)
+        return obs, rewards, np.zeros(self.num, bool), dones, {"terminal_observation": obs, "episode_metrics": []}
+
+
+def test_train_uses_only_the_env_rewards():
+    # small std: with std 0.6 the clipping at +-1 would shift the best mean beyond the target
+    cfg = PPOConfig(total_robot_steps=8000, robot_steps_per_update=800, epochs=20, seed=0,
+                    action_std_init=0.2, eval_every=0, checkpoint_every=0)
+    result = train(cfg, TargetEnv(), progress=False)
+    mean_action = result.policy.act(np.random.default_rng(1).normal(size=(64, 3)).astype(np.float32)).mean(0)
+    np.testing.assert_allclose(mean_action, TargetEnv.target, atol=0.15)
+    returns = [r["mean_return"] for r in result.history if r["mean_return"] != ""]
+    assert returns[-1] > returns[0]
+
+
+class NanEnv(TargetEnv):
+    def step(self, actions):
+        out = list(super().step(actions))
+        out[1][0] = np.nan
+        return tuple(out)
+
+
+def test_non_finite_rewards_are_an_error():
+    cfg = PPOConfig(total_robot_steps=800, robot_steps_per_update=800, epochs=1, eval_every=0, checkpoint_every=0)
+    with pytest.raises(ValueError, match="non-finite rewards"):
+        train(cfg, NanEnv(), progress=False)
+
+
+def run_cli(out, extra=()):
+    cmd = [sys.executable, "-m", "policy_node.train", "--task", "navigation", "--num-robots", "1", "--num-arenas", "1",
+           "--episode-steps", "100", "--total-robot-steps", "4000", "--robot-steps-per-update", "200",
+           "--epochs", "2", "--checkpoint-every", "2", "--eval-every", "0", "--eval-episodes", "1",
+           "--no-progress", "--out", str(out), *extra]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_sigkill_resume_loses_at_most_one_checkpoint_interval(tmp_path):
+    proc = run_cli(tmp_path)
+    ckpts = tmp_path / "checkpoints"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(list(ckpts.glob("ckpt_*.json"))) < 2 and proc.poll() is None:
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    rows = (tmp_path / "progress.csv").read_text().splitlines()[1:]
+    done_before_kill = int(rows[-1].split(",")[0])
+    assert done_before_kill < 20, "run finished before it could be killed"
+    resumed = run_cli(tmp_path)
+    out, err = resumed.communicate(timeout=120)
+    assert resumed.returncode == 0, err
+    resumed_at = int(err.split("resumed from checkpoint at update ")[1].split()[0])
+    assert done_before_kill - resumed_at <= 2          # at most one checkpoint interval lost
+    assert json.loads(out)["robot_steps"] == 4000
+    updates = [int(line.split(",")[0]) for line in (tmp_path / "progress.csv").read_text().splitlines()[1:]]
+    assert updates == list(range(1, 21))               # log rewound to the checkpoint, no duplicates

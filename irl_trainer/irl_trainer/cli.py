@@ -27,8 +27,8 @@ DEFAULT_DEMOS = Path("recordings/demos")
 
 #: budgets of `reproduce`: quick fits the whole job in a few minutes on 2 cores
 PRESETS: dict[str, dict[str, Any]] = {
-    "quick": {"rounds": 3, "robot_steps_per_round": 48_000, "ppo_epochs": 20,
-              "collect_episodes": 4, "eval_episodes": 4},
+    "quick": {"rounds": 3, "robot_steps_per_round": 100_000, "ppo_epochs": 20,
+              "ppo": {"lr_actor": 1e-3}, "collect_episodes": 4, "eval_episodes": 4},
     "paper": {"rounds": 3, "robot_steps_per_round": 250_000, "ppo_epochs": 80,
               "collect_episodes": 8, "eval_episodes": 8},
 }

@@ -65,6 +65,8 @@ class IRLConfig:
     stochastic_collection: bool = True    # collect pi_k's states with its exploration noise
     seed: int = 0
     reward_train: RewardTrainConfig = field(default_factory=RewardTrainConfig)
+    ppo: dict[str, Any] = field(default_factory=dict)   # extra PPOConfig fields (e.g. lr_actor)
+    sim: dict[str, Any] = field(default_factory=dict)   # extra SimConfig fields (e.g. goal_radius)
 
     def __post_init__(self) -> None:
         check_task(self.task)
@@ -137,9 +139,10 @@ def load_expert(bags: list[Path], task: str, mode: str) -> ExpertData:
     return data
 
 
-def sim_config(cfg: IRLConfig, goal_radius: float = 0.25) -> SimConfig:
-    """The simulator configuration of a run."""
-    return SimConfig(task=cfg.task, num_robots=cfg.num_robots, episode_steps=cfg.episode_steps)
+def sim_config(cfg: IRLConfig) -> SimConfig:
+    """The simulator configuration of a run (task, swarm size, episode length, cfg.sim extras)."""
+    return SimConfig(task=cfg.task, num_robots=cfg.num_robots, episode_steps=cfg.episode_steps,
+                     **cfg.sim)
 
 
 def make_ppo_config(cfg: IRLConfig, round_index: int) -> Any:
@@ -154,6 +157,10 @@ def make_ppo_config(cfg: IRLConfig, round_index: int) -> Any:
     for name in ("eval_every", "checkpoint_every"):
         if name in fields:
             kwargs[name] = 0
+    unknown = sorted(set(cfg.ppo) - fields)
+    if unknown:
+        raise ValueError(f"IRLConfig.ppo: unknown PPOConfig field(s) {unknown}")
+    kwargs.update(cfg.ppo)
     return PPOConfig(**kwargs)
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from epuck_sim.config import SimConfig
 
 from .rollouts import Rollout
+from ..features import normalise_raw
 from .sequences import StateSequence, from_observations
 
 
@@ -88,11 +89,16 @@ def write_states_bag(path: Path, task: str, episodes: list[Any], sim_cfg: SimCon
 
 
 def read_states_bags(paths: list[Path], task: str) -> list[StateSequence]:
-    """Read rosbag2 directories with the data loader -> StateSequence list."""
+    """Read rosbag2 directories with the data loader -> StateSequence list.
+
+    Each RobotEpisode's Table 2 input (raw LS0 / LS7 counts, or D and theta from the poses
+    and the recorded goal) goes through phi (Eq. 6), exactly as recorded real data would.
+    """
     from irl_trainer.data import load_bags
     sequences: list[StateSequence] = []
-    for i, traj in enumerate(load_bags([Path(p) for p in paths], task=task)):
-        obs = np.asarray(traj.observations, dtype=np.float64)
-        sequences.append(from_observations(task, obs, traj.flags, i * 0 + int(traj.episode),
-                                           int(traj.robot), bool(getattr(traj, "complete", True))))
+    for ep in load_bags([Path(p) for p in paths], task=task):
+        states = np.asarray(ep.states, dtype=np.float64)
+        pair = states[:, [0, 7]] if task == "searching" else states
+        sequences.append(StateSequence(normalise_raw(task, pair), np.asarray(ep.flags, dtype=bool),
+                                       int(ep.episode), int(ep.robot), bool(ep.complete)))
     return sequences

@@ -1,0 +1,51 @@
+"""A small end-to-end IRL-RL run through bags: the final policy beats the omega_0 policy."""
+import json
+
+import numpy as np
+import pytest
+
+from epuck_sim.config import SimConfig
+from irl_trainer.irl import adapters
+from irl_trainer.irl.controllers import expert_controller
+from irl_trainer.irl.rollouts import collect_episodes
+from irl_trainer.loop import IRLConfig, run_irl
+from irl_trainer.reward_net import load_reward_net
+
+EPISODE_STEPS = 800
+
+
+@pytest.fixture(scope="module")
+def nav_expert_bag(tmp_path_factory):
+    cfg = SimConfig(task="navigation", episode_steps=EPISODE_STEPS)
+    world = adapters.make_world(cfg, num_arenas=8, seed=321)
+    _, episodes = collect_episodes(world, expert_controller("navigation"), seed=321)
+    return adapters.write_states_bag(tmp_path_factory.mktemp("demos") / "navigation_expert",
+                                     "navigation", episodes, cfg, seed=321)
+
+
+def test_small_irl_run_improves_on_omega0_policy(nav_expert_bag, tmp_path):
+    # ~100 s on a loaded 2-core machine; the budget is about the least at which PPO learns
+    # anything on a learned navigation reward (measured: pi_0 0.0 -> pi_1 0.25 in P).
+    cfg = IRLConfig(task="navigation", mode="continuous", rounds=2, robot_steps_per_round=100_000,
+                    ppo_epochs=20, ppo={"lr_actor": 1e-3}, episode_steps=EPISODE_STEPS,
+                    collect_episodes=4, eval_episodes=4, coverage_per_source=1000,
+                    epic_samples=64, seed=0)
+    result = run_irl(cfg, [nav_expert_bag], tmp_path, progress=False)
+    rounds = result["rounds"]
+    assert [r["round"] for r in rounds] == [0, 1]
+    metric = "fraction_in_goal"
+    first, last = rounds[0]["policy_scores"][metric], rounds[-1]["policy_scores"][metric]
+    assert last > first and last >= 0.1, (first, last)
+    # the learned reward moved towards the true one
+    assert rounds[-1]["reward_recovery"]["pearson"] > rounds[0]["reward_recovery"]["pearson"]
+    # outputs: weights per round, policies, learner bags, metrics.json
+    for k in (0, 1):
+        load_reward_net(tmp_path / f"reward_round{k}.safetensors")
+        assert (tmp_path / f"policy_round{k}" / "actor.safetensors").is_file()
+        assert (tmp_path / "bags" / f"round{k}_learner" / "metadata.yaml").is_file()
+    saved = json.loads((tmp_path / "metrics.json").read_text())
+    assert saved["final"]["task_metric_ratio"] == pytest.approx(rounds[-1]["task_metric_ratio"])
+    for key in ("pearson", "spearman", "epic", "discriminator_accuracy", "true_return_ratio"):
+        assert np.isfinite(saved["final"][key])
+    assert set(saved["timing_s"]) >= {"ppo", "collection", "bag_io", "reward_training",
+                                      "evaluation", "metrics"}

@@ -59,26 +59,27 @@ def _wrap(a: np.ndarray) -> np.ndarray:
 
 
 class TickStats:
-    """Wall-clock timing of realtime ticks (lateness against the ideal grid, missed periods)."""
+    """Wall-clock timing of realtime ticks against the timer's own schedule.
+
+    At each tick the timer has already moved its next call one period (or, after an overrun,
+    several) ahead, so lateness = period - time until the next call, and a jump of the next
+    call by more than one period counts the periods that were skipped.
+    """
 
     def __init__(self, period: float) -> None:
         self.period = period
-        self.t0: float | None = None
-        self.last_index = -1
+        self.last_next: float | None = None
         self.lateness: list[float] = []
         self.work: list[float] = []
         self.missed = 0
 
-    def tick(self, now: float) -> None:
-        if self.t0 is None:
-            self.t0 = now
-        index = int(round((now - self.t0) / self.period))
-        if index <= self.last_index:
-            index = self.last_index + 1
-        if self.last_index >= 0:
-            self.missed += max(0, index - self.last_index - 1)
-        self.last_index = index
-        self.lateness.append(now - self.t0 - index * self.period)
+    def tick(self, now: float, until_next: float) -> None:
+        next_call = now + until_next
+        if self.last_next is not None:
+            slots = int(round((next_call - self.last_next) / self.period))
+            self.missed += max(0, slots - 1)
+        self.last_next = next_call
+        self.lateness.append(max(0.0, self.period - until_next))
 
     def summary(self) -> dict[str, Any]:
         lat = np.abs(np.asarray(self.lateness)) if self.lateness else np.zeros(1)
@@ -120,6 +121,7 @@ class SimNode(Node):
         self.done: Future = Future()
         self.ticks = TickStats(self.cfg.control_period)
         self.step_times: list[float] = []
+        self.stale_robot_ticks = 0    # realtime: robot-ticks stepped with a stale (zeroed) command
         self._last_marker = -math.inf
         self._first_publish: float | None = None
         self._last_publish = 0.0
@@ -130,7 +132,7 @@ class SimNode(Node):
         self._make_interfaces()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.mode == "realtime":
-            self.create_timer(self.cfg.control_period, self._on_tick, clock=steady)
+            self._rt_timer = self.create_timer(self.cfg.control_period, self._on_tick, clock=steady)
         poll = min(0.05, self.lockstep_timeout / 5.0)
         self.create_timer(poll, self._on_watchdog, clock=steady)
         self.get_logger().info(
@@ -309,9 +311,11 @@ class SimNode(Node):
         if self.done.done() or self.paused:
             return
         now = time.monotonic()
-        self.ticks.tick(now)
+        until_next = self._rt_timer.time_until_next_call()
+        self.ticks.tick(now, (until_next or 0) * 1e-9)
         self.started = True
         v, w = self.book.realtime_commands(now)
+        self.stale_robot_ticks += int(self.book.stale(now).sum())
         self._advance(v, w)
         self.ticks.work.append(time.monotonic() - now)
 
@@ -454,6 +458,7 @@ class SimNode(Node):
                                "advance_p99_ms": float(np.percentile(steps, 99) * 1e3)}
         if self.mode == "realtime":
             out.update(self.ticks.summary())
+            out["stale_command_robot_ticks"] = self.stale_robot_ticks
         return out
 
     def write_stats(self) -> None:

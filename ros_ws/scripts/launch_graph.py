@@ -360,6 +360,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     probe = GraphProbe("launch_graph")
     try:
         graph.start()
+        for child in graph.children():
+            print(f"[launch_graph] started {child.name} (pid {child.pid})", flush=True)
         waited = probe.wait_for(graph.expectation(), cfg.discovery_timeout,
                                 alive=lambda: graph.dead_child() or (
                                     f"interrupted by {signal.Signals(stop['signal']).name}" if stop["signal"] else ""))

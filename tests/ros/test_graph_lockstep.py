@@ -107,7 +107,8 @@ def test_an_independent_reader_and_an_mcap_validator_accept_the_bag(run: dict) -
 
 
 def test_recorded_values_equal_what_the_simulator_computed(run: dict) -> None:
-    """Re-simulate from the recorded commands: lights, poses and flags must match exactly."""
+    """Re-simulate from the recorded commands: lights, poses and flags must match exactly, and
+    the rewards the policy nodes published must be the simulator's own rewards."""
     msgs = run["msgs"]
     cfg = SimConfig(task="navigation", num_robots=ROBOTS, goal_center=GOAL, episode_steps=STEPS)
     world = SwarmWorld(cfg, num_arenas=1, seed=SEED)
@@ -116,6 +117,8 @@ def test_recorded_values_equal_what_the_simulator_computed(run: dict) -> None:
                        for i in range(ROBOTS)])                         # (N, 8, T)
     poses = np.array([[rc.pose_to_array(m.data) for m in msgs[f"/epuck_{i}/pose"]] for i in range(ROBOTS)])
     flags = np.array([[m.data.data for m in msgs[f"/epuck_{i}/task_flag"]] for i in range(ROBOTS)])
+    rewards = np.array([[m.data.data for m in msgs[f"/epuck_{i}/reward"]] for i in range(ROBOTS)])
+    sim_rewards = []
     stamps = [rc.stamp_to_ns(m.data.header.stamp) for m in msgs["/epuck_0/ls0"]]
     assert stamps == [k * 64_000_000 for k in range(EPISODES * (STEPS + 1))]
     t = 0
@@ -125,9 +128,12 @@ def test_recorded_values_equal_what_the_simulator_computed(run: dict) -> None:
         for k in range(STEPS + 1):
             if k:
                 world.step(cmds[:, t - 1, 0][None], cmds[:, t - 1, 1][None])
+                sim_rewards.append(world.rewards[0].copy())
             np.testing.assert_array_equal(lights[:, :, t], world.raw_light[0], err_msg=f"lights at {t}")
             np.testing.assert_allclose(poses[:, t, :2], world.poses[0, :, :2], rtol=0, atol=1e-12)
             yaw_err = (poses[:, t, 2] - world.poses[0, :, 2] + np.pi) % (2 * np.pi) - np.pi
             assert np.all(np.abs(yaw_err) < 1e-9), f"yaw at {t}"
             np.testing.assert_array_equal(flags[:, t], world.flags[0])
             t += 1
+    # the policy nodes' hand-made rewards (float32 on the wire) are the simulator's rewards
+    np.testing.assert_allclose(rewards, np.array(sim_rewards).T, rtol=1e-5, atol=1e-6)

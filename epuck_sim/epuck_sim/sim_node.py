@@ -270,14 +270,15 @@ class SimNode(Node):
             if self.min_subscribers and self.cmd_subs[i].get_publisher_count() < 1:
                 out.append(self.cmd_subs[i].topic_name)
             # Policy nodes subscribe the lights and the flag, and the pose for navigation.
+            # Odometry and /arena are not waited for: demonstrations need not record them, and
+            # /arena is latched anyway.
             pose_need = need if self.cfg.task == "navigation" else self.recorders
             for p, n in [(q, need) for q in self.ls_pubs[i]] + [
-                    (self.flag_pubs[i], need), (self.pose_pubs[i], pose_need),
-                    (self.odom_pubs[i], self.recorders)]:
+                    (self.flag_pubs[i], need), (self.pose_pubs[i], pose_need)]:
                 if p.get_subscription_count() < n:
                     out.append(p.topic_name)
         for p, n in ((self.episode_pub, self.cfg.num_robots * self.min_subscribers + self.recorders),
-                     (self.desc_pub, self.recorders), (self.arena_pub, self.recorders)):
+                     (self.desc_pub, self.recorders)):
             if p.get_subscription_count() < n:
                 out.append(p.topic_name)
         return out

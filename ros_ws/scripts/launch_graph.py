@@ -98,6 +98,7 @@ class GraphConfig:
     actor: str | None = None              # safetensors path; None = the shipped expert if any
     deterministic: bool = True
     record: str | None = None             # bag directory; None = no recorder
+    record_topics: Sequence[str] | None = None   # None = the recorder's default (every contract topic)
     policy_robots: Sequence[int] | None = None   # robots that get a policy node (default all)
     install_base: str | None = None
     executor: str = "events"
@@ -178,11 +179,17 @@ class Graph:
         params.update(c.sim_params)
         return node_command("epuck_sim", "sim_node", c.install_base) + ["--executor", c.executor] + ros_args(params)
 
+    def _recorded(self, topic: str) -> int:
+        """1 if the recorder records `topic`, else 0."""
+        c = self.cfg
+        return int(bool(c.record) and (c.record_topics is None or topic in c.record_topics))
+
     def policy_command(self, index: int) -> list[str]:
         c = self.cfg
         params: dict[str, Any] = {"task": c.task, "deterministic": c.deterministic, "seed": c.seed + index,
-                                  "use_sim_time": c.policy_sim_time, "cmd_subscribers": 1 + (1 if c.record else 0),
-                                  "reward_subscribers": 1 if c.record else 0}
+                                  "use_sim_time": c.policy_sim_time,
+                                  "cmd_subscribers": 1 + self._recorded(f"/{c.robot_prefix}_{index}/cmd_vel"),
+                                  "reward_subscribers": self._recorded(f"/{c.robot_prefix}_{index}/reward")}
         if self.actor:
             params["actor_path"] = self.actor
         params.update(c.policy_params)
@@ -193,6 +200,8 @@ class Graph:
         c = self.cfg
         params: dict[str, Any] = {"output_path": str(c.record), "num_robots": c.num_robots,
                                   "robot_prefix": c.robot_prefix, "autostart": True}
+        if c.record_topics is not None:
+            params["topics"] = list(c.record_topics)
         params.update(c.recorder_params)
         return node_command("irl_trainer", "recorder_node", c.install_base) + ros_args(params)
 
@@ -229,8 +238,13 @@ class Graph:
     def expectation(self) -> Expectation:
         """Counts the running graph must reach before the simulator may start."""
         c = self.cfg
-        rec = 1 if c.record else 0
         exp = Expectation()
+
+        def rec_of(topic: str) -> int:
+            if not c.record:
+                return 0
+            return 1 if c.record_topics is None or topic in c.record_topics else 0
+
         policies = c.with_policy()
         for i, name in enumerate(c.robots()):
             has_policy = 1 if i in policies else 0
@@ -239,14 +253,15 @@ class Graph:
             policy_kinds = LIGHTS + ("task_flag",) + (("pose",) if c.task == "navigation" else ())
             for kind in LIGHTS + ("task_flag", "pose", "odom"):
                 exp.need_publishers(f"{ns}/{kind}", 1)
-                exp.need_subscribers(f"{ns}/{kind}", rec + (has_policy if kind in policy_kinds else 0))
-            exp.need_subscribers(f"{ns}/cmd_vel", 1 + rec)
+                exp.need_subscribers(f"{ns}/{kind}", rec_of(f"{ns}/{kind}")
+                                     + (has_policy if kind in policy_kinds else 0))
+            exp.need_subscribers(f"{ns}/cmd_vel", 1 + rec_of(f"{ns}/cmd_vel"))
             exp.need_publishers(f"{ns}/cmd_vel", has_policy)
             exp.need_publishers(f"{ns}/reward", has_policy)
-            exp.need_subscribers(f"{ns}/reward", rec if has_policy else 0)
+            exp.need_subscribers(f"{ns}/reward", rec_of(f"{ns}/reward") if has_policy else 0)
         exp.need_publishers("/arena/description", 1)
-        exp.need_subscribers("/arena/description", len(policies) + rec)
-        exp.need_subscribers("/arena/episode", len(policies) + rec)
+        exp.need_subscribers("/arena/description", len(policies) + rec_of("/arena/description"))
+        exp.need_subscribers("/arena/episode", len(policies) + rec_of("/arena/episode"))
         exp.need_publishers("/clock", 1)
         return exp
 
@@ -313,6 +328,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                    help="actor safetensors for every robot (default: recordings/experts/<task>/actor.safetensors)")
     p.add_argument("--stochastic", action="store_true", help="sample actions instead of the actor's mean")
     p.add_argument("--record", default=None, help="record a rosbag2 (MCAP) into this directory")
+    p.add_argument("--record-topics", default=None,
+                   help="comma-separated topics to record (default: every contract topic)")
     p.add_argument("--install-base", default=None,
                    help="run nodes from a colcon install tree (e.g. ros_ws/install) instead of the venv")
     p.add_argument("--executor", choices=("events", "single"), default="events")
@@ -341,7 +358,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     a = parse_args(argv)
     cfg = GraphConfig(task=a.task, num_robots=a.num_robots, mode=a.mode, seed=a.seed, episodes=a.episodes,
                       episode_steps=a.episode_steps, actor=a.actor, deterministic=not a.stochastic,
-                      record=a.record, install_base=a.install_base, executor=a.executor, log_dir=a.log_dir,
+                      record=a.record,
+                      record_topics=[t for t in a.record_topics.split(",") if t] if a.record_topics else None,
+                      install_base=a.install_base, executor=a.executor, log_dir=a.log_dir,
                       discovery_timeout=a.discovery_timeout,
                       sim_params=_kv(a.sim_param, "--sim-param"),
                       policy_params=_kv(a.policy_param, "--policy-param"),

@@ -64,3 +64,24 @@ def test_numpy_rollout_snapshot_matches_torch():
         np.testing.assert_allclose(NumpyMLP(actor.layers, True)(obs), actor(torch.from_numpy(obs)).numpy(), atol=1e-6)
         np.testing.assert_allclose(NumpyMLP(critic.layers, False)(obs)[:, 0], critic(torch.from_numpy(obs)).numpy(),
                                    atol=1e-6)
+
+
+@pytest.mark.parametrize("noise", ["decay", "learned"])
+def test_parallel_update_equals_sequential(noise):
+    results = []
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # the parallel path runs one torch thread per network: same rounding
+    for parallel in (False, True):
+        torch.manual_seed(0)
+        cfg = PPOConfig(epochs=5, noise=noise, parallel_update=parallel)
+        actor = Actor(3, cfg.hidden, learned_std=noise == "learned")
+        critic = Critic(3, cfg.hidden)
+        batch = make_batch(actor, 0.5 if noise == "decay" else None)
+        stats = ppo_update(actor, critic, make_optimizer(actor, critic, cfg), batch, cfg,
+                           0.5 if noise == "decay" else None)
+        results.append((stats, [p.detach().clone() for p in (*actor.parameters(), *critic.parameters())]))
+    torch.set_num_threads(threads)
+    (s0, p0), (s1, p1) = results
+    assert s0 == s1
+    for a, b in zip(p0, p1):
+        assert torch.equal(a, b)

@@ -7,6 +7,7 @@ epochs of the clipped surrogate objective on actor and critic together.
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,47 +108,94 @@ def clipped_surrogate_loss(actor: Actor, batch: Batch, advantages: torch.Tensor,
     return -surrogate.mean(), ratio
 
 
-def make_optimizer(actor: Actor, critic: Critic, cfg: PPOConfig) -> torch.optim.Adam:
-    """One Adam with the actor's and the critic's learning rates as two parameter groups.
+class PPOOptimizer:
+    """Adam for the actor and Adam for the critic, each with its own learning rate.
 
-    `fused=True` runs Adam's per-parameter maths in one kernel per group: the same update
-    rule, fewer dispatches (the update runs K=80 times per rollout).
+    The same update rule as one Adam with two parameter groups; two instances let the
+    actor's and the critic's K epochs run on two cores at once (their losses share no
+    parameters). `state_dict` / `load_state_dict` use one flat parameter index, actor first.
+    `fused=True`: Adam's per-parameter maths in one kernel, fewer dispatches.
     """
-    return torch.optim.Adam([
-        {"params": list(actor.parameters()), "lr": cfg.lr_actor},
-        {"params": list(critic.parameters()), "lr": cfg.lr_critic},
-    ], fused=True)
+
+    def __init__(self, actor: Actor, critic: Critic, cfg: PPOConfig) -> None:
+        self.actor = torch.optim.Adam(actor.parameters(), lr=cfg.lr_actor, fused=True)
+        self.critic = torch.optim.Adam(critic.parameters(), lr=cfg.lr_critic, fused=True)
+        self.num_actor_params = len(list(actor.parameters()))
+
+    def state_dict(self) -> dict:
+        a, c = self.actor.state_dict(), self.critic.state_dict()
+        state = {**a["state"], **{self.num_actor_params + i: st for i, st in c["state"].items()}}
+        return {"state": state, "param_groups": a["param_groups"] + c["param_groups"]}
+
+    def load_state_dict(self, state_dict: dict) -> None:
+        n = self.num_actor_params
+        state = state_dict["state"]
+        self.actor.load_state_dict({"state": {i: st for i, st in state.items() if i < n},
+                                    "param_groups": self.actor.state_dict()["param_groups"]})
+        self.critic.load_state_dict({"state": {i - n: st for i, st in state.items() if i >= n},
+                                     "param_groups": self.critic.state_dict()["param_groups"]})
 
 
-def ppo_update(actor: Actor, critic: Critic, optimizer: torch.optim.Optimizer, batch: Batch,
-               cfg: PPOConfig, action_std: float | None = None) -> dict[str, float]:
-    """K full-batch epochs of the clipped PPO objective; returns statistics of the update."""
-    advantages = batch.advantages
-    if cfg.normalize_advantages and advantages.numel() > 1:
-        advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
-    fixed_log_std = None if actor.log_std is not None else policy_log_std(actor, action_std)
+def make_optimizer(actor: Actor, critic: Critic, cfg: PPOConfig) -> PPOOptimizer:
+    """The optimizer pair of a run (lr_actor, lr_critic)."""
+    return PPOOptimizer(actor, critic, cfg)
+
+
+def actor_epochs(actor: Actor, optimizer: torch.optim.Optimizer, batch: Batch, advantages: torch.Tensor,
+                 cfg: PPOConfig, fixed_log_std: torch.Tensor | None) -> dict[str, float]:
+    """K epochs of the clipped surrogate (minus the entropy bonus) on the actor."""
     first_loss = float("nan")
     for epoch in range(cfg.epochs):
         log_std = actor.log_std if fixed_log_std is None else fixed_log_std
         policy_loss, ratio = clipped_surrogate_loss(actor, batch, advantages, cfg.clip, log_std)
-        value_loss = (critic(batch.obs) - batch.returns).pow(2).mean()
         entropy = gaussian_entropy(log_std)
-        loss = policy_loss + cfg.value_coef * value_loss - cfg.entropy_coef * entropy
         optimizer.zero_grad(set_to_none=True)
-        loss.backward()
+        (policy_loss - cfg.entropy_coef * entropy).backward()
         if cfg.max_grad_norm > 0:
             nn.utils.clip_grad_norm_(actor.parameters(), cfg.max_grad_norm)
-            nn.utils.clip_grad_norm_(critic.parameters(), cfg.max_grad_norm)
         optimizer.step()
         if epoch == 0:
             first_loss = float(policy_loss.detach())
     with torch.no_grad():
         log_ratio = torch.log(ratio)
-        return {
-            "policy_loss_first": first_loss,
-            "policy_loss": float(policy_loss),
-            "value_loss": float(value_loss),
-            "entropy": float(entropy),
-            "approx_kl": float(((ratio - 1) - log_ratio).mean()),
-            "clip_fraction": float(((ratio - 1).abs() > cfg.clip).float().mean()),
-        }
+        return {"policy_loss_first": first_loss, "policy_loss": float(policy_loss), "entropy": float(entropy),
+                "approx_kl": float(((ratio - 1) - log_ratio).mean()),
+                "clip_fraction": float(((ratio - 1).abs() > cfg.clip).float().mean())}
+
+
+def critic_epochs(critic: Critic, optimizer: torch.optim.Optimizer, batch: Batch, cfg: PPOConfig) -> dict[str, float]:
+    """K epochs of value regression (value_coef * MSE to the returns) on the critic."""
+    for _ in range(cfg.epochs):
+        value_loss = (critic(batch.obs) - batch.returns).pow(2).mean()
+        optimizer.zero_grad(set_to_none=True)
+        (cfg.value_coef * value_loss).backward()
+        if cfg.max_grad_norm > 0:
+            nn.utils.clip_grad_norm_(critic.parameters(), cfg.max_grad_norm)
+        optimizer.step()
+    return {"value_loss": float(value_loss.detach())}
+
+
+def ppo_update(actor: Actor, critic: Critic, optimizer: PPOOptimizer, batch: Batch,
+               cfg: PPOConfig, action_std: float | None = None) -> dict[str, float]:
+    """K full-batch epochs of loss = clipped surrogate + value_coef * MSE - entropy_coef * entropy.
+
+    Actor and critic share no parameters, so the gradient of that sum is the actor's part for
+    the actor and the critic's part for the critic: the two K-epoch loops are independent and,
+    with cfg.parallel_update, run at the same time on two threads (one torch thread each).
+    """
+    advantages = batch.advantages
+    if cfg.normalize_advantages and advantages.numel() > 1:
+        advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+    fixed_log_std = None if actor.log_std is not None else policy_log_std(actor, action_std)
+    if not cfg.parallel_update:
+        stats = actor_epochs(actor, optimizer.actor, batch, advantages, cfg, fixed_log_std)
+        return {**stats, **critic_epochs(critic, optimizer.critic, batch, cfg)}
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            critic_future = pool.submit(critic_epochs, critic, optimizer.critic, batch, cfg)
+            stats = actor_epochs(actor, optimizer.actor, batch, advantages, cfg, fixed_log_std)
+            return {**stats, **critic_future.result()}
+    finally:
+        torch.set_num_threads(threads)

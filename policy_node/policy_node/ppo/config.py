@@ -39,6 +39,8 @@ class PPOConfig:
     value_coef: float = 0.5
     entropy_coef: float = 0.01
     normalize_advantages: bool = True
+    parallel_update: bool = True
+    """Run the actor's and the critic's K epochs on two threads at once (same maths; ~2x on 2 cores)."""
     max_grad_norm: float = 0.0
     """Global gradient-norm clip per network; 0 disables it (PPO-PyTorch does not clip)."""
     # Action noise -------------------------------------------------------------------------

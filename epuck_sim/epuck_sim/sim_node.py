@@ -384,7 +384,7 @@ class SimNode(Node):
         boxes = self.world.boxes[0].tolist() if self.cfg.task == "searching" else []
         return rc.build_description(
             task=self.cfg.task, robots=self.names, boxes=boxes, goal_center=self.cfg.goal_center,
-            goal_radius=self.cfg.goal_radius, seed=self.seed, episode=self.episode,
+            goal_radius=self.cfg.goal_radius, seed=self.seed, episode=max(self.episode, 0),
             control_period=self.cfg.control_period, episode_steps=self.cfg.episode_steps,
             mode=self.mode, sim_config=self.cfg.to_dict())
 

@@ -19,7 +19,7 @@ import torch
 
 from epuck_sim.config import SimConfig
 from epuck_sim.vec_env import BatchedSwarmEnv
-from policy_node.ppo.algorithm import Batch, make_optimizer, ppo_update
+from policy_node.ppo.algorithm import Batch, actor_epochs, critic_epochs, make_optimizer, policy_log_std, ppo_update
 from policy_node.ppo.config import PPOConfig
 from policy_node.ppo.networks import Actor, Critic
 from policy_node.ppo.perf import configure_torch
@@ -44,6 +44,30 @@ def bare_update_seconds(obs_dim: int, threads: int, repeats: int, cfg: PPOConfig
             "cpu": round((time.process_time() - c0) / repeats, 4)}
 
 
+def split_cpu_seconds(obs_dim: int, repeats: int, cfg: PPOConfig) -> dict[str, float]:
+    """CPU seconds of the actor's and the critic's K epochs, each alone on one thread.
+
+    On two idle cores the parallel update takes about max(actor, critic): an estimate of the
+    update's wall time that a busy shared machine cannot distort the way wall time is.
+    """
+    configure_torch(1)
+    torch.manual_seed(0)
+    actor, critic = Actor(obs_dim, cfg.hidden), Critic(obs_dim, cfg.hidden)
+    opt = make_optimizer(actor, critic, cfg)
+    n = cfg.robot_steps_per_update
+    batch = Batch(torch.randn(n, obs_dim), torch.rand(n, 2) * 2 - 1, torch.randn(n) - 2, torch.randn(n), torch.randn(n))
+    log_std = policy_log_std(actor, 0.5)
+    out = {}
+    for name, run in (("actor", lambda: actor_epochs(actor, opt.actor, batch, batch.advantages, cfg, log_std)),
+                      ("critic", lambda: critic_epochs(critic, opt.critic, batch, cfg))):
+        run()
+        c0 = time.process_time()
+        for _ in range(repeats):
+            run()
+        out[name] = round((time.process_time() - c0) / repeats, 4)
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", choices=("searching", "navigation"), default="searching")
@@ -66,6 +90,9 @@ def main() -> None:
     t = result.timings
     bare = {str(n): bare_update_seconds(sim_cfg.obs_dim, int(n), args.repeats, cfg)
             for n in args.update_threads.split(",")}
+    split = split_cpu_seconds(sim_cfg.obs_dim, args.repeats, cfg)
+    updates_per_1m = PER / cfg.robot_steps_per_update
+    rollout_cpu = t["rollout_cpu_s"] * scale
     report = {
         "benchmark": "ppo_train", "task": args.task, "num_robots": args.num_robots, "num_arenas": args.num_arenas,
         "epochs": cfg.epochs, "robot_steps_per_update": cfg.robot_steps_per_update, "torch_threads": args.threads,
@@ -77,9 +104,13 @@ def main() -> None:
             "inference": round(t["inference_s"] * scale, 1),
             "update": round(t["update_s"] * scale, 1),
             "update_cpu": round(t["update_cpu_s"] * scale, 1),
+            "rollout_and_inference_cpu": round(rollout_cpu, 1),
         },
         "update_s_each": round(t["update_s"] / result.updates, 4),
         "bare_update_s_by_threads": bare,
+        "update_cpu_s_split": split,
+        "estimate_idle_2core_per_1M_s": round(updates_per_1m * max(split.values()) + rollout_cpu, 1),
+        "estimate_idle_1core_per_1M_s": round(updates_per_1m * sum(split.values()) + rollout_cpu, 1),
         "target_s_per_1M": 180,
         "loadavg_before": [round(x, 2) for x in load_before], "loadavg_after": [round(x, 2) for x in os.getloadavg()],
         "cpu_count": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__,

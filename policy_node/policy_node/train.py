@@ -153,8 +153,8 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
         actor.load_state_dict(init_actor.actor.state_dict())
 
     start_update, robot_steps, history, resumed_from = 0, 0, [], None
-    timings = {"rollout_s": 0.0, "inference_s": 0.0, "update_s": 0.0, "update_cpu_s": 0.0, "eval_s": 0.0,
-               "checkpoint_s": 0.0}
+    timings = {"rollout_s": 0.0, "inference_s": 0.0, "rollout_cpu_s": 0.0, "update_s": 0.0, "update_cpu_s": 0.0,
+               "eval_s": 0.0, "checkpoint_s": 0.0}
     if out and resume:
         found = ckpt.latest_checkpoint(ckpt_dir, actor, critic)
         if found is not None:
@@ -201,7 +201,7 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
         finished_returns: list[float] = []
         finished_metrics: list[float] = []
         metric_name = ""
-        t_roll = time.perf_counter()
+        t_roll, c_roll = time.perf_counter(), time.process_time()
         t_inf = 0.0
         with torch.no_grad():
             log_std = policy_log_std(actor, action_std).detach().numpy().astype(np.float32)
@@ -244,6 +244,7 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
         robot_steps += robot_steps_per_rollout
         timings["inference_s"] += t_inf
         timings["rollout_s"] += time.perf_counter() - t_roll - t_inf
+        timings["rollout_cpu_s"] += time.process_time() - c_roll   # env + inference, CPU time
 
         t_upd, c_upd = time.perf_counter(), time.process_time()
         advantages, returns = compute_gae(buf.rewards, buf.values, buf.next_values, buf.episode_ends,

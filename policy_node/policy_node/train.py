@@ -159,6 +159,12 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
         found = ckpt.latest_checkpoint(ckpt_dir, actor, critic)
         if found is not None:
             record, tensors = found
+            saved_cfg = record.get("ppo_config", {})
+            changed = sorted(k for k, v in cfg.to_dict().items()
+                             if k not in ("torch_threads", "parallel_update") and saved_cfg.get(k) != v)
+            if changed:
+                raise ValueError(f"{ckpt_dir}: checkpoint was made with different PPOConfig field(s) {changed}; "
+                                 "pass resume=False (--no-resume) or use another output directory")
             ckpt.apply_checkpoint(tensors, actor, critic, learner.optimizer, learner.generator)
             start_update, robot_steps = int(record["update"]), int(record["robot_steps"])
             timings.update(record.get("timings", {}))
@@ -169,6 +175,10 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
                   file=sys.stderr)
     if out:
         out.mkdir(parents=True, exist_ok=True)
+        if resumed_from is None:  # starting over: stale checkpoints must not outrank the new ones
+            for old in ckpt.list_checkpoints(ckpt_dir):
+                old.unlink(missing_ok=True)
+                old.with_suffix(".safetensors").unlink(missing_ok=True)
         _rewrite_csv(out / "progress.csv", history)
 
     base_meta = {"task": task, "ppo_config": cfg.to_dict(), "seed": cfg.seed, "obs_dim": obs_dim,

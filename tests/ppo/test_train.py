@@ -120,3 +120,19 @@ def test_sigkill_resume_loses_at_most_one_checkpoint_interval(tmp_path):
     assert json.loads(out)["robot_steps"] == 4000
     updates = [int(line.split(",")[0]) for line in (tmp_path / "progress.csv").read_text().splitlines()[1:]]
     assert updates == list(range(1, 21))               # log rewound to the checkpoint, no duplicates
+
+
+def test_resume_refuses_a_checkpoint_of_another_config(tmp_path):
+    cfg = PPOConfig(total_robot_steps=1600, robot_steps_per_update=800, epochs=1, eval_every=0, checkpoint_every=1)
+    train(cfg, TargetEnv(), out_dir=tmp_path, progress=False)
+    again = train(cfg, TargetEnv(), out_dir=tmp_path, progress=False)
+    assert again.resumed_from_update == 2 and again.robot_steps == 1600
+    with pytest.raises(ValueError, match=r"different PPOConfig field\(s\) \['epochs'\]"):
+        train(PPOConfig(**{**cfg.to_dict(), "hidden": (128, 64, 32), "epochs": 2}), TargetEnv(), out_dir=tmp_path,
+              progress=False)
+    fresh = train(PPOConfig(**{**cfg.to_dict(), "hidden": (128, 64, 32), "epochs": 2}), TargetEnv(),
+                  out_dir=tmp_path, progress=False, resume=False)
+    assert fresh.resumed_from_update is None
+    from policy_node.ppo.checkpoint import list_checkpoints
+    saved = [json.loads(p.read_text())["ppo_config"]["epochs"] for p in list_checkpoints(tmp_path / "checkpoints")]
+    assert saved == [2, 2]

@@ -34,6 +34,9 @@ from .ppo.networks import Actor, Critic
 from .ppo.perf import configure_torch
 
 EvalFn = Callable[[ActorPolicy], dict]
+# PPOConfig fields a resumed run may change: speed and bookkeeping, or a longer budget.
+RESUMABLE_CHANGES = frozenset({"torch_threads", "parallel_update", "checkpoint_every", "eval_every", "eval_episodes",
+                               "total_robot_steps"})
 CSV_FIELDS = ("update", "robot_steps", "wall_time_s", "robot_steps_per_s", "episodes", "mean_return",
               "metric_name", "metric", "action_std", "policy_loss", "value_loss", "approx_kl",
               "clip_fraction", "entropy", "rollout_s", "inference_s", "update_s", "eval_metric")
@@ -161,7 +164,7 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
             record, tensors = found
             saved_cfg = record.get("ppo_config", {})
             changed = sorted(k for k, v in cfg.to_dict().items()
-                             if k not in ("torch_threads", "parallel_update") and saved_cfg.get(k) != v)
+                             if k not in RESUMABLE_CHANGES and saved_cfg.get(k) != v)
             if changed:
                 raise ValueError(f"{ckpt_dir}: checkpoint was made with different PPOConfig field(s) {changed}; "
                                  "pass resume=False (--no-resume) or use another output directory")

@@ -150,10 +150,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def summary_table(rows: Sequence[dict[str, Any]]) -> str:
     """Plain-text table of the final round of each setting."""
-    cols = ("task", "mode", "task_metric", "expert", "policy", "omega0_policy", "task_metric_ratio",
-            "true_return_ratio", "pearson", "spearman", "epic", "discriminator_accuracy", "wall_s")
-    head = ("task", "mode", "metric", "expert", "IRL", "pi_0", "ratio", "ret.ratio", "pearson",
-            "spearman", "EPIC", "disc.acc", "wall s")
+    cols = ("task", "mode", "round", "task_metric", "expert", "policy", "omega0_policy",
+            "task_metric_ratio", "true_return_ratio", "pearson", "spearman", "epic",
+            "discriminator_accuracy", "wall_s")
+    head = ("task", "mode", "round", "metric", "expert", "IRL", "pi_0", "ratio",
+            "ret.ratio", "pearson", "spearman", "EPIC", "disc.acc", "wall s")
 
     def fmt(v: Any) -> str:
         if isinstance(v, float):

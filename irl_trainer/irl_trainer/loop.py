@@ -294,7 +294,27 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
         rounds.append(rec)
         _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer)
 
-    return _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer)
+    with timer.time("metrics"):
+        match = state_match(expert.features, learner_history, cfg.reward_train, cfg.seed)
+    return _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer, match)
+
+
+def state_match(expert_rows: np.ndarray, learner_rows: list[np.ndarray],
+                train_cfg: RewardTrainConfig, seed: int) -> dict[str, Any]:
+    """How expert-like each round's states are, judged after the fact on equal terms.
+
+    For each round a fresh discriminator (same seed, same budget) is trained on expert rows
+    vs that round's collected rows; its held-out accuracy is 0.5 when the states cannot be
+    told apart. Unlike the per-round discriminator_accuracy, every round faces the same
+    judge. Measured: not a reliable stand-in for the task metric (searching-segmented pi_0
+    scored 0.54 with no box collected), so it is reported, never used to pick a policy.
+    """
+    accuracies = []
+    for rows in learner_rows:
+        net = init_reward_net(seed + 77)
+        accuracies.append(train_reward_net(net, expert_rows, rows, train_cfg, seed + 77)
+                          ["holdout_accuracy"])
+    return {"fresh_discriminator_holdout_accuracy": accuracies}
 
 
 def standardisation(net: RewardNet, expert_rows: np.ndarray, learner_rows: np.ndarray,
@@ -334,12 +354,13 @@ def versions() -> dict[str, str]:
 
 
 def _write_metrics(out_dir: Path, cfg: IRLConfig, expert: ExpertData, expert_scores: dict,
-                   random_scores: dict, rounds: list[dict], timer: PhaseTimer) -> dict[str, Any]:
+                   random_scores: dict, rounds: list[dict], timer: PhaseTimer,
+                   match: dict[str, Any] | None = None) -> dict[str, Any]:
     result = {"task": cfg.task, "mode": cfg.mode, "config": cfg.to_dict(), "versions": versions(),
               "expert": {"bags": expert.bags, "transitions": int(len(expert.features)),
                          "scores": expert_scores},
               "random_policy_scores": random_scores,
-              "rounds": rounds, "final": _final(rounds),
+              "rounds": rounds, "final": _final(rounds), "state_match": match or {},
               "timing_s": {k: round(v, 3) for k, v in timer.totals.items()}}
     path = out_dir / "metrics.json"
     tmp = path.with_suffix(".json.tmp")
@@ -348,13 +369,14 @@ def _write_metrics(out_dir: Path, cfg: IRLConfig, expert: ExpertData, expert_sco
     return result
 
 
-def _final(rounds: list[dict]) -> dict[str, Any]:
+def _final(rounds: list[dict], first: dict | None = None) -> dict[str, Any]:
+    """Summary of the last record of rounds (and the omega_0 policy's score for reference)."""
     if not rounds:
         return {}
     last = rounds[-1]
-    first = rounds[0]
+    first = first or rounds[0]
     metric = last["task_metric"]
-    return {"round": last["round"], "task_metric": metric,
+    return {"round": last["round"], "policy_path": last["policy"], "task_metric": metric,
             "policy": last["policy_scores"][metric],
             "expert": last["expert_scores"][metric],
             "omega0_policy": first["policy_scores"][metric],

@@ -47,5 +47,7 @@ def test_small_irl_run_improves_on_omega0_policy(nav_expert_bag, tmp_path):
     assert saved["final"]["task_metric_ratio"] == pytest.approx(rounds[-1]["task_metric_ratio"])
     for key in ("pearson", "spearman", "epic", "discriminator_accuracy", "true_return_ratio"):
         assert np.isfinite(saved["final"][key])
+    match = saved["state_match"]["fresh_discriminator_holdout_accuracy"]
+    assert len(match) == 2 and all(0.0 <= a <= 1.0 for a in match)
     assert set(saved["timing_s"]) >= {"ppo", "collection", "bag_io", "reward_training",
                                       "evaluation", "metrics"}

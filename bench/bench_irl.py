@@ -28,7 +28,7 @@ def expert_bags(task: str, demos: Path, tmp: Path) -> tuple[Path, str]:
     """Shipped demonstrations, or scripted-controller ones written now."""
     shipped = expert_dir(demos, task)
     if shipped.exists():
-        return shipped, "shipped"
+        return shipped, str(shipped)
     from irl_trainer.cli import main as cli_main
     out = tmp / f"{task}_expert"
     cli_main(["demos", "--task", task, "--episodes", "8", "--out", str(out)])

@@ -124,13 +124,28 @@ class ExpertData:
         return self
 
 
+def expand_bags(paths: list[Path]) -> list[Path]:
+    """Bag directories from paths that are bags or folders of bags (sorted, one level)."""
+    from .bags import is_bag
+    out: list[Path] = []
+    for p in map(Path, paths):
+        if not p.exists():
+            raise FileNotFoundError(f"expert bag not found: {p}")
+        if is_bag(p):
+            out.append(p)
+            continue
+        inner = sorted(q for q in p.iterdir() if q.is_dir() and is_bag(q)) if p.is_dir() else []
+        if not inner:
+            raise ValueError(f"{p}: neither a rosbag2 directory nor a folder of them")
+        out.extend(inner)
+    return out
+
+
 def load_expert(bags: list[Path], task: str, mode: str) -> ExpertData:
-    """Read expert bag directories into features; errors name the missing path."""
+    """Read expert bags (or folders of bags) into features; errors name the bad path."""
     if not bags:
         raise ValueError("no expert bags given")
-    for b in bags:
-        if not Path(b).exists():
-            raise FileNotFoundError(f"expert bag not found: {b}")
+    bags = expand_bags(bags)
     seqs = adapters.read_states_bags([Path(b) for b in bags], task)
     data = ExpertData(seqs, [str(b) for b in bags]).prepare(mode)
     if len(data.features) < 2:

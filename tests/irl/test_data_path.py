@@ -20,3 +20,20 @@ def test_bag_round_trip_keeps_features(task, tmp_path):
     for mode in ("continuous", "segmented"):
         np.testing.assert_allclose(features(from_bag, mode), features(from_sim, mode), atol=1e-6)
     assert task_scores(task, from_bag) == task_scores(task, from_sim)
+
+
+def test_expert_folder_of_bags_is_expanded_and_bad_paths_named(tmp_path):
+    from irl_trainer.loop import expand_bags, load_expert
+    cfg = SimConfig(task="navigation", episode_steps=10)
+    for seed in (1, 2):
+        _, eps = collect_episodes(adapters.make_world(cfg, 1, seed), expert_controller("navigation"), seed=seed)
+        adapters.write_states_bag(tmp_path / "demos" / f"seed_{seed}", "navigation", eps, cfg, seed=seed)
+    bags = expand_bags([tmp_path / "demos"])
+    assert [b.name for b in bags] == ["seed_1", "seed_2"]
+    data = load_expert([tmp_path / "demos"], "navigation", "continuous")
+    assert data.features.shape == (2 * cfg.num_robots * 10, 5)
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ValueError, match="empty"):
+        expand_bags([tmp_path / "empty"])
+    with pytest.raises(FileNotFoundError, match="nope"):
+        expand_bags([tmp_path / "nope"])

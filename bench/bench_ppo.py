@@ -10,6 +10,7 @@ The machine's load average is reported because other jobs on a shared CPU inflat
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -28,9 +29,10 @@ from policy_node.train import train
 PER = 1_000_000
 
 
-def bare_update_seconds(obs_dim: int, threads: int, repeats: int, cfg: PPOConfig) -> dict[str, float]:
+def bare_update_seconds(obs_dim: int, parallel: bool, repeats: int, cfg: PPOConfig) -> dict[str, float]:
     """Wall and CPU seconds of one K-epoch update on a fixed random batch of cfg.robot_steps_per_update rows."""
-    configure_torch(threads)
+    configure_torch(1)
+    cfg = dataclasses.replace(cfg, parallel_update=parallel)
     torch.manual_seed(0)
     actor, critic = Actor(obs_dim, cfg.hidden), Critic(obs_dim, cfg.hidden)
     opt = make_optimizer(actor, critic, cfg)
@@ -75,7 +77,6 @@ def main() -> None:
     parser.add_argument("--num-arenas", type=int, default=4)
     parser.add_argument("--robot-steps", type=int, default=PER, help="robot-steps actually run (default 1M)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads of the training run")
-    parser.add_argument("--update-threads", default="1,2", help="thread counts for the bare-update timing")
     parser.add_argument("--repeats", type=int, default=3, help="bare updates timed per thread count")
     args = parser.parse_args()
 
@@ -88,8 +89,8 @@ def main() -> None:
     wall = time.perf_counter() - t0
     scale = PER / result.robot_steps
     t = result.timings
-    bare = {str(n): bare_update_seconds(sim_cfg.obs_dim, int(n), args.repeats, cfg)
-            for n in args.update_threads.split(",")}
+    bare = {name: bare_update_seconds(sim_cfg.obs_dim, parallel, args.repeats, cfg)
+            for name, parallel in (("sequential", False), ("parallel", True))}
     split = split_cpu_seconds(sim_cfg.obs_dim, args.repeats, cfg)
     updates_per_1m = PER / cfg.robot_steps_per_update
     rollout_cpu = t["rollout_cpu_s"] * scale
@@ -107,7 +108,7 @@ def main() -> None:
             "rollout_and_inference_cpu": round(rollout_cpu, 1),
         },
         "update_s_each": round(t["update_s"] / result.updates, 4),
-        "bare_update_s_by_threads": bare,
+        "bare_update_s": bare,
         "update_cpu_s_split": split,
         "estimate_idle_2core_per_1M_s": round(updates_per_1m * max(split.values()) + rollout_cpu, 1),
         "estimate_idle_1core_per_1M_s": round(updates_per_1m * sum(split.values()) + rollout_cpu, 1),

@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+import torch
 
 from epuck_sim.config import SimConfig
 from epuck_sim.vec_env import BatchedSwarmEnv
@@ -136,3 +137,14 @@ def test_resume_refuses_a_checkpoint_of_another_config(tmp_path):
     from policy_node.ppo.checkpoint import list_checkpoints
     saved = [json.loads(p.read_text())["ppo_config"]["epochs"] for p in list_checkpoints(tmp_path / "checkpoints")]
     assert saved == [2, 2]
+
+
+def test_same_seed_same_actor():
+    sim_cfg = SimConfig(task="searching", num_robots=2)
+    cfg = PPOConfig(total_robot_steps=1600, robot_steps_per_update=400, epochs=3, seed=5, eval_every=0,
+                    checkpoint_every=0)
+    runs = [train(cfg, BatchedSwarmEnv(sim_cfg, num_arenas=2, seed=5), progress=False, eval_fn=lambda p: {})
+            for _ in range(2)]
+    a, b = (r.policy.actor.state_dict() for r in runs)
+    assert all(torch.equal(a[k], b[k]) for k in a)   # (safetensors header key order is not canonical)
+    assert runs[0].history[-1]["policy_loss"] == runs[1].history[-1]["policy_loss"]

@@ -34,12 +34,14 @@ import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
 from rclpy.task import Future
 from std_srvs.srv import SetBool, Trigger
 
@@ -106,6 +108,7 @@ class SimNode(Node):
         self.lockstep_timeout: float = self._p("lockstep_timeout")
         self.min_subscribers: int = self._p("min_subscribers")
         self.recorders: int = self._p("recorders")
+        self.history_depth: int = self._p("history_depth")
         self.marker_period: float = self._p("marker_period")
         self.stats_path: str = self._p("stats_path")
         self.fixed_boxes = self._fixed_boxes()
@@ -113,7 +116,8 @@ class SimNode(Node):
         self.world = SwarmWorld(self.cfg, num_arenas=1, seed=self.seed)
         self.book = CommandBook(self.cfg.num_robots, self._p("cmd_timeout"))
         self.period_ns = int(round(self.cfg.control_period * 1e9))
-        self.published = 0            # observations published (the stamp of the next is published * period)
+        self.published = 0            # observations published
+        self._stamp_index = 0         # stamp of the next observation, in periods
         self.episode = -1
         self.paused: bool = self._p("start_paused")
         self.started = False
@@ -179,6 +183,10 @@ class SimNode(Node):
         self.declare_parameter("recorders", 0, d(
             "lockstep: recorders that must be matched on every recorded topic before the first step",
             integer_range=irange(0, 100)))
+        self.declare_parameter("history_depth", 1000, d(
+            "publisher history depth of the per-robot topics: a reader (a recorder) may fall this "
+            "many steps behind before reliable keep-last delivery drops messages for it",
+            integer_range=irange(1, 100000)))
         self.declare_parameter("start_paused", False, d("start paused (resume with ~/pause false)"))
         self.declare_parameter("max_episodes", 0, d("exit after this many episodes (0 = run until stopped)",
                                                     integer_range=irange(0, 10 ** 6)))
@@ -234,7 +242,9 @@ class SimNode(Node):
         pose_t = rc.message_class(rc.KIND_TYPES["pose"])
         flag_t = rc.message_class(rc.KIND_TYPES["task_flag"])
         twist_t = rc.message_class(rc.KIND_TYPES["cmd_vel"])
-        q = rc.SENSOR_QOS
+        # The contract's sensor QoS with a deeper history (depth does not affect matching).
+        q = QoSProfile(history=rc.SENSOR_QOS.history, depth=max(rc.SENSOR_QOS.depth, self.history_depth),
+                       reliability=rc.SENSOR_QOS.reliability, durability=rc.SENSOR_QOS.durability)
         self.ls_pubs, self.odom_pubs, self.pose_pubs, self.flag_pubs, self.cmd_subs = [], [], [], [], []
         self.ls_msgs, self.odom_msgs, self.pose_msgs, self.flag_msgs = [], [], [], []
         for i, name in enumerate(self.names):
@@ -277,8 +287,7 @@ class SimNode(Node):
                     (self.flag_pubs[i], need), (self.pose_pubs[i], pose_need)]:
                 if p.get_subscription_count() < n:
                     out.append(p.topic_name)
-        for p, n in ((self.episode_pub, self.cfg.num_robots * self.min_subscribers + self.recorders),
-                     (self.desc_pub, self.recorders)):
+        for p, n in ((self.episode_pub, self.recorders), (self.desc_pub, self.recorders)):
             if p.get_subscription_count() < n:
                 out.append(p.topic_name)
         return out
@@ -346,6 +355,7 @@ class SimNode(Node):
         t0 = time.perf_counter()
         if self.pending_reset or self.world.step_count >= self.cfg.episode_steps:
             if self.max_episodes and self.episode + 1 >= self.max_episodes:
+                self.wait_for_acks()     # let every reader have the last step before exit
                 self.get_logger().info(f"{self.max_episodes} episode(s) done")
                 self.done.set_result(True)
                 return
@@ -358,6 +368,10 @@ class SimNode(Node):
     def _begin_episode(self) -> None:
         self.pending_reset = False
         self.episode += 1
+        if self.episode > 0:
+            # Simulated time skips one period at an episode start: consecutive stamps mean
+            # consecutive steps of one episode, so a subscriber sees the boundary in-band.
+            self._stamp_index += 1
         if self.episode > 0:          # the world starts with episode 0 laid out
             self.world.reset()
         if self.fixed_boxes is not None:
@@ -389,7 +403,8 @@ class SimNode(Node):
             mode=self.mode, sim_config=self.cfg.to_dict())
 
     def _publish_step(self) -> None:
-        stamp = rc.ns_to_stamp(self.published * self.period_ns)
+        stamp = rc.ns_to_stamp(self._stamp_index * self.period_ns)
+        self._stamp_index += 1
         self._clock_msg.clock = stamp
         self.clock_pub.publish(self._clock_msg)
         poses = self.world.poses[0]
@@ -433,6 +448,30 @@ class SimNode(Node):
         if now - self._last_marker >= self.marker_period:
             self._last_marker = now
             self.arena_pub.publish(self.markers(stamp))
+
+    def publishers(self) -> list[Any]:
+        """Every publisher of this node."""
+        out = [self.clock_pub, self.arena_pub, self.desc_pub, self.episode_pub]
+        for i in range(self.cfg.num_robots):
+            out += self.ls_pubs[i] + [self.odom_pubs[i], self.pose_pubs[i], self.flag_pubs[i]]
+        return out
+
+    def wait_for_acks(self, timeout: float = 10.0) -> bool:
+        """Block until every reader acknowledged everything published (reliable QoS), at most
+        `timeout` s in all: used before exit, so a lagging recorder still gets every step.
+
+        Under load a reader can miss a sample; it is repaired only at the writer's next
+        heartbeat (seconds), and the reader holds later samples until then. Exiting earlier
+        would lose all of them.
+        """
+        end = time.monotonic() + timeout
+        for pub in self.publishers():
+            left = end - time.monotonic()
+            if left <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                self.get_logger().warning(f"{pub.topic_name}: not every reader acknowledged within "
+                                          f"{timeout:.0f} s; it may miss the last messages")
+                return False
+        return True
 
     def markers(self, stamp: Any) -> Any:
         """The /arena MarkerArray of the current state."""

@@ -8,8 +8,9 @@ task's observation once every message of one stamp has arrived (8 brightness val
 searching; (D, theta) to the goal for navigation), runs the actor and publishes exactly one
 ``cmd_vel`` per complete observation (the lockstep simulator counts on that), then the
 hand-made reward of the step on ``reward``. The goal follows ``/arena/description`` unless
-``follow_arena_description`` is false; ``/arena/episode`` marks episode starts (no reward is
-published for the first observation of an episode: there is no previous step).
+``follow_arena_description`` is false. A reward needs the previous step of the same episode:
+stamps one period apart (the simulator skips a period at each episode start), so none is
+published for an episode's first observation or after a lost step.
 
 Actor weights come from the ``actor_path`` file at start, and can be replaced at run time by
 setting ``actor_weights`` (a byte array holding safetensors data) or ``actor_path`` over the
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from typing import Any, Callable
 
 import numpy as np
@@ -30,10 +32,12 @@ import torch
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import ParameterException
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
 
 from epuck_sim import ros_contract as rc
 from epuck_sim import tasks
@@ -74,6 +78,7 @@ class PolicyNode(Node):
         self.goal_radius: float = self._param("goal_radius")
         self.follow_description: bool = self._param("follow_arena_description")
 
+        self.description_received = False
         self.policy: ActorPolicy | None = None
         self.weights_source = ""
         path = self._param("actor_path")
@@ -87,6 +92,8 @@ class PolicyNode(Node):
         self.flag = False
         self.pose: np.ndarray | None = None
         self.prev: np.ndarray | None = None      # reward state of the previous step
+        self.prev_stamp = -1
+        self.control_period_ns = int(round(self._param("control_period") * 1e9))
         self.steps = 0
         self.rewards_published = 0
         self._warned_no_policy = False
@@ -100,23 +107,27 @@ class PolicyNode(Node):
         light_type = rc.message_class(rc.KIND_TYPES["ls0"])
         for i, kind in enumerate(rc.LIGHT_KINDS):
             self.create_subscription(light_type, kind, self._light_callback(i), qos)
-        self.create_subscription(rc.message_class(rc.GLOBAL_TYPES[rc.EPISODE_TOPIC]), rc.EPISODE_TOPIC,
-                                 self._on_episode, rc.EPISODE_QOS)
         self.create_subscription(rc.message_class(rc.GLOBAL_TYPES[rc.DESCRIPTION_TOPIC]),
                                  rc.DESCRIPTION_TOPIC, self._on_description, rc.DESCRIPTION_QOS)
-        self.cmd_pub = self.create_publisher(rc.message_class(rc.KIND_TYPES["cmd_vel"]), "cmd_vel",
-                                             rc.COMMAND_QOS)
+        # The contract's QoS with a deeper history, so a lagging recorder loses nothing.
+        out_qos = QoSProfile(history=rc.COMMAND_QOS.history,
+                             depth=max(rc.COMMAND_QOS.depth, self._param("history_depth")),
+                             reliability=rc.COMMAND_QOS.reliability, durability=rc.COMMAND_QOS.durability)
+        self.cmd_pub = self.create_publisher(rc.message_class(rc.KIND_TYPES["cmd_vel"]), "cmd_vel", out_qos)
         self.reward_pub = None
         if self._param("publish_reward"):
             self.reward_pub = self.create_publisher(rc.message_class(rc.KIND_TYPES["reward"]), "reward",
-                                                    rc.REWARD_QOS)
+                                                    out_qos)
         self._twist = rc.twist_message(0.0, 0.0)
         # Answer only once our own writers are matched (cmd_vel with the simulator and any
-        # recorder, reward with any recorder): a message sent before matching is lost, and
-        # the lockstep simulator would wait for it. Until then the latest step is held back.
+        # recorder, reward with any recorder; a message sent before matching is lost, and the
+        # lockstep simulator would wait for it) and, when following it, the arena description
+        # (the goal) has arrived. Until then the latest step is held back.
         self.cmd_subscribers: int = self._param("cmd_subscribers")
         self.reward_subscribers: int = self._param("reward_subscribers")
         self._pending: StepReading | None = None
+        self._created = time.monotonic()
+        self._warned_no_description = False
         self._links_ready = self._links_matched()
         self._link_timer = None
         if not self._links_ready:
@@ -156,6 +167,13 @@ class PolicyNode(Node):
         self.declare_parameter("follow_arena_description", True, desc(
             "take the goal from /arena/description when it arrives"))
         self.declare_parameter("publish_reward", True, desc("publish the hand-made reward on reward"))
+        self.declare_parameter("control_period", 0.064, desc(
+            "step period (s) until /arena/description gives it; stamps further apart than 1.5 "
+            "periods start a new reward chain (episode start or a lost step)",
+            floating_point_range=[FloatingPointRange(from_value=1e-3, to_value=10.0, step=0.0)]))
+        self.declare_parameter("history_depth", 1000, desc(
+            "history depth of cmd_vel and reward: how many steps a reader may lag without losses",
+            integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)]))
         self.declare_parameter("cmd_subscribers", 0, desc(
             "matched cmd_vel subscribers (simulator + recorders) required before the first answer",
             integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
@@ -256,9 +274,6 @@ class PolicyNode(Node):
     def _on_flag(self, msg: Any) -> None:
         self.flag = bool(msg.data)
 
-    def _on_episode(self, _msg: Any) -> None:
-        self.prev = None
-
     def _on_description(self, msg: Any) -> None:
         try:
             desc = rc.parse_description(msg.data)
@@ -269,12 +284,22 @@ class PolicyNode(Node):
             self.get_logger().error(f"/arena/description says task {desc['task']!r}, this node runs "
                                     f"{self.task!r}; keeping its own goal")
             return
+        self.control_period_ns = int(round(desc["control_period"] * 1e9))
         if self.follow_description:
             self.goal_center = tuple(desc["goal"]["center"])
             self.goal_radius = desc["goal"]["radius"]
+        self.description_received = True
+        if not self._links_ready:
+            self._on_link_timer()
 
     # -- the step --------------------------------------------------------------------------
     def _links_matched(self) -> bool:
+        if self.follow_description and not self.description_received:
+            if not self._warned_no_description and time.monotonic() - self._created > 5.0:
+                self.get_logger().warning("still waiting for /arena/description before the first answer "
+                                          "(set follow_arena_description:=false to use the goal parameter)")
+                self._warned_no_description = True
+            return False
         if self.cmd_pub.get_subscription_count() < self.cmd_subscribers:
             return False
         return self.reward_pub is None or self.reward_pub.get_subscription_count() >= self.reward_subscribers
@@ -320,6 +345,11 @@ class PolicyNode(Node):
         self._twist.angular.z = w
         self.cmd_pub.publish(self._twist)
         self.steps += 1
+        # A reward needs the previous step of the same episode: consecutive stamps. The
+        # simulator skips one period at an episode start, and a lost step breaks the chain too.
+        if reading.stamp_ns - self.prev_stamp > 1.5 * self.control_period_ns:
+            self.prev = None
+        self.prev_stamp = reading.stamp_ns
         if self.reward_pub is not None and self.prev is not None:
             self.reward_pub.publish(rc.reward_message(self.reward(self.prev, state)))
             self.rewards_published += 1
@@ -361,6 +391,11 @@ def main(args: list[str] | None = None) -> int:
         code = 2
     finally:
         if node is not None:
+            # Let readers (the recorder) receive the last command and reward before the
+            # writers go away; unacknowledged samples die with them.
+            for pub in (node.cmd_pub, node.reward_pub):
+                if pub is not None:
+                    pub.wait_for_all_acked(Duration(seconds=5.0))
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

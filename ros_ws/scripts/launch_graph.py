@@ -261,7 +261,7 @@ class Graph:
             exp.need_subscribers(f"{ns}/reward", rec_of(f"{ns}/reward") if has_policy else 0)
         exp.need_publishers("/arena/description", 1)
         exp.need_subscribers("/arena/description", len(policies) + rec_of("/arena/description"))
-        exp.need_subscribers("/arena/episode", len(policies) + rec_of("/arena/episode"))
+        exp.need_subscribers("/arena/episode", rec_of("/arena/episode"))
         exp.need_publishers("/clock", 1)
         return exp
 

@@ -120,7 +120,8 @@ def test_recorded_values_equal_what_the_simulator_computed(run: dict) -> None:
     rewards = np.array([[m.data.data for m in msgs[f"/epuck_{i}/reward"]] for i in range(ROBOTS)])
     sim_rewards = []
     stamps = [rc.stamp_to_ns(m.data.header.stamp) for m in msgs["/epuck_0/ls0"]]
-    assert stamps == [k * 64_000_000 for k in range(EPISODES * (STEPS + 1))]
+    # one stamp per period, plus one skipped period at each episode start
+    assert stamps == [(e * (STEPS + 2) + k) * 64_000_000 for e in range(EPISODES) for k in range(STEPS + 1)]
     t = 0
     for e in range(EPISODES):
         if e:

@@ -393,9 +393,11 @@ def main(args: list[str] | None = None) -> int:
         if node is not None:
             # Let readers (the recorder) receive the last command and reward before the
             # writers go away; unacknowledged samples die with them.
+            end = time.monotonic() + 3.0
             for pub in (node.cmd_pub, node.reward_pub):
-                if pub is not None:
-                    pub.wait_for_all_acked(Duration(seconds=5.0))
+                left = end - time.monotonic()
+                if pub is not None and left > 0:
+                    pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

@@ -54,6 +54,7 @@ from .ros_spin import EXECUTORS, StopFlag, make_executor, pop_option, spin_until
 from .world import SwarmWorld
 
 MODES = ("lockstep", "realtime")
+FIRST_ANSWER_TIMEOUT = 15.0   # lockstep: wall seconds granted for the answers to the first observation
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:
@@ -310,10 +311,13 @@ class SimNode(Node):
                 self.started = True
                 self._try_advance()
             return
-        late = self.book.expire(time.monotonic(), self.lockstep_timeout)
+        # The first answers may take longer: a policy node answers only once its own writers are
+        # matched and the arena description has arrived, which under load can take seconds.
+        timeout = max(self.lockstep_timeout, FIRST_ANSWER_TIMEOUT) if self.published <= 1 else self.lockstep_timeout
+        late = self.book.expire(time.monotonic(), timeout)
         if late:
             self.get_logger().warning(
-                f"no command within {self.lockstep_timeout} s from {[self.names[i] for i in late]}: "
+                f"no command within {timeout} s from {[self.names[i] for i in late]}: "
                 "stopping them and no longer waiting for them")
             self._try_advance()
 

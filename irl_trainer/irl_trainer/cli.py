@@ -95,6 +95,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--demos", type=Path, default=DEFAULT_DEMOS,
                    help="folder holding <task>_expert bag directories (default %(default)s)")
     r.add_argument("--out", type=Path, default=Path("results/irl"), help="default %(default)s")
+    r.add_argument("--no-report", action="store_true",
+                   help="skip the figure report (report/report.md and report.html under --out)")
     _add_loop_args(r)
 
     d = sub.add_parser("demos", help="record demonstration bags from an actor or the scripted expert")
@@ -145,6 +147,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(summary_table(rows))
     print(f"summary: {args.out / 'summary.json'}")
+    if not args.no_report:
+        from .report import build_report
+        log.info("building the report from the runs' bags and metrics")
+        print(f"report: {build_report(args.out, args.out / 'report')}")
     return 0
 
 

@@ -32,7 +32,6 @@ from typing import Any, Callable
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
@@ -50,6 +49,7 @@ from .arena_markers import arena_markers
 from .config import SimConfig
 from .constants import ROBOT_RADIUS, TASKS
 from .lockstep import CommandBook
+from .ros_params import describe, require_choice, require_xy
 from .ros_spin import EXECUTORS, StopFlag, make_executor, pop_option, spin_until
 from .world import SwarmWorld
 
@@ -147,67 +147,52 @@ class SimNode(Node):
 
     # -- parameters ------------------------------------------------------------------------
     def _declare_parameters(self) -> None:
-        def d(text: str, read_only: bool = True, **kw: Any) -> ParameterDescriptor:
-            return ParameterDescriptor(description=text, read_only=read_only, **kw)
-
-        def frange(lo: float, hi: float) -> list[FloatingPointRange]:
-            return [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
-
-        def irange(lo: int, hi: int) -> list[IntegerRange]:
-            return [IntegerRange(from_value=lo, to_value=hi, step=1)]
-
-        self.declare_parameter("task", "searching", d(f"task, one of {TASKS}"))
-        self.declare_parameter("num_robots", 5, d("number of robots", integer_range=irange(1, 200)))
-        self.declare_parameter("robot_prefix", rc.ROBOT_PREFIX, d(
+        self.declare_parameter("task", "searching", describe(f"task, one of {TASKS}"))
+        self.declare_parameter("num_robots", 5, describe("number of robots", int_range=(1, 200)))
+        self.declare_parameter("robot_prefix", rc.ROBOT_PREFIX, describe(
             "robot namespace prefix: robots are /<prefix>_0 ... /<prefix>_<n-1>"))
-        self.declare_parameter("seed", 0, d("seed of layouts and sensor noise (same seed, same episodes)",
-                                            integer_range=irange(0, 2 ** 31 - 1)))
-        self.declare_parameter("mode", "lockstep", d(f"stepping mode, one of {MODES}"))
-        self.declare_parameter("control_period", 0.064, d("simulated seconds per step",
-                                                          floating_point_range=frange(0.001, 1.0)))
-        self.declare_parameter("episode_steps", 800, d("steps per episode", integer_range=irange(1, 10 ** 7)))
-        self.declare_parameter("num_boxes", 10, d("light boxes per episode (searching; random positions)",
-                                                  integer_range=irange(0, 1000)))
-        self.declare_parameter("boxes", Parameter.Type.DOUBLE_ARRAY, d(
+        self.declare_parameter("seed", 0, describe("seed of layouts and sensor noise (same seed, same episodes)",
+                                                   int_range=(0, 2 ** 31 - 1)))
+        self.declare_parameter("mode", "lockstep", describe(f"stepping mode, one of {MODES}"))
+        self.declare_parameter("control_period", 0.064, describe("simulated seconds per step",
+                                                                 float_range=(0.001, 1.0)))
+        self.declare_parameter("episode_steps", 800, describe("steps per episode", int_range=(1, 10 ** 7)))
+        self.declare_parameter("num_boxes", 10, describe("light boxes per episode (searching; random positions)",
+                                                         int_range=(0, 1000)))
+        self.declare_parameter("boxes", Parameter.Type.DOUBLE_ARRAY, describe(
             "fixed box positions as a flat list [x0, y0, x1, y1, ...] (m); unset = random layouts"))
-        self.declare_parameter("goal", [1.0, 1.0], d("goal area centre [x, y] (m)"))
-        self.declare_parameter("goal_radius", 0.25, d("goal area radius (m)", floating_point_range=frange(0.01, 1.5)))
-        self.declare_parameter("cmd_timeout", 0.5, d(
+        self.declare_parameter("goal", [1.0, 1.0], describe("goal area centre [x, y] (m)"))
+        self.declare_parameter("goal_radius", 0.25, describe("goal area radius (m)", float_range=(0.01, 1.5)))
+        self.declare_parameter("cmd_timeout", 0.5, describe(
             "realtime: a robot whose last command is older than this (wall s) stops",
-            floating_point_range=frange(0.001, 60.0)))
-        self.declare_parameter("lockstep_timeout", 1.0, d(
+            float_range=(0.001, 60.0)))
+        self.declare_parameter("lockstep_timeout", 1.0, describe(
             "lockstep: wall seconds to wait for every robot's command before stepping without it",
-            floating_point_range=frange(0.005, 600.0)))
-        self.declare_parameter("min_subscribers", 1, d(
+            float_range=(0.005, 600.0)))
+        self.declare_parameter("min_subscribers", 1, describe(
             "lockstep: policy subscribers every robot's sensor topics need before the first step "
-            "(0: do not wait for robots)", integer_range=irange(0, 100)))
-        self.declare_parameter("recorders", 0, d(
+            "(0: do not wait for robots)", int_range=(0, 100)))
+        self.declare_parameter("recorders", 0, describe(
             "lockstep: recorders that must be matched on every recorded topic before the first step",
-            integer_range=irange(0, 100)))
-        self.declare_parameter("history_depth", 1000, d(
+            int_range=(0, 100)))
+        self.declare_parameter("history_depth", 1000, describe(
             "publisher history depth of the per-robot topics: a reader (a recorder) may fall this "
             "many steps behind before reliable keep-last delivery drops messages for it",
-            integer_range=irange(1, 100000)))
-        self.declare_parameter("start_paused", False, d("start paused (resume with ~/pause false)"))
-        self.declare_parameter("max_episodes", 0, d("exit after this many episodes (0 = run until stopped)",
-                                                    integer_range=irange(0, 10 ** 6)))
-        self.declare_parameter("marker_period", 0.2, d("wall seconds between /arena marker updates",
-                                                       floating_point_range=frange(0.0, 3600.0)))
-        self.declare_parameter("stats_path", "", d("write timing statistics (JSON) to this file at exit"))
+            int_range=(1, 100000)))
+        self.declare_parameter("start_paused", False, describe("start paused (resume with ~/pause false)"))
+        self.declare_parameter("max_episodes", 0, describe("exit after this many episodes (0 = run until stopped)",
+                                                           int_range=(0, 10 ** 6)))
+        self.declare_parameter("marker_period", 0.2, describe("wall seconds between /arena marker updates",
+                                                              float_range=(0.0, 3600.0)))
+        self.declare_parameter("stats_path", "", describe("write timing statistics (JSON) to this file at exit"))
 
     def _p(self, name: str) -> Any:
         return self.get_parameter(name).value
 
     def _make_config(self) -> SimConfig:
-        task = self._p("task")
-        if task not in TASKS:
-            raise ValueError(f"parameter 'task' must be one of {TASKS} (got {task!r})")
-        mode = self._p("mode")
-        if mode not in MODES:
-            raise ValueError(f"parameter 'mode' must be one of {MODES} (got {mode!r})")
-        goal = list(self._p("goal"))
-        if len(goal) != 2:
-            raise ValueError(f"parameter 'goal' must be [x, y] (got {goal!r})")
+        task = require_choice("task", self._p("task"), TASKS)
+        require_choice("mode", self._p("mode"), MODES)
+        goal = require_xy("goal", self._p("goal"))
         boxes = self._boxes_param()
         num_boxes = self._p("num_boxes") if boxes is None else len(boxes) // 2
         try:

@@ -21,14 +21,14 @@ from typing import Any
 import rclpy
 import rclpy.executors
 import rclpy.experimental
-from rcl_interfaces.msg import (IntegerRange, FloatingPointRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from epuck_sim import ros_contract as rc
+from epuck_sim.ros_params import describe
 from irl_trainer.bags import BagError, BagWriter
 
 EXECUTORS = {"events": rclpy.experimental.EventsExecutor,
@@ -55,30 +55,32 @@ class RecorderNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder_node", **kwargs)
-        self.declare_parameter("output_path", "", ParameterDescriptor(
-            description="bag directory to create; must not exist yet"))
-        self.declare_parameter("num_robots", 5, ParameterDescriptor(
-            description="robots epuck_0..epuck_{n-1} whose topics are recorded (if robots is empty)",
-            integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)]))
-        self.declare_parameter("robot_prefix", rc.ROBOT_PREFIX, ParameterDescriptor(
-            description="namespace prefix of the robots: <prefix>_<i>"))
-        self.declare_parameter("robots", [""], ParameterDescriptor(
-            description="explicit robot names (overrides num_robots when non-empty)"))
-        self.declare_parameter("topics", [""], ParameterDescriptor(
-            description="topics to record (default: every robot topic, /arena, "
-                        "/arena/description, /arena/episode)"))
-        self.declare_parameter("autostart", False, ParameterDescriptor(
-            description="start recording to output_path at launch"))
-        self.declare_parameter("flush_interval", 0.5, ParameterDescriptor(
-            description="seconds between flushes: the most data a SIGKILL can lose",
-            floating_point_range=[FloatingPointRange(from_value=0.05, to_value=10.0)]))
-        self.declare_parameter("metadata_interval", 2.0, ParameterDescriptor(
-            description="seconds between metadata.yaml refreshes (counts after a SIGKILL lag "
-                        "by at most this much; the topic list is always current)",
-            floating_point_range=[FloatingPointRange(from_value=0.1, to_value=60.0)]))
-        self.declare_parameter("executor", "events", ParameterDescriptor(
-            description="events (rclpy EventsExecutor, default) or single "
-                        "(SingleThreadedExecutor); read once by main()", read_only=True))
+        # Every parameter but the executor may change between recordings (_check_parameters).
+        def settable(text: str, **ranges: Any) -> Any:
+            return describe(text, read_only=False, **ranges)
+
+        self.declare_parameter("output_path", "", settable(
+            "bag directory to create; must not exist yet"))
+        self.declare_parameter("num_robots", 5, settable(
+            "robots epuck_0..epuck_{n-1} whose topics are recorded (if robots is empty)",
+            int_range=(1, 1000)))
+        self.declare_parameter("robot_prefix", rc.ROBOT_PREFIX, settable(
+            "namespace prefix of the robots: <prefix>_<i>"))
+        self.declare_parameter("robots", [""], settable(
+            "explicit robot names (overrides num_robots when non-empty)"))
+        self.declare_parameter("topics", [""], settable(
+            "topics to record (default: every robot topic, /arena, /arena/description, "
+            "/arena/episode)"))
+        self.declare_parameter("autostart", False, settable(
+            "start recording to output_path at launch"))
+        self.declare_parameter("flush_interval", 0.5, settable(
+            "seconds between flushes: the most data a SIGKILL can lose", float_range=(0.05, 10.0)))
+        self.declare_parameter("metadata_interval", 2.0, settable(
+            "seconds between metadata.yaml refreshes (counts after a SIGKILL lag by at most this "
+            "much; the topic list is always current)", float_range=(0.1, 60.0)))
+        self.declare_parameter("executor", "events", describe(
+            "events (rclpy EventsExecutor, default) or single (SingleThreadedExecutor); "
+            "read once by main()"))
         self.add_on_set_parameters_callback(self._check_parameters)
         executor = self.get_parameter("executor").value
         if executor not in EXECUTORS:

@@ -21,7 +21,6 @@ ones. Without weights the node answers every observation with a stop command.
 """
 from __future__ import annotations
 
-import math
 import sys
 import time
 from typing import Any, Callable
@@ -29,7 +28,7 @@ from typing import Any, Callable
 import numpy as np
 import rclpy
 import torch
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import ParameterException
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -43,6 +42,7 @@ from epuck_sim import ros_contract as rc
 from epuck_sim import tasks
 from epuck_sim.constants import OBS_DIM, TASKS
 from epuck_sim.kinematics import wheels_to_twist
+from epuck_sim.ros_params import describe, require_choice, require_xy
 from epuck_sim.ros_spin import EXECUTORS, StopFlag, make_executor, pop_option, spin_until
 
 from .actor import ActorPolicy, load_actor
@@ -139,62 +139,53 @@ class PolicyNode(Node):
 
     # -- parameters ------------------------------------------------------------------------
     def _declare_parameters(self) -> None:
-        def desc(text: str, read_only: bool = True, **kw: Any) -> ParameterDescriptor:
-            return ParameterDescriptor(description=text, read_only=read_only, **kw)
-
-        self.declare_parameter("task", "searching", desc(f"task, one of {TASKS}"))
-        self.declare_parameter("actor_path", "", desc(
+        self.declare_parameter("task", "searching", describe(f"task, one of {TASKS}"))
+        self.declare_parameter("actor_path", "", describe(
             "safetensors actor file (or a directory holding actor.safetensors) to load; "
             "setting it at run time loads that file", read_only=False))
-        self.declare_parameter("actor_weights", Parameter.Type.BYTE_ARRAY, desc(
+        self.declare_parameter("actor_weights", Parameter.Type.BYTE_ARRAY, describe(
             "safetensors bytes of new actor weights, pushed at run time; validated, then swapped "
             "in atomically or rejected with a reason", read_only=False))
-        self.declare_parameter("max_weights_bytes", DEFAULT_MAX_WEIGHTS_BYTES, desc(
+        self.declare_parameter("max_weights_bytes", DEFAULT_MAX_WEIGHTS_BYTES, describe(
             "size cap of actor weights (bytes)",
-            integer_range=[IntegerRange(from_value=1024, to_value=256 * 1024 * 1024, step=1)]))
-        self.declare_parameter("deterministic", True, desc(
+            int_range=(1024, 256 * 1024 * 1024)))
+        self.declare_parameter("deterministic", True, describe(
             "act with the actor's mean (true) or sample from the policy (false)", read_only=False))
-        self.declare_parameter("seed", 0, desc("seed of the action noise when sampling"))
-        self.declare_parameter("light_encoding", "epuck_raw", desc(
+        self.declare_parameter("seed", 0, describe("seed of the action noise when sampling"))
+        self.declare_parameter("light_encoding", "epuck_raw", describe(
             f"what the ls topics carry, one of {LIGHT_ENCODINGS}: e-puck raw counts "
             "(0..4095, higher = darker) or irradiance"))
-        self.declare_parameter("lux_half_brightness", 1.0, desc(
+        self.declare_parameter("lux_half_brightness", 1.0, describe(
             "irradiance at which brightness is 0.5 (light_encoding=lux)",
-            floating_point_range=[FloatingPointRange(from_value=1e-9, to_value=1e9, step=0.0)]))
-        self.declare_parameter("goal", [1.0, 1.0], desc("goal area centre [x, y] in frame arena (m)"))
-        self.declare_parameter("goal_radius", 0.25, desc(
-            "goal area radius (m)", floating_point_range=[FloatingPointRange(from_value=1e-3, to_value=10.0, step=0.0)]))
-        self.declare_parameter("follow_arena_description", True, desc(
+            float_range=(1e-9, 1e9)))
+        self.declare_parameter("goal", [1.0, 1.0], describe("goal area centre [x, y] in frame arena (m)"))
+        self.declare_parameter("goal_radius", 0.25, describe(
+            "goal area radius (m)", float_range=(1e-3, 10.0)))
+        self.declare_parameter("follow_arena_description", True, describe(
             "take the goal from /arena/description when it arrives"))
-        self.declare_parameter("publish_reward", True, desc("publish the hand-made reward on reward"))
-        self.declare_parameter("control_period", 0.064, desc(
+        self.declare_parameter("publish_reward", True, describe("publish the hand-made reward on reward"))
+        self.declare_parameter("control_period", 0.064, describe(
             "step period (s) until /arena/description gives it; stamps further apart than 1.5 "
             "periods start a new reward chain (episode start or a lost step)",
-            floating_point_range=[FloatingPointRange(from_value=1e-3, to_value=10.0, step=0.0)]))
-        self.declare_parameter("history_depth", 1000, desc(
+            float_range=(1e-3, 10.0)))
+        self.declare_parameter("history_depth", 1000, describe(
             "history depth of cmd_vel and reward: how many steps a reader may lag without losses",
-            integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)]))
-        self.declare_parameter("cmd_subscribers", 0, desc(
+            int_range=(1, 100000)))
+        self.declare_parameter("cmd_subscribers", 0, describe(
             "matched cmd_vel subscribers (simulator + recorders) required before the first answer",
-            integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
-        self.declare_parameter("reward_subscribers", 0, desc(
+            int_range=(0, 100)))
+        self.declare_parameter("reward_subscribers", 0, describe(
             "matched reward subscribers (recorders) required before the first answer",
-            integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
+            int_range=(0, 100)))
         self._validate_parameters()
 
     def _param(self, name: str) -> Any:
         return self.get_parameter(name).value
 
     def _validate_parameters(self) -> None:
-        task = self._param("task")
-        if task not in TASKS:
-            raise ValueError(f"parameter 'task' must be one of {TASKS} (got {task!r})")
-        enc = self._param("light_encoding")
-        if enc not in LIGHT_ENCODINGS:
-            raise ValueError(f"parameter 'light_encoding' must be one of {LIGHT_ENCODINGS} (got {enc!r})")
-        goal = list(self._param("goal"))
-        if len(goal) != 2 or not all(math.isfinite(g) for g in goal):
-            raise ValueError(f"parameter 'goal' must be two finite numbers [x, y] (got {goal!r})")
+        require_choice("task", self._param("task"), TASKS)
+        require_choice("light_encoding", self._param("light_encoding"), LIGHT_ENCODINGS)
+        require_xy("goal", self._param("goal"))
 
     def _load_path(self, path: str) -> ActorPolicy:
         policy = load_actor(path, max_bytes=self.max_weights_bytes, expected_obs_dim=self.obs_dim)

@@ -1,0 +1,39 @@
+"""Parameter descriptors and checks shared by the project's ROS 2 nodes.
+
+Every node declares its parameters with a ParameterDescriptor (description, read-only flag,
+range) and refuses bad values at start-up with a message that names the parameter; these
+helpers keep that declaration short and the messages uniform across nodes.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+
+def describe(text: str, *, read_only: bool = True, int_range: tuple[int, int] | None = None,
+             float_range: tuple[float, float] | None = None) -> ParameterDescriptor:
+    """A descriptor with an optional inclusive integer or floating-point range."""
+    desc = ParameterDescriptor(description=text, read_only=read_only)
+    if int_range is not None:
+        desc.integer_range = [IntegerRange(from_value=int_range[0], to_value=int_range[1], step=1)]
+    if float_range is not None:
+        desc.floating_point_range = [FloatingPointRange(from_value=float(float_range[0]),
+                                                        to_value=float(float_range[1]), step=0.0)]
+    return desc
+
+
+def require_choice(name: str, value: Any, choices: Sequence[str]) -> str:
+    """value if it is one of choices, else ValueError naming the parameter."""
+    if value not in choices:
+        raise ValueError(f"parameter '{name}' must be one of {tuple(choices)} (got {value!r})")
+    return value
+
+
+def require_xy(name: str, value: Sequence[float]) -> tuple[float, float]:
+    """A point [x, y] of two finite numbers, else ValueError naming the parameter."""
+    xy = list(value)
+    if len(xy) != 2 or not all(math.isfinite(float(v)) for v in xy):
+        raise ValueError(f"parameter '{name}' must be two finite numbers [x, y] (got {xy!r})")
+    return float(xy[0]), float(xy[1])

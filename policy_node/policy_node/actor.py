@@ -30,7 +30,11 @@ class ActorPolicy:
         self.actor = actor.eval()
         self.action_std = action_std
         self.task = task
-        self._gen = torch.Generator().manual_seed(0 if seed is None else int(seed))
+        self.reseed(0 if seed is None else seed)
+
+    def reseed(self, seed: int) -> None:
+        """Restart the action-noise generator, so that stochastic runs repeat."""
+        self._gen = torch.Generator().manual_seed(int(seed))
 
     @property
     def obs_dim(self) -> int:

@@ -189,12 +189,8 @@ class PolicyNode(Node):
 
     def _load_path(self, path: str) -> ActorPolicy:
         policy = load_actor(path, max_bytes=self.max_weights_bytes, expected_obs_dim=self.obs_dim)
-        self._reseed(policy)
+        policy.reseed(self.seed)
         return policy
-
-    def _reseed(self, policy: ActorPolicy) -> None:
-        # ActorPolicy samples with its own generator; reseed it so stochastic runs repeat.
-        policy._gen = torch.Generator().manual_seed(int(self.seed))
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Validate run-time parameter changes; new weights are swapped in only if all are valid."""
@@ -231,7 +227,7 @@ class PolicyNode(Node):
                     return self._reject(f"deterministic must be a bool, got type {p.type_.name}")
                 deterministic = bool(p.value)
         if new_policy is not None:
-            self._reseed(new_policy)
+            new_policy.reseed(self.seed)
             self.policy = new_policy          # one assignment: the swap is atomic
             self.weights_source = source
             self.get_logger().info(f"new actor weights from {source}")

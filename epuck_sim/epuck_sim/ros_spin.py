@@ -9,9 +9,13 @@ returns to Python often enough to see the flag (and costs no CPU when idle).
 from __future__ import annotations
 
 import signal
+import sys
 from typing import Any, Callable
 
-from rclpy.executors import SingleThreadedExecutor
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 EXECUTORS = ("events", "single")
 
@@ -58,3 +62,44 @@ def pop_option(argv: list[str], name: str, default: str) -> str:
     value = argv[i + 1]
     del argv[i:i + 2]
     return value
+
+
+def run_node(prog: str, make_node: Callable[[], Any], args: list[str] | None = None,
+             done: Callable[[Any], bool] = lambda node: False,
+             on_exit: Callable[[Any], None] = lambda node: None) -> int:
+    """The whole life of one node process; what every node's ``main()`` calls.
+
+    Parses ``--executor events|single`` (before ``--ros-args``), initialises rclpy without
+    its signal handlers, builds the node, spins until SIGINT/SIGTERM or ``done(node)``, runs
+    ``on_exit(node)`` (flush statistics, let readers acknowledge the last samples) and shuts
+    down. A bad option or parameter prints ``prog: reason`` and returns exit code 2.
+    """
+    argv = list(sys.argv if args is None else args)
+    try:
+        executor_kind = pop_option(argv, "--executor", "events")
+        if executor_kind not in EXECUTORS:
+            raise ValueError(f"--executor must be one of {EXECUTORS} (got {executor_kind!r})")
+    except ValueError as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return 2
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopFlag()
+    node = None
+    code = 0
+    executor = make_executor(executor_kind)   # needs the initialised context
+    try:
+        node = make_node()
+        executor.add_node(node)
+        spin_until(executor, stop, lambda: done(node))
+    except ExternalShutdownException:
+        pass
+    except (ValueError, ParameterException) as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            on_exit(node)
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code

@@ -31,12 +31,8 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
-from rclpy.signals import SignalHandlerOptions
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -50,7 +46,7 @@ from .config import SimConfig
 from .constants import ROBOT_RADIUS, TASKS
 from .lockstep import CommandBook
 from .ros_params import describe, require_choice, require_xy
-from .ros_spin import EXECUTORS, StopFlag, make_executor, pop_option, spin_until
+from .ros_spin import run_node
 from .world import SwarmWorld
 
 MODES = ("lockstep", "realtime")
@@ -499,35 +495,8 @@ class SimNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point: ``sim_node [--executor events|single] --ros-args -p name:=value ...``."""
-    argv = list(sys.argv if args is None else args)
-    try:
-        executor_kind = pop_option(argv, "--executor", "events")
-        if executor_kind not in EXECUTORS:
-            raise ValueError(f"--executor must be one of {EXECUTORS} (got {executor_kind!r})")
-    except ValueError as exc:
-        print(f"sim_node: {exc}", file=sys.stderr)
-        return 2
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop = StopFlag()
-    node = None
-    code = 0
-    executor = make_executor(executor_kind)   # needs the initialised context
-    try:
-        node = SimNode()
-        executor.add_node(node)
-        spin_until(executor, stop, node.done.done)
-    except ExternalShutdownException:
-        pass
-    except (ValueError, ParameterException) as exc:
-        print(f"sim_node: {exc}", file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.write_stats()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return code
+    return run_node("sim_node", SimNode, args, done=lambda node: node.done.done(),
+                    on_exit=lambda node: node.write_stats())
 
 
 if __name__ == "__main__":

@@ -26,14 +26,10 @@ import time
 from typing import Any, Callable
 
 import numpy as np
-import rclpy
 import torch
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.exceptions import ParameterException
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
-from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -43,7 +39,7 @@ from epuck_sim import tasks
 from epuck_sim.constants import OBS_DIM, TASKS
 from epuck_sim.kinematics import wheels_to_twist
 from epuck_sim.ros_params import describe, require_choice, require_xy
-from epuck_sim.ros_spin import EXECUTORS, StopFlag, make_executor, pop_option, spin_until
+from epuck_sim.ros_spin import run_node
 
 from .actor import ActorPolicy, load_actor
 from .observation import LIGHT_ENCODINGS, ObservationAssembler, StepReading, to_brightness
@@ -349,46 +345,22 @@ class PolicyNode(Node):
         return float(tasks.navigation_reward(prev[0], state[0], state[1], self.goal_radius))
 
 
+def _wait_for_readers(node: PolicyNode, timeout: float = 3.0) -> None:
+    """Let readers (the recorder) receive the last command and reward before the writers go
+    away; unacknowledged samples die with them."""
+    end = time.monotonic() + timeout
+    for pub in (node.cmd_pub, node.reward_pub):
+        left = end - time.monotonic()
+        if pub is not None and left > 0:
+            pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+
+
 def main(args: list[str] | None = None) -> int:
     """Entry point: ``policy_node [--executor events|single] --ros-args -r __ns:=/epuck_0 ...``."""
-    argv = list(sys.argv if args is None else args)
-    try:
-        executor_kind = pop_option(argv, "--executor", "events")
-        if executor_kind not in EXECUTORS:
-            raise ValueError(f"--executor must be one of {EXECUTORS} (got {executor_kind!r})")
-    except ValueError as exc:
-        print(f"policy_node: {exc}", file=sys.stderr)
-        return 2
     # One intra-op thread: a batch-of-one MLP gains nothing from more, and torch's spinning
     # worker threads made each action cost ~7 ms of CPU instead of ~65 us (measured).
     torch.set_num_threads(1)
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop = StopFlag()
-    node = None
-    code = 0
-    executor = make_executor(executor_kind)   # needs the initialised context
-    try:
-        node = PolicyNode()
-        executor.add_node(node)
-        spin_until(executor, stop)
-    except ExternalShutdownException:
-        pass
-    except (ValueError, ParameterException) as exc:
-        print(f"policy_node: {exc}", file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            # Let readers (the recorder) receive the last command and reward before the
-            # writers go away; unacknowledged samples die with them.
-            end = time.monotonic() + 3.0
-            for pub in (node.cmd_pub, node.reward_pub):
-                left = end - time.monotonic()
-                if pub is not None and left > 0:
-                    pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return code
+    return run_node("policy_node", PolicyNode, args, on_exit=_wait_for_readers)
 
 
 if __name__ == "__main__":

@@ -38,35 +38,12 @@ def train_policy(ppo_cfg: Any, env: Any, init_actor: Any | None, out_dir: Path,
     so is resuming, so a rerun into the same folder starts fresh.
     """
     from policy_node.train import train
-    result = train(ppo_cfg, env, out_dir=out_dir, progress=progress, eval_fn=_no_eval,
-                   init_actor=init_actor, resume=False)
-    return as_actor_policy(result, out_dir)
+    return train(ppo_cfg, env, out_dir=out_dir, progress=progress, eval_fn=_no_eval,
+                 init_actor=init_actor, resume=False).policy
 
 
 def _no_eval(policy: Any) -> dict:
     return {}
-
-
-def as_actor_policy(result: Any, out_dir: Path) -> Any:
-    """Accept what train() returns (ActorPolicy, a result object or a path) as an ActorPolicy."""
-    from policy_node.actor import ActorPolicy, load_actor
-    if isinstance(result, ActorPolicy):
-        return result
-    for attr in ("policy", "actor_policy", "actor"):
-        value = getattr(result, attr, None)
-        if isinstance(value, ActorPolicy):
-            return value
-    for attr in ("actor_path", "path"):
-        value = getattr(result, attr, None)
-        if value is not None and Path(value).is_file():
-            return load_actor(value)
-    if isinstance(result, (str, Path)) and Path(result).is_file():
-        return load_actor(result)
-    candidate = Path(out_dir) / "actor.safetensors"
-    if candidate.is_file():
-        return load_actor(candidate)
-    raise TypeError(f"policy_node.train.train returned {type(result).__name__}; "
-                    "no ActorPolicy or actor.safetensors found")
 
 
 def load_actor_policy(path: str | Path) -> Any:

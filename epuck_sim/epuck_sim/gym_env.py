@@ -17,6 +17,7 @@ from gymnasium import spaces
 from .config import SimConfig
 from .constants import ACTION_DIM, CONTROL_PERIOD, TASKS
 from .kinematics import wheels_to_twist
+from .render import WorldView
 from .world import SwarmWorld
 
 OtherRobots = Union[str, Callable[[np.ndarray], np.ndarray]]
@@ -123,8 +124,7 @@ class EpuckEnv(gym.Env[np.ndarray, np.ndarray]):
         self.world = SwarmWorld(self.config, num_arenas=1, seed=0)
         self._others = np.array([i for i in range(n) if i != controlled_robot], dtype=np.int64)
         self._needs_reset = True
-        self._trail: list[np.ndarray] = []
-        self._renderer: Any = None
+        self._view = WorldView(width_px=render_width)
 
     # -- Gymnasium API -------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -135,7 +135,7 @@ class EpuckEnv(gym.Env[np.ndarray, np.ndarray]):
         # first reset makes every later unseeded reset reproducible too.
         self.world.reset(seed=int(self.np_random.integers(0, 2**31 - 1)))
         self._needs_reset = False
-        self._trail = [self.world.poses[0, :, :2].copy()]
+        self._view.restart(self.world)
         return self._obs(), self._info()
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -150,7 +150,7 @@ class EpuckEnv(gym.Env[np.ndarray, np.ndarray]):
         v, w = wheels_to_twist(actions)
         self.world.step(v[None, :], w[None, :])
         if self.render_mode is not None:  # paths are only needed for pictures
-            self._trail.append(self.world.poses[0, :, :2].copy())
+            self._view.record(self.world)
         truncated = self._step_count() >= self.config.episode_steps
         self._needs_reset = truncated
         reward = float(self.world.rewards[0, self.controlled_robot])
@@ -161,18 +161,11 @@ class EpuckEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.render_mode is None:
             gym.logger.warn("EpuckEnv.render called without render_mode; pass render_mode='rgb_array'")
             return None
-        from .render import ArenaRenderer, frame_from_world
-
-        if self._renderer is None:
-            self._renderer = ArenaRenderer(width_px=self.render_width)
-        trails = np.stack(self._trail, axis=1) if self._trail else None
-        return self._renderer.draw(frame_from_world(self.world, 0, trails=trails))
+        return self._view.draw(self.world)
 
     def close(self) -> None:
         """Release the renderer's figure (safe to call twice)."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._view.close()
 
     # -- helpers -------------------------------------------------------------------------
     def _step_count(self) -> int:

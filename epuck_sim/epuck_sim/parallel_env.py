@@ -16,7 +16,7 @@ from .config import SimConfig
 from .constants import ACTION_DIM, CONTROL_PERIOD
 from .gym_env import action_space_for, check_action, make_config, observation_space_for, plain
 from .kinematics import wheels_to_twist
-from .render import robot_names
+from .render import WorldView, robot_names
 from .world import SwarmWorld
 
 
@@ -47,8 +47,7 @@ class EpuckParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
                                       np.tile(np.array([h, h, np.pi], np.float32), n), dtype=np.float32)
         self.world = SwarmWorld(self.config, num_arenas=1, seed=0)
         self._rng = np.random.default_rng()
-        self._trail: list[np.ndarray] = []
-        self._renderer: Any = None
+        self._view = WorldView(width_px=render_width)
 
     # -- spaces (the same object every call, as PettingZoo requires) ---------------------
     def observation_space(self, agent: str) -> spaces.Box:
@@ -69,7 +68,7 @@ class EpuckParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             self._rng = np.random.default_rng(seed)
         self.world.reset(seed=int(self._rng.integers(0, 2**31 - 1)))
         self.agents = list(self.possible_agents)
-        self._trail = [self.world.poses[0, :, :2].copy()]
+        self._view.restart(self.world)
         return self._observations(), self._infos(final=False)
 
     def step(self, actions: dict[str, Any]) -> tuple[dict[str, np.ndarray], dict[str, float],
@@ -81,7 +80,7 @@ class EpuckParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         v, w = wheels_to_twist(wheel)
         self.world.step(v[None, :], w[None, :])
         if self.render_mode is not None:  # paths are only needed for pictures
-            self._trail.append(self.world.poses[0, :, :2].copy())
+            self._view.record(self.world)
         done = self._step_count() >= self.config.episode_steps
         obs = self._observations()
         rewards = {a: float(self.world.rewards[0, i]) for a, i in self._live()}
@@ -100,18 +99,11 @@ class EpuckParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         """RGB image of the arena (render_mode "rgb_array"), with sensor rays and paths."""
         if self.render_mode is None:
             return None
-        from .render import ArenaRenderer, frame_from_world
-
-        if self._renderer is None:
-            self._renderer = ArenaRenderer(width_px=self.render_width)
-        trails = np.stack(self._trail, axis=1) if self._trail else None
-        return self._renderer.draw(frame_from_world(self.world, 0, trails=trails))
+        return self._view.draw(self.world)
 
     def close(self) -> None:
         """Release the renderer's figure (safe to call twice)."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._view.close()
 
     # -- helpers -------------------------------------------------------------------------
     def _require_known(self, agent: str) -> None:

@@ -647,3 +647,35 @@ class EpisodeRecorder:
     def save_gif(self, path: str | os.PathLike, fps: float = 10.0, every: int = 1, **kwargs: Any) -> int:
         """Render the captured frames to an animated GIF; returns the frame count written."""
         return render_episode_gif(self.frames, path, fps=fps, every=every, **kwargs)
+
+
+class WorldView:
+    """Arena 0 of a live world as RGB images with the robots' paths: what env wrappers'
+    ``render()`` returns. The matplotlib figure is made on the first draw, so a wrapper that
+    never renders never pays for it."""
+
+    def __init__(self, width_px: int = 640) -> None:
+        self.width_px = width_px
+        self._trail: list[np.ndarray] = []
+        self._renderer: ArenaRenderer | None = None
+
+    def restart(self, world: Any) -> None:
+        """Start the paths at the world's current (reset) poses."""
+        self._trail = [world.poses[0, :, :2].copy()]
+
+    def record(self, world: Any) -> None:
+        """Extend the paths by the world's current poses."""
+        self._trail.append(world.poses[0, :, :2].copy())
+
+    def draw(self, world: Any) -> np.ndarray:
+        """RGB image of arena 0 with sensor rays and paths."""
+        if self._renderer is None:
+            self._renderer = ArenaRenderer(width_px=self.width_px)
+        trails = np.stack(self._trail, axis=1) if self._trail else None
+        return self._renderer.draw(frame_from_world(world, 0, trails=trails))
+
+    def close(self) -> None:
+        """Release the figure (safe to call twice)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

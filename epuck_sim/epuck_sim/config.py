@@ -8,7 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Mapping
 
 from . import constants as C
 
@@ -20,6 +20,13 @@ MAX_SUBSTEP: float = 0.05
 """Longest physics substep (s): at 0.25 m/s a robot moves 12.5 mm, a third of its radius."""
 PLACEMENT_CLEARANCE: float = 0.02
 """Minimum free gap (m) between robots, boxes and walls in an initial layout."""
+
+
+def require_known_fields(cls: type, data: Mapping[str, Any]) -> None:
+    """ValueError naming the keys of `data` that are not fields of dataclass `cls`."""
+    unknown = sorted(set(data) - {f.name for f in dataclasses.fields(cls)})
+    if unknown:
+        raise ValueError(f"{cls.__name__}: unknown field(s) {unknown}")
 
 
 @dataclass(frozen=True)
@@ -158,10 +165,7 @@ class SimConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "SimConfig":
         """Build from a dict such as :meth:`to_dict` gives; unknown keys are an error."""
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise ValueError(f"SimConfig: unknown field(s) {unknown}")
+        require_known_fields(cls, data)
         return cls(**data)
 
     def replace(self, **changes: Any) -> "SimConfig":

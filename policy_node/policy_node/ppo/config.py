@@ -13,6 +13,8 @@ import typing
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from epuck_sim.config import require_known_fields
+
 NOISE_SCHEMES = ("decay", "learned")
 
 
@@ -98,10 +100,7 @@ class PPOConfig:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "PPOConfig":
         """Inverse of to_dict; unknown keys are an error that names them."""
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise ValueError(f"PPOConfig: unknown field(s) {unknown}")
+        require_known_fields(cls, data)
         kwargs = dict(data)
         if "hidden" in kwargs:
             kwargs["hidden"] = tuple(int(h) for h in kwargs["hidden"])

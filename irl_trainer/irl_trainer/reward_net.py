@@ -17,16 +17,12 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from safetensors import safe_open
-from safetensors.torch import load_file, save_file
+from policy_node.reward_model import EXPECTED_SHAPES, FORMAT, HIDDEN  # noqa: F401 (re-exported)
+from policy_node.reward_model import parse_reward_weights, read_reward_file
+from safetensors.torch import save_file
 from torch import nn
 
 from .features import NUM_FEATURES, check_mode, check_task
-
-HIDDEN = 15
-FORMAT = "swarm-irl-reward-net/1"
-EXPECTED_SHAPES = {"fc1.weight": (HIDDEN, NUM_FEATURES), "fc1.bias": (HIDDEN,),
-                   "fc2.weight": (1, HIDDEN), "fc2.bias": (1,)}
 
 
 class RewardNet(nn.Module):
@@ -159,28 +155,14 @@ def save_reward_net(net: RewardNet, path: str | Path, task: str, mode: str,
 
 
 def load_reward_net(path: str | Path) -> tuple[RewardNet, dict[str, str]]:
-    """Read a reward network written by save_reward_net; errors name the file and problem."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"reward weights not found: {path}")
-    try:
-        tensors = load_file(str(path))
-        with safe_open(str(path), framework="pt") as f:
-            meta = dict(f.metadata() or {})
-    except Exception as exc:  # safetensors raises several types for corrupt headers
-        raise ValueError(f"{path}: not a readable safetensors file ({exc})") from exc
-    if meta.get("format") != FORMAT:
-        raise ValueError(f"{path}: metadata format is {meta.get('format')!r}, expected {FORMAT!r}")
-    if set(tensors) != set(EXPECTED_SHAPES):
-        raise ValueError(f"{path}: tensor names {sorted(tensors)} != {sorted(EXPECTED_SHAPES)}")
-    for name, shape in EXPECTED_SHAPES.items():
-        t = tensors[name]
-        if tuple(t.shape) != shape:
-            raise ValueError(f"{path}: tensor {name} has shape {tuple(t.shape)}, expected {shape}")
-        if not torch.isfinite(t).all():
-            raise ValueError(f"{path}: tensor {name} contains NaN or inf")
+    """Read a reward network written by save_reward_net; errors name the file and problem.
+
+    Validation (size, safetensors, format, names, shapes, dtype, finite values, task, mode)
+    is policy_node.reward_model's, the same a policy node applies to pushed weights.
+    """
+    tensors, meta = parse_reward_weights(read_reward_file(path), source=str(path))
     net = RewardNet()
-    net.load_state_dict({k: v.float() for k, v in tensors.items()})
+    net.load_state_dict({k: torch.from_numpy(v.copy()) for k, v in tensors.items()})
     return net, meta
 
 

@@ -1,10 +1,17 @@
-"""Feature extractor: phi ranges, bin edges, the shift at episode and robot boundaries."""
+"""Feature extractor (policy_node.irl_features, re-exported by irl_trainer.features): phi
+ranges, bin edges, the shift at episode and robot boundaries."""
 import math
 
 import numpy as np
 import pytest
 
-from irl_trainer import features as F
+from policy_node import irl_features as F
+
+
+def test_irl_trainer_features_re_exports_the_policy_node_module():
+    from irl_trainer import features as trainer_features
+    for name in F.__all__:
+        assert getattr(trainer_features, name) is getattr(F, name), name
 
 
 def test_light_phi_maps_raw_counts_to_brightness():

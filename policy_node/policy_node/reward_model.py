@@ -1,0 +1,170 @@
+"""RewardModel: numpy inference of the learned 5-15-1 reward network R_omega.
+
+The IRL trainer (``irl_trainer.reward_net``) trains the network in torch and writes it with
+``save_reward_net`` as safetensors: tensors ``fc1.weight`` (15, 5), ``fc1.bias`` (15,),
+``fc2.weight`` (1, 15), ``fc2.bias`` (1,), all float32, and string metadata ``format``
+(``swarm-irl-reward-net/1``), ``task``, ``mode`` (segmented or continuous) and ``extra`` (a JSON
+object; the IRL loop stores the round and PPO's standardisation ``ppo_offset``/``ppo_scale``
+there). R_omega(x) = fc2.weight @ tanh(fc1.weight @ x + fc1.bias) + fc2.bias.
+
+This module is the one validator of that format: a policy node uses it for weights pushed at
+run time, and ``irl_trainer.reward_net.load_reward_net`` uses it for files. Every failure is a
+ValueError naming the source and the problem; nothing is unpickled (safetensors only).
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+from safetensors.numpy import load as _st_load_numpy
+
+from .irl_features import MODES, NUM_FEATURES, TASKS, apply_mode, assemble
+from .ppo.tensorfile import read_header_metadata
+
+FORMAT = "swarm-irl-reward-net/1"
+HIDDEN = 15
+EXPECTED_SHAPES: dict[str, tuple[int, ...]] = {
+    "fc1.weight": (HIDDEN, NUM_FEATURES), "fc1.bias": (HIDDEN,),
+    "fc2.weight": (1, HIDDEN), "fc2.bias": (1,)}
+#: a 5-15-1 network is ~1 KB of safetensors; anything far larger is not one
+DEFAULT_MAX_BYTES = 1024 * 1024
+
+
+def parse_reward_weights(data: bytes, source: str = "reward weights", max_bytes: int = DEFAULT_MAX_BYTES,
+                         expected_task: str | None = None) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Validate safetensors bytes of a reward network; return (float32 arrays, metadata).
+
+    Checks, in order: type and size cap, a readable safetensors header and body, the
+    ``format`` metadata, the tensor names, each tensor's shape, dtype (float32) and finite
+    values, then ``task`` (one of the tasks, equal to ``expected_task`` if given) and ``mode``.
+    """
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        raise ValueError(f"{source}: expected bytes, got {type(data).__name__}")
+    data = bytes(data)
+    if not data:
+        raise ValueError(f"{source}: empty")
+    if len(data) > max_bytes:
+        raise ValueError(f"{source}: {len(data)} bytes exceeds the cap of {max_bytes} bytes")
+    meta = read_header_metadata(data, source)
+    try:
+        tensors = _st_load_numpy(data)
+    except Exception as exc:  # safetensors raises its own error type for damaged data
+        raise ValueError(f"{source}: not a readable safetensors file ({exc})") from None
+    if meta.get("format") != FORMAT:
+        raise ValueError(f"{source}: metadata format is {meta.get('format')!r}, expected {FORMAT!r}")
+    if set(tensors) != set(EXPECTED_SHAPES):
+        raise ValueError(f"{source}: tensor names {sorted(tensors)} != {sorted(EXPECTED_SHAPES)}")
+    for name, shape in EXPECTED_SHAPES.items():
+        t = tensors[name]
+        if tuple(t.shape) != shape:
+            raise ValueError(f"{source}: tensor {name} has shape {tuple(t.shape)}, expected {shape}")
+        if t.dtype != np.float32:
+            raise ValueError(f"{source}: tensor {name} has dtype {t.dtype}, expected float32")
+        if not np.all(np.isfinite(t)):
+            raise ValueError(f"{source}: tensor {name} contains NaN or inf")
+    task = meta.get("task")
+    if task not in TASKS:
+        raise ValueError(f"{source}: metadata task is {task!r}, expected one of {TASKS}")
+    if expected_task is not None and task != expected_task:
+        raise ValueError(f"{source}: reward network of task {task!r}, this robot runs {expected_task!r}")
+    if meta.get("mode") not in MODES:
+        raise ValueError(f"{source}: metadata mode is {meta.get('mode')!r}, expected one of {MODES}")
+    _extra(meta, source)
+    return {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in tensors.items()}, meta
+
+
+def _extra(meta: Mapping[str, str], source: str) -> dict[str, Any]:
+    text = meta.get("extra", "")
+    if not text:
+        return {}
+    try:
+        extra = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{source}: metadata extra is not JSON ({exc})") from None
+    if not isinstance(extra, dict):
+        raise ValueError(f"{source}: metadata extra is not a JSON object")
+    return extra
+
+
+class RewardModel:
+    """R_omega of one task and feature mode, numpy in, numpy out (no torch)."""
+
+    def __init__(self, tensors: Mapping[str, np.ndarray], meta: Mapping[str, str],
+                 source: str = "reward weights") -> None:
+        self.w1 = np.asarray(tensors["fc1.weight"], dtype=np.float32)
+        self.b1 = np.asarray(tensors["fc1.bias"], dtype=np.float32)
+        self.w2 = np.asarray(tensors["fc2.weight"], dtype=np.float32)
+        self.b2 = np.asarray(tensors["fc2.bias"], dtype=np.float32)
+        self.meta = dict(meta)
+        self.task: str = self.meta["task"]
+        self.mode: str = self.meta["mode"]
+        self.extra: dict[str, Any] = _extra(self.meta, source)
+        self.source = source
+
+    @classmethod
+    def from_bytes(cls, data: bytes, source: str = "reward weights", max_bytes: int = DEFAULT_MAX_BYTES,
+                   expected_task: str | None = None) -> "RewardModel":
+        """Build from untrusted safetensors bytes; ValueError names what is wrong."""
+        tensors, meta = parse_reward_weights(data, source, max_bytes, expected_task)
+        return cls(tensors, meta, source)
+
+    @property
+    def ppo_offset(self) -> float | None:
+        """The offset PPO subtracted from R_omega in the IRL loop (``extra``), if recorded."""
+        return _finite_or_none(self.extra.get("ppo_offset"))
+
+    @property
+    def ppo_scale(self) -> float | None:
+        """The scale PPO multiplied R_omega - offset by in the IRL loop (``extra``), if recorded."""
+        return _finite_or_none(self.extra.get("ppo_scale"))
+
+    def reward(self, features: np.ndarray) -> np.ndarray:
+        """(B, 5) feature rows (already in this model's mode) -> (B,) float32 R_omega."""
+        x = np.asarray(features, dtype=np.float32)
+        if x.ndim != 2 or x.shape[1] != NUM_FEATURES:
+            raise ValueError(f"RewardModel.reward: features must have shape (B, {NUM_FEATURES}), got {x.shape}")
+        h = np.tanh(x @ self.w1.T + self.b1)
+        return (h @ self.w2.T + self.b2)[:, 0].astype(np.float32)
+
+    def step_reward(self, prev: np.ndarray, cur: np.ndarray, flag: bool) -> float:
+        """R_omega of one step from the normalised (2,) pairs at t-1 and t and the flag at t.
+
+        The pairs are Table 2's normalised values (b0, b7) or (D, theta) in [0, 1]; this
+        assembles them (binned in segmented mode) exactly as the offline features are.
+        """
+        row = assemble(np.asarray(prev, dtype=np.float64).reshape(1, 2),
+                       np.asarray(cur, dtype=np.float64).reshape(1, 2),
+                       np.array([1.0 if flag else 0.0]), self.mode)
+        return float(self.reward(row)[0])
+
+    def reward_continuous(self, features: np.ndarray) -> np.ndarray:
+        """R_omega of continuous feature rows, binned first if this model is segmented."""
+        return self.reward(apply_mode(features, self.mode))
+
+
+def _finite_or_none(value: Any) -> float | None:
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value):
+        return float(value)
+    return None
+
+
+def load_reward_model(path: str | os.PathLike, expected_task: str | None = None,
+                      max_bytes: int = DEFAULT_MAX_BYTES) -> RewardModel:
+    """A RewardModel from a file written by ``save_reward_net``."""
+    data = read_reward_file(path, max_bytes)
+    return RewardModel.from_bytes(data, str(path), max_bytes, expected_task)
+
+
+def read_reward_file(path: str | os.PathLike, max_bytes: int = DEFAULT_MAX_BYTES) -> bytes:
+    """The bytes of a reward-weights file, after the existence and size checks."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"reward weights not found: {path}")
+    size = path.stat().st_size
+    if size > max_bytes:
+        raise ValueError(f"{path}: {size} bytes exceeds the cap of {max_bytes} bytes")
+    return path.read_bytes()

@@ -18,6 +18,17 @@ standard parameter service. New weights are validated (size cap, tensor names an
 finite values, observation size of this task) before they replace the old ones in one
 assignment; bad weights are rejected with the reason and the node keeps driving with the old
 ones. Without weights the node answers every observation with a stop command.
+
+The learned reward: once a reward network is set (``reward_path`` at start or at run time,
+or ``reward_weights``, safetensors bytes as ``irl_trainer.reward_net.save_reward_net`` writes
+them, pushed over the parameter service), every step that publishes ``reward`` also publishes
+``irl_reward`` (std_msgs/Float32, same QoS): the network's raw output R_omega on the step's 5
+Table 2 features, built from the same t-1 / t readings and flag with the offline IRL's
+functions (``policy_node.irl_features``), binned when the network is segmented. PPO's
+standardisation from the file's ``extra`` (ppo_offset, ppo_scale) is not applied. Reward
+weights are validated (size cap, safetensors, format, names, shapes, dtype, finite values,
+task equal to this node's, mode) and swapped atomically, or rejected with the reason while
+the node keeps the old network and keeps driving.
 """
 from __future__ import annotations
 
@@ -42,18 +53,22 @@ from epuck_sim.ros_params import describe, require_choice, require_xy
 from epuck_sim.ros_spin import run_node
 
 from .actor import ActorPolicy, load_actor
+from .irl_features import normalise_raw
 from .observation import LIGHT_ENCODINGS, ObservationAssembler, StepReading, to_brightness
+from .reward_model import DEFAULT_MAX_BYTES as DEFAULT_MAX_REWARD_BYTES
+from .reward_model import RewardModel, load_reward_model
 
 DEFAULT_MAX_WEIGHTS_BYTES = 4 * 1024 * 1024
+RAW_DARK_COUNT = 4095.0      # a NaN light reading counts as dark, as for the actor
 
 
-def weights_bytes(value: Any) -> bytes:
+def weights_bytes(value: Any, name: str = "actor_weights") -> bytes:
     """The bytes of a BYTE_ARRAY parameter value (rclpy gives a list of 1-byte `bytes`)."""
     if isinstance(value, (bytes, bytearray, memoryview)):
         return bytes(value)
     if isinstance(value, (list, tuple)):
         return b"".join(bytes(v) for v in value)
-    raise ValueError(f"actor_weights must be a byte array, got {type(value).__name__}")
+    raise ValueError(f"{name} must be a byte array, got {type(value).__name__}")
 
 
 class PolicyNode(Node):
@@ -82,16 +97,24 @@ class PolicyNode(Node):
             # A bad file at start is a configuration error: fail loudly rather than drive blind.
             self.policy = self._load_path(path)
             self.weights_source = path
+        self.reward_model: RewardModel | None = None
+        self.reward_source = ""
+        reward_path = self._param("reward_path")
+        if reward_path:
+            self.reward_model = self._load_reward_path(reward_path)
+            self.reward_source = reward_path
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.assembler = ObservationAssembler(need_pose=self.task == "navigation")
         self.flag = False
         self.pose: np.ndarray | None = None
         self.prev: np.ndarray | None = None      # reward state of the previous step
+        self.prev_norm: np.ndarray | None = None  # its normalised Table 2 pair (irl_reward)
         self.prev_stamp = -1
         self.control_period_ns = int(round(self._param("control_period") * 1e9))
         self.steps = 0
         self.rewards_published = 0
+        self.irl_rewards_published = 0
         self._warned_no_policy = False
 
         qos = rc.SENSOR_QOS
@@ -114,6 +137,9 @@ class PolicyNode(Node):
         if self._param("publish_reward"):
             self.reward_pub = self.create_publisher(rc.message_class(rc.KIND_TYPES["reward"]), "reward",
                                                     out_qos)
+        # Created at start (not when reward weights arrive) so that readers are matched by then.
+        self.irl_reward_pub = self.create_publisher(rc.message_class(rc.KIND_TYPES["irl_reward"]),
+                                                    "irl_reward", out_qos)
         self._twist = rc.twist_message(0.0, 0.0)
         # Answer only once our own writers are matched (cmd_vel with the simulator and any
         # recorder, reward with any recorder; a message sent before matching is lost, and the
@@ -131,7 +157,8 @@ class PolicyNode(Node):
             self._link_timer = self.create_timer(0.005, self._on_link_timer, clock=steady)
         self.get_logger().info(
             f"task={self.task} light_encoding={self.light_encoding} deterministic={self.deterministic} "
-            f"weights={'<none: stop commands>' if self.policy is None else self.weights_source}")
+            f"weights={'<none: stop commands>' if self.policy is None else self.weights_source} "
+            f"reward_weights={self.reward_source or '<none: no irl_reward>'}")
 
     # -- parameters ------------------------------------------------------------------------
     def _declare_parameters(self) -> None:
@@ -141,6 +168,13 @@ class PolicyNode(Node):
             "setting it at run time loads that file", read_only=False))
         self.declare_parameter("actor_weights", Parameter.Type.BYTE_ARRAY, describe(
             "safetensors bytes of new actor weights, pushed at run time; validated, then swapped "
+            "in atomically or rejected with a reason", read_only=False))
+        self.declare_parameter("reward_path", "", describe(
+            "safetensors reward-network file (as irl_trainer's save_reward_net writes) to load; "
+            "setting it at run time loads that file; once set, irl_reward is published",
+            read_only=False))
+        self.declare_parameter("reward_weights", Parameter.Type.BYTE_ARRAY, describe(
+            "safetensors bytes of a reward network, pushed at run time; validated, then swapped "
             "in atomically or rejected with a reason", read_only=False))
         self.declare_parameter("max_weights_bytes", DEFAULT_MAX_WEIGHTS_BYTES, describe(
             "size cap of actor weights (bytes)",
@@ -165,7 +199,7 @@ class PolicyNode(Node):
             "periods start a new reward chain (episode start or a lost step)",
             float_range=(1e-3, 10.0)))
         self.declare_parameter("history_depth", 1000, describe(
-            "history depth of cmd_vel and reward: how many steps a reader may lag without losses",
+            "history depth of cmd_vel, reward and irl_reward: how many steps a reader may lag without losses",
             int_range=(1, 100000)))
         self.declare_parameter("cmd_subscribers", 0, describe(
             "matched cmd_vel subscribers (simulator + recorders) required before the first answer",
@@ -188,12 +222,43 @@ class PolicyNode(Node):
         policy.reseed(self.seed)
         return policy
 
+    def _load_reward_path(self, path: str) -> RewardModel:
+        try:
+            return load_reward_model(path, expected_task=self.task, max_bytes=DEFAULT_MAX_REWARD_BYTES)
+        except OSError as exc:          # FileNotFoundError and unreadable files
+            raise ValueError(f"reward_path: {exc}") from None
+
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Validate run-time parameter changes; new weights are swapped in only if all are valid."""
         new_policy: ActorPolicy | None = None
         source = ""
+        new_reward: RewardModel | None = None
+        reward_source = ""
         deterministic = self.deterministic
         for p in params:
+            if p.name == "reward_weights":
+                if p.type_ != Parameter.Type.BYTE_ARRAY:
+                    return self._reject(f"reward_weights must be a byte array, got type {p.type_.name}")
+                try:
+                    data = weights_bytes(p.value, "reward_weights")
+                    new_reward = RewardModel.from_bytes(data, source="reward_weights",
+                                                        max_bytes=DEFAULT_MAX_REWARD_BYTES,
+                                                        expected_task=self.task)
+                except ValueError as exc:
+                    return self._reject(str(exc))
+                reward_source = f"reward_weights ({len(data)} bytes)"
+                continue
+            if p.name == "reward_path":
+                if p.type_ != Parameter.Type.STRING:
+                    return self._reject(f"reward_path must be a string, got type {p.type_.name}")
+                if not p.value:
+                    return self._reject("reward_path is empty")
+                try:
+                    new_reward = self._load_reward_path(p.value)
+                except ValueError as exc:
+                    return self._reject(str(exc))
+                reward_source = p.value
+                continue
             if p.name == "actor_weights":
                 if p.type_ != Parameter.Type.BYTE_ARRAY:
                     return self._reject(f"actor_weights must be a byte array, got type {p.type_.name}")
@@ -227,11 +292,17 @@ class PolicyNode(Node):
             self.policy = new_policy          # one assignment: the swap is atomic
             self.weights_source = source
             self.get_logger().info(f"new actor weights from {source}")
+        if new_reward is not None:
+            self.reward_model = new_reward    # one assignment: the swap is atomic
+            self.reward_source = reward_source
+            self.get_logger().info(f"new reward network ({new_reward.task}, {new_reward.mode}) from "
+                                   f"{reward_source}: publishing irl_reward")
         self.deterministic = deterministic
         return SetParametersResult(successful=True)
 
     def _reject(self, reason: str) -> SetParametersResult:
-        self.get_logger().warning(f"rejected parameter change, keeping the current weights: {reason}")
+        self.get_logger().warning(f"rejected parameter change, keeping the current weights and "
+                                  f"reward network: {reason}")
         return SetParametersResult(successful=False, reason=reason)
 
     # -- topics ----------------------------------------------------------------------------
@@ -332,11 +403,29 @@ class PolicyNode(Node):
         # simulator skips one period at an episode start, and a lost step breaks the chain too.
         if reading.stamp_ns - self.prev_stamp > 1.5 * self.control_period_ns:
             self.prev = None
+            self.prev_norm = None
         self.prev_stamp = reading.stamp_ns
+        model = self.reward_model
+        norm = self.irl_pair(reading, state) if model is not None else None
         if self.reward_pub is not None and self.prev is not None:
             self.reward_pub.publish(rc.reward_message(self.reward(self.prev, state)))
             self.rewards_published += 1
+        if model is not None and self.reward_pub is not None and self.prev_norm is not None:
+            self.irl_reward_pub.publish(rc.reward_message(model.step_reward(self.prev_norm, norm, self.flag)))
+            self.irl_rewards_published += 1
         self.prev = state
+        self.prev_norm = norm
+
+    def irl_pair(self, reading: StepReading, state: np.ndarray) -> np.ndarray:
+        """Table 2's normalised pair of one step, as the offline IRL computes it from a bag:
+        phi of the LS0/LS7 raw counts (searching) or of (D, theta) (navigation)."""
+        if self.task == "searching":
+            if self.light_encoding == "epuck_raw":
+                raw = np.nan_to_num(reading.light[[0, 7]], nan=RAW_DARK_COUNT, posinf=RAW_DARK_COUNT,
+                                    neginf=0.0)
+                return normalise_raw("searching", raw.reshape(1, 2))[0]
+            return np.clip(state, 0.0, 1.0)       # lux: brightness is already in [0, 1]
+        return normalise_raw("navigation", state.reshape(1, 2))[0]
 
     def reward(self, prev: np.ndarray, state: np.ndarray) -> float:
         """Hand-made reward of the step prev -> state (Eqs. 1-2 or 3-4)."""
@@ -349,7 +438,7 @@ def _wait_for_readers(node: PolicyNode, timeout: float = 3.0) -> None:
     """Let readers (the recorder) receive the last command and reward before the writers go
     away; unacknowledged samples die with them."""
     end = time.monotonic() + timeout
-    for pub in (node.cmd_pub, node.reward_pub):
+    for pub in (node.cmd_pub, node.reward_pub, node.irl_reward_pub):
         left = end - time.monotonic()
         if pub is not None and left > 0:
             pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))

@@ -62,6 +62,7 @@ def test_bad_sim_parameters_are_named(params, message):
     (["-p", "light_encoding:=volts"], "parameter 'light_encoding'"),
     (["-p", "goal:=[1.0, .nan]"], "parameter 'goal'"),
     (["-p", "actor_path:=/nonexistent/actor.safetensors"], "no such actor file"),
+    (["-p", "reward_path:=/nonexistent/reward.safetensors"], "reward weights not found"),
     (["-p", "task:=navigation", "-p", "seed:=notanumber"], "seed"),
 ])
 def test_bad_policy_parameters_are_named(args, message):

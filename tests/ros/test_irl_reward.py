@@ -1,0 +1,174 @@
+"""The learned reward on the live graph: reward weights pushed to real policy_node processes.
+
+One lockstep graph (searching, 2 robots, recorder on) runs 3 episodes. Before the start,
+robot 0 gets reward network A (segmented) and robot 1 network C (continuous) over the
+standard SetParameters service; while it runs, robot 0 gets network B (continuous) and robot 1
+a series of bad weights, each of which must be rejected with a reason. Afterwards the bag's
+irl_reward values must equal the offline computation (the data loader, irl_trainer's
+features and the torch RewardNet) on the same recorded steps: robot 1 all C (the rejections
+changed nothing), robot 0 A up to one switch step and B from there on.
+"""
+from __future__ import annotations
+
+import json
+import random
+import re
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from safetensors.torch import save as st_save
+from std_msgs.msg import Float32
+
+from ros_graph_helpers import Listener, constant_actor, save, wait_until
+from graph_tools import GraphProbe
+from launch_graph import Graph, GraphConfig
+
+ROBOTS = 2
+EPISODES = 3
+STEPS = 150
+TASK = "searching"
+
+
+def reward_file(work: Path, name: str, seed: int, mode: str, task: str = TASK) -> Path:
+    from irl_trainer.reward_net import init_reward_net, save_reward_net
+    net = init_reward_net(seed)
+    with torch.no_grad():          # larger weights than the default init: visible differences
+        net.fc1.weight.mul_(4.0)
+        net.fc2.weight.mul_(3.0)
+    return save_reward_net(net, work / f"{name}.safetensors", task, mode,
+                           {"round": seed, "ppo_offset": 0.5, "ppo_scale": 2.0})
+
+
+def push(probe: GraphProbe, robot: int, name: str, data: bytes | str):
+    if isinstance(data, str):
+        value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=data)
+    else:
+        value = ParameterValue(type=ParameterType.PARAMETER_BYTE_ARRAY,
+                               byte_array_value=[bytes([b]) for b in data])
+    req = SetParameters.Request(parameters=[Parameter(name=name, value=value)])
+    resp = probe.call(SetParameters, f"/epuck_{robot}/policy_node/set_parameters", req, timeout=30.0)
+    return resp.results[0]
+
+
+def bad_reward_weights(work: Path) -> dict[str, tuple[bytes, str]]:
+    from irl_trainer.reward_net import FORMAT, init_reward_net
+    tensors = {k: v.clone() for k, v in init_reward_net(5).state_dict().items()}
+    meta = {"format": FORMAT, "task": TASK, "mode": "continuous", "extra": "{}"}
+    nan = dict(tensors)
+    nan["fc2.weight"] = nan["fc2.weight"].clone()
+    nan["fc2.weight"][0, 3] = float("nan")
+    shaped = dict(tensors)
+    shaped["fc1.weight"] = torch.zeros(15, 4)
+    doubles = {k: v.double() for k, v in tensors.items()}
+    extra_name = dict(tensors, **{"fc3.weight": torch.zeros(1)})
+    return {
+        "nan": (st_save(nan, metadata=meta), r"fc2\.weight contains NaN"),
+        "mis-shaped": (st_save(shaped, metadata=meta), r"fc1\.weight has shape \(15, 4\)"),
+        "wrong task": (reward_file(work, "nav", 1, "continuous", "navigation").read_bytes(),
+                       "task 'navigation', this robot runs 'searching'"),
+        "wrong mode": (st_save(tensors, metadata=dict(meta, mode="binned")), "mode is 'binned'"),
+        "wrong format": (st_save(tensors, metadata=dict(meta, format="other/1")), "format"),
+        "names": (st_save(extra_name, metadata=meta), "tensor names"),
+        "dtype": (st_save(doubles, metadata=meta), "dtype float64"),
+        "garbage": (random.Random(0).randbytes(3000), "truncated|not a safetensors|not a readable"),
+        "oversized": (bytes(2 * 1024 * 1024), "exceeds the cap"),
+        "empty": (b"", "empty"),
+    }
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    work = tmp_path_factory.mktemp("irl_reward")
+    actor = save(constant_actor(8, 1.5, 0.3), work / "actor.safetensors")   # wide circles
+    nets = {"A": reward_file(work, "A", 11, "segmented"), "B": reward_file(work, "B", 12, "continuous"),
+            "C": reward_file(work, "C", 13, "continuous")}
+    cfg = GraphConfig(task=TASK, num_robots=ROBOTS, mode="lockstep", seed=5, episodes=EPISODES,
+                      episode_steps=STEPS, actor=actor, record=str(work / "bag"), log_dir=str(work / "logs"),
+                      sim_params={"stats_path": str(work / "stats.json")})
+    out: dict = {"work": work, "nets": nets, "rejections": {}}
+    with GraphProbe("irl_reward_test") as probe, Graph(cfg) as graph:
+        listener = Listener(probe, {f"/epuck_{i}/irl_reward": Float32 for i in range(ROBOTS)})
+        graph.start()
+        graph.wait_ready(probe)
+        for robot, net in ((0, "A"), (1, "C")):
+            result = push(probe, robot, "reward_weights", nets[net].read_bytes())
+            assert result.successful, result.reason
+        graph.set_paused(probe, False)
+        wait_until(lambda: listener.count("/epuck_0/irl_reward") >= 40, 60, probe.spin_for,
+                   "irl_reward from robot 0")
+        result = push(probe, 0, "reward_weights", nets["B"].read_bytes())
+        assert result.successful, result.reason
+        out["pushed_b_after"] = listener.count("/epuck_0/irl_reward")
+        for case, (data, _) in bad_reward_weights(work).items():
+            out["rejections"][case] = push(probe, 1, "reward_weights", data)
+        out["rejections"]["missing file"] = push(probe, 1, "reward_path", str(work / "missing.safetensors"))
+        out["alive_after_rejections"] = graph.policies[1].poll() is None
+        end = time.monotonic() + 120
+        while graph.sim.poll() is None:
+            assert time.monotonic() < end, "the simulation did not finish in 120 s"
+            probe.spin_for(0.05)
+        assert graph.sim.poll() == 0, (work / "logs" / "sim_node.log").read_text()[-2000:]
+    from irl_trainer.bags import BagReader
+    msgs: dict[str, list] = {}
+    for m in BagReader(work / "bag").messages():
+        msgs.setdefault(m.topic, []).append(m)
+    out["msgs"] = msgs
+    out["stats"] = json.loads((work / "stats.json").read_text())
+    return out
+
+
+def offline_rewards(run: dict, robot: int, net: str) -> np.ndarray:
+    """R_omega of every recorded step of one robot, computed as the offline IRL does."""
+    from irl_trainer.irl.adapters import read_states_bags
+    from irl_trainer.irl.sequences import features
+    from irl_trainer.reward_net import load_reward_net
+    model, meta = load_reward_net(run["nets"][net])
+    seqs = [s for s in read_states_bags([run["work"] / "bag"], TASK) if s.robot == robot]
+    assert len(seqs) == EPISODES
+    return model.reward(features(seqs, meta["mode"]))
+
+
+def irl_values(run: dict, robot: int) -> np.ndarray:
+    return np.array([m.data.data for m in run["msgs"][f"/epuck_{robot}/irl_reward"]], dtype=np.float64)
+
+
+def test_run_finished_and_irl_reward_is_published_on_every_rewarded_step(run: dict) -> None:
+    assert run["stats"]["command_timeouts"] == 0
+    assert run["stats"]["observations"] == EPISODES * (STEPS + 1)
+    for i in range(ROBOTS):
+        assert len(run["msgs"][f"/epuck_{i}/reward"]) == EPISODES * STEPS
+        assert len(run["msgs"][f"/epuck_{i}/irl_reward"]) == EPISODES * STEPS
+
+
+def test_irl_reward_equals_the_offline_computation(run: dict) -> None:
+    got = irl_values(run, 1)
+    want = offline_rewards(run, 1, "C")
+    assert np.std(want) > 1e-3, "the test run does not exercise the reward network"
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)
+
+
+def test_pushed_weights_replace_the_reward_network_at_one_step(run: dict) -> None:
+    got = irl_values(run, 0)
+    a, b = offline_rewards(run, 0, "A"), offline_rewards(run, 0, "B")
+    matches_a = np.abs(got - a) < 1e-5
+    matches_b = np.abs(got - b) < 1e-5
+    switch = int(np.argmin(matches_a)) if not matches_a.all() else len(got)
+    assert run["pushed_b_after"] <= switch < len(got), f"switch at step {switch}"
+    assert matches_a[:switch].all() and matches_b[switch:].all()
+    assert not np.allclose(a[switch:], b[switch:], atol=1e-3)
+
+
+@pytest.mark.parametrize("case", ["nan", "mis-shaped", "wrong task", "wrong mode", "wrong format", "names",
+                                  "dtype", "garbage", "oversized", "empty", "missing file"])
+def test_bad_reward_weights_are_rejected_with_a_reason(run: dict, case: str) -> None:
+    result = run["rejections"][case]
+    assert not result.successful
+    reason = {"missing file": "not found"}.get(case) or bad_reward_weights(run["work"])[case][1]
+    assert re.search(reason, result.reason), result.reason
+    assert run["alive_after_rejections"]
+

@@ -35,7 +35,8 @@ from .ppo.perf import configure_torch
 
 EvalFn = Callable[[ActorPolicy], dict]
 # PPOConfig fields a resumed run may change: speed and bookkeeping, or a longer budget.
-RESUMABLE_CHANGES = frozenset({"torch_threads", "parallel_update", "checkpoint_every", "eval_every", "eval_episodes",
+RESUMABLE_CHANGES = frozenset({"torch_threads", "parallel_update", "manual_backward", "checkpoint_every",
+                               "eval_every", "eval_episodes",
                                "total_robot_steps"})
 CSV_FIELDS = ("update", "robot_steps", "wall_time_s", "robot_steps_per_s", "episodes", "mean_return",
               "metric_name", "metric", "action_std", "policy_loss", "value_loss", "approx_kl",

@@ -15,9 +15,8 @@ import torch
 from torch import nn
 
 from .config import PPOConfig
+from .mlp_grad import LOG_SQRT_2PI, ActorGrad, CriticGrad
 from .networks import ACTION_DIM, Actor, Critic
-
-LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
 class RolloutBuffer:
@@ -104,8 +103,13 @@ def clipped_surrogate_loss(actor: Actor, batch: Batch, advantages: torch.Tensor,
     """PPO's clipped policy loss (to minimise) and the probability ratios."""
     log_probs = gaussian_log_prob(batch.actions, actor(batch.obs), log_std)
     ratio = torch.exp(log_probs - batch.old_log_probs)
+    return clipped_surrogate(ratio, advantages, clip), ratio
+
+
+def clipped_surrogate(ratio: torch.Tensor, advantages: torch.Tensor, clip: float) -> torch.Tensor:
+    """-mean min(r A, clip(r, 1 - clip, 1 + clip) A): the policy loss given the probability ratios."""
     surrogate = torch.minimum(ratio * advantages, torch.clamp(ratio, 1.0 - clip, 1.0 + clip) * advantages)
-    return -surrogate.mean(), ratio
+    return -surrogate.mean()
 
 
 class PPOOptimizer:
@@ -143,32 +147,48 @@ def make_optimizer(actor: Actor, critic: Critic, cfg: PPOConfig) -> PPOOptimizer
 
 def actor_epochs(actor: Actor, optimizer: torch.optim.Optimizer, batch: Batch, advantages: torch.Tensor,
                  cfg: PPOConfig, fixed_log_std: torch.Tensor | None) -> dict[str, float]:
-    """K epochs of the clipped surrogate (minus the entropy bonus) on the actor."""
+    """K epochs of the clipped surrogate (minus the entropy bonus) on the actor.
+
+    cfg.manual_backward: the gradient comes from mlp_grad.ActorGrad (hand-written, chunked);
+    otherwise from autograd on the same loss. Both leave it in the parameters' .grad.
+    """
+    log_std = actor.log_std if fixed_log_std is None else fixed_log_std
+    manual = (ActorGrad(actor, batch.obs, batch.actions, batch.old_log_probs, advantages, cfg.clip,
+                        cfg.entropy_coef, log_std) if cfg.manual_backward else None)
     first_loss = float("nan")
     for epoch in range(cfg.epochs):
-        log_std = actor.log_std if fixed_log_std is None else fixed_log_std
-        policy_loss, ratio = clipped_surrogate_loss(actor, batch, advantages, cfg.clip, log_std)
-        entropy = gaussian_entropy(log_std)
-        optimizer.zero_grad(set_to_none=True)
-        (policy_loss - cfg.entropy_coef * entropy).backward()
+        if manual is not None:
+            manual()
+            ratio = manual.ratio
+        else:
+            policy_loss, ratio = clipped_surrogate_loss(actor, batch, advantages, cfg.clip, log_std)
+            optimizer.zero_grad(set_to_none=True)
+            (policy_loss - cfg.entropy_coef * gaussian_entropy(log_std)).backward()
+        if epoch == 0:
+            first_loss = float(clipped_surrogate(ratio.detach(), advantages, cfg.clip))
         if cfg.max_grad_norm > 0:
             nn.utils.clip_grad_norm_(actor.parameters(), cfg.max_grad_norm)
         optimizer.step()
-        if epoch == 0:
-            first_loss = float(policy_loss.detach())
-    with torch.no_grad():
+    with torch.no_grad():   # statistics of the last epoch, at the parameters before its step
+        ratio = ratio.detach()
         log_ratio = torch.log(ratio)
-        return {"policy_loss_first": first_loss, "policy_loss": float(policy_loss), "entropy": float(entropy),
+        return {"policy_loss_first": first_loss, "policy_loss": float(clipped_surrogate(ratio, advantages, cfg.clip)),
+                "entropy": float(gaussian_entropy(log_std)),
                 "approx_kl": float(((ratio - 1) - log_ratio).mean()),
                 "clip_fraction": float(((ratio - 1).abs() > cfg.clip).float().mean())}
 
 
 def critic_epochs(critic: Critic, optimizer: torch.optim.Optimizer, batch: Batch, cfg: PPOConfig) -> dict[str, float]:
-    """K epochs of value regression (value_coef * MSE to the returns) on the critic."""
+    """K epochs of value regression (value_coef * MSE to the returns) on the critic (gradient as in actor_epochs)."""
+    manual = CriticGrad(critic, batch.obs, batch.returns, cfg.value_coef) if cfg.manual_backward else None
     for _ in range(cfg.epochs):
-        value_loss = (critic(batch.obs) - batch.returns).pow(2).mean()
-        optimizer.zero_grad(set_to_none=True)
-        (cfg.value_coef * value_loss).backward()
+        if manual is not None:
+            manual()
+            value_loss = manual.value_loss()
+        else:
+            value_loss = (critic(batch.obs) - batch.returns).pow(2).mean()
+            optimizer.zero_grad(set_to_none=True)
+            (cfg.value_coef * value_loss).backward()
         if cfg.max_grad_norm > 0:
             nn.utils.clip_grad_norm_(critic.parameters(), cfg.max_grad_norm)
         optimizer.step()

@@ -43,6 +43,9 @@ class PPOConfig:
     normalize_advantages: bool = True
     parallel_update: bool = True
     """Run the actor's and the critic's K epochs on two threads at once (same maths; ~2x on 2 cores)."""
+    manual_backward: bool = True
+    """Gradients from the hand-written, chunked backward in mlp_grad.py instead of autograd (same
+    full-batch gradients up to float32 rounding; faster, see docs/ppo.md "Performance")."""
     max_grad_norm: float = 0.0
     """Global gradient-norm clip per network; 0 disables it (PPO-PyTorch does not clip)."""
     # Action noise -------------------------------------------------------------------------

@@ -16,10 +16,18 @@ scripts next to this Python interpreter.
 Example: record 10 expert episodes of searching in lockstep:
     python ros_ws/scripts/launch_graph.py --task searching --episodes 10 \\
         --actor recordings/experts/searching/actor.safetensors --record /tmp/demo_bag
+
+With ``--train --expert DIR --train-out OUT`` it also starts the trainer_node (the IRL-RL
+loop against this graph) and an idle recorder that the trainer starts and stops; the
+simulator then stays paused until the trainer resumes it, and the launcher ends when the
+trainer exits (its exit code is the launcher's):
+    python ros_ws/scripts/launch_graph.py --task navigation --num-robots 5 --actor "" \\
+        --train --expert recordings/demos/navigation_expert --train-out /tmp/live_irl
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import signal
@@ -42,6 +50,10 @@ def ros_value(value: Any) -> str:
     """A Python value as a ``-p name:=value`` literal (YAML)."""
     if isinstance(value, bool):
         return "true" if value else "false"
+    if isinstance(value, dict):
+        return json.dumps(json.dumps(value))  # a string parameter holding JSON
+    if isinstance(value, (list, tuple)) and value and all(isinstance(v, str) for v in value):
+        return json.dumps(list(value))        # quoted: paths may hold YAML syntax
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(ros_value(v) for v in value) + "]"
     if isinstance(value, float):
@@ -111,6 +123,10 @@ class GraphConfig:
     sim_params: dict[str, Any] = field(default_factory=dict)
     policy_params: dict[str, Any] = field(default_factory=dict)
     recorder_params: dict[str, Any] = field(default_factory=dict)
+    # A recorder that starts idle (no autostart, nothing waited for): the trainer drives it.
+    idle_recorder: bool = False
+    # trainer_node parameters (task, robots and prefix are added); None = no trainer.
+    trainer_params: dict[str, Any] | None = None
 
     def robots(self) -> list[str]:
         return [f"{self.robot_prefix}_{i}" for i in range(self.num_robots)]
@@ -166,6 +182,10 @@ class Graph:
         self.sim: Child | None = None
         self.policies: dict[int, Child] = {}
         self.recorder: Child | None = None
+        self.trainer: Child | None = None
+        if cfg.record and (cfg.idle_recorder or cfg.trainer_params is not None):
+            raise ValueError("record and a trainer/idle recorder exclude each other: the trainer "
+                             "records its own bags")
         self.actor = cfg.actor if cfg.actor is not None else default_actor(cfg.task)
 
     # -- start -----------------------------------------------------------------------------
@@ -196,19 +216,38 @@ class Graph:
         return (node_command("policy_node", "policy_node", c.install_base) + ["--executor", c.executor]
                 + ros_args(params, namespace=f"/{c.robot_prefix}_{index}"))
 
+    @property
+    def wants_idle_recorder(self) -> bool:
+        return self.cfg.idle_recorder or self.cfg.trainer_params is not None
+
     def recorder_command(self) -> list[str]:
         c = self.cfg
-        params: dict[str, Any] = {"output_path": str(c.record), "num_robots": c.num_robots,
-                                  "robot_prefix": c.robot_prefix, "autostart": True}
+        params: dict[str, Any] = {"num_robots": c.num_robots, "robot_prefix": c.robot_prefix,
+                                  "autostart": bool(c.record)}
+        if c.record:
+            params["output_path"] = str(c.record)
         if c.record_topics is not None:
             params["topics"] = list(c.record_topics)
         params.update(c.recorder_params)
         return node_command("irl_trainer", "recorder_node", c.install_base) + ros_args(params)
 
-    def start(self) -> None:
-        """Start every process (the simulator paused)."""
+    def trainer_command(self, extra: dict[str, Any] | None = None) -> list[str]:
+        """trainer_node with this graph's task, robots and prefix, plus trainer_params and extra."""
         c = self.cfg
-        if c.record:
+        params: dict[str, Any] = {"task": c.task, "num_robots": c.num_robots, "robot_prefix": c.robot_prefix}
+        params.update(c.trainer_params or {})
+        params.update(extra or {})
+        return node_command("irl_trainer", "trainer_node", c.install_base) + ros_args(params)
+
+    def start_trainer(self, extra: dict[str, Any] | None = None, name: str = "trainer_node") -> Child:
+        """(Re)start the trainer (after discovery: it pauses and resumes the simulator itself)."""
+        self.trainer = Child(name, self.trainer_command(extra), self.cfg.log_dir)
+        return self.trainer
+
+    def start(self) -> None:
+        """Start every process (the simulator paused); the trainer is started by start_trainer."""
+        c = self.cfg
+        if c.record or self.wants_idle_recorder:
             self.recorder = Child("recorder_node", self.recorder_command(), c.log_dir)
         self.sim = Child("sim_node", self.sim_command(), c.log_dir)
         for i in c.with_policy():
@@ -220,7 +259,8 @@ class Graph:
         return self.policies[index]
 
     def children(self) -> list[Child]:
-        out = list(self.policies.values())
+        out = [self.trainer] if self.trainer is not None else []
+        out += list(self.policies.values())
         if self.sim is not None:
             out.append(self.sim)
         if self.recorder is not None:
@@ -228,8 +268,10 @@ class Graph:
         return out
 
     def dead_child(self) -> str:
-        """'' if every child runs, else which one exited and how."""
+        """'' if every node child runs, else which one exited and how (the trainer may end)."""
         for child in self.children():
+            if child is self.trainer:
+                continue
             code = child.poll()
             if code is not None:
                 return f"{child.name} (pid {child.pid}) exited with code {code}"
@@ -301,7 +343,9 @@ class Graph:
                     print(f"[launch_graph] {c.name} needed {name}", file=sys.stderr, flush=True)
 
     def stop(self, grace: float = 10.0) -> None:
-        """Stop every child: policy nodes and the simulator, then the recorder."""
+        """Stop every child: the trainer, policy nodes and the simulator, then the recorder."""
+        if self.trainer is not None:
+            self._stop_group([self.trainer], grace)
         self._stop_group(list(self.policies.values()) + ([self.sim] if self.sim else []), grace)
         if self.recorder is not None:
             self._stop_group([self.recorder], grace)
@@ -341,7 +385,22 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                    help="extra policy_node parameter for every robot (repeatable)")
     p.add_argument("--recorder-param", action="append", default=[], metavar="NAME:=VALUE",
                    help="extra recorder_node parameter (repeatable)")
-    return p.parse_args(argv)
+    t = p.add_argument_group("IRL-RL against this graph (trainer_node)")
+    t.add_argument("--train", action="store_true",
+                   help="start trainer_node and an idle recorder; the launcher ends with the trainer")
+    t.add_argument("--expert", nargs="+", default=None, metavar="BAG",
+                   help="expert rosbag2 directories or folders of them (with --train)")
+    t.add_argument("--train-out", default=None, help="the trainer's out_dir (with --train)")
+    t.add_argument("--trainer-param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="extra trainer_node parameter, e.g. rounds:=2 (repeatable)")
+    a = p.parse_args(argv)
+    if a.train and (not a.expert or not a.train_out):
+        p.error("--train needs --expert and --train-out")
+    if a.train and a.record:
+        p.error("--train and --record exclude each other: the trainer records its own bags")
+    if not a.train and (a.expert or a.train_out or a.trainer_param):
+        p.error("--expert, --train-out and --trainer-param need --train")
+    return a
 
 
 def _kv(items: list[str], what: str) -> dict[str, str]:
@@ -365,6 +424,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                       sim_params=_kv(a.sim_param, "--sim-param"),
                       policy_params=_kv(a.policy_param, "--policy-param"),
                       recorder_params=_kv(a.recorder_param, "--recorder-param"))
+    if a.train:
+        cfg.trainer_params = {"expert_bags": [str(Path(e).resolve()) for e in a.expert],
+                              "out_dir": str(Path(a.train_out).resolve()),
+                              **_kv(a.trainer_param, "--trainer-param")}
     stop = {"signal": None}
 
     def on_signal(signum: int, _frame: Any) -> None:
@@ -384,9 +447,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         waited = probe.wait_for(graph.expectation(), cfg.discovery_timeout,
                                 alive=lambda: graph.dead_child() or (
                                     f"interrupted by {signal.Signals(stop['signal']).name}" if stop["signal"] else ""))
-        print(f"[launch_graph] discovery complete after {waited:.2f} s; starting the simulation", flush=True)
-        graph.set_paused(probe, False)
+        if cfg.trainer_params is not None:
+            trainer = graph.start_trainer()
+            print(f"[launch_graph] discovery complete after {waited:.2f} s; started trainer_node "
+                  f"(pid {trainer.pid}), which resumes the simulation when it records", flush=True)
+        else:
+            print(f"[launch_graph] discovery complete after {waited:.2f} s; starting the simulation", flush=True)
+            graph.set_paused(probe, False)
         while stop["signal"] is None:
+            if graph.trainer is not None and graph.trainer.poll() is not None:
+                code = graph.trainer.poll() or 0
+                print(f"[launch_graph] trainer_node finished (code {code})", flush=True)
+                break
             if graph.sim is not None and graph.sim.poll() is not None:
                 code = graph.sim.poll() or 0
                 print(f"[launch_graph] sim_node finished (code {code})", flush=True)

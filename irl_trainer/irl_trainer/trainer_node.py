@@ -1,0 +1,456 @@
+"""trainer_node: the IRL-RL loop against the live graph (issue 5, item 5).
+
+    trainer_node --ros-args -p task:=navigation -p expert_bags:="[recordings/demos/navigation_expert]" \\
+        -p out_dir:=/tmp/live_irl
+
+It reads the expert bags, waits for the graph (``/arena/description`` from the simulator, the
+services of the simulator, the recorder and every policy node), then runs the rounds of
+:mod:`irl_trainer.live_loop`. Per round k: PPO trains pi_k offline on the batched embedded
+simulator with the learned reward R_omega_k; pi_k's actor weights (``actor_weights``, and
+``deterministic``) and omega_k's reward weights (``reward_weights``) are set on every
+``/<prefix>_<i>/policy_node`` over the standard parameter service; the recorder records
+``episodes_per_round`` live episodes of them (output_path set, ``~/start``, the simulator reset
+and resumed, ``/arena/episode`` counted, paused, ``~/stop``); the bag is read back with the
+standard loader and omega_{k+1} is trained on expert vs these states. The simulator stays
+paused while the trainer computes, so the graph does not compete with PPO for the CPU.
+
+``out_dir/trainer_state.json`` records the finished rounds and their artefacts; a restarted
+trainer with the same parameters resumes after the last finished round. Exit codes: 0 done
+(or stopped by SIGINT/SIGTERM), 1 the graph failed (a service missing after its timeout, a
+node rejecting weights, a recording without episodes), 2 bad parameters, unreadable expert
+bags or a state file of another configuration; the message names the parameter, bag or
+service. The state file always keeps the last finished round.
+"""
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.exceptions import ParameterException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from std_srvs.srv import SetBool, Trigger
+
+from epuck_sim import ros_contract as rc
+from epuck_sim.constants import TASKS
+from epuck_sim.ros_params import describe, require_choice
+
+from .features import MODES
+from .live_loop import LiveConfig, ResumeError, resolve_expert_bags, run_live
+from .loop import HISTORIES, IRLConfig, load_expert
+
+#: the paper's feature mode of each task (mode:="" picks it)
+PAPER_MODE = {"searching": "segmented", "navigation": "continuous"}
+
+
+class GraphError(RuntimeError):
+    """The live graph did not do what a round needs; the message names the node or service."""
+
+
+class Interrupted(Exception):
+    """SIGINT or SIGTERM arrived."""
+
+
+class TrainerNode(Node):
+    """Runs the live IRL-RL rounds; the graph calls are its LiveGraph methods."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("trainer_node", **kwargs)
+        self._declare_parameters()
+        p = self._param
+        self.task: str = require_choice("task", p("task"), TASKS)
+        mode = p("mode") or PAPER_MODE[self.task]
+        self.mode: str = require_choice("mode", mode, MODES)
+        require_choice("learner_history", p("learner_history"), HISTORIES)
+        self.out_dir = Path(p("out_dir")).expanduser()
+        if not p("out_dir"):
+            raise ValueError("parameter 'out_dir' is empty: give the directory for the run's files")
+        self.num_robots: int = p("num_robots")
+        self.prefix: str = p("robot_prefix")
+        rc.validate_robot_name(f"{self.prefix}_0")
+        self.robots = rc.robot_names(self.num_robots, self.prefix)
+        self.sim_name: str = p("sim_node")
+        self.recorder_name: str = p("recorder_node")
+        self.policy_name: str = p("policy_node")
+        self.service_timeout: float = p("service_timeout")
+        self.description_timeout: float = p("description_timeout")
+        self.episode_timeout: float = p("episode_timeout")
+        try:
+            self.ppo_overrides = json.loads(p("ppo_overrides") or "{}")
+        except ValueError as exc:
+            raise ValueError(f"parameter 'ppo_overrides' is not JSON: {exc}") from exc
+        if not isinstance(self.ppo_overrides, dict):
+            raise ValueError("parameter 'ppo_overrides' must be a JSON object, e.g. '{\"lr_actor\": 0.001}'")
+        self.expert_bags = resolve_expert_bags(list(p("expert_bags")))
+        self.get_logger().info(f"reading {len(self.expert_bags)} expert bag(s)")
+        # Unreadable or malformed bags fail here, before any wait on the graph, naming the bag.
+        self.expert = load_expert([Path(b) for b in self.expert_bags], self.task, self.mode)
+
+        self.description: dict[str, Any] | None = None   # the latest /arena/description
+        self.arena_info: dict[str, Any] | None = None    # the arena the run trains for
+        self.episodes_seen: list[int] = []
+        self.create_subscription(rc.message_class(rc.GLOBAL_TYPES[rc.DESCRIPTION_TOPIC]),
+                                 rc.DESCRIPTION_TOPIC, self._on_description, rc.DESCRIPTION_QOS)
+        self.create_subscription(rc.message_class(rc.GLOBAL_TYPES[rc.EPISODE_TOPIC]),
+                                 rc.EPISODE_TOPIC, self._on_episode, rc.topic_qos(rc.EPISODE_TOPIC))
+        self.executor_ = SingleThreadedExecutor(context=self.context)
+        self.executor_.add_node(self)
+        self._service_clients: dict[tuple[Any, str], Any] = {}
+        self._recording = False
+
+    # -- parameters ------------------------------------------------------------------------
+    def _declare_parameters(self) -> None:
+        d = self.declare_parameter
+        d("task", "searching", describe(f"task, one of {TASKS}; must match /arena/description"))
+        d("mode", "", describe(f"feature mode, one of {MODES}; empty = the paper's mode of the task "
+                               f"({PAPER_MODE})"))
+        d("expert_bags", [""], describe("expert rosbag2 directories, or folders of them"))
+        d("out_dir", "", describe("directory of the run: rewards, policies, bags, trainer_state.json"))
+        d("rounds", 3, describe("PPO trainings pi_0..pi_{rounds-1}", int_range=(1, 1000)))
+        d("robot_steps_per_round", 250_000, describe("offline PPO budget per round (robot-steps)",
+                                                     int_range=(1, 10 ** 10)))
+        d("episodes_per_round", 2, describe("live episodes recorded per round", int_range=(1, 10000)))
+        d("ppo_epochs", 80, describe("PPO K epochs per update", int_range=(1, 10000)))
+        d("ppo_arenas", 4, describe("offline arenas stepped together during PPO", int_range=(1, 1024)))
+        d("ppo_overrides", "", describe("JSON object of extra PPOConfig fields, e.g. "
+                                        "'{\"robot_steps_per_update\": 1600}'"))
+        d("seed", 0, describe("seed of omega_0, PPO and the reward training"))
+        d("reward_std", 0.1, describe("std of the standardised learned reward PPO sees",
+                                      float_range=(1e-6, 1e6)))
+        d("learner_history", "all", describe(f"reward trained vs {HISTORIES} rounds' live states"))
+        d("random_negatives", True, describe("random-policy states join the label-0 set"))
+        d("warm_start", False, describe("pi_k starts from pi_{k-1}'s weights"))
+        d("stochastic_collection", True, describe(
+            "live episodes sample from the policy (policy nodes get deterministic:=false)"))
+        d("push_reward_weights", True, describe(
+            "push omega_k as reward_weights too (policy nodes then publish irl_reward)"))
+        d("num_robots", 5, describe("robots <prefix>_0..n-1; must match /arena/description",
+                                    int_range=(1, 1000)))
+        d("robot_prefix", rc.ROBOT_PREFIX, describe("namespace prefix of the robots"))
+        d("sim_node", "sim_node", describe(
+            "simulator node whose ~/reset and ~/pause the trainer calls; empty = none (real robots: "
+            "episodes are delimited by /arena/episode alone)"))
+        d("recorder_node", "recorder_node", describe("recorder node (output_path, ~/start, ~/stop)"))
+        d("policy_node", "policy_node", describe("policy node name inside each robot namespace"))
+        d("service_timeout", 30.0, describe("seconds to wait for a service or its answer",
+                                            float_range=(0.1, 3600.0)))
+        d("description_timeout", 60.0, describe("seconds to wait for /arena/description",
+                                                float_range=(0.1, 3600.0)))
+        d("episode_timeout", 600.0, describe("wall seconds allowed per live episode",
+                                             float_range=(1.0, 86400.0)))
+
+    def _param(self, name: str) -> Any:
+        return self.get_parameter(name).value
+
+    def live_config(self) -> LiveConfig:
+        """The run's configuration: parameters plus the arena the live graph describes."""
+        desc = self.arena_info
+        assert desc is not None
+        sim: dict[str, Any] = {"control_period": float(desc["control_period"])}
+        if self.task == "navigation":
+            sim["goal_center"] = tuple(float(v) for v in desc["goal"]["center"])
+            sim["goal_radius"] = float(desc["goal"]["radius"])
+        else:
+            sim["num_boxes"] = len(desc["boxes"])
+        p = self._param
+        irl = IRLConfig(task=self.task, mode=self.mode, rounds=p("rounds"),
+                        robot_steps_per_round=p("robot_steps_per_round"), num_robots=self.num_robots,
+                        ppo_arenas=p("ppo_arenas"), episode_steps=int(desc["episode_steps"]),
+                        ppo_epochs=p("ppo_epochs"), warm_start=p("warm_start"),
+                        learner_history=p("learner_history"), random_negatives=p("random_negatives"),
+                        reward_std=p("reward_std"), stochastic_collection=p("stochastic_collection"),
+                        seed=p("seed"), ppo=dict(self.ppo_overrides), sim=sim)
+        return LiveConfig(irl=irl, expert_bags=self.expert_bags,
+                          episodes_per_round=p("episodes_per_round"),
+                          push_reward=p("push_reward_weights"))
+
+    # -- topics ----------------------------------------------------------------------------
+    def _on_description(self, msg: Any) -> None:
+        try:
+            self.description = rc.parse_description(msg.data)
+        except rc.ContractError as exc:
+            self.get_logger().error(f"ignoring a bad /arena/description: {exc}")
+
+    def _on_episode(self, msg: Any) -> None:
+        self.episodes_seen.append(int(msg.data))
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor_.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
+
+    def arena(self) -> dict[str, Any]:
+        """What the live arena is, checked against this node's task and robots.
+
+        With a simulator, from its parameters (a paused simulator has published no
+        /arena/description yet); without one (real robots), from the latched description.
+        """
+        desc = self._sim_arena() if self.sim_name else self._wait_for_description()
+        if desc["task"] != self.task:
+            raise GraphError(f"{rc.DESCRIPTION_TOPIC} says task {desc['task']!r}, this trainer is "
+                             f"configured for {self.task!r}")
+        if list(desc["robots"]) != self.robots:
+            raise GraphError(f"{rc.DESCRIPTION_TOPIC} lists robots {desc['robots']}, this trainer "
+                             f"expects {self.robots} (parameters num_robots, robot_prefix)")
+        return desc
+
+    def _wait_for_description(self) -> dict[str, Any]:
+        end = time.monotonic() + self.description_timeout
+        while self.description is None:
+            if time.monotonic() > end:
+                raise GraphError(f"no {rc.DESCRIPTION_TOPIC} within {self.description_timeout:.1f} s: "
+                                 "is the graph running?")
+            self.spin_for(0.05)
+        return self.description
+
+    def _sim_arena(self) -> dict[str, Any]:
+        names = ["task", "num_robots", "robot_prefix", "episode_steps", "control_period", "goal",
+                 "goal_radius", "num_boxes"]
+        name = f"/{self.sim_name}/get_parameters"
+        resp = self._call(GetParameters, name, GetParameters.Request(names=names))
+        v = {n: _value(m) for n, m in zip(names, resp.values)}
+        if len(resp.values) != len(names) or any(v[n] is None for n in names):
+            raise GraphError(f"{name}: {self.sim_name} does not have all of the parameters {names}: "
+                             "not this project's simulator?")
+        # `boxes` (a fixed layout) is unset unless given: asked alone, an empty answer means unset.
+        fixed = self._call(GetParameters, name, GetParameters.Request(names=["boxes"])).values
+        v["boxes"] = _value(fixed[0]) if fixed else None
+        boxes = len(v["boxes"]) // 2 if v["boxes"] else int(v["num_boxes"])
+        return {"task": v["task"], "robots": rc.robot_names(int(v["num_robots"]), v["robot_prefix"]),
+                "episode_steps": int(v["episode_steps"]), "control_period": float(v["control_period"]),
+                "goal": {"center": [float(x) for x in v["goal"]], "radius": float(v["goal_radius"])},
+                "boxes": [[0.0, 0.0]] * boxes}
+
+    # -- services --------------------------------------------------------------------------
+    def _call(self, srv_type: Any, name: str, request: Any) -> Any:
+        key = (srv_type, name)
+        client = self._service_clients.get(key)
+        if client is None:
+            client = self._service_clients[key] = self.create_client(srv_type, name)
+        start = time.monotonic()
+        while not client.service_is_ready():
+            if time.monotonic() - start > self.service_timeout:
+                raise GraphError(f"service {name} is not available after {self.service_timeout:.1f} s")
+            self.spin_for(0.05)
+        future = client.call_async(request)
+        while not future.done():
+            if time.monotonic() - start > self.service_timeout:
+                client.remove_pending_request(future)
+                raise GraphError(f"service {name} did not answer within {self.service_timeout:.1f} s")
+            self.executor_.spin_once(timeout_sec=0.05)
+        return future.result()
+
+    def _set_parameters(self, node: str, params: list[ParameterMsg]) -> None:
+        """Set parameters of one node; a rejected one raises with the node's reason."""
+        resp = self._call(SetParameters, f"{node}/set_parameters", SetParameters.Request(parameters=params))
+        for param, result in zip(params, resp.results):
+            if not result.successful:
+                reason = result.reason or "no reason given"
+                hint = ""
+                if param.name == "reward_weights" and "declared" in reason:
+                    hint = (" (this policy node does not take reward weights; set "
+                            "push_reward_weights:=false to train without irl_reward)")
+                raise GraphError(f"{node} rejected {param.name}: {reason}{hint}")
+
+    def _trigger(self, name: str, allow_refusal: bool = False) -> str:
+        resp = self._call(Trigger, name, Trigger.Request())
+        if not resp.success and not allow_refusal:
+            raise GraphError(f"{name} refused: {resp.message}")
+        return resp.message
+
+    def _pause(self, paused: bool) -> None:
+        if not self.sim_name:
+            return
+        name = f"/{self.sim_name}/pause"
+        resp = self._call(SetBool, name, SetBool.Request(data=paused))
+        if not resp.success:
+            raise GraphError(f"{name} refused: {resp.message}")
+
+    # -- LiveGraph -------------------------------------------------------------------------
+    def prepare(self) -> None:
+        """Pause the simulator and close any recording a killed trainer left open."""
+        self._pause(True)
+        message = self._trigger(f"/{self.recorder_name}/stop", allow_refusal=True)
+        if "wrote" in message:
+            self.get_logger().info(f"closed a recording left open by an earlier run: {message}")
+
+    def push(self, round_index: int, actor_bytes: bytes, reward_bytes: bytes | None,
+             deterministic: bool) -> None:
+        actor = [_byte_array("actor_weights", actor_bytes), _bool("deterministic", deterministic)]
+        for robot in self.robots:
+            node = f"/{robot}/{self.policy_name}"
+            self._set_parameters(node, actor)
+            if reward_bytes is not None:
+                self._set_parameters(node, [_byte_array("reward_weights", reward_bytes)])
+        what = "actor weights" + (" and reward weights" if reward_bytes is not None else "")
+        self.get_logger().info(f"round {round_index}: {what} of pi_{round_index} accepted by "
+                               f"{len(self.robots)} policy nodes ({len(actor_bytes)} bytes)")
+
+    def record(self, bag: Path, episodes: int) -> dict[str, Any]:
+        recorder = f"/{self.recorder_name}"
+        t0 = time.monotonic()
+        self._pause(True)
+        self._set_parameters(recorder, [_string("output_path", str(bag))])
+        watched = self._recorded_topics()
+        self._wait_recorder_subscriptions(watched, present=False)
+        self._trigger(f"{recorder}/start")
+        self._recording = True
+        self._wait_recorder_subscriptions(watched, present=True)
+        self._wait_publishers(rc.EPISODE_TOPIC)
+        seen = len(self.episodes_seen)
+        if self.sim_name:
+            self._trigger(f"/{self.sim_name}/reset")
+        self._pause(False)
+        t_start = time.monotonic()
+        # Episode e0 starts at the reset; the marker of e0 + episodes means the last one ended.
+        need = episodes + 1
+        last_report = seen
+        deadline = t_start + self.episode_timeout * need
+        while len(self.episodes_seen) - seen < need:
+            if time.monotonic() > deadline:
+                raise GraphError(f"only {len(self.episodes_seen) - seen} of {need} {rc.EPISODE_TOPIC} "
+                                 f"markers within {self.episode_timeout * need:.0f} s")
+            self.executor_.spin_once(timeout_sec=0.1)
+            if len(self.episodes_seen) > last_report:
+                last_report = len(self.episodes_seen)
+                self.get_logger().info(f"live episode {self.episodes_seen[-1]} started "
+                                       f"({last_report - seen}/{need} markers)")
+        self._pause(True)
+        message = self._trigger(f"{recorder}/stop")
+        self._recording = False
+        t_end = time.monotonic()
+        markers = self.episodes_seen[seen:]
+        self.get_logger().info(f"recorded {episodes} live episode(s) in {t_end - t_start:.1f} s: {message}")
+        return {"episodes": markers[:episodes], "wall_s": round(t_end - t_start, 3),
+                "setup_s": round(t_start - t0, 3), "recorder": message}
+
+    def _recorded_topics(self) -> list[str]:
+        """Topics the loader needs, which the recorder must subscribe before the episode starts."""
+        out = [rc.EPISODE_TOPIC, rc.DESCRIPTION_TOPIC]
+        for robot in self.robots:
+            kinds = rc.LIGHT_KINDS + ("task_flag",) + (("pose",) if self.task == "navigation" else ())
+            out += [f"/{robot}/{kind}" for kind in kinds]
+        return out
+
+    def _wait_recorder_subscriptions(self, topics: list[str], present: bool) -> None:
+        """Wait until the recorder's own subscriptions on `topics` are (or are no longer) listed."""
+        end = time.monotonic() + self.service_timeout
+        while True:
+            pending = [t for t in topics if self._recorder_subscribes(t) != present]
+            if not pending:
+                return
+            if time.monotonic() > end:
+                state = "appeared" if present else "gone away"
+                raise GraphError(f"{self.recorder_name}'s subscriptions have not {state} after "
+                                 f"{self.service_timeout:.1f} s on {pending[:4]}"
+                                 + (f" ... ({len(pending)} topics)" if len(pending) > 4 else ""))
+            self.spin_for(0.02)
+
+    def _recorder_subscribes(self, topic: str) -> bool:
+        return any(i.node_name == self.recorder_name for i in self.get_subscriptions_info_by_topic(topic))
+
+    def _wait_publishers(self, topic: str) -> None:
+        end = time.monotonic() + self.service_timeout
+        while self.count_publishers(topic) < 1:
+            if time.monotonic() > end:
+                raise GraphError(f"no publisher of {topic} after {self.service_timeout:.1f} s")
+            self.spin_for(0.02)
+
+    def abort(self) -> None:
+        """Best effort on the way out: close an open recording and leave the simulator paused."""
+        if not self._recording:
+            return
+        self.service_timeout = min(self.service_timeout, 3.0)
+        try:
+            self._pause(True)
+            self._trigger(f"/{self.recorder_name}/stop", allow_refusal=True)
+            self._recording = False
+        except (GraphError, Interrupted) as exc:
+            self.get_logger().warning(f"could not close the recording: {exc}")
+
+    # -- the run ---------------------------------------------------------------------------
+    def run(self) -> int:
+        desc = self.arena_info = self.arena()
+        self.get_logger().info(f"graph: {desc['task']}, robots {desc['robots']}, "
+                               f"{desc['episode_steps']} steps per episode")
+        cfg = self.live_config()
+        run_live(cfg, self, self.out_dir, log=self.get_logger().info, expert=self.expert)
+        return 0
+
+
+def _value(msg: ParameterValue) -> Any:
+    """The Python value of a ParameterValue message (None if not set)."""
+    t = msg.type
+    if t == ParameterType.PARAMETER_NOT_SET:
+        return None
+    fields = {ParameterType.PARAMETER_BOOL: "bool_value", ParameterType.PARAMETER_INTEGER: "integer_value",
+              ParameterType.PARAMETER_DOUBLE: "double_value", ParameterType.PARAMETER_STRING: "string_value",
+              ParameterType.PARAMETER_DOUBLE_ARRAY: "double_array_value",
+              ParameterType.PARAMETER_INTEGER_ARRAY: "integer_array_value",
+              ParameterType.PARAMETER_STRING_ARRAY: "string_array_value"}
+    value = getattr(msg, fields[t]) if t in fields else None
+    return list(value) if t in (ParameterType.PARAMETER_DOUBLE_ARRAY, ParameterType.PARAMETER_INTEGER_ARRAY,
+                                ParameterType.PARAMETER_STRING_ARRAY) else value
+
+
+def _byte_array(name: str, data: bytes) -> ParameterMsg:
+    value = ParameterValue(type=ParameterType.PARAMETER_BYTE_ARRAY,
+                           byte_array_value=[bytes([b]) for b in data])
+    return ParameterMsg(name=name, value=value)
+
+
+def _bool(name: str, flag: bool) -> ParameterMsg:
+    return ParameterMsg(name=name, value=ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=flag))
+
+
+def _string(name: str, text: str) -> ParameterMsg:
+    return ParameterMsg(name=name, value=ParameterValue(type=ParameterType.PARAMETER_STRING,
+                                                        string_value=text))
+
+
+def _on_signal(signum: int, _frame: Any) -> None:
+    raise Interrupted(signal.Signals(signum).name)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point: ``trainer_node --ros-args -p expert_bags:=[...] -p out_dir:=...``."""
+    argv = list(sys.argv if args is None else args)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _on_signal)
+    signal.signal(signal.SIGTERM, _on_signal)
+    node: TrainerNode | None = None
+    code = 0
+    try:
+        node = TrainerNode()
+        code = node.run()
+    except Interrupted as exc:
+        print(f"trainer_node: stopped by {exc}; the state file keeps the finished rounds",
+              file=sys.stderr)
+    except GraphError as exc:
+        print(f"trainer_node: {exc}", file=sys.stderr)
+        code = 1
+    except (ValueError, FileNotFoundError, ResumeError, ParameterException, rc.ContractError) as exc:
+        print(f"trainer_node: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        if node is not None:
+            node.abort()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -50,6 +50,8 @@ from .loop import HISTORIES, IRLConfig, load_expert
 
 #: the paper's feature mode of each task (mode:="" picks it)
 PAPER_MODE = {"searching": "segmented", "navigation": "continuous"}
+#: seconds between the recorder's metadata.yaml refreshes while the trainer records
+METADATA_INTERVAL = 0.2
 
 
 class GraphError(RuntimeError):
@@ -299,7 +301,9 @@ class TrainerNode(Node):
         recorder = f"/{self.recorder_name}"
         t0 = time.monotonic()
         self._pause(True)
-        self._set_parameters(recorder, [_string("output_path", str(bag))])
+        # metadata.yaml (with per-topic counts) refreshed often: it tells when the recorder caught up
+        self._set_parameters(recorder, [_string("output_path", str(bag)),
+                                        _double("metadata_interval", METADATA_INTERVAL)])
         watched = self._recorded_topics()
         self._wait_recorder_subscriptions(watched, present=False)
         self._trigger(f"{recorder}/start")
@@ -325,6 +329,7 @@ class TrainerNode(Node):
                 self.get_logger().info(f"live episode {self.episodes_seen[-1]} started "
                                        f"({last_report - seen}/{need} markers)")
         self._pause(True)
+        self._wait_recorded(bag, episodes)
         message = self._trigger(f"{recorder}/stop")
         self._recording = False
         t_end = time.monotonic()
@@ -332,6 +337,28 @@ class TrainerNode(Node):
         self.get_logger().info(f"recorded {episodes} live episode(s) in {t_end - t_start:.1f} s: {message}")
         return {"episodes": markers[:episodes], "wall_s": round(t_end - t_start, 3),
                 "setup_s": round(t_start - t0, 3), "recorder": message}
+
+    def _wait_recorded(self, bag: Path, episodes: int) -> None:
+        """Wait until the bag holds every observation of the recorded episodes.
+
+        The lockstep simulator does not wait for the recorder, which on a loaded machine lags
+        behind; stopping it at once would drop what it has not written yet.
+        """
+        steps = int(self.arena_info["episode_steps"]) if self.arena_info else 1
+        need = {t: episodes * (steps + 1) for t in self._recorded_topics() if t.startswith(f"/{self.prefix}_")}
+        need[rc.EPISODE_TOPIC] = episodes + 1
+        end = time.monotonic() + self.service_timeout
+        short: dict[str, tuple[int, int]] = {}
+        while True:
+            counts = _bag_counts(bag)
+            short = {t: (counts.get(t, 0), n) for t, n in need.items() if counts.get(t, 0) < n}
+            if not short:
+                return
+            if time.monotonic() > end:
+                shown = ", ".join(f"{t} {have}/{n}" for t, (have, n) in list(short.items())[:4])
+                raise GraphError(f"{self.recorder_name} wrote too few messages into {bag} within "
+                                 f"{self.service_timeout:.1f} s of the pause: {shown}")
+            self.spin_for(0.05)
 
     def _recorded_topics(self) -> list[str]:
         """Topics the loader needs, which the recorder must subscribe before the episode starts."""
@@ -400,6 +427,21 @@ def _value(msg: ParameterValue) -> Any:
     value = getattr(msg, fields[t]) if t in fields else None
     return list(value) if t in (ParameterType.PARAMETER_DOUBLE_ARRAY, ParameterType.PARAMETER_INTEGER_ARRAY,
                                 ParameterType.PARAMETER_STRING_ARRAY) else value
+
+
+def _bag_counts(bag: Path) -> dict[str, int]:
+    """Per-topic message counts of an open bag's metadata.yaml ({} while it is unreadable)."""
+    from .bags.metadata import MetadataError, parse
+    try:
+        info = parse((Path(bag) / "metadata.yaml").read_text())
+    except (OSError, MetadataError, ValueError):
+        return {}
+    return {t.name: int(t.message_count) for t in info.topics}
+
+
+def _double(name: str, value: float) -> ParameterMsg:
+    return ParameterMsg(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                        double_value=float(value)))
 
 
 def _byte_array(name: str, data: bytes) -> ParameterMsg:

@@ -56,6 +56,27 @@ def _add_loop_args(p: argparse.ArgumentParser, defaults: dict[str, Any] | None =
                    help="start PPO of round k from pi_{k-1} (default: a fresh policy per round)")
     g.add_argument("--no-random-negatives", action="store_true",
                    help="train the reward against learner states only (no random-policy states)")
+    g.add_argument("--no-trim", action="store_true",
+                   help="train the reward on whole episodes (default: cut at task completion, "
+                        "i.e. once all boxes are found; no-op without boxes)")
+    g.add_argument("--no-absorb", action="store_true",
+                   help="PPO keeps the learned reward after task completion (default: reward 0, "
+                        "absorbing; no-op without boxes)")
+    g.add_argument("--reward-form", choices=("auto", "logit", "log_d"), default=None,
+                   help=f"what PPO's reward rescales: the logit R (paper), log D, or auto "
+                        f"(log D iff absorbing); default {base.reward_form}")
+    g.add_argument("--reward-baseline", choices=("none", "still", "potential"), default=None,
+                   help=f"none (paper): PPO's reward is the learned reward; still: minus the "
+                        f"learned reward of staying at the previous state; potential: the "
+                        f"difference of a learned potential (staying at s) plus the learned "
+                        f"value of the flag; default {base.reward_baseline}")
+    g.add_argument("--select-round", choices=("last", "state_match"), default=None,
+                   help=f"returned policy: the last round (paper) or the round whose states best "
+                        f"match the expert's; default {base.select_round}")
+    g.add_argument("--paper-literal", action="store_true",
+                   help="the literal paper loop (IRLConfig.paper(): last-round history, no random "
+                        "negatives, no trimming/absorbing, logit reward, last policy); other "
+                        "flags still override")
     g.add_argument("--no-bags", action="store_true",
                    help="keep learner states in memory instead of writing/reading bags")
     g.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -65,7 +86,18 @@ def _loop_overrides(args: argparse.Namespace) -> dict[str, Any]:
     out = {k: getattr(args, k) for k in ("rounds", "robot_steps_per_round", "ppo_epochs",
                                          "ppo_arenas", "collect_episodes", "eval_episodes",
                                          "num_robots", "episode_steps", "seed", "reward_std",
-                                         "learner_history") if getattr(args, k) is not None}
+                                         "learner_history", "reward_form", "select_round",
+                                         "reward_baseline")
+           if getattr(args, k) is not None}
+    if args.paper_literal:
+        out = {"learner_history": "last", "random_negatives": False, "trim_at_completion": False,
+               "absorb_at_completion": False, "reward_form": "logit", "select_round": "last",
+               "reward_baseline": "none",
+               **out}
+    if args.no_trim:
+        out["trim_at_completion"] = False
+    if args.no_absorb:
+        out["absorb_at_completion"] = False
     if args.warm_start:
         out["warm_start"] = True
     if args.no_random_negatives:
@@ -85,6 +117,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--expert", type=Path, nargs="+", required=True,
                    help="rosbag2 directories (or folders of them) with expert demonstrations")
     t.add_argument("--out", type=Path, required=True, help="output directory")
+    t.add_argument("--preset", choices=sorted(PRESETS), default=None,
+                   help="start from a reproduce budget (quick / paper); flags override it")
     _add_loop_args(t)
 
     r = sub.add_parser("reproduce", help="the paper's settings on the shipped expert bags")
@@ -112,7 +146,8 @@ def build_parser() -> argparse.ArgumentParser:
 def cmd_train(args: argparse.Namespace) -> int:
     """swarm-irl train."""
     from .loop import IRLConfig, run_irl
-    cfg = IRLConfig(task=args.task, mode=args.mode, **_loop_overrides(args))
+    base = PRESETS[args.preset] if args.preset else {}
+    cfg = IRLConfig(task=args.task, mode=args.mode, **{**base, **_loop_overrides(args)})
     result = run_irl(cfg, args.expert, args.out, progress=not args.quiet, write_bags=not args.no_bags)
     print(json.dumps(result["final"], indent=2))
     print(f"metrics: {args.out / 'metrics.json'}")

@@ -7,7 +7,14 @@
         report  metrics of round k (pi_k's task score, omega_k's reward recovery, ...)
         omega_{k+1} <- BCE training on expert states vs D_k     (not after the last round)
 
-The final IRL policy is pi_{rounds-1}. Every phase is timed (RoundTiming) for bench_irl.
+The paper's final IRL policy is pi_{rounds-1} (select_round="last"); by default the round
+whose collected states best match the expert's is returned instead (irl/selection.py).
+Deviations from the paper are IRLConfig options, documented with their measurements in
+docs/irl.md: learner_history, random_negatives, trim_at_completion, reward_form,
+absorb_at_completion, select_round. Every step the trainer node also needs is a public
+function here or in irl/ taking plain arrays / sequences (training_rows,
+learner_training_rows, effective_reward_form, standardisation, select_round, ...).
+Every phase is timed (PhaseTimer) for bench_irl.
 """
 from __future__ import annotations
 
@@ -29,8 +36,10 @@ from epuck_sim.config import SimConfig
 from . import metrics as M
 from .features import apply_mode, check_mode, check_task
 from .irl import adapters
+from .irl.completion import trim_at_completion, trimmed_fraction
 from .irl.controllers import RandomController
-from .irl.reward_env import LearnedRewardEnv
+from .irl.reward_env import BASELINES, REWARD_FORMS, LearnedRewardEnv, ppo_reward
+from .irl.selection import SELECTIONS, select_round
 from .irl.rollouts import collect_episodes
 from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, true_returns
 from .reward_net import (RewardNet, RewardTrainConfig, discriminator_accuracy, init_reward_net,
@@ -39,6 +48,7 @@ from .reward_net import (RewardNet, RewardTrainConfig, discriminator_accuracy, i
 log = logging.getLogger("swarm_irl.loop")
 
 HISTORIES = ("all", "last")
+REWARD_FORM_CHOICES = ("auto", *REWARD_FORMS)
 
 
 @dataclass(frozen=True)
@@ -63,6 +73,13 @@ class IRLConfig:
     epic_samples: int = 256
     gamma: float = 0.99
     stochastic_collection: bool = True    # collect pi_k's states with its exploration noise
+    # deviations for box tasks (no-ops without boxes, i.e. navigation); see docs/irl.md
+    trim_at_completion: bool = True       # cut expert + learner episodes once all boxes are found
+    absorb_at_completion: bool = True     # PPO: reward 0 in an arena after its task is complete
+    reward_form: str = "auto"             # logit (paper) | log_d | auto = log_d iff absorbing
+    reward_baseline: str = "none"         # none (paper) | still | potential (see reward_env)
+    select_round: str = "state_match"     # which pi_k is returned: last (paper) | state_match
+    selection_flag_weight: float = 1.0    # weight of the relative flag-rate gap in state_match
     seed: int = 0
     reward_train: RewardTrainConfig = field(default_factory=RewardTrainConfig)
     ppo: dict[str, Any] = field(default_factory=dict)   # extra PPOConfig fields (e.g. lr_actor)
@@ -82,6 +99,23 @@ class IRLConfig:
             raise ValueError("IRLConfig.reward_std must be finite and > 0")
         if not 0.0 <= self.gamma <= 1.0:
             raise ValueError("IRLConfig.gamma must be in [0, 1]")
+        if self.reward_form not in REWARD_FORM_CHOICES:
+            raise ValueError(f"IRLConfig.reward_form must be one of {REWARD_FORM_CHOICES}")
+        if self.reward_baseline not in BASELINES:
+            raise ValueError(f"IRLConfig.reward_baseline must be one of {BASELINES}")
+        if self.select_round not in SELECTIONS:
+            raise ValueError(f"IRLConfig.select_round must be one of {SELECTIONS}")
+        if not (math.isfinite(self.selection_flag_weight) and self.selection_flag_weight >= 0):
+            raise ValueError("IRLConfig.selection_flag_weight must be finite and >= 0")
+
+    @classmethod
+    def paper(cls, **kwargs: Any) -> "IRLConfig":
+        """The literal paper loop: last-round history, no random negatives, no trimming, no
+        absorbing states, logit reward, last policy returned (kwargs override)."""
+        base = dict(learner_history="last", random_negatives=False, trim_at_completion=False,
+                    absorb_at_completion=False, reward_form="logit", reward_baseline="none",
+                    select_round="last")
+        return cls(**{**base, **kwargs})
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready view."""
@@ -117,10 +151,18 @@ class ExpertData:
     bags: list[str]
     features: np.ndarray = field(init=False)
     continuous: np.ndarray = field(init=False)
+    training: np.ndarray = field(init=False)    # rows the reward is trained on (maybe trimmed)
+    trimmed_fraction: float = field(init=False, default=0.0)
 
-    def prepare(self, mode: str) -> "ExpertData":
+    def prepare(self, mode: str, trim: bool = False) -> "ExpertData":
         self.continuous = features(self.sequences, "continuous")
         self.features = apply_mode(self.continuous, mode)
+        if trim:
+            trimmed = trim_at_completion(self.sequences)
+            self.trimmed_fraction = trimmed_fraction(self.sequences, trimmed)
+            self.training = features(trimmed, mode)
+        else:
+            self.training = self.features
         return self
 
 
@@ -141,17 +183,52 @@ def expand_bags(paths: list[Path]) -> list[Path]:
     return out
 
 
-def load_expert(bags: list[Path], task: str, mode: str) -> ExpertData:
-    """Read expert bags (or folders of bags) into features; errors name the bad path."""
+def load_expert(bags: list[Path], task: str, mode: str, trim: bool = False) -> ExpertData:
+    """Read expert bags (or folders of bags) into features; errors name the bad path.
+
+    trim: also prepare `training` rows cut at task completion (training_rows)."""
     if not bags:
         raise ValueError("no expert bags given")
     bags = expand_bags(bags)
     seqs = adapters.read_states_bags([Path(b) for b in bags], task)
-    data = ExpertData(seqs, [str(b) for b in bags]).prepare(mode)
+    data = ExpertData(seqs, [str(b) for b in bags]).prepare(mode, trim)
     if len(data.features) < 2:
         raise ValueError(f"expert bags {', '.join(map(str, bags))} hold fewer than 2 transitions "
                          f"for task {task!r}")
     return data
+
+
+def training_rows(sequences: list[StateSequence], mode: str, trim: bool) -> np.ndarray:
+    """Feature rows the reward network trains on: the sequences, cut at task completion
+    (all of an arena's boxes found, from flags and the description's box count) when trim."""
+    return features(trim_at_completion(sequences) if trim else sequences, mode)
+
+
+def learner_training_rows(history: list[np.ndarray], random_rows: np.ndarray | None,
+                          learner_history: str = "all", random_negatives: bool = True) -> np.ndarray:
+    """The label-0 set for omega_{k+1}: every round's rows ("all") or the last round's, plus
+    the random-policy rows (already in the run's mode) when random_negatives."""
+    if not history:
+        raise ValueError("learner_training_rows needs at least one round of learner rows")
+    if learner_history not in HISTORIES:
+        raise ValueError(f"learner_history must be one of {HISTORIES}")
+    parts = list(history) if learner_history == "all" else [history[-1]]
+    if random_negatives and random_rows is not None and len(random_rows):
+        parts.append(np.asarray(random_rows, dtype=np.float32))
+    return np.concatenate(parts)
+
+
+def effective_reward_form(cfg: IRLConfig, num_boxes: int) -> str:
+    """The reward form PPO uses: cfg.reward_form, with "auto" = log_d when absorbing states
+    are in effect (absorb_at_completion and an arena with boxes), else logit."""
+    if cfg.reward_form != "auto":
+        return cfg.reward_form
+    return "log_d" if absorbs(cfg, num_boxes) else "logit"
+
+
+def absorbs(cfg: IRLConfig, num_boxes: int) -> bool:
+    """Whether PPO's env turns the steps after task completion into absorbing states."""
+    return bool(cfg.absorb_at_completion and num_boxes > 0)
 
 
 def sim_config(cfg: IRLConfig) -> SimConfig:
@@ -184,7 +261,8 @@ def run_episodes(task: str, act: Callable[[np.ndarray], np.ndarray], sim_cfg: Si
     """One complete episode per arena: task score, true return, sequences, arena records."""
     world = adapters.make_world(sim_cfg, num_arenas=episodes, seed=seed)
     rollout, arena_eps = collect_episodes(world, act, seed=seed)
-    seqs = adapters.rollout_to_sequences(task, rollout)
+    seqs = adapters.rollout_to_sequences(task, rollout,
+                                         int(getattr(sim_cfg, "effective_num_boxes", 0) or 0))
     scores = task_scores(task, seqs)
     scores["true_return"] = true_returns(task, seqs, goal_radius)
     scores["env_episode_metrics"] = _mean_metrics(rollout.episode_metrics)
@@ -220,12 +298,17 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
     sim_cfg = sim_config(cfg)
     goal_radius = sim_cfg.goal_radius
 
+    num_boxes = int(getattr(sim_cfg, "effective_num_boxes", 0) or 0)
+    trim = bool(cfg.trim_at_completion)
+    form = effective_reward_form(cfg, num_boxes)
+    shaping_gamma = float(cfg.ppo.get("gamma", cfg.gamma))   # PPO's discount, for "potential"
     with timer.time("bag_io"):
-        expert = load_expert(expert_bags, cfg.task, cfg.mode)
+        expert = load_expert(expert_bags, cfg.task, cfg.mode, trim=trim)
     expert_scores = task_scores(cfg.task, expert.sequences)
     expert_scores["true_return"] = true_returns(cfg.task, expert.sequences, goal_radius)
-    log.info("expert: %d transitions from %d bag(s); %s", len(expert.features), len(expert.bags),
-             expert_scores)
+    log.info("expert: %d transitions from %d bag(s) (%d for training, %.0f %% trimmed); %s; "
+             "PPO reward form %s", len(expert.features), len(expert.bags), len(expert.training),
+             100 * expert.trimmed_fraction, expert_scores, form)
 
     with timer.time("collection"):
         rnd_scores, random_rows = evaluate_policy(cfg.task, RandomController(cfg.seed), sim_cfg,
@@ -235,22 +318,32 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
     norm_rows = apply_mode(random_rows, cfg.mode)       # learner-side rows for the standardisation
     actor = None
     learner_history: list[np.ndarray] = []
+    selection_rows: list[np.ndarray] = []              # untrimmed continuous rows of each D_k
     rounds: list[dict[str, Any]] = []
     bar = tqdm(range(cfg.rounds), desc=f"IRL {cfg.task}/{cfg.mode}", unit="round",
                disable=not progress)
     for k in bar:
         rec: dict[str, Any] = {"round": k}
-        offset, scale = standardisation(net, expert.features, norm_rows, cfg.reward_std)
-        rec["ppo_reward"] = {"offset": offset, "scale": scale}
+        offset, scale = standardisation(net, expert.training, norm_rows, cfg.reward_std, form=form,
+                                        baseline=cfg.reward_baseline, gamma=shaping_gamma)
+        rec["ppo_reward"] = {"offset": offset, "scale": scale, "form": form,
+                             "baseline": cfg.reward_baseline, "gamma": shaping_gamma,
+                             "absorb_at_completion": absorbs(cfg, num_boxes)}
         reward_path = save_reward_net(net, out_dir / f"reward_round{k}.safetensors", cfg.task,
-                                      cfg.mode, {"round": k, "ppo_offset": offset, "ppo_scale": scale})
+                                      cfg.mode, {"round": k, "ppo_offset": offset, "ppo_scale": scale,
+                                                 "ppo_form": form,
+                                                 "ppo_baseline": cfg.reward_baseline,
+                                                 "ppo_gamma": shaping_gamma,
+                                                 "ppo_absorb_at_completion": absorbs(cfg, num_boxes)})
         rec["reward"] = str(reward_path)
 
         bar.set_postfix_str(f"PPO pi_{k}")
         log.info("round %d: PPO on R_omega_%d for %d robot-steps", k, k, cfg.robot_steps_per_round)
         with timer.time("ppo"):
             env = LearnedRewardEnv(adapters.make_env(sim_cfg, cfg.ppo_arenas, cfg.seed + 100 * k),
-                                   net, cfg.task, cfg.mode, scale, offset)
+                                   net, cfg.task, cfg.mode, scale, offset, reward_form=form,
+                                   absorb_at_completion=absorbs(cfg, num_boxes), num_boxes=num_boxes,
+                                   reward_baseline=cfg.reward_baseline, reward_gamma=shaping_gamma)
             policy_dir = out_dir / f"policy_round{k}"
             actor = adapters.train_policy(make_ppo_config(cfg, k), env,
                                           actor if cfg.warm_start else None, policy_dir, progress)
@@ -273,8 +366,11 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
                 rec["bag"] = str(bag)
             else:
                 learner_seqs = sim_seqs
-        learner_rows = features(learner_seqs, cfg.mode)
+        learner_rows = training_rows(learner_seqs, cfg.mode, trim)
         learner_history.append(learner_rows)
+        selection_rows.append(features(learner_seqs, "continuous"))
+        rec["learner_rows"] = {"training": int(len(learner_rows)),
+                               "collected": int(len(selection_rows[-1]))}
 
         bar.set_postfix_str(f"evaluate pi_{k}")
         with timer.time("evaluation"):
@@ -291,27 +387,35 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
         with timer.time("metrics"):
             rec["reward_recovery"] = reward_recovery(cfg, net, expert.continuous, eval_rows,
                                                      random_rows, goal_radius)
-            rec["discriminator_accuracy"] = discriminator_accuracy(net, expert.features, learner_rows)
+            rec["discriminator_accuracy"] = discriminator_accuracy(net, expert.training, learner_rows)
+            rec["state_match"] = select_round(expert.continuous, [selection_rows[-1]], "last",
+                                              cfg.selection_flag_weight)["per_round"][0]
 
         if k < cfg.rounds - 1:
             bar.set_postfix_str(f"train omega_{k + 1}")
             with timer.time("reward_training"):
-                parts = learner_history if cfg.learner_history == "all" else [learner_rows]
-                if cfg.random_negatives:
-                    parts = [*parts, apply_mode(random_rows, cfg.mode)]
-                training = np.concatenate(parts)
-                rec["reward_training"] = train_reward_net(net, expert.features, training,
+                training = learner_training_rows(learner_history, apply_mode(random_rows, cfg.mode),
+                                                 cfg.learner_history, cfg.random_negatives)
+                rec["reward_training"] = train_reward_net(net, expert.training, training,
                                                           cfg.reward_train, seed=cfg.seed + k)
                 norm_rows = training
             log.info("round %d: omega_%d trained, %s", k, k + 1, rec["reward_training"])
         log.info("round %d: %s=%.3f (expert %.3f, ratio %s), epic=%.3f", k, metric, scores[metric],
                  expert_scores[metric], rec["task_metric_ratio"], rec["reward_recovery"]["epic"])
         rounds.append(rec)
-        _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer)
+        selection = select_round(expert.continuous, selection_rows, cfg.select_round,
+                                 cfg.selection_flag_weight)
+        _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer,
+                       selection=selection)
 
     with timer.time("metrics"):
-        match = state_match(expert.features, learner_history, cfg.reward_train, cfg.seed)
-    return _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer, match)
+        match = state_match(expert.training, learner_history, cfg.reward_train, cfg.seed)
+    selection = select_round(expert.continuous, selection_rows, cfg.select_round,
+                             cfg.selection_flag_weight)
+    log.info("round selection (%s): pi_%d, distances %s", cfg.select_round, selection["selected"],
+             [round(d, 3) for d in selection["distances"]])
+    return _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer, match,
+                          selection)
 
 
 def state_match(expert_rows: np.ndarray, learner_rows: list[np.ndarray],
@@ -333,16 +437,23 @@ def state_match(expert_rows: np.ndarray, learner_rows: list[np.ndarray],
 
 
 def standardisation(net: RewardNet, expert_rows: np.ndarray, learner_rows: np.ndarray,
-                    target_std: float) -> tuple[float, float]:
+                    target_std: float, form: str = "logit",
+                    baseline: str = "none", gamma: float = 1.0) -> tuple[float, float]:
     """(offset, scale) so that scale * (R - offset) has mean 0 and std target_std over an
-    equal mix of expert and learner rows (the states the reward was trained to separate)."""
+    equal mix of expert and learner rows (the states the reward was trained to separate).
+
+    form="log_d": the same for log sigmoid(R), but with offset 0, so the reward stays < 0
+    (an absorbing state's 0 is then the best reward there is). baseline="still": the
+    statistics of the still-baseline difference (reward_env.ppo_reward), offset 0 (standing
+    still earns 0)."""
     n = min(len(expert_rows), len(learner_rows), 20000)
     rng = np.random.default_rng(0)
     mix = np.concatenate([expert_rows[rng.choice(len(expert_rows), n, replace=False)],
                           learner_rows[rng.choice(len(learner_rows), n, replace=False)]])
-    r = net.reward(mix).astype(np.float64)
+    r = ppo_reward(net, mix, form, 1.0, 0.0, baseline, gamma).astype(np.float64)
     std = float(r.std())
-    return float(r.mean()), float(target_std / max(std, 1e-6))
+    offset = 0.0 if (form == "log_d" or baseline != "none") else float(r.mean())
+    return offset, float(target_std / max(std, 1e-6))
 
 
 def reward_recovery(cfg: IRLConfig, net: RewardNet, expert_rows: np.ndarray,
@@ -370,12 +481,18 @@ def versions() -> dict[str, str]:
 
 def _write_metrics(out_dir: Path, cfg: IRLConfig, expert: ExpertData, expert_scores: dict,
                    random_scores: dict, rounds: list[dict], timer: PhaseTimer,
-                   match: dict[str, Any] | None = None) -> dict[str, Any]:
+                   match: dict[str, Any] | None = None,
+                   selection: dict[str, Any] | None = None) -> dict[str, Any]:
+    selected = selection["selected"] if selection else None
     result = {"task": cfg.task, "mode": cfg.mode, "config": cfg.to_dict(), "versions": versions(),
               "expert": {"bags": expert.bags, "transitions": int(len(expert.features)),
+                         "training_transitions": int(len(expert.training)),
+                         "trimmed_fraction": expert.trimmed_fraction,
                          "scores": expert_scores},
               "random_policy_scores": random_scores,
-              "rounds": rounds, "final": _final(rounds), "state_match": match or {},
+              "rounds": rounds, "final": _final(rounds, selected=selected),
+              "last_round": _final(rounds),
+              "round_selection": selection or {}, "state_match": match or {},
               "timing_s": {k: round(v, 3) for k, v in timer.totals.items()}}
     path = out_dir / "metrics.json"
     tmp = path.with_suffix(".json.tmp")
@@ -384,11 +501,12 @@ def _write_metrics(out_dir: Path, cfg: IRLConfig, expert: ExpertData, expert_sco
     return result
 
 
-def _final(rounds: list[dict], first: dict | None = None) -> dict[str, Any]:
-    """Summary of the last record of rounds (and the omega_0 policy's score for reference)."""
+def _final(rounds: list[dict], first: dict | None = None,
+           selected: int | None = None) -> dict[str, Any]:
+    """Summary of the returned round (selected, else the last) and the omega_0 policy's score."""
     if not rounds:
         return {}
-    last = rounds[-1]
+    last = rounds[selected] if selected is not None and selected < len(rounds) else rounds[-1]
     first = first or rounds[0]
     metric = last["task_metric"]
     return {"round": last["round"], "policy_path": last["policy"], "task_metric": metric,
@@ -398,7 +516,8 @@ def _final(rounds: list[dict], first: dict | None = None) -> dict[str, Any]:
             "task_metric_ratio": last["task_metric_ratio"],
             "true_return_ratio": last["true_return_ratio"],
             **{k: last["reward_recovery"][k] for k in ("pearson", "spearman", "epic")},
-            "discriminator_accuracy": last["discriminator_accuracy"]}
+            "discriminator_accuracy": last["discriminator_accuracy"],
+            "last_round_policy": rounds[-1]["policy_scores"][metric]}
 
 
 def _mean_metrics(items: list[dict]) -> dict[str, float]:

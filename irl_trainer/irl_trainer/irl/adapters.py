@@ -52,10 +52,13 @@ def load_actor_policy(path: str | Path) -> Any:
     return load_actor(path)
 
 
-def rollout_to_sequences(task: str, rollout: Rollout) -> list[StateSequence]:
-    """Simulated rollout -> StateSequence list (episode key = arena * 100000 + episode)."""
+def rollout_to_sequences(task: str, rollout: Rollout, num_boxes: int = 0) -> list[StateSequence]:
+    """Simulated rollout -> StateSequence list (episode key = arena * 100000 + episode).
+
+    num_boxes: boxes in the arenas (SimConfig.effective_num_boxes), kept on each sequence
+    for trimming at task completion."""
     return [from_observations(task, s.obs, s.flags, s.arena * 100000 + s.episode, s.robot,
-                              s.complete) for s in rollout.sequences]
+                              s.complete, num_boxes) for s in rollout.sequences]
 
 
 def write_states_bag(path: Path, task: str, episodes: list[Any], sim_cfg: SimConfig,
@@ -68,6 +71,7 @@ def write_states_bag(path: Path, task: str, episodes: list[Any], sim_cfg: SimCon
 def read_states_bags(paths: list[Path], task: str) -> list[StateSequence]:
     """Read rosbag2 directories with the data loader -> StateSequence list.
 
+    num_boxes of each sequence is the number of boxes its episode's arena description lists.
     Each RobotEpisode's Table 2 input (raw LS0 / LS7 counts, or D and theta from the poses
     and the recorded goal) goes through phi (Eq. 6), exactly as recorded real data would.
     """
@@ -76,6 +80,8 @@ def read_states_bags(paths: list[Path], task: str) -> list[StateSequence]:
     for ep in load_bags([Path(p) for p in paths], task=task):
         states = np.asarray(ep.states, dtype=np.float64)
         pair = states[:, [0, 7]] if task == "searching" else states
+        boxes = (ep.description or {}).get("boxes") or []
         sequences.append(StateSequence(normalise_raw(task, pair), np.asarray(ep.flags, dtype=bool),
-                                       int(ep.episode), int(ep.robot), bool(ep.complete)))
+                                       int(ep.episode), int(ep.robot), bool(ep.complete),
+                                       len(boxes)))
     return sequences

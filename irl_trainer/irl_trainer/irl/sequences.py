@@ -27,13 +27,14 @@ class StateSequence:
     episode: int          # episode key (unique per arena and episode within one source)
     robot: int
     complete: bool = True
+    num_boxes: int = 0    # boxes in the arena description (0: no box task / unknown)
 
 
 def from_observations(task: str, obs: np.ndarray, flags: np.ndarray, episode: int, robot: int,
-                      complete: bool = True) -> StateSequence:
+                      complete: bool = True, num_boxes: int = 0) -> StateSequence:
     """Sequence from simulator observations (searching brightness x8, navigation (D, theta))."""
     return StateSequence(normalise_obs(task, obs), np.asarray(flags, dtype=bool), episode, robot,
-                         complete)
+                         complete, int(num_boxes))
 
 
 def features(sequences: Iterable[StateSequence], mode: str) -> np.ndarray:

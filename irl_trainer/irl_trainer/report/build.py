@@ -62,14 +62,26 @@ def _overview(runs: Sequence[Run]) -> doc.Table:
     """One row per setting: the final round's headline numbers."""
     rows = []
     for run in runs:
-        last = run.rounds[-1]
+        last = run.final_record
         metric = last["task_metric"]
         rr = last["reward_recovery"]
         rows.append([run.task, run.mode, metric, doc.fmt(last["expert_scores"][metric]),
                      doc.fmt(last["policy_scores"][metric]), doc.fmt(last["task_metric_ratio"]),
                      doc.fmt(rr["pearson"]), doc.fmt(rr["epic"]), str(run.directory)])
-    return doc.Table(["task", "mode", "task metric", "expert", "IRL (final)", "ratio",
+    return doc.Table(["task", "mode", "task metric", "expert", "IRL (returned round)", "ratio",
                       "Pearson", "EPIC", "run directory"], rows)
+
+
+def _selection_text(run: Run) -> str:
+    """How the returned round was chosen (empty for runs without round_selection)."""
+    sel = run.metrics.get("round_selection") or {}
+    if not sel.get("distances"):
+        return ""
+    if sel.get("method") == "last":
+        return " (the last round)"
+    dist = ", ".join(f"{d:.3f}" for d in sel["distances"])
+    return (f" (selected: smallest state-match distance to the expert's states, per round "
+            f"{dist})")
 
 
 def rounds_table(run: Run) -> doc.Table:
@@ -112,7 +124,7 @@ def _section(run: Run, out: Path, heat_bins: int, trace_episodes: int,
     blocks: list[doc.Block] = [
         doc.Heading(2, f"{run.task} / {run.mode}"),
         doc.Paragraph(f"Run `{run.directory}`: {len(run.rounds)} round(s); the IRL policy is "
-                      f"pi_{k}, trained on R_omega_{k}. Expert: {len(expert)} episode(s) from "
+                      f"pi_{k}, trained on R_omega_{k}{_selection_text(run)}. Expert: {len(expert)} episode(s) from "
                       f"{len(run.expert_bags())} bag(s); IRL swarm: {len(learner)} episode(s) "
                       f"of pi_{k} from `{run.learner_bag(k).name}`."),
         doc.Heading(3, "Metrics per round"),
@@ -191,7 +203,7 @@ def _heat_block(run: Run, out: Path, expert: list[Episode], learner: list[Episod
         out / f"{run.name}_fig{num}_heatmap.png", grid.x_edges, grid.y_edges, grid.learned,
         grid.true, xl, yl, f"Fig. {num}: recovered $R_{{\\omega_{k}}}$ (left) vs true reward "
         f"(right), expert + IRL states ({label})", angle_y=angle)
-    rr = run.rounds[-1]["reward_recovery"]
+    rr = run.final_record["reward_recovery"]
     cap = (f"How to read: each cell is the mean reward of the transitions whose arriving (t) "
            f"values fall in it (the rewards also depend on the t-1 values, which are averaged "
            f"over); {grid.transitions} transitions of the expert and the IRL swarm, "

@@ -51,7 +51,17 @@ class Run:
 
     @property
     def final_round(self) -> int:
+        """The returned round: round_selection.selected when metrics.json has it, else the last."""
+        sel = (self.metrics.get("round_selection") or {}).get("selected")
+        if isinstance(sel, int) and 0 <= sel < len(self.rounds):
+            return int(self.rounds[sel]["round"])
         return int(self.rounds[-1]["round"])
+
+    @property
+    def final_record(self) -> dict:
+        """The per-round record of final_round."""
+        k = self.final_round
+        return next((r for r in self.rounds if int(r["round"]) == k), self.rounds[-1])
 
     def expert_bags(self) -> list[Path]:
         """Expert bag directories named in metrics.json, resolved; errors name the missing one."""

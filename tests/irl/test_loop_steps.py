@@ -1,0 +1,148 @@
+"""The loop's public steps on plain arrays: trimming at completion, round selection,
+learner rows, PPO reward forms and the absorbing state after completion."""
+import numpy as np
+import pytest
+
+from epuck_sim.config import SimConfig
+from epuck_sim.vec_env import BatchedSwarmEnv
+from irl_trainer.irl.completion import (completion_step, episode_completion_steps,
+                                        trim_at_completion, trimmed_fraction)
+from irl_trainer.irl.controllers import expert_controller
+from irl_trainer.irl.reward_env import LearnedRewardEnv, ppo_reward, still_rows
+from irl_trainer.irl.selection import select_round, state_match_distance
+from irl_trainer.irl.sequences import StateSequence, features
+from irl_trainer.loop import (IRLConfig, effective_reward_form, learner_training_rows,
+                              standardisation, training_rows)
+from irl_trainer.reward_net import init_reward_net
+
+
+def _seq(flags, episode=0, robot=0, num_boxes=3, value=0.5):
+    flags = np.asarray(flags, dtype=bool)
+    norm = np.full((len(flags), 2), value) + np.arange(len(flags))[:, None] * 0.01
+    return StateSequence(norm, flags, episode, robot, True, num_boxes)
+
+
+def test_completion_step_counts_finds_over_robots():
+    assert completion_step(np.array([0, 1, 0, 2, 1]), 3) == 3
+    assert completion_step(np.array([[0, 1, 0, 0], [0, 0, 1, 1]]), 3) == 3
+    assert completion_step(np.array([0, 1, 0]), 3) is None
+    assert completion_step(np.array([0, 1, 0]), 0) is None          # no boxes: never complete
+
+
+def test_trim_cuts_every_robot_of_a_completed_episode_after_the_last_find():
+    a = _seq([0, 1, 0, 0, 1, 0, 0, 0], robot=0)
+    b = _seq([0, 0, 1, 0, 0, 0, 0, 0], robot=1)
+    c = _seq([0, 1, 0, 0, 0, 0, 0, 0], episode=1)                    # not completed
+    steps = episode_completion_steps([a, b, c])
+    assert steps == {0: 4, 1: None}
+    out = trim_at_completion([a, b, c])
+    assert [len(s.norm) for s in out] == [5, 5, 8]
+    assert out[0].flags[-1] and out[0].flags.sum() == 2              # the last find is kept
+    np.testing.assert_array_equal(out[1].norm, b.norm[:5])
+    assert trimmed_fraction([a, b, c], out) == pytest.approx(1 - (4 + 4 + 7) / 21)
+    rows = training_rows([a, b, c], "continuous", trim=True)
+    assert rows.shape == (15, 5)
+    assert training_rows([a, b, c], "continuous", trim=False).shape == (21, 5)
+
+
+def test_trim_leaves_boxless_sequences_alone():
+    s = _seq([0, 1, 1, 1, 1], num_boxes=0)
+    assert trim_at_completion([s])[0] is s
+
+
+def test_state_match_prefers_the_expert_like_round():
+    rng = np.random.default_rng(0)
+    expert = np.column_stack([rng.uniform(0.2, 0.6, (500, 4)), rng.random(500) < 0.02])
+    far = np.column_stack([rng.uniform(0.0, 0.1, (500, 4)), np.zeros(500)])
+    close = expert.copy()
+    d = state_match_distance(expert, close)
+    assert d["distance"] == pytest.approx(0.0) and d["flag_rate"] == pytest.approx(d["expert_flag_rate"])
+    sel = select_round(expert, [far, close, far], "state_match")
+    assert sel["selected"] == 1 and len(sel["distances"]) == 3
+    assert select_round(expert, [far, close, far], "last")["selected"] == 2
+    with pytest.raises(ValueError):
+        select_round(expert, [far], "best")
+
+
+def test_learner_training_rows_history_and_random():
+    h = [np.zeros((3, 5), np.float32), np.ones((2, 5), np.float32)]
+    rnd = np.full((4, 5), 0.5, np.float32)
+    assert len(learner_training_rows(h, rnd, "all", True)) == 9
+    assert len(learner_training_rows(h, rnd, "last", True)) == 6
+    assert len(learner_training_rows(h, rnd, "last", False)) == 2
+
+
+def test_reward_forms_and_still_baseline():
+    net = init_reward_net(0)
+    rng = np.random.default_rng(1)
+    x = rng.random((64, 5)).astype(np.float32)
+    raw = net.reward(x)
+    np.testing.assert_allclose(ppo_reward(net, x, "logit", 2.0, 0.5), 2.0 * (raw - 0.5), rtol=1e-5)
+    log_d = ppo_reward(net, x, "log_d")
+    assert np.all(log_d < 0)
+    np.testing.assert_allclose(log_d, np.log(1 / (1 + np.exp(-raw))), rtol=1e-4)
+    still = still_rows(x)
+    np.testing.assert_array_equal(still[:, 1], x[:, 0])
+    assert np.all(still[:, 4] == 0)
+    # staying put without a flag earns exactly 0 under the still baseline, whatever the state
+    np.testing.assert_allclose(ppo_reward(net, still, "log_d", 3.0, 0.0, "still"), 0.0, atol=1e-7)
+    off, scale = standardisation(net, x, x[::-1], 0.1, form="log_d", baseline="still")
+    assert off == 0.0 and scale > 0
+    off, scale = standardisation(net, x, x[::-1], 0.1, form="log_d")
+    assert off == 0.0 and np.std(scale * log_d) == pytest.approx(0.1, rel=0.2)
+
+
+def test_effective_reward_form_and_paper_config():
+    assert effective_reward_form(IRLConfig(task="searching"), 10) == "log_d"
+    assert effective_reward_form(IRLConfig(task="navigation", mode="continuous"), 0) == "logit"
+    paper = IRLConfig.paper(task="searching")
+    assert effective_reward_form(paper, 10) == "logit"
+    assert (paper.select_round, paper.learner_history, paper.trim_at_completion,
+            paper.random_negatives, paper.absorb_at_completion) == ("last", "last", False, False, False)
+    with pytest.raises(ValueError):
+        IRLConfig(reward_form="exp")
+
+
+class _ConstNet:
+    def reward(self, feats):
+        return np.full(len(feats), -1.0, dtype=np.float32)
+
+
+def test_absorbing_after_completion_gives_zero_until_the_episode_ends():
+    cfg = SimConfig(task="searching", num_robots=2, num_boxes=1, episode_steps=40)
+    env = BatchedSwarmEnv(cfg, num_arenas=2, seed=3)
+    wrapped = LearnedRewardEnv(env, _ConstNet(), "searching", "continuous", 1.0, 0.0,
+                               reward_form="logit", absorb_at_completion=True)
+    assert wrapped.num_boxes == 1
+    obs = wrapped.reset()
+    ctrl = expert_controller("searching", cfg.goal_radius, seed=0)
+    finds = np.zeros(2, int)
+    absorbed = 0
+    for _ in range(200):
+        done_before = finds >= 1
+        obs, r, flags, dones, _ = wrapped.step(ctrl(obs))
+        arena_r = r.reshape(2, 2)
+        for a in range(2):
+            expected = 0.0 if done_before[a] else -1.0
+            np.testing.assert_allclose(arena_r[a], expected)
+        absorbed += int(done_before.sum())
+        finds += np.asarray(flags).reshape(2, 2).sum(axis=1)
+        finds[np.asarray(dones).reshape(2, 2)[:, 0]] = 0
+    assert absorbed > 0            # some arena completed and was absorbed before its end
+
+
+def test_potential_baseline_pays_nothing_for_a_cycle_or_for_staying():
+    net = init_reward_net(3)
+    states = np.array([[0.1, 0.1], [0.3, 0.1], [0.5, 0.7], [0.3, 0.9], [0.1, 0.1]], np.float32)
+    rows = np.column_stack([states[:-1, 0], states[1:, 0], states[:-1, 1], states[1:, 1],
+                            np.zeros(len(states) - 1)]).astype(np.float32)
+    r = ppo_reward(net, rows, "log_d", 2.0, 0.0, "potential")
+    assert abs(float(r.sum())) < 1e-5                  # back where it started: nothing earned
+    assert np.any(np.abs(r) > 1e-4)
+    np.testing.assert_allclose(ppo_reward(net, still_rows(rows), "log_d", 2.0, 0.0, "potential"),
+                               0.0, atol=1e-7)
+    flagged = rows.copy()
+    flagged[:, 4] = 1.0
+    bonus = ppo_reward(net, flagged, "logit", 1.0, 0.0, "potential") - \
+        ppo_reward(net, rows, "logit", 1.0, 0.0, "potential")
+    np.testing.assert_allclose(bonus, net.reward(flagged) - net.reward(rows), rtol=1e-4, atol=1e-5)

@@ -20,7 +20,8 @@ import pytest
 from ros_graph_helpers import REPO
 from graph_tools import Expectation, GraphProbe
 
-EXECUTABLES = {"epuck_sim": ["sim_node"], "policy_node": ["policy_node"], "irl_trainer": ["recorder_node"]}
+EXECUTABLES = {"epuck_sim": ["sim_node"], "policy_node": ["policy_node"],
+               "irl_trainer": ["recorder_node", "trainer_node"]}
 
 
 @pytest.fixture(scope="module")

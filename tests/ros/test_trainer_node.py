@@ -13,6 +13,8 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -45,6 +47,24 @@ def wait_exit(child, timeout: float) -> int:
 
 def log_text(work: Path, name: str) -> str:
     return (work / "logs" / f"{name}.log").read_text(errors="replace")
+
+
+def test_the_launcher_starts_the_graph_with_the_trainer_and_ends_with_it(tmp_path: Path) -> None:
+    """launch_graph.py --train as a user runs it (first in this file: the module graph below is
+    not up yet, so the two graphs do not meet on one ROS domain)."""
+    cmd = [sys.executable, str(REPO / "ros_ws" / "scripts" / "launch_graph.py"), "--task", "navigation",
+           "--num-robots", str(ROBOTS), "--episode-steps", "60", "--actor", "", "--log-dir", str(tmp_path / "logs"),
+           "--train", "--expert", str(EXPERT), "--train-out", str(tmp_path / "out")]
+    for k, v in {**TRAIN, "rounds": 1}.items():
+        cmd += ["--trainer-param", f"{k}:={v}"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+    text = proc.stdout + proc.stderr
+    assert proc.returncode == 0, text[-3000:] + (tmp_path / "logs" / "trainer_node.log").read_text()[-3000:]
+    assert "started trainer_node" in text and "trainer_node finished (code 0)" in text
+    assert "needed SIG" not in text
+    state = json.loads((tmp_path / "out" / "trainer_state.json").read_text())
+    assert state["status"] == "finished" and len(state["rounds"]) == 1
+    assert state["rounds"][0]["transitions"] == ROBOTS * 60
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,9 @@
 Runs `policy_node.train.train` with the Table 1 defaults (K=80 full-batch epochs, 3200
 robot-transitions per update) for --robot-steps steps (default 1M; a shorter run is scaled
 linearly, which is exact for the update share since every update costs the same) and
-prints JSON. Also times a bare update on a fixed batch for each --update-threads value.
+prints JSON. Also times a bare update on a fixed batch (sequential and parallel actor/critic
+epochs), and the CPU time of one actor and one critic epoch for the hand-written backward
+(`mlp_grad.py`, the default) against the autograd reference, interleaved in one process.
 The machine's load average is reported because other jobs on a shared CPU inflate times.
 """
 from __future__ import annotations
@@ -14,6 +16,7 @@ import dataclasses
 import json
 import os
 import platform
+import statistics
 import time
 
 import torch
@@ -46,27 +49,33 @@ def bare_update_seconds(obs_dim: int, parallel: bool, repeats: int, cfg: PPOConf
             "cpu": round((time.process_time() - c0) / repeats, 4)}
 
 
-def split_cpu_seconds(obs_dim: int, repeats: int, cfg: PPOConfig) -> dict[str, float]:
-    """CPU seconds of the actor's and the critic's K epochs, each alone on one thread.
+def epoch_cpu_ms(obs_dim: int, cfg: PPOConfig, blocks: int = 8, block_epochs: int = 10) -> dict[str, dict]:
+    """CPU ms of one actor and one critic epoch (one thread), hand-written backward vs the autograd reference.
 
-    On two idle cores the parallel update takes about max(actor, critic): an estimate of the
-    update's wall time that a busy shared machine cannot distort the way wall time is.
+    The two paths alternate in blocks of `block_epochs` epochs in one process, so both see the
+    same machine load; the median and the minimum over the blocks are reported (on a shared
+    machine the minimum is the better estimate of the idle cost).
     """
     configure_torch(1)
     torch.manual_seed(0)
     actor, critic = Actor(obs_dim, cfg.hidden), Critic(obs_dim, cfg.hidden)
-    opt = make_optimizer(actor, critic, cfg)
     n = cfg.robot_steps_per_update
     batch = Batch(torch.randn(n, obs_dim), torch.rand(n, 2) * 2 - 1, torch.randn(n) - 2, torch.randn(n), torch.randn(n))
     log_std = policy_log_std(actor, 0.5)
-    out = {}
-    for name, run in (("actor", lambda: actor_epochs(actor, opt.actor, batch, batch.advantages, cfg, log_std)),
-                      ("critic", lambda: critic_epochs(critic, opt.critic, batch, cfg))):
-        run()
-        c0 = time.process_time()
-        for _ in range(repeats):
-            run()
-        out[name] = round((time.process_time() - c0) / repeats, 4)
+    samples: dict[tuple[str, str], list[float]] = {}
+    for block in range(blocks + 1):   # block 0 warms up
+        for path, manual in (("manual_backward", True), ("autograd", False)):
+            c = dataclasses.replace(cfg, epochs=block_epochs, manual_backward=manual)
+            opt = make_optimizer(actor, critic, c)
+            for net, run in (("actor", lambda: actor_epochs(actor, opt.actor, batch, batch.advantages, c, log_std)),
+                             ("critic", lambda: critic_epochs(critic, opt.critic, batch, c))):
+                c0 = time.thread_time()
+                run()
+                if block:
+                    samples.setdefault((path, net), []).append((time.thread_time() - c0) / block_epochs * 1e3)
+    out: dict[str, dict] = {}
+    for (path, net), values in samples.items():
+        out.setdefault(path, {})[net] = {"median": round(statistics.median(values), 3), "min": round(min(values), 3)}
     return out
 
 
@@ -77,12 +86,15 @@ def main() -> None:
     parser.add_argument("--num-arenas", type=int, default=4)
     parser.add_argument("--robot-steps", type=int, default=PER, help="robot-steps actually run (default 1M)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads of the training run")
-    parser.add_argument("--repeats", type=int, default=3, help="bare updates timed per thread count")
+    parser.add_argument("--repeats", type=int, default=3, help="bare updates timed per variant")
+    parser.add_argument("--backward", choices=("manual", "autograd"), default="manual",
+                        help="gradient path of the training run and the bare updates (default manual)")
     args = parser.parse_args()
 
     load_before = os.getloadavg()
     sim_cfg = SimConfig(task=args.task, num_robots=args.num_robots)
-    cfg = PPOConfig(total_robot_steps=args.robot_steps, torch_threads=args.threads, eval_every=0, checkpoint_every=0)
+    cfg = PPOConfig(total_robot_steps=args.robot_steps, torch_threads=args.threads, eval_every=0, checkpoint_every=0,
+                    manual_backward=args.backward == "manual")
     env = BatchedSwarmEnv(sim_cfg, num_arenas=args.num_arenas, seed=0)
     t0 = time.perf_counter()
     result = train(cfg, env, progress=False, eval_fn=lambda policy: {})
@@ -91,12 +103,14 @@ def main() -> None:
     t = result.timings
     bare = {name: bare_update_seconds(sim_cfg.obs_dim, parallel, args.repeats, cfg)
             for name, parallel in (("sequential", False), ("parallel", True))}
-    split = split_cpu_seconds(sim_cfg.obs_dim, args.repeats, cfg)
+    epoch_ms = epoch_cpu_ms(sim_cfg.obs_dim, cfg)
+    split = {net: round(cfg.epochs * epoch_ms["manual_backward" if cfg.manual_backward else "autograd"][net]["median"] / 1e3, 4) for net in ("actor", "critic")}
     updates_per_1m = PER / cfg.robot_steps_per_update
     rollout_cpu = t["rollout_cpu_s"] * scale
     report = {
         "benchmark": "ppo_train", "task": args.task, "num_robots": args.num_robots, "num_arenas": args.num_arenas,
         "epochs": cfg.epochs, "robot_steps_per_update": cfg.robot_steps_per_update, "torch_threads": args.threads,
+        "manual_backward": cfg.manual_backward, "parallel_update": cfg.parallel_update,
         "robot_steps_run": result.robot_steps, "updates_run": result.updates,
         "wall_s_measured": round(wall, 2),
         "per_1M_robot_steps_s": {
@@ -109,6 +123,7 @@ def main() -> None:
         },
         "update_s_each": round(t["update_s"] / result.updates, 4),
         "bare_update_s": bare,
+        "epoch_cpu_ms": epoch_ms,
         "update_cpu_s_split": split,
         "estimate_idle_2core_per_1M_s": round(updates_per_1m * max(split.values()) + rollout_cpu, 1),
         "estimate_idle_1core_per_1M_s": round(updates_per_1m * sum(split.values()) + rollout_cpu, 1),

@@ -68,7 +68,7 @@ class TanhMLPGrad:
     All buffers and their per-chunk views are made once (per update), so an epoch only runs
     kernels. `forward(k)` returns chunk k's output (through tanh if tanh_output); the caller
     writes dL/d(output) into `output_grad(k)`, and `backward(k)` adds the chunk's dL/dW, dL/db
-    into the parameters' views in `grads`.
+    into the parameters' views in `grads` (chunks in order 0, 1, ...; the last one completes them).
     """
 
     def __init__(self, layers: nn.ModuleList, tanh_output: bool, grads: FlatGrads, x: torch.Tensor,
@@ -82,15 +82,18 @@ class TanhMLPGrad:
         self.slices = row_chunks(x.shape[0], chunk_rows)
         outs = [torch.empty(chunk_rows, w.shape[0]) for w in self.weights]    # layer outputs
         g_outs = [torch.empty(chunk_rows, w.shape[0]) for w in self.weights]  # dL/d(layer output), then dL/dz
+        # dL/dW of the first layer is summed transposed, (in, out): x^T G runs ~2.5x faster than
+        # G^T x for a narrow input (measured 13 vs 33 us per 800-row chunk, 8 -> 128).
+        self.w0_grad_t = torch.zeros(self.weights[0].shape[1], self.weights[0].shape[0])
         self.chunks = []
         for rows in self.slices:
             c = rows.stop - rows.start
             out = [o[:c] for o in outs]
             g = [o[:c] for o in g_outs]
-            self.chunks.append(([x[rows], *out[:-1]], out, g, [t.t() for t in g], torch.ones(c)))
+            self.chunks.append(([x[rows], *out[:-1]], out, g, [t.t() for t in g], torch.ones(c), x[rows].t()))
 
     def forward(self, k: int) -> torch.Tensor:
-        inputs, outs, _, _, _ = self.chunks[k]
+        inputs, outs = self.chunks[k][:2]
         last = len(self.weights) - 1
         for i in range(last + 1):
             torch.addmm(self.biases[i], inputs[i], self.weights_t[i], out=outs[i])
@@ -103,17 +106,20 @@ class TanhMLPGrad:
         return self.chunks[k][2][-1]
 
     def backward(self, k: int) -> None:
-        inputs, outs, g, g_t, ones = self.chunks[k]
+        inputs, outs, g, g_t, ones, x_t = self.chunks[k]
         last = len(self.weights) - 1
         tanh_backward = torch.ops.aten.tanh_backward.grad_input      # dL/dz = dL/dh (1 - h^2), in place
         if self.tanh_output:
             tanh_backward(g[last], outs[last], grad_input=g[last])
-        for i in range(last, -1, -1):
+        for i in range(last, 0, -1):
             self.w_grads[i].addmm_(g_t[i], inputs[i])                 # dL/dW += G^T h
             self.b_grads[i].addmv_(g_t[i], ones)                      # dL/db += sum_rows G
-            if i > 0:
-                torch.mm(g[i], self.weights[i], out=g[i - 1])         # dL/dh = G W
-                tanh_backward(g[i - 1], outs[i - 1], grad_input=g[i - 1])
+            torch.mm(g[i], self.weights[i], out=g[i - 1])             # dL/dh = G W
+            tanh_backward(g[i - 1], outs[i - 1], grad_input=g[i - 1])
+        self.w0_grad_t.addmm_(x_t, g[0], beta=0.0 if k == 0 else 1.0)
+        self.b_grads[0].addmv_(g_t[0], ones)
+        if k == len(self.chunks) - 1:
+            self.w_grads[0].copy_(self.w0_grad_t.t())
 
 
 def row_chunks(n: int, chunk_rows: int) -> list[slice]:

@@ -25,6 +25,7 @@ ROS services, and the tests drive this module with a simulated stand-in as well.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time
@@ -40,9 +41,11 @@ from .features import apply_mode
 from .irl import adapters
 from .irl.controllers import RandomController
 from .irl.reward_env import LearnedRewardEnv
+from .irl.selection import select_round
 from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, true_returns
-from .loop import (ExpertData, IRLConfig, evaluate_policy, expand_bags, load_expert,
-                   make_ppo_config, sim_config, standardisation)
+from .loop import (ExpertData, IRLConfig, absorbs, effective_reward_form, evaluate_policy,
+                   expand_bags, learner_training_rows, load_expert, make_ppo_config, sim_config,
+                   standardisation, training_rows)
 from .reward_net import (RewardNet, discriminator_accuracy, init_reward_net, load_reward_net,
                          save_reward_net, torch_threads, train_reward_net)
 
@@ -236,19 +239,37 @@ def live_sequences(bag: Path, task: str) -> list[StateSequence]:
     return seqs
 
 
-def training_rows(cfg: IRLConfig, history: list[np.ndarray], random_rows: np.ndarray) -> np.ndarray:
+@dataclass(frozen=True)
+class PPOReward:
+    """How PPO sees R_omega in a run (loop.py's options, fixed by the configuration)."""
+
+    form: str
+    baseline: str
+    gamma: float
+    absorb: bool
+    num_boxes: int
+
+    @classmethod
+    def of(cls, cfg: IRLConfig) -> "PPOReward":
+        num_boxes = int(getattr(sim_config(cfg), "effective_num_boxes", 0) or 0)
+        return cls(effective_reward_form(cfg, num_boxes), cfg.reward_baseline,
+                   float(cfg.ppo.get("gamma", cfg.gamma)), absorbs(cfg, num_boxes), num_boxes)
+
+
+def label0_rows(cfg: IRLConfig, history: list[np.ndarray], random_rows: np.ndarray) -> np.ndarray:
     """The label-0 set of the next reward training, as run_irl builds it."""
-    parts = list(history) if cfg.learner_history == "all" else [history[-1]]
-    if cfg.random_negatives:
-        parts.append(apply_mode(random_rows, cfg.mode))
-    return np.concatenate(parts)
+    return learner_training_rows(history, apply_mode(random_rows, cfg.mode), cfg.learner_history,
+                                 cfg.random_negatives)
 
 
 def train_policy_round(cfg: IRLConfig, k: int, net: RewardNet, offset: float, scale: float,
                        init_actor: Any, policy_dir: Path) -> Any:
     """pi_k: PPO offline on the batched simulator with the standardised learned reward."""
+    pr = PPOReward.of(cfg)
     env = LearnedRewardEnv(adapters.make_env(sim_config(cfg), cfg.ppo_arenas, cfg.seed + 100 * k),
-                           net, cfg.task, cfg.mode, scale, offset)
+                           net, cfg.task, cfg.mode, scale, offset, reward_form=pr.form,
+                           absorb_at_completion=pr.absorb, num_boxes=pr.num_boxes,
+                           reward_baseline=pr.baseline, reward_gamma=pr.gamma)
     actor = adapters.train_policy(make_ppo_config(cfg, k), env,
                                   init_actor if cfg.warm_start else None, policy_dir, False)
     actor.task = cfg.task
@@ -284,7 +305,8 @@ def _run_live(cfg: LiveConfig, graph: LiveGraph, out_dir: Path, log: Log,
 
     t0 = time.perf_counter()
     if expert is None:
-        expert = load_expert([Path(b) for b in cfg.expert_bags], irl.task, irl.mode)
+        expert = load_expert([Path(b) for b in cfg.expert_bags], irl.task, irl.mode,
+                             trim=irl.trim_at_completion)
     expert_scores = task_scores(irl.task, expert.sequences)
     goal_radius = sim_config(irl).goal_radius
     expert_scores["true_return"] = true_returns(irl.task, expert.sequences, goal_radius)
@@ -296,32 +318,43 @@ def _run_live(cfg: LiveConfig, graph: LiveGraph, out_dir: Path, log: Log,
         f"(prepared in {time.perf_counter() - t0:.1f} s)")
 
     # Rebuild what the finished rounds left behind: their states, omega_{done}, pi_{done-1}.
-    history = [features(live_sequences(Path(r["bag"]), irl.task), irl.mode) for r in state.rounds]
+    history: list[np.ndarray] = []
+    selection_rows: list[np.ndarray] = []
+    for r in state.rounds:
+        seqs = live_sequences(Path(r["bag"]), irl.task)
+        history.append(training_rows(seqs, irl.mode, irl.trim_at_completion))
+        selection_rows.append(features(seqs, "continuous"))
     torch.manual_seed(irl.seed)
     if done == 0:
         net = init_reward_net(irl.seed)
         norm_rows = apply_mode(random_rows, irl.mode)
     else:
         net, _ = load_reward_net(state.rounds[-1]["next_reward"])
-        norm_rows = training_rows(irl, history, random_rows)
+        norm_rows = label0_rows(irl, history, random_rows)
     actor = adapters.load_actor_policy(state.rounds[-1]["policy"]) if done else None
 
     graph.prepare()
     for k in range(done, irl.rounds):
         actor, net, norm_rows = _round(cfg, k, state, graph, out_dir, log, expert, expert_scores,
-                                       net, norm_rows, actor, history, random_rows)
+                                       net, norm_rows, actor, history, selection_rows, random_rows)
+    selection = select_round(expert.continuous, selection_rows, irl.select_round,
+                             irl.selection_flag_weight)
+    chosen = state.rounds[int(selection["selected"])]
     state.data["status"] = "finished"
-    state.data["final"] = {"round": irl.rounds - 1, "policy": state.rounds[-1]["policy"],
-                           "reward": state.rounds[-1]["reward"]}
+    state.data["selection"] = selection
+    state.data["final"] = {"round": chosen["round"], "policy": chosen["policy"],
+                           "reward": chosen["reward"], "select_round": irl.select_round}
     state.event("finished")
     state.save()
-    log(f"all {irl.rounds} rounds finished; final policy {state.rounds[-1]['policy']}")
+    log(f"all {irl.rounds} rounds finished; selected pi_{chosen['round']} ({irl.select_round}): "
+        f"{chosen['policy']}")
     return state.data
 
 
 def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: Path, log: Log,
            expert: ExpertData, expert_scores: dict, net: RewardNet, norm_rows: np.ndarray,
-           actor: Any, history: list[np.ndarray], random_rows: np.ndarray):
+           actor: Any, history: list[np.ndarray], selection_rows: list[np.ndarray],
+           random_rows: np.ndarray):
     irl = cfg.irl
     n = irl.rounds
     timing: dict[str, float] = {}
@@ -337,7 +370,9 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
         timing["ppo"] = cur.get("timing_s", {}).get("ppo", 0.0)
         log(f"round {k}/{n}: reusing pi_{k} trained before the restart ({cur['policy']})")
     else:
-        offset, scale = standardisation(net, expert.features, norm_rows, irl.reward_std)
+        pr = PPOReward.of(irl)
+        offset, scale = standardisation(net, expert.training, norm_rows, irl.reward_std,
+                                        form=pr.form, baseline=pr.baseline, gamma=pr.gamma)
         if k == 0 or not reward_path.is_file():
             save_reward_atomic(net, reward_path, irl.task, irl.mode, {"round": k})
         log(f"round {k}/{n}: PPO on R_omega_{k} for {irl.robot_steps_per_round} robot-steps "
@@ -348,7 +383,9 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
         log(f"round {k}/{n}: pi_{k} trained in {timing['ppo']:.1f} s -> {policy_dir / 'actor.safetensors'}")
         state.current = {"round": k, "reward": str(reward_path),
                          "policy": str(policy_dir / "actor.safetensors"),
-                         "ppo_reward": {"offset": offset, "scale": scale}, "timing_s": dict(timing)}
+                         "ppo_reward": {"offset": offset, "scale": scale,
+                                        **dataclasses.asdict(PPOReward.of(irl))},
+                         "timing_s": dict(timing)}
         state.save()
 
     t = time.perf_counter()
@@ -370,19 +407,24 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
 
     t = time.perf_counter()
     seqs = live_sequences(bag, irl.task)
-    rows = features(seqs, irl.mode)
+    rows = training_rows(seqs, irl.mode, irl.trim_at_completion)
     history.append(rows)
+    selection_rows.append(features(seqs, "continuous"))
     scores = task_scores(irl.task, seqs)
     scores["true_return"] = true_returns(irl.task, seqs, sim_config(irl).goal_radius)
     metric = TASK_METRIC[irl.task]
     rec: dict[str, Any] = {
         "round": k, "reward": str(reward_path), "policy": str(policy_dir / "actor.safetensors"),
-        "bag": str(bag), "live": live, "ppo_reward": {"offset": offset, "scale": scale},
-        "transitions": int(len(rows)), "robot_episodes": len(seqs),
+        "bag": str(bag), "live": live,
+        "ppo_reward": {"offset": offset, "scale": scale, **dataclasses.asdict(PPOReward.of(irl))},
+        "transitions": int(len(selection_rows[-1])), "training_rows": int(len(rows)),
+        "robot_episodes": len(seqs),
         "live_scores": scores, "task_metric": metric,
         "task_metric_ratio": M.ratio(scores[metric], expert_scores[metric]),
         "true_return_ratio": M.ratio(scores["true_return"], expert_scores["true_return"]),
-        "discriminator_accuracy": discriminator_accuracy(net, expert.features, rows)}
+        "discriminator_accuracy": discriminator_accuracy(net, expert.training, rows),
+        "state_match": select_round(expert.continuous, [selection_rows[-1]], "last",
+                                    irl.selection_flag_weight)["per_round"][0]}
     timing["bag_io"] = time.perf_counter() - t
     log(f"round {k}/{n}: live bag read, {len(rows)} transitions from {len(seqs)} robot-episodes; "
         f"{metric}={scores[metric]:.3f} (expert {expert_scores[metric]:.3f})")
@@ -394,15 +436,15 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
 
     if k < n - 1:
         t = time.perf_counter()
-        training = training_rows(irl, history, random_rows)
-        rec["reward_training"] = train_reward_net(net, expert.features, training,
+        training = label0_rows(irl, history, random_rows)
+        rec["reward_training"] = train_reward_net(net, expert.training, training,
                                                   irl.reward_train, seed=irl.seed + k)
         next_path = save_reward_atomic(net, out_dir / f"reward_round{k + 1}.safetensors", irl.task,
                                        irl.mode, {"round": k + 1, "trained_after_round": k})
         rec["next_reward"] = str(next_path)
         norm_rows = training
         timing["reward_training"] = time.perf_counter() - t
-        log(f"round {k}/{n}: omega_{k + 1} trained on {len(expert.features)} expert vs "
+        log(f"round {k}/{n}: omega_{k + 1} trained on {len(expert.training)} expert vs "
             f"{len(training)} learner rows, holdout accuracy "
             f"{rec['reward_training']['holdout_accuracy']:.3f} -> {next_path}")
     timing["round"] = time.perf_counter() - t_round

@@ -45,8 +45,10 @@ from epuck_sim.constants import TASKS
 from epuck_sim.ros_params import describe, require_choice
 
 from .features import MODES
+from .irl.reward_env import BASELINES
+from .irl.selection import SELECTIONS
 from .live_loop import LiveConfig, ResumeError, resolve_expert_bags, run_live
-from .loop import HISTORIES, IRLConfig, load_expert
+from .loop import HISTORIES, REWARD_FORM_CHOICES, IRLConfig, load_expert
 
 #: the paper's feature mode of each task (mode:="" picks it)
 PAPER_MODE = {"searching": "segmented", "navigation": "continuous"}
@@ -73,6 +75,9 @@ class TrainerNode(Node):
         mode = p("mode") or PAPER_MODE[self.task]
         self.mode: str = require_choice("mode", mode, MODES)
         require_choice("learner_history", p("learner_history"), HISTORIES)
+        require_choice("reward_form", p("reward_form"), REWARD_FORM_CHOICES)
+        require_choice("reward_baseline", p("reward_baseline"), BASELINES)
+        require_choice("select_round", p("select_round"), SELECTIONS)
         self.out_dir = Path(p("out_dir")).expanduser()
         if not p("out_dir"):
             raise ValueError("parameter 'out_dir' is empty: give the directory for the run's files")
@@ -95,7 +100,8 @@ class TrainerNode(Node):
         self.expert_bags = resolve_expert_bags(list(p("expert_bags")))
         self.get_logger().info(f"reading {len(self.expert_bags)} expert bag(s)")
         # Unreadable or malformed bags fail here, before any wait on the graph, naming the bag.
-        self.expert = load_expert([Path(b) for b in self.expert_bags], self.task, self.mode)
+        self.expert = load_expert([Path(b) for b in self.expert_bags], self.task, self.mode,
+                                  trim=p("trim_at_completion"))
 
         self.description: dict[str, Any] | None = None   # the latest /arena/description
         self.arena_info: dict[str, Any] | None = None    # the arena the run trains for
@@ -131,6 +137,15 @@ class TrainerNode(Node):
         d("learner_history", "all", describe(f"reward trained vs {HISTORIES} rounds' live states"))
         d("random_negatives", True, describe("random-policy states join the label-0 set"))
         d("warm_start", False, describe("pi_k starts from pi_{k-1}'s weights"))
+        base = IRLConfig()
+        d("trim_at_completion", base.trim_at_completion, describe(
+            "cut expert and live episodes once all boxes are found (searching; docs/irl.md)"))
+        d("absorb_at_completion", base.absorb_at_completion, describe(
+            "PPO: reward 0 in an arena once its task is complete (searching)"))
+        d("reward_form", base.reward_form, describe(f"PPO reward form, one of {REWARD_FORM_CHOICES}"))
+        d("reward_baseline", base.reward_baseline, describe(f"PPO reward baseline, one of {BASELINES}"))
+        d("select_round", base.select_round, describe(
+            f"which pi_k the run names as its result, one of {SELECTIONS}"))
         d("stochastic_collection", True, describe(
             "live episodes sample from the policy (policy nodes get deterministic:=false)"))
         d("push_reward_weights", True, describe(
@@ -170,6 +185,9 @@ class TrainerNode(Node):
                         ppo_epochs=p("ppo_epochs"), warm_start=p("warm_start"),
                         learner_history=p("learner_history"), random_negatives=p("random_negatives"),
                         reward_std=p("reward_std"), stochastic_collection=p("stochastic_collection"),
+                        trim_at_completion=p("trim_at_completion"),
+                        absorb_at_completion=p("absorb_at_completion"), reward_form=p("reward_form"),
+                        reward_baseline=p("reward_baseline"), select_round=p("select_round"),
                         seed=p("seed"), ppo=dict(self.ppo_overrides), sim=sim)
         return LiveConfig(irl=irl, expert_bags=self.expert_bags,
                           episodes_per_round=p("episodes_per_round"),

@@ -149,7 +149,9 @@ def test_every_round_left_a_loadable_bag_reward_net_and_actor(run: dict) -> None
         assert rec["transitions"] == ROBOTS * STEPS and rec["live"]["episodes"]
         assert set(rec["timing_s"]) >= {"ppo", "push", "live", "round"}
         assert ("next_reward" in rec) == (k < ROUNDS - 1)
-    assert state["final"]["policy"] == state["rounds"][-1]["policy"]
+    final = state["final"]
+    assert final["policy"] == state["rounds"][final["round"]]["policy"]
+    assert len(state["selection"]["distances"]) == ROUNDS
 
 
 def test_policy_nodes_drove_with_the_pushed_weights(run: dict) -> None:

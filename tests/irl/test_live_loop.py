@@ -62,8 +62,9 @@ def expert_bag(tmp_path_factory: pytest.TempPathFactory) -> str:
     return str(adapters.write_states_bag(path, TASK, eps, sim_cfg, seed=3))
 
 
-def tiny(expert_bag: str, rounds: int = 2) -> L.LiveConfig:
-    irl = IRLConfig(task=TASK, mode="continuous", rounds=rounds, robot_steps_per_round=480,
+def tiny(expert_bag: str, rounds: int = 2, task: str = TASK) -> L.LiveConfig:
+    irl = IRLConfig(task=task, mode="continuous" if task == "navigation" else "segmented", rounds=rounds,
+                    robot_steps_per_round=480,
                     num_robots=2, ppo_arenas=2, episode_steps=60, ppo_epochs=2,
                     ppo={"robot_steps_per_update": 240})
     return L.LiveConfig(irl=irl, expert_bags=L.resolve_expert_bags([expert_bag]), episodes_per_round=1)
@@ -86,6 +87,20 @@ def test_rounds_write_their_artefacts_and_the_state(tmp_path: Path, expert_bag: 
     again = SimGraph(cfg.irl)
     L.run_live(cfg, again, tmp_path, log=lambda s: None)
     assert again.pushes == []
+
+
+def test_searching_runs_with_trimming_absorbing_states_and_round_selection(tmp_path: Path) -> None:
+    cfg0 = IRLConfig(task="searching", num_robots=2, episode_steps=60)
+    sim_cfg = sim_config(cfg0)
+    world = adapters.make_world(sim_cfg, 2, seed=4)
+    _, eps = collect_episodes(world, expert_controller("searching", sim_cfg.goal_radius, seed=4), seed=4)
+    bag = adapters.write_states_bag(tmp_path / "expert", "searching", eps, sim_cfg, seed=4)
+    cfg = tiny(str(bag), task="searching")
+    state = L.run_live(cfg, SimGraph(cfg.irl), tmp_path / "run", log=lambda s: None)
+    assert state["status"] == "finished"
+    assert state["rounds"][0]["ppo_reward"]["absorb"] is True
+    assert state["final"]["select_round"] == "state_match"
+    assert state["final"]["round"] == state["selection"]["selected"]
 
 
 def test_a_run_cut_short_resumes_after_its_last_finished_round(tmp_path: Path, expert_bag: str) -> None:

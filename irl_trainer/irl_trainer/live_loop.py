@@ -226,17 +226,57 @@ def random_policy_rows(cfg: IRLConfig) -> tuple[dict[str, float], np.ndarray]:
                            seed=cfg.seed + 7, goal_radius=sim_cfg.goal_radius)
 
 
-def live_sequences(bag: Path, task: str) -> list[StateSequence]:
+def live_sequences(bag: Path, task: str, split: dict[str, int] | None = None) -> list[StateSequence]:
     """The complete robot-episodes of a live bag, read with the standard loader.
 
-    A live recording ends a few steps into the episode after the last one asked for (the
-    simulator is paused once that episode starts); such fragments are left out here.
+    The loader assigns steps to episodes by log time (a step after an /arena/episode marker's
+    log time belongs to the new episode). At lockstep speed on a loaded machine, DDS delivers
+    some sensor samples to the recorder hundreds of ms after the next episode's marker
+    (measured: 162 steps of 800 for every robot), so that split cuts episodes short. The
+    simulator also marks episode starts in-band: header stamps skip one control period at
+    each start. So each robot's steps (aligned, flagged and posed by the loader) are re-split
+    at those stamp gaps; a robot whose stamps show no gap (e.g. real robots) keeps the
+    loader's split. A recording ends a few steps into the episode after the last one asked
+    for; such fragments, shorter than episode_steps, are left out. `split`, if given,
+    receives the complete robot-episodes by both rules ("loader", "stamps").
     """
-    seqs = [s for s in adapters.read_states_bags([Path(bag)], task) if s.complete]
-    if not seqs:
+    from .data import load_bags
+    from .features import normalise_raw
+    episodes = load_bags([Path(bag)], task=task)
+    by_robot: dict[int, list[Any]] = {}
+    for ep in episodes:
+        by_robot.setdefault(int(ep.robot), []).append(ep)
+    out: list[StateSequence] = []
+    for robot, eps in sorted(by_robot.items()):
+        eps.sort(key=lambda e: int(e.stamps_ns[0]))
+        desc = eps[-1].description
+        period = int(round(float(desc["control_period"]) * 1e9))
+        steps = int(desc["episode_steps"])
+        stamps = np.concatenate([e.stamps_ns for e in eps])
+        states = np.concatenate([np.asarray(e.states, dtype=np.float64) for e in eps])
+        flags = np.concatenate([np.asarray(e.flags, dtype=bool) for e in eps])
+        boxes = np.concatenate([np.full(len(e), len((e.description or {}).get("boxes") or []))
+                                for e in eps])
+        gaps = np.nonzero(np.diff(stamps) > 1.5 * period)[0] + 1
+        if len(gaps):
+            cuts = gaps
+        else:
+            cuts = np.cumsum([len(e) for e in eps])[:-1]
+        for rows in np.split(np.arange(len(stamps)), cuts):
+            if len(rows) < max(steps, 2):
+                continue
+            pair = states[rows][:, [0, 7]] if task == "searching" else states[rows]
+            # episode key: the start stamp in periods, the same for every robot of the episode
+            out.append(StateSequence(normalise_raw(task, pair), flags[rows],
+                                     int(stamps[rows[0]] // period), robot, True,
+                                     int(boxes[rows[0]])))
+    if split is not None:
+        split["loader"] = sum(1 for e in episodes if e.complete)
+        split["stamps"] = len(out)
+    if not out:
         raise ValueError(f"bag {bag}: no complete episode of task {task!r} (was the policy "
                          "graph running while it was recorded?)")
-    return seqs
+    return out
 
 
 @dataclass(frozen=True)
@@ -406,7 +446,12 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
     timing["live"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    seqs = live_sequences(bag, irl.task)
+    split: dict[str, int] = {}
+    seqs = live_sequences(bag, irl.task, split)
+    if split["loader"] != split["stamps"]:
+        log(f"round {k}/{n}: the loader's log-time split found {split['loader']} complete "
+            f"robot-episodes, the simulator's stamp gaps {split['stamps']}; using the latter "
+            "(sensor messages logged after the next episode's marker)")
     rows = training_rows(seqs, irl.mode, irl.trim_at_completion)
     history.append(rows)
     selection_rows.append(features(seqs, "continuous"))
@@ -418,7 +463,7 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
         "bag": str(bag), "live": live,
         "ppo_reward": {"offset": offset, "scale": scale, **dataclasses.asdict(PPOReward.of(irl))},
         "transitions": int(len(selection_rows[-1])), "training_rows": int(len(rows)),
-        "robot_episodes": len(seqs),
+        "robot_episodes": len(seqs), "complete_robot_episodes": split,
         "live_scores": scores, "task_metric": metric,
         "task_metric_ratio": M.ratio(scores[metric], expert_scores[metric]),
         "true_return_ratio": M.ratio(scores["true_return"], expert_scores["true_return"]),

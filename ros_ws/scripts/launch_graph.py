@@ -391,13 +391,16 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     t.add_argument("--expert", nargs="+", default=None, metavar="BAG",
                    help="expert rosbag2 directories or folders of them (with --train)")
     t.add_argument("--train-out", default=None, help="the trainer's out_dir (with --train)")
+    t.add_argument("--idle-recorder", action="store_true",
+                   help="start the recorder idle and leave the simulator paused, for a trainer_node "
+                        "started separately (scripts/run_trainer.sh)")
     t.add_argument("--trainer-param", action="append", default=[], metavar="NAME:=VALUE",
                    help="extra trainer_node parameter, e.g. rounds:=2 (repeatable)")
     a = p.parse_args(argv)
     if a.train and (not a.expert or not a.train_out):
         p.error("--train needs --expert and --train-out")
-    if a.train and a.record:
-        p.error("--train and --record exclude each other: the trainer records its own bags")
+    if (a.train or a.idle_recorder) and a.record:
+        p.error("--train/--idle-recorder and --record exclude each other: the trainer records its own bags")
     if not a.train and (a.expert or a.train_out or a.trainer_param):
         p.error("--expert, --train-out and --trainer-param need --train")
     return a
@@ -423,7 +426,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                       discovery_timeout=a.discovery_timeout,
                       sim_params=_kv(a.sim_param, "--sim-param"),
                       policy_params=_kv(a.policy_param, "--policy-param"),
-                      recorder_params=_kv(a.recorder_param, "--recorder-param"))
+                      recorder_params=_kv(a.recorder_param, "--recorder-param"),
+                      idle_recorder=a.idle_recorder)
     if a.train:
         cfg.trainer_params = {"expert_bags": [str(Path(e).resolve()) for e in a.expert],
                               "out_dir": str(Path(a.train_out).resolve()),
@@ -451,6 +455,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             trainer = graph.start_trainer()
             print(f"[launch_graph] discovery complete after {waited:.2f} s; started trainer_node "
                   f"(pid {trainer.pid}), which resumes the simulation when it records", flush=True)
+        elif cfg.idle_recorder:
+            print(f"[launch_graph] discovery complete after {waited:.2f} s; the simulator stays paused "
+                  "and the recorder idle until a trainer_node drives them", flush=True)
         else:
             print(f"[launch_graph] discovery complete after {waited:.2f} s; starting the simulation", flush=True)
             graph.set_paused(probe, False)

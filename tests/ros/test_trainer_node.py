@@ -136,14 +136,17 @@ def test_the_restarted_trainer_resumes_at_round_1(run: dict) -> None:
 
 def test_every_round_left_a_loadable_bag_reward_net_and_actor(run: dict) -> None:
     from irl_trainer.data import load_bags
+    from irl_trainer.live_loop import live_sequences
     from irl_trainer.reward_net import load_reward_net
     from policy_node.actor import load_actor
     out, state = run["out"], run["state"]
     for k, rec in enumerate(state["rounds"]):
         assert rec["bag"] == str(out / "bags" / f"round{k}_live")
-        episodes = [e for e in load_bags([rec["bag"]], task="navigation") if e.complete]
-        assert len(episodes) == ROBOTS                    # one complete live episode per robot
-        assert all(len(e.states) == STEPS + 1 for e in episodes)
+        assert load_bags([rec["bag"]], task="navigation")            # the standard loader reads it
+        seqs = live_sequences(Path(rec["bag"]), "navigation")
+        assert len(seqs) == ROBOTS                    # one complete live episode per robot
+        assert all(len(s.norm) == STEPS + 1 for s in seqs)
+        assert rec["complete_robot_episodes"]["stamps"] == ROBOTS
         load_reward_net(rec["reward"])
         assert load_actor(rec["policy"]).obs_dim == 2
         assert rec["transitions"] == ROBOTS * STEPS and rec["live"]["episodes"]

@@ -65,11 +65,12 @@ def _add_loop_args(p: argparse.ArgumentParser, defaults: dict[str, Any] | None =
     g.add_argument("--reward-form", choices=("auto", "logit", "log_d"), default=None,
                    help=f"what PPO's reward rescales: the logit R (paper), log D, or auto "
                         f"(log D iff absorbing); default {base.reward_form}")
-    g.add_argument("--reward-baseline", choices=("none", "still", "potential"), default=None,
+    g.add_argument("--reward-baseline", choices=("auto", "none", "still", "potential"), default=None,
                    help=f"none (paper): PPO's reward is the learned reward; still: minus the "
                         f"learned reward of staying at the previous state; potential: the "
                         f"difference of a learned potential (staying at s) plus the learned "
-                        f"value of the flag; default {base.reward_baseline}")
+                        f"value of the flag; auto: potential iff the arena has boxes; default "
+                        f"{base.reward_baseline}")
     g.add_argument("--select-round", choices=("last", "state_match"), default=None,
                    help=f"returned policy: the last round (paper) or the round whose states best "
                         f"match the expert's; default {base.select_round}")

@@ -49,6 +49,7 @@ log = logging.getLogger("swarm_irl.loop")
 
 HISTORIES = ("all", "last")
 REWARD_FORM_CHOICES = ("auto", *REWARD_FORMS)
+BASELINE_CHOICES = ("auto", *BASELINES)
 
 
 @dataclass(frozen=True)
@@ -76,8 +77,9 @@ class IRLConfig:
     # deviations for box tasks (no-ops without boxes, i.e. navigation); see docs/irl.md
     trim_at_completion: bool = True       # cut expert + learner episodes once all boxes are found
     absorb_at_completion: bool = True     # PPO: reward 0 in an arena after its task is complete
-    reward_form: str = "auto"             # logit (paper) | log_d | auto = log_d iff absorbing
-    reward_baseline: str = "none"         # none (paper) | still | potential (see reward_env)
+    reward_form: str = "logit"            # logit (paper) | log_d | auto = log_d iff absorbing
+    reward_baseline: str = "auto"         # none (paper) | still | potential | auto = potential
+                                          # iff the arena has boxes (see reward_env.ppo_reward)
     select_round: str = "state_match"     # which pi_k is returned: last (paper) | state_match
     selection_flag_weight: float = 1.0    # weight of the relative flag-rate gap in state_match
     seed: int = 0
@@ -101,8 +103,8 @@ class IRLConfig:
             raise ValueError("IRLConfig.gamma must be in [0, 1]")
         if self.reward_form not in REWARD_FORM_CHOICES:
             raise ValueError(f"IRLConfig.reward_form must be one of {REWARD_FORM_CHOICES}")
-        if self.reward_baseline not in BASELINES:
-            raise ValueError(f"IRLConfig.reward_baseline must be one of {BASELINES}")
+        if self.reward_baseline not in BASELINE_CHOICES:
+            raise ValueError(f"IRLConfig.reward_baseline must be one of {BASELINE_CHOICES}")
         if self.select_round not in SELECTIONS:
             raise ValueError(f"IRLConfig.select_round must be one of {SELECTIONS}")
         if not (math.isfinite(self.selection_flag_weight) and self.selection_flag_weight >= 0):
@@ -226,6 +228,14 @@ def effective_reward_form(cfg: IRLConfig, num_boxes: int) -> str:
     return "log_d" if absorbs(cfg, num_boxes) else "logit"
 
 
+def effective_reward_baseline(cfg: IRLConfig, num_boxes: int) -> str:
+    """The PPO reward baseline: cfg.reward_baseline, with "auto" = potential when the arena
+    has boxes (a find task, where a level reward can be farmed by hovering), else none."""
+    if cfg.reward_baseline != "auto":
+        return cfg.reward_baseline
+    return "potential" if num_boxes > 0 else "none"
+
+
 def absorbs(cfg: IRLConfig, num_boxes: int) -> bool:
     """Whether PPO's env turns the steps after task completion into absorbing states."""
     return bool(cfg.absorb_at_completion and num_boxes > 0)
@@ -301,14 +311,15 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
     num_boxes = int(getattr(sim_cfg, "effective_num_boxes", 0) or 0)
     trim = bool(cfg.trim_at_completion)
     form = effective_reward_form(cfg, num_boxes)
+    baseline = effective_reward_baseline(cfg, num_boxes)
     shaping_gamma = float(cfg.ppo.get("gamma", cfg.gamma))   # PPO's discount, for "potential"
     with timer.time("bag_io"):
         expert = load_expert(expert_bags, cfg.task, cfg.mode, trim=trim)
     expert_scores = task_scores(cfg.task, expert.sequences)
     expert_scores["true_return"] = true_returns(cfg.task, expert.sequences, goal_radius)
     log.info("expert: %d transitions from %d bag(s) (%d for training, %.0f %% trimmed); %s; "
-             "PPO reward form %s", len(expert.features), len(expert.bags), len(expert.training),
-             100 * expert.trimmed_fraction, expert_scores, form)
+             "PPO reward form %s, baseline %s", len(expert.features), len(expert.bags),
+             len(expert.training), 100 * expert.trimmed_fraction, expert_scores, form, baseline)
 
     with timer.time("collection"):
         rnd_scores, random_rows = evaluate_policy(cfg.task, RandomController(cfg.seed), sim_cfg,
@@ -325,14 +336,14 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
     for k in bar:
         rec: dict[str, Any] = {"round": k}
         offset, scale = standardisation(net, expert.training, norm_rows, cfg.reward_std, form=form,
-                                        baseline=cfg.reward_baseline, gamma=shaping_gamma)
+                                        baseline=baseline, gamma=shaping_gamma)
         rec["ppo_reward"] = {"offset": offset, "scale": scale, "form": form,
-                             "baseline": cfg.reward_baseline, "gamma": shaping_gamma,
+                             "baseline": baseline, "gamma": shaping_gamma,
                              "absorb_at_completion": absorbs(cfg, num_boxes)}
         reward_path = save_reward_net(net, out_dir / f"reward_round{k}.safetensors", cfg.task,
                                       cfg.mode, {"round": k, "ppo_offset": offset, "ppo_scale": scale,
                                                  "ppo_form": form,
-                                                 "ppo_baseline": cfg.reward_baseline,
+                                                 "ppo_baseline": baseline,
                                                  "ppo_gamma": shaping_gamma,
                                                  "ppo_absorb_at_completion": absorbs(cfg, num_boxes)})
         rec["reward"] = str(reward_path)
@@ -343,7 +354,7 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
             env = LearnedRewardEnv(adapters.make_env(sim_cfg, cfg.ppo_arenas, cfg.seed + 100 * k),
                                    net, cfg.task, cfg.mode, scale, offset, reward_form=form,
                                    absorb_at_completion=absorbs(cfg, num_boxes), num_boxes=num_boxes,
-                                   reward_baseline=cfg.reward_baseline, reward_gamma=shaping_gamma)
+                                   reward_baseline=baseline, reward_gamma=shaping_gamma)
             policy_dir = out_dir / f"policy_round{k}"
             actor = adapters.train_policy(make_ppo_config(cfg, k), env,
                                           actor if cfg.warm_start else None, policy_dir, progress)

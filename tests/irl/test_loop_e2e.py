@@ -36,6 +36,8 @@ def test_small_irl_run_improves_on_omega0_policy(nav_expert_bag, tmp_path):
     metric = "fraction_in_goal"
     first, last = rounds[0]["policy_scores"][metric], rounds[-1]["policy_scores"][metric]
     assert last > first and last >= 0.1, (first, last)
+    # the returned (selected) policy beats the omega_0 policy too
+    assert result["final"]["policy"] > result["final"]["omega0_policy"]
     # the learned reward moved towards the true one
     assert rounds[-1]["reward_recovery"]["pearson"] > rounds[0]["reward_recovery"]["pearson"]
     # outputs: weights per round, policies, learner bags, metrics.json
@@ -47,6 +49,11 @@ def test_small_irl_run_improves_on_omega0_policy(nav_expert_bag, tmp_path):
     assert saved["final"]["task_metric_ratio"] == pytest.approx(rounds[-1]["task_metric_ratio"])
     for key in ("pearson", "spearman", "epic", "discriminator_accuracy", "true_return_ratio"):
         assert np.isfinite(saved["final"][key])
+    sel = saved["round_selection"]
+    assert sel["method"] == "state_match" and len(sel["distances"]) == 2
+    assert saved["final"]["round"] == sel["selected"]
+    assert saved["last_round"]["round"] == 1
+    assert all("state_match" in r for r in rounds)
     match = saved["state_match"]["fresh_discriminator_holdout_accuracy"]
     assert len(match) == 2 and all(0.0 <= a <= 1.0 for a in match)
     assert set(saved["timing_s"]) >= {"ppo", "collection", "bag_io", "reward_training",

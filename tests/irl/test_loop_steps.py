@@ -11,7 +11,8 @@ from irl_trainer.irl.controllers import expert_controller
 from irl_trainer.irl.reward_env import LearnedRewardEnv, ppo_reward, still_rows
 from irl_trainer.irl.selection import select_round, state_match_distance
 from irl_trainer.irl.sequences import StateSequence, features
-from irl_trainer.loop import (IRLConfig, effective_reward_form, learner_training_rows,
+from irl_trainer.loop import (IRLConfig, effective_reward_baseline, effective_reward_form,
+                              learner_training_rows,
                               standardisation, training_rows)
 from irl_trainer.reward_net import init_reward_net
 
@@ -93,7 +94,11 @@ def test_reward_forms_and_still_baseline():
 
 
 def test_effective_reward_form_and_paper_config():
-    assert effective_reward_form(IRLConfig(task="searching"), 10) == "log_d"
+    assert effective_reward_form(IRLConfig(task="searching"), 10) == "logit"
+    assert effective_reward_form(IRLConfig(task="searching", reward_form="auto"), 10) == "log_d"
+    assert effective_reward_baseline(IRLConfig(task="searching"), 10) == "potential"
+    assert effective_reward_baseline(IRLConfig(task="navigation", mode="continuous"), 0) == "none"
+    assert effective_reward_baseline(IRLConfig.paper(task="searching"), 10) == "none"
     assert effective_reward_form(IRLConfig(task="navigation", mode="continuous"), 0) == "logit"
     paper = IRLConfig.paper(task="searching")
     assert effective_reward_form(paper, 10) == "logit"

@@ -46,6 +46,11 @@ from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, tr
 from .loop import (ExpertData, IRLConfig, absorbs, effective_reward_form, evaluate_policy,
                    expand_bags, learner_training_rows, load_expert, make_ppo_config, sim_config,
                    standardisation, training_rows)
+try:   # "auto" baselines arrived in loop.py after this module; older versions have none
+    from .loop import effective_reward_baseline
+except ImportError:  # pragma: no cover
+    def effective_reward_baseline(cfg: IRLConfig, num_boxes: int) -> str:
+        return cfg.reward_baseline
 from .reward_net import (RewardNet, discriminator_accuracy, init_reward_net, load_reward_net,
                          save_reward_net, torch_threads, train_reward_net)
 
@@ -81,6 +86,7 @@ class LiveConfig:
     expert_bags: tuple[str, ...]
     episodes_per_round: int = 2
     push_reward: bool = True      # push omega_k as reward_weights (policy nodes then publish irl_reward)
+    in_band: bool = True          # live bags come from the simulator: episodes by stamp layout
 
     def __post_init__(self) -> None:
         if self.episodes_per_round < 1:
@@ -91,7 +97,8 @@ class LiveConfig:
     def fingerprint(self) -> dict[str, Any]:
         """What must be equal for a run to be resumed (push_reward does not change results)."""
         return _json_roundtrip({"irl": self.irl.to_dict(), "expert_bags": list(self.expert_bags),
-                                "episodes_per_round": self.episodes_per_round})
+                                "episodes_per_round": self.episodes_per_round,
+                                "in_band": self.in_band})
 
 
 def resolve_expert_bags(paths: list[str]) -> tuple[str, ...]:
@@ -226,53 +233,69 @@ def random_policy_rows(cfg: IRLConfig) -> tuple[dict[str, float], np.ndarray]:
                            seed=cfg.seed + 7, goal_radius=sim_cfg.goal_radius)
 
 
-def live_sequences(bag: Path, task: str, split: dict[str, int] | None = None) -> list[StateSequence]:
+def live_sequences(bag: Path, task: str, split: dict[str, int] | None = None,
+                   in_band: bool = True) -> list[StateSequence]:
     """The complete robot-episodes of a live bag, read with the standard loader.
 
     The loader assigns steps to episodes by log time (a step after an /arena/episode marker's
     log time belongs to the new episode). At lockstep speed on a loaded machine, DDS delivers
     some sensor samples to the recorder hundreds of ms after the next episode's marker
-    (measured: 162 steps of 800 for every robot), so that split cuts episodes short. The
-    simulator also marks episode starts in-band: header stamps skip one control period at
-    each start. So each robot's steps (aligned, flagged and posed by the loader) are re-split
-    at those stamp gaps; a robot whose stamps show no gap (e.g. real robots) keeps the
-    loader's split. A recording ends a few steps into the episode after the last one asked
-    for; such fragments, shorter than episode_steps, are left out. `split`, if given,
-    receives the complete robot-episodes by both rules ("loader", "stamps").
+    (measured: up to 315 ms, the last ~160 of 800 steps of every robot), so that split cuts
+    episodes short. The simulator also lays episodes out in-band: an episode is
+    episode_steps + 1 observations one period apart, and the stamp skips one period before
+    the next episode starts. With in_band (the live bag starts at an episode start, after a
+    simulator reset), each robot's steps, aligned, flagged and posed by the loader, are
+    re-assigned to episodes by that layout from the bag's first stamp; if some stamp falls
+    into a skipped period, the layout does not hold and the loader's split is kept, as it is
+    without in_band (real robots). A robot-episode is complete, as for the loader, with at
+    least episode_steps steps (one lost step is tolerated). The recording ends a few steps
+    into the episode after the last one asked for; that fragment is left out. `split`, if
+    given, receives the complete robot-episodes by both rules ("loader", "stamps").
     """
     from .data import load_bags
     from .features import normalise_raw
     episodes = load_bags([Path(bag)], task=task)
+    desc = episodes[-1].description if episodes else {}
+    steps = int(desc.get("episode_steps", 0))
     by_robot: dict[int, list[Any]] = {}
     for ep in episodes:
         by_robot.setdefault(int(ep.robot), []).append(ep)
+    layout = None
+    if in_band and episodes:
+        period = float(desc["control_period"]) * 1e9
+        index = {r: np.rint(np.concatenate([e.stamps_ns for e in eps]) / period).astype(np.int64)
+                 for r, eps in by_robot.items()}
+        first = min(int(ix.min()) for ix in index.values())
+        if all(np.all((ix - first) % (steps + 2) <= steps) for ix in index.values()):
+            layout = (index, first)
+
+    def sequence(ep_rows: list[tuple[Any, np.ndarray]], key: int, robot: int) -> StateSequence:
+        states = np.concatenate([np.asarray(e.states, dtype=np.float64)[rows] for e, rows in ep_rows])
+        flags = np.concatenate([np.asarray(e.flags, dtype=bool)[rows] for e, rows in ep_rows])
+        boxes = len((ep_rows[0][0].description or {}).get("boxes") or [])
+        pair = states[:, [0, 7]] if task == "searching" else states
+        return StateSequence(normalise_raw(task, pair), flags, key, robot, True, boxes)
+
     out: list[StateSequence] = []
     for robot, eps in sorted(by_robot.items()):
-        eps.sort(key=lambda e: int(e.stamps_ns[0]))
-        desc = eps[-1].description
-        period = int(round(float(desc["control_period"]) * 1e9))
-        steps = int(desc["episode_steps"])
-        stamps = np.concatenate([e.stamps_ns for e in eps])
-        states = np.concatenate([np.asarray(e.states, dtype=np.float64) for e in eps])
-        flags = np.concatenate([np.asarray(e.flags, dtype=bool) for e in eps])
-        boxes = np.concatenate([np.full(len(e), len((e.description or {}).get("boxes") or []))
-                                for e in eps])
-        gaps = np.nonzero(np.diff(stamps) > 1.5 * period)[0] + 1
-        if len(gaps):
-            cuts = gaps
-        else:
-            cuts = np.cumsum([len(e) for e in eps])[:-1]
-        for rows in np.split(np.arange(len(stamps)), cuts):
+        if layout is None:
+            out += [sequence([(e, np.arange(len(e)))], int(e.episode), robot)
+                    for e in eps if e.complete and len(e) > 1]
+            continue
+        index, first = layout
+        number = (index[robot] - first) // (steps + 2)
+        offsets = np.cumsum([0] + [len(e) for e in eps])
+        for j in np.unique(number):
+            rows = np.nonzero(number == j)[0]
             if len(rows) < max(steps, 2):
                 continue
-            pair = states[rows][:, [0, 7]] if task == "searching" else states[rows]
+            parts = [(e, rows[(rows >= a) & (rows < b)] - a)
+                     for e, a, b in zip(eps, offsets[:-1], offsets[1:])]
             # episode key: the start stamp in periods, the same for every robot of the episode
-            out.append(StateSequence(normalise_raw(task, pair), flags[rows],
-                                     int(stamps[rows[0]] // period), robot, True,
-                                     int(boxes[rows[0]])))
+            out.append(sequence([(e, r) for e, r in parts if len(r)], first + int(j) * (steps + 2), robot))
     if split is not None:
         split["loader"] = sum(1 for e in episodes if e.complete)
-        split["stamps"] = len(out)
+        split["stamps"] = len(out) if layout is not None else -1
     if not out:
         raise ValueError(f"bag {bag}: no complete episode of task {task!r} (was the policy "
                          "graph running while it was recorded?)")
@@ -292,7 +315,7 @@ class PPOReward:
     @classmethod
     def of(cls, cfg: IRLConfig) -> "PPOReward":
         num_boxes = int(getattr(sim_config(cfg), "effective_num_boxes", 0) or 0)
-        return cls(effective_reward_form(cfg, num_boxes), cfg.reward_baseline,
+        return cls(effective_reward_form(cfg, num_boxes), effective_reward_baseline(cfg, num_boxes),
                    float(cfg.ppo.get("gamma", cfg.gamma)), absorbs(cfg, num_boxes), num_boxes)
 
 
@@ -361,7 +384,7 @@ def _run_live(cfg: LiveConfig, graph: LiveGraph, out_dir: Path, log: Log,
     history: list[np.ndarray] = []
     selection_rows: list[np.ndarray] = []
     for r in state.rounds:
-        seqs = live_sequences(Path(r["bag"]), irl.task)
+        seqs = live_sequences(Path(r["bag"]), irl.task, in_band=cfg.in_band)
         history.append(training_rows(seqs, irl.mode, irl.trim_at_completion))
         selection_rows.append(features(seqs, "continuous"))
     torch.manual_seed(irl.seed)
@@ -447,8 +470,8 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
 
     t = time.perf_counter()
     split: dict[str, int] = {}
-    seqs = live_sequences(bag, irl.task, split)
-    if split["loader"] != split["stamps"]:
+    seqs = live_sequences(bag, irl.task, split, in_band=cfg.in_band)
+    if cfg.in_band and split["loader"] != split["stamps"]:
         log(f"round {k}/{n}: the loader's log-time split found {split['loader']} complete "
             f"robot-episodes, the simulator's stamp gaps {split['stamps']}; using the latter "
             "(sensor messages logged after the next episode's marker)")

@@ -45,10 +45,8 @@ from epuck_sim.constants import TASKS
 from epuck_sim.ros_params import describe, require_choice
 
 from .features import MODES
-from .irl.reward_env import BASELINES
-from .irl.selection import SELECTIONS
 from .live_loop import LiveConfig, ResumeError, resolve_expert_bags, run_live
-from .loop import HISTORIES, REWARD_FORM_CHOICES, IRLConfig, load_expert
+from .loop import HISTORIES, IRLConfig, load_expert
 
 #: the paper's feature mode of each task (mode:="" picks it)
 PAPER_MODE = {"searching": "segmented", "navigation": "continuous"}
@@ -75,9 +73,11 @@ class TrainerNode(Node):
         mode = p("mode") or PAPER_MODE[self.task]
         self.mode: str = require_choice("mode", mode, MODES)
         require_choice("learner_history", p("learner_history"), HISTORIES)
-        require_choice("reward_form", p("reward_form"), REWARD_FORM_CHOICES)
-        require_choice("reward_baseline", p("reward_baseline"), BASELINES)
-        require_choice("select_round", p("select_round"), SELECTIONS)
+        for name in ("reward_form", "reward_baseline", "select_round"):
+            try:
+                IRLConfig(**{name: p(name)})
+            except ValueError as exc:
+                raise ValueError(f"parameter '{name}': {exc}") from exc
         self.out_dir = Path(p("out_dir")).expanduser()
         if not p("out_dir"):
             raise ValueError("parameter 'out_dir' is empty: give the directory for the run's files")
@@ -142,10 +142,11 @@ class TrainerNode(Node):
             "cut expert and live episodes once all boxes are found (searching; docs/irl.md)"))
         d("absorb_at_completion", base.absorb_at_completion, describe(
             "PPO: reward 0 in an arena once its task is complete (searching)"))
-        d("reward_form", base.reward_form, describe(f"PPO reward form, one of {REWARD_FORM_CHOICES}"))
-        d("reward_baseline", base.reward_baseline, describe(f"PPO reward baseline, one of {BASELINES}"))
+        d("reward_form", base.reward_form, describe("PPO reward form (IRLConfig.reward_form)"))
+        d("reward_baseline", base.reward_baseline, describe(
+            "PPO reward baseline (IRLConfig.reward_baseline)"))
         d("select_round", base.select_round, describe(
-            f"which pi_k the run names as its result, one of {SELECTIONS}"))
+            "which pi_k the run names as its result (IRLConfig.select_round)"))
         d("stochastic_collection", True, describe(
             "live episodes sample from the policy (policy nodes get deterministic:=false)"))
         d("push_reward_weights", True, describe(
@@ -191,7 +192,7 @@ class TrainerNode(Node):
                         seed=p("seed"), ppo=dict(self.ppo_overrides), sim=sim)
         return LiveConfig(irl=irl, expert_bags=self.expert_bags,
                           episodes_per_round=p("episodes_per_round"),
-                          push_reward=p("push_reward_weights"))
+                          push_reward=p("push_reward_weights"), in_band=bool(self.sim_name))
 
     # -- topics ----------------------------------------------------------------------------
     def _on_description(self, msg: Any) -> None:

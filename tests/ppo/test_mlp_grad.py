@@ -69,7 +69,7 @@ def test_critic_gradient_matches_autograd(chunk_rows):
     torch.testing.assert_close(manual.value_loss(), value_loss.detach())
 
 
-@pytest.mark.parametrize("max_grad_norm", [0.0, 0.05])
+@pytest.mark.parametrize("max_grad_norm", [0.0, 0.05])   # 0.05 is below both gradient norms (~0.3, ~0.1)
 @pytest.mark.parametrize("noise", ["decay", "learned"])
 def test_update_matches_autograd_update(noise, max_grad_norm):
     """A whole update (K epochs, fused Adam, optional norm clipping): same parameters and statistics."""

@@ -166,16 +166,21 @@ def actor_epochs(actor: Actor, optimizer: torch.optim.Optimizer, batch: Batch, a
             (policy_loss - cfg.entropy_coef * gaussian_entropy(log_std)).backward()
         if epoch == 0:
             first_loss = float(clipped_surrogate(ratio.detach(), advantages, cfg.clip))
+        if epoch == cfg.epochs - 1:   # statistics of the last epoch, at the parameters before its step
+            stats = policy_stats(ratio.detach(), advantages, log_std, cfg.clip)
         if cfg.max_grad_norm > 0:
             nn.utils.clip_grad_norm_(actor.parameters(), cfg.max_grad_norm)
         optimizer.step()
-    with torch.no_grad():   # statistics of the last epoch, at the parameters before its step
-        ratio = ratio.detach()
-        log_ratio = torch.log(ratio)
-        return {"policy_loss_first": first_loss, "policy_loss": float(clipped_surrogate(ratio, advantages, cfg.clip)),
-                "entropy": float(gaussian_entropy(log_std)),
-                "approx_kl": float(((ratio - 1) - log_ratio).mean()),
-                "clip_fraction": float(((ratio - 1).abs() > cfg.clip).float().mean())}
+    return {"policy_loss_first": first_loss, **stats}
+
+
+@torch.no_grad()
+def policy_stats(ratio: torch.Tensor, advantages: torch.Tensor, log_std: torch.Tensor, clip: float) -> dict[str, float]:
+    """Logged policy loss, entropy, approximate KL(old || new) and the fraction of clipped ratios."""
+    return {"policy_loss": float(clipped_surrogate(ratio, advantages, clip)),
+            "entropy": float(gaussian_entropy(log_std)),
+            "approx_kl": float(((ratio - 1) - torch.log(ratio)).mean()),
+            "clip_fraction": float(((ratio - 1).abs() > clip).float().mean())}
 
 
 def critic_epochs(critic: Critic, optimizer: torch.optim.Optimizer, batch: Batch, cfg: PPOConfig) -> dict[str, float]:
@@ -184,7 +189,6 @@ def critic_epochs(critic: Critic, optimizer: torch.optim.Optimizer, batch: Batch
     for _ in range(cfg.epochs):
         if manual is not None:
             manual()
-            value_loss = manual.value_loss()
         else:
             value_loss = (critic(batch.obs) - batch.returns).pow(2).mean()
             optimizer.zero_grad(set_to_none=True)
@@ -192,6 +196,8 @@ def critic_epochs(critic: Critic, optimizer: torch.optim.Optimizer, batch: Batch
         if cfg.max_grad_norm > 0:
             nn.utils.clip_grad_norm_(critic.parameters(), cfg.max_grad_norm)
         optimizer.step()
+    if manual is not None:
+        value_loss = manual.value_loss()   # of the last epoch, at the parameters before its step
     return {"value_loss": float(value_loss.detach())}
 
 

@@ -396,10 +396,19 @@ def _run_live(cfg: LiveConfig, graph: LiveGraph, out_dir: Path, log: Log,
         norm_rows = label0_rows(irl, history, random_rows)
     actor = adapters.load_actor_policy(state.rounds[-1]["policy"]) if done else None
 
-    graph.prepare()
-    for k in range(done, irl.rounds):
-        actor, net, norm_rows = _round(cfg, k, state, graph, out_dir, log, expert, expert_scores,
-                                       net, norm_rows, actor, history, selection_rows, random_rows)
+    try:
+        graph.prepare()
+        for k in range(done, irl.rounds):
+            actor, net, norm_rows = _round(cfg, k, state, graph, out_dir, log, expert, expert_scores,
+                                           net, norm_rows, actor, history, selection_rows,
+                                           random_rows)
+    except BaseException as exc:
+        # The finished rounds stay as they are; the file says why the run stopped.
+        state.data["status"] = "stopped"
+        state.event(f"stopped after {len(state.rounds)} finished round(s): "
+                    f"{type(exc).__name__}: {exc}")
+        state.save()
+        raise
     selection = select_round(expert.continuous, selection_rows, irl.select_round,
                              irl.selection_flag_weight)
     chosen = state.rounds[int(selection["selected"])]

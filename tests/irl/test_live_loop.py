@@ -110,6 +110,7 @@ def test_a_run_cut_short_resumes_after_its_last_finished_round(tmp_path: Path, e
         L.run_live(cfg, graph, tmp_path, log=lambda s: None)
     state = json.loads((tmp_path / L.STATE_FILE).read_text())
     assert len(state["rounds"]) == 1 and state["current"]["round"] == 1
+    assert state["status"] == "stopped" and "KeyboardInterrupt" in state["history"][-1]["event"]
     round0 = (tmp_path / "policy_round0" / "actor.safetensors").stat().st_mtime_ns
     policy1 = (tmp_path / "policy_round1" / "actor.safetensors").stat().st_mtime_ns
     lines: list[str] = []

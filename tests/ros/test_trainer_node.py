@@ -212,3 +212,23 @@ def test_a_missing_service_is_named_after_its_timeout(graph: dict, tmp_path: Pat
     child = graph["graph"].start_trainer(params, name="trainer_no_sim")
     assert wait_exit(child, 90) == 1
     assert "service /no_sim/get_parameters is not available after 2.0 s" in log_text(graph["work"], "trainer_no_sim")
+
+
+def test_sigterm_stops_the_trainer_cleanly_during_ppo(graph: dict, tmp_path: Path) -> None:
+    params = {**TRAIN, "robot_steps_per_round": 10_000_000, "expert_bags": [str(EXPERT)],
+              "out_dir": str(tmp_path / "o")}
+    child = graph["graph"].start_trainer(params, name="trainer_sigterm")
+    log = graph["work"] / "logs" / "trainer_sigterm.log"
+    end = time.monotonic() + 90
+    while "PPO on R_omega_0" not in (log.read_text() if log.exists() else ""):
+        assert child.poll() is None, log.read_text()[-2000:]
+        assert time.monotonic() < end, "PPO did not start within 90 s"
+        time.sleep(0.05)
+    t0 = time.monotonic()
+    child.signal(signal.SIGTERM)
+    assert wait_exit(child, 30) == 0
+    assert time.monotonic() - t0 < 30
+    assert "stopped by SIGTERM" in log.read_text()
+    state = json.loads((tmp_path / "o" / "trainer_state.json").read_text())
+    assert state["rounds"] == [] and state["status"] == "stopped"
+    assert "Interrupted: SIGTERM" in state["history"][-1]["event"]

@@ -36,8 +36,9 @@ LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 
 DEFAULT_CHUNK_ROWS = 800
 """Rows per chunk: a chunk's activations (800 x 128 x 4 B = 400 kB for the widest layer) and
-their gradients fit in L2 together; measured per critic epoch on 3200 rows: 3200 3.2-3.7 ms,
-1600 3.1, 800 2.8, 400 3.3, 200 4.0 ms (smaller chunks pay more per-op overhead)."""
+their gradients fit in L2 together. Measured CPU ms per actor / critic epoch on 3200 rows (one
+thread, min of 10): chunks of 3200 2.89/2.65, 1600 2.83/2.54, 800 2.83/2.44, 534 2.86/2.41,
+400 2.94/2.47 (smaller chunks pay more per-op overhead)."""
 
 
 class FlatGrads:
@@ -162,7 +163,7 @@ class ActorGrad:
     def __init__(self, actor: nn.Module, obs: torch.Tensor, actions: torch.Tensor, old_log_probs: torch.Tensor,
                  advantages: torch.Tensor, clip: float, entropy_coef: float, log_std: torch.Tensor,
                  chunk_rows: int = DEFAULT_CHUNK_ROWS) -> None:
-        n, k = actions.shape
+        n, action_dim = actions.shape
         chunk_rows = min(chunk_rows, n)
         self.grads = FlatGrads(list(actor.parameters()))
         self.mlp = TanhMLPGrad(actor.layers, True, self.grads, obs, chunk_rows)
@@ -176,7 +177,8 @@ class ActorGrad:
         advantages = advantages.reshape(n, 1)
         coef = -advantages / n                    # dL/dr where the unclipped term is the minimum
         old_log_probs = old_log_probs.reshape(n, 1)
-        z, z2, tmp = torch.empty(chunk_rows, k), torch.empty(chunk_rows, k), torch.empty(chunk_rows, 1)
+        z, z2 = torch.empty(chunk_rows, action_dim), torch.empty(chunk_rows, action_dim)
+        tmp = torch.empty(chunk_rows, 1)
         self.rows = []
         for s in self.mlp.slices:
             c = s.stop - s.start

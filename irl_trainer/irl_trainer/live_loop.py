@@ -43,10 +43,9 @@ from .irl.controllers import RandomController
 from .irl.reward_env import LearnedRewardEnv
 from .irl.selection import select_round
 from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, true_returns
-from .loop import (ExpertData, IRLConfig, absorbs, effective_reward_baseline, effective_reward_form,
-                   evaluate_policy,
-                   expand_bags, learner_training_rows, load_expert, make_ppo_config, sim_config,
-                   standardisation, training_rows)
+from .loop import (ExpertData, IRLConfig, absorbs, effective_reward_baseline,
+                   effective_reward_form, evaluate_policy, expand_bags, learner_training_rows,
+                   load_expert, make_ppo_config, sim_config, standardisation, training_rows)
 from .reward_net import (RewardNet, discriminator_accuracy, init_reward_net, load_reward_net,
                          save_reward_net, torch_threads, train_reward_net)
 

@@ -3,6 +3,7 @@
     python bench/bench_irl.py                      # paper budget: 3 rounds x 250k robot-steps
     python bench/bench_irl.py --preset quick       # the reproduce quick preset
     python bench/bench_irl.py --tasks navigation --rounds 1 --robot-steps-per-round 20000
+    python bench/bench_irl.py --other-modes        # searching/continuous + navigation/segmented
 
 Expert demonstrations: recordings/demos/<task>_expert when present, else a bag of the
 scripted demonstrator written to a temporary folder (the JSON says which).
@@ -41,11 +42,16 @@ def main() -> int:
     p.add_argument("--tasks", nargs="+", default=[t for t, _ in PAPER_SETTINGS])
     p.add_argument("--rounds", type=int, default=None)
     p.add_argument("--robot-steps-per-round", type=int, default=None)
+    p.add_argument("--other-modes", action="store_true",
+                   help="run each task in the mode the paper does not use for it")
+    p.add_argument("--seed", type=int, default=0)
     p.add_argument("--demos", type=Path, default=DEFAULT_DEMOS)
     p.add_argument("--out", type=Path, default=None, help="keep outputs here (default: temp)")
     args = p.parse_args()
     modes = dict(PAPER_SETTINGS)
-    overrides = dict(PRESETS[args.preset])
+    if args.other_modes:
+        modes = {t: ("continuous" if m == "segmented" else "segmented") for t, m in modes.items()}
+    overrides = dict(PRESETS[args.preset], seed=args.seed)
     if args.rounds is not None:
         overrides["rounds"] = args.rounds
     if args.robot_steps_per_round is not None:
@@ -60,13 +66,21 @@ def main() -> int:
         for task in args.tasks:
             bags, source = expert_bags(task, args.demos, tmp)
             cfg = IRLConfig(task=task, mode=modes.get(task, "continuous"), **overrides)
-            t0 = time.perf_counter()
-            result = run_irl(cfg, [bags], root / task, progress=False)
+            t0, load0 = time.perf_counter(), os.getloadavg()[0]
+            result = run_irl(cfg, [bags], root / f"{task}_{cfg.mode}", progress=False)
             wall = time.perf_counter() - t0
+            metric = result["final"].get("task_metric")
             report["tasks"][task] = {"mode": cfg.mode, "expert_source": source,
                                      "wall_s": round(wall, 2), "phases_s": result["timing_s"],
+                                     "load_avg_1m": [load0, os.getloadavg()[0]],
                                      "robot_steps_ppo": cfg.rounds * cfg.robot_steps_per_round,
-                                     "final": result["final"]}
+                                     "per_round": [r["policy_scores"][metric]
+                                                   for r in result["rounds"]],
+                                     "round_selection": {
+                                         k: result["round_selection"].get(k)
+                                         for k in ("method", "selected", "distances")},
+                                     "final": result["final"],
+                                     "last_round": result["last_round"]}
     report["machine"]["load_avg_1m_at_end"] = os.getloadavg()[0]
     json.dump(report, sys.stdout, indent=2)
     print()

@@ -54,6 +54,12 @@ def _add_loop_args(p: argparse.ArgumentParser, defaults: dict[str, Any] | None =
                    help=f"default {base.learner_history}")
     g.add_argument("--warm-start", action="store_true",
                    help="start PPO of round k from pi_{k-1} (default: a fresh policy per round)")
+    g.add_argument("--omega0", choices=("random", "random_policy"), default=None,
+                   help="omega_0: random weights (paper) or trained on expert vs uniform-random-"
+                        "policy states")
+    g.add_argument("--warm-start-best", action="store_true",
+                   help="start PPO of round k from the best earlier round by state match, if that "
+                        "round is more expert-like than a random policy (else fresh)")
     g.add_argument("--no-random-negatives", action="store_true",
                    help="train the reward against learner states only (no random-policy states)")
     g.add_argument("--no-trim", action="store_true",
@@ -71,6 +77,9 @@ def _add_loop_args(p: argparse.ArgumentParser, defaults: dict[str, Any] | None =
                         f"difference of a learned potential (staying at s) plus the learned "
                         f"value of the flag; auto: potential iff the arena has boxes; default "
                         f"{base.reward_baseline}")
+    g.add_argument("--potential-weight", type=float, default=None,
+                   help=f"weight of the shaping part of the potential baseline (0: learned flag "
+                        f"value only); default {base.potential_weight}")
     g.add_argument("--select-round", choices=("last", "state_match"), default=None,
                    help=f"returned policy: the last round (paper) or the round whose states best "
                         f"match the expert's; default {base.select_round}")
@@ -88,10 +97,11 @@ def _loop_overrides(args: argparse.Namespace) -> dict[str, Any]:
                                          "ppo_arenas", "collect_episodes", "eval_episodes",
                                          "num_robots", "episode_steps", "seed", "reward_std",
                                          "learner_history", "reward_form", "select_round",
-                                         "reward_baseline")
+                                         "reward_baseline", "potential_weight", "omega0")
            if getattr(args, k) is not None}
     if args.paper_literal:
         out = {"learner_history": "last", "random_negatives": False, "trim_at_completion": False,
+               "omega0": "random", "warm_start": False,
                "absorb_at_completion": False, "reward_form": "logit", "select_round": "last",
                "reward_baseline": "none",
                **out}
@@ -101,6 +111,8 @@ def _loop_overrides(args: argparse.Namespace) -> dict[str, Any]:
         out["absorb_at_completion"] = False
     if args.warm_start:
         out["warm_start"] = True
+    if getattr(args, "warm_start_best", False):
+        out["warm_start"] = "best"
     if args.no_random_negatives:
         out["random_negatives"] = False
     return out

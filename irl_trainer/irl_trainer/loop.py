@@ -39,7 +39,7 @@ from .irl import adapters
 from .irl.completion import trim_at_completion, trimmed_fraction
 from .irl.controllers import RandomController
 from .irl.reward_env import BASELINES, REWARD_FORMS, LearnedRewardEnv, ppo_reward
-from .irl.selection import SELECTIONS, select_round
+from .irl.selection import SELECTIONS, select_round, state_match_distance, warm_start_round
 from .irl.rollouts import collect_episodes
 from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, true_returns
 from .reward_net import (RewardNet, RewardTrainConfig, discriminator_accuracy, init_reward_net,
@@ -48,6 +48,7 @@ from .reward_net import (RewardNet, RewardTrainConfig, discriminator_accuracy, i
 log = logging.getLogger("swarm_irl.loop")
 
 HISTORIES = ("all", "last")
+OMEGA0_INITS = ("random", "random_policy")
 REWARD_FORM_CHOICES = ("auto", *REWARD_FORMS)
 BASELINE_CHOICES = ("auto", *BASELINES)
 
@@ -66,8 +67,12 @@ class IRLConfig:
     eval_episodes: int = 8                # deterministic arena-episodes per evaluation
     episode_steps: int = 800
     ppo_epochs: int = 80                  # PPO K (Table 1)
-    warm_start: bool = False              # pi_k starts from pi_{k-1}'s weights (else fresh, as the paper)
+    warm_start: bool | str = False        # True: pi_k starts from pi_{k-1}'s weights; "best": from
+                                          # the best state-match round so far if it beats random;
+                                          # False: fresh weights each round, as the paper
     learner_history: str = "all"          # reward trained vs all previous rounds' states or the last
+    omega0: str = "random"                # omega_0: random weights (paper) | random_policy: trained
+                                          # on expert vs uniform-random-policy states
     random_negatives: bool = True         # random-policy states join the training (label 0) set
     reward_std: float = 0.1               # PPO sees R_omega standardised to this std (see docs)
     coverage_per_source: int = 3000       # EPIC coverage rows from expert / learner / random
@@ -80,6 +85,7 @@ class IRLConfig:
     reward_form: str = "logit"            # logit (paper) | log_d | auto = log_d iff absorbing
     reward_baseline: str = "auto"         # none (paper) | still | potential | auto = potential
                                           # iff the arena has boxes (see reward_env.ppo_reward)
+    potential_weight: float = 1.0         # weight of the shaping part of the "potential" baseline
     select_round: str = "state_match"     # which pi_k is returned: last (paper) | state_match
     selection_flag_weight: float = 1.0    # weight of the relative flag-rate gap in state_match
     seed: int = 0
@@ -101,12 +107,18 @@ class IRLConfig:
             raise ValueError("IRLConfig.reward_std must be finite and > 0")
         if not 0.0 <= self.gamma <= 1.0:
             raise ValueError("IRLConfig.gamma must be in [0, 1]")
+        if self.omega0 not in OMEGA0_INITS:
+            raise ValueError(f"IRLConfig.omega0 must be one of {OMEGA0_INITS}")
+        if self.warm_start not in (True, False, "best"):
+            raise ValueError("IRLConfig.warm_start must be True, False or 'best'")
         if self.reward_form not in REWARD_FORM_CHOICES:
             raise ValueError(f"IRLConfig.reward_form must be one of {REWARD_FORM_CHOICES}")
         if self.reward_baseline not in BASELINE_CHOICES:
             raise ValueError(f"IRLConfig.reward_baseline must be one of {BASELINE_CHOICES}")
         if self.select_round not in SELECTIONS:
             raise ValueError(f"IRLConfig.select_round must be one of {SELECTIONS}")
+        if not (math.isfinite(self.potential_weight) and self.potential_weight >= 0):
+            raise ValueError("IRLConfig.potential_weight must be finite and >= 0")
         if not (math.isfinite(self.selection_flag_weight) and self.selection_flag_weight >= 0):
             raise ValueError("IRLConfig.selection_flag_weight must be finite and >= 0")
 
@@ -115,6 +127,7 @@ class IRLConfig:
         """The literal paper loop: last-round history, no random negatives, no trimming, no
         absorbing states, logit reward, last policy returned (kwargs override)."""
         base = dict(learner_history="last", random_negatives=False, trim_at_completion=False,
+                    omega0="random", warm_start=False,
                     absorb_at_completion=False, reward_form="logit", reward_baseline="none",
                     select_round="last")
         return cls(**{**base, **kwargs})
@@ -327,6 +340,12 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
 
     net = init_reward_net(cfg.seed)                     # omega_0
     norm_rows = apply_mode(random_rows, cfg.mode)       # learner-side rows for the standardisation
+    omega0_training = None
+    if cfg.omega0 == "random_policy":
+        with timer.time("reward_training"):
+            omega0_training = train_reward_net(net, expert.training, norm_rows, cfg.reward_train,
+                                               seed=cfg.seed + 999)
+        log.info("omega_0 trained on expert vs random-policy states: %s", omega0_training)
     actor = None
     learner_history: list[np.ndarray] = []
     selection_rows: list[np.ndarray] = []              # untrimmed continuous rows of each D_k
@@ -335,8 +354,11 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
                disable=not progress)
     for k in bar:
         rec: dict[str, Any] = {"round": k}
+        if k == 0 and omega0_training is not None:
+            rec["omega0_training"] = omega0_training
         offset, scale = standardisation(net, expert.training, norm_rows, cfg.reward_std, form=form,
-                                        baseline=baseline, gamma=shaping_gamma)
+                                        baseline=baseline, gamma=shaping_gamma,
+                                        potential_weight=cfg.potential_weight)
         rec["ppo_reward"] = {"offset": offset, "scale": scale, "form": form,
                              "baseline": baseline, "gamma": shaping_gamma,
                              "absorb_at_completion": absorbs(cfg, num_boxes)}
@@ -345,19 +367,30 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
                                                  "ppo_form": form,
                                                  "ppo_baseline": baseline,
                                                  "ppo_gamma": shaping_gamma,
+                                                 "ppo_potential_weight": cfg.potential_weight,
                                                  "ppo_absorb_at_completion": absorbs(cfg, num_boxes)})
         rec["reward"] = str(reward_path)
 
         bar.set_postfix_str(f"PPO pi_{k}")
         log.info("round %d: PPO on R_omega_%d for %d robot-steps", k, k, cfg.robot_steps_per_round)
+        init_actor, rec["warm_start_from"] = None, None
+        if cfg.warm_start is True and actor is not None:
+            init_actor, rec["warm_start_from"] = actor, k - 1
+        elif cfg.warm_start == "best":
+            j = warm_start_round(expert.continuous, selection_rows, random_rows,
+                                 cfg.selection_flag_weight)
+            if j is not None:
+                init_actor = adapters.load_actor_policy(rounds[j]["policy"])
+                rec["warm_start_from"] = j
         with timer.time("ppo"):
             env = LearnedRewardEnv(adapters.make_env(sim_cfg, cfg.ppo_arenas, cfg.seed + 100 * k),
                                    net, cfg.task, cfg.mode, scale, offset, reward_form=form,
                                    absorb_at_completion=absorbs(cfg, num_boxes), num_boxes=num_boxes,
-                                   reward_baseline=baseline, reward_gamma=shaping_gamma)
+                                   reward_baseline=baseline, reward_gamma=shaping_gamma,
+                                   potential_weight=cfg.potential_weight)
             policy_dir = out_dir / f"policy_round{k}"
-            actor = adapters.train_policy(make_ppo_config(cfg, k), env,
-                                          actor if cfg.warm_start else None, policy_dir, progress)
+            actor = adapters.train_policy(make_ppo_config(cfg, k), env, init_actor, policy_dir,
+                                          progress)
             actor.task = cfg.task
             actor.save(policy_dir / "actor.safetensors")
         rec["policy"] = str(policy_dir / "actor.safetensors")
@@ -449,7 +482,8 @@ def state_match(expert_rows: np.ndarray, learner_rows: list[np.ndarray],
 
 def standardisation(net: RewardNet, expert_rows: np.ndarray, learner_rows: np.ndarray,
                     target_std: float, form: str = "logit",
-                    baseline: str = "none", gamma: float = 1.0) -> tuple[float, float]:
+                    baseline: str = "none", gamma: float = 1.0,
+                    potential_weight: float = 1.0) -> tuple[float, float]:
     """(offset, scale) so that scale * (R - offset) has mean 0 and std target_std over an
     equal mix of expert and learner rows (the states the reward was trained to separate).
 
@@ -461,7 +495,7 @@ def standardisation(net: RewardNet, expert_rows: np.ndarray, learner_rows: np.nd
     rng = np.random.default_rng(0)
     mix = np.concatenate([expert_rows[rng.choice(len(expert_rows), n, replace=False)],
                           learner_rows[rng.choice(len(learner_rows), n, replace=False)]])
-    r = ppo_reward(net, mix, form, 1.0, 0.0, baseline, gamma).astype(np.float64)
+    r = ppo_reward(net, mix, form, 1.0, 0.0, baseline, gamma, potential_weight).astype(np.float64)
     std = float(r.std())
     offset = 0.0 if (form == "log_d" or baseline != "none") else float(r.mean())
     return offset, float(target_std / max(std, 1e-6))

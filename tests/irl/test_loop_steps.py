@@ -151,3 +151,16 @@ def test_potential_baseline_pays_nothing_for_a_cycle_or_for_staying():
     bonus = ppo_reward(net, flagged, "logit", 1.0, 0.0, "potential") - \
         ppo_reward(net, rows, "logit", 1.0, 0.0, "potential")
     np.testing.assert_allclose(bonus, net.reward(flagged) - net.reward(rows), rtol=1e-4, atol=1e-5)
+
+
+def test_warm_start_round_only_from_a_round_better_than_random():
+    from irl_trainer.irl.selection import warm_start_round
+    rng = np.random.default_rng(2)
+    expert = np.column_stack([rng.uniform(0.2, 0.6, (400, 4)), rng.random(400) < 0.05])
+    randomish = np.column_stack([rng.uniform(0.0, 0.4, (400, 4)), rng.random(400) < 0.01])
+    dead = np.column_stack([np.zeros((400, 4)), np.zeros(400)])
+    assert warm_start_round(expert, [], randomish) is None
+    assert warm_start_round(expert, [dead], randomish) is None
+    assert warm_start_round(expert, [dead, expert.copy(), dead], randomish) == 1
+    with pytest.raises(ValueError):
+        IRLConfig(warm_start="first")

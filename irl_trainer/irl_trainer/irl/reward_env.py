@@ -70,7 +70,8 @@ def reward_transform(raw: np.ndarray, form: str) -> np.ndarray:
 
 
 def ppo_reward(net: RewardNet, feats: np.ndarray, form: str = "logit", scale: float = 1.0,
-               offset: float = 0.0, baseline: str = "none", gamma: float = 1.0) -> np.ndarray:
+               offset: float = 0.0, baseline: str = "none", gamma: float = 1.0,
+               potential_weight: float = 1.0) -> np.ndarray:
     """The reward PPO sees for feature rows: scale * (u(feats) - offset), where
     u = transform(R_omega(feats)) (baseline "none"), or with baseline "still"
     u = transform(R_omega(feats)) - transform(R_omega(still_rows(feats))): what the step earns
@@ -80,7 +81,8 @@ def ppo_reward(net: RewardNet, feats: np.ndarray, form: str = "logit", scale: fl
     u = gamma * Phi(s_t) - Phi(s_{t-1}) + [transform(R(feats)) - transform(R(feats with flag 0))],
     Phi(s) = transform(R(stay at s, no flag)): potential-based shaping (Ng et al. 1999; with
     PPO's gamma it leaves the optimal policy to the flag term alone, so neither hovering nor
-    cycling can be farmed) plus the learned value of the flag."""
+    cycling can be farmed) plus the learned value of the flag; potential_weight scales the
+    shaping part (0: the learned flag value alone)."""
     T = lambda rows: reward_transform(net.reward(rows), form)
     if baseline == "none":
         u = T(feats)
@@ -89,7 +91,7 @@ def ppo_reward(net: RewardNet, feats: np.ndarray, form: str = "logit", scale: fl
     elif baseline == "potential":
         # potential Phi(s) = u(stay at s, no flag): Phi(s_t) - Phi(s_{t-1}) telescopes along
         # any path (no cycle earns anything), plus what the flag adds to this transition
-        u = (gamma * T(arrived_still_rows(feats)) - T(still_rows(feats))
+        u = (potential_weight * (gamma * T(arrived_still_rows(feats)) - T(still_rows(feats)))
              + T(feats) - T(unflagged_rows(feats)))
     else:
         raise ValueError(f"baseline must be one of {BASELINES}, got {baseline!r}")
@@ -103,7 +105,7 @@ class LearnedRewardEnv:
                  reward_scale: float = 1.0, reward_offset: float = 0.0,
                  reward_form: str = "logit", absorb_at_completion: bool = False,
                  num_boxes: int | None = None, reward_baseline: str = "none",
-                 reward_gamma: float = 1.0) -> None:
+                 reward_gamma: float = 1.0, potential_weight: float = 1.0) -> None:
         if reward_form not in REWARD_FORMS:
             raise ValueError(f"reward_form must be one of {REWARD_FORMS}, got {reward_form!r}")
         if reward_baseline not in BASELINES:
@@ -112,6 +114,7 @@ class LearnedRewardEnv:
         self.reward_form = reward_form
         self.reward_baseline = reward_baseline
         self.reward_gamma = float(reward_gamma)
+        self.potential_weight = float(potential_weight)
         self.absorb_at_completion = bool(absorb_at_completion)
         if num_boxes is None:
             cfg = getattr(env, "cfg", None)
@@ -147,7 +150,8 @@ class LearnedRewardEnv:
         cur = arrived_observation(obs, dones, info)
         feats = features_from_obs(self.task, prev, cur, flags, self.mode)
         rewards = ppo_reward(self.net, feats, self.reward_form, self.reward_scale,
-                             self.reward_offset, self.reward_baseline, self.reward_gamma)
+                             self.reward_offset, self.reward_baseline, self.reward_gamma,
+                             self.potential_weight)
         if self.absorb_at_completion and self.num_boxes > 0:
             rewards = self._absorb(rewards, flags, dones)
         info = dict(info)

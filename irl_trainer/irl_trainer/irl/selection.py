@@ -56,3 +56,19 @@ def select_round(expert_rows: np.ndarray, rounds_rows: Sequence[np.ndarray], met
         selected = max(i for i, d in enumerate(dist) if d <= best)
     return {"method": method, "flag_weight": flag_weight, "selected": selected,
             "distances": dist, "per_round": per_round}
+
+
+def warm_start_round(expert_rows: np.ndarray, rounds_rows: Sequence[np.ndarray],
+                     reference_rows: np.ndarray, flag_weight: float = 1.0) -> int | None:
+    """The earlier round to warm-start the next PPO from (IRLConfig.warm_start="best").
+
+    The round with the smallest state_match distance so far, if it is closer to the expert
+    than reference_rows (the uniform-random policy's rows) are; else None (fresh weights).
+    A policy no more expert-like than random behaviour is not worth starting from.
+    """
+    if not rounds_rows:
+        return None
+    sel = select_round(expert_rows, rounds_rows, "state_match", flag_weight)
+    ref = state_match_distance(expert_rows, reference_rows, flag_weight)["distance"]
+    k = sel["selected"]
+    return k if sel["distances"][k] < ref else None

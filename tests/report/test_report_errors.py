@@ -111,3 +111,20 @@ def test_relative_expert_path_found_from_an_ancestor(runs_root: Path, tmp_path: 
     _edit(run, lambda m: m["expert"].update(bags=["demos/missing"]))
     with pytest.raises(ReportError, match=r"expert\.bags points to a missing path"):
         load_run(run).expert_bags()
+
+
+def test_selected_round_is_the_reported_one(runs_root: Path, tmp_path: Path) -> None:
+    from irl_trainer.report import load_run
+    src = next(p.parent for p in sorted(runs_root.rglob("metrics.json")))
+    run_dir = tmp_path / src.name
+    shutil.copytree(src, run_dir)
+    path = run_dir / "metrics.json"
+    data = json.loads(path.read_text())
+    assert load_run(run_dir).final_round == len(data["rounds"]) - 1    # no selection: the last
+    data["round_selection"] = {"method": "state_match", "selected": 0,
+                               "distances": [0.1] + [0.5] * (len(data["rounds"]) - 1)}
+    path.write_text(json.dumps(data))
+    run = load_run(run_dir)
+    assert run.final_round == 0 and run.final_record == run.rounds[0]
+    md = build_report(run_dir, tmp_path / "report").read_text()
+    assert "pi_0, trained on R_omega_0 (selected: smallest state-match distance" in md

@@ -433,6 +433,9 @@ def twist_to_array(msg: Twist) -> np.ndarray:
 TASKS = ("searching", "navigation")
 DESCRIPTION_FIELDS = ("task", "num_robots", "robots", "boxes", "goal", "seed", "episode",
                       "control_period", "episode_steps", "light_encoding", "software")
+EPISODE_START_STAMP_KEY = "episode_start_stamp_ns"
+"""Optional description field: header stamp (ns) of the episode's first step. Bag readers split
+episodes by it exactly; without it they fall back to the log time of /arena/episode."""
 
 
 def build_description(task: str, robots: Sequence[str], boxes: Sequence[Sequence[float]],

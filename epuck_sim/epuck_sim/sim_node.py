@@ -379,13 +379,17 @@ class SimNode(Node):
         self.world._sense(np.ones(1, dtype=bool))
 
     def description(self) -> dict[str, Any]:
-        """The /arena/description of the current episode."""
+        """The /arena/description of the current episode (published before its first step).
+
+        It carries the stamp of the episode's first step, so bag readers can split episodes
+        by stamp whatever order DDS delivered the messages in."""
         boxes = self.world.boxes[0].tolist() if self.cfg.task == "searching" else []
         return rc.build_description(
             task=self.cfg.task, robots=self.names, boxes=boxes, goal_center=self.cfg.goal_center,
             goal_radius=self.cfg.goal_radius, seed=self.seed, episode=max(self.episode, 0),
             control_period=self.cfg.control_period, episode_steps=self.cfg.episode_steps,
-            mode=self.mode, sim_config=self.cfg.to_dict())
+            mode=self.mode, sim_config=self.cfg.to_dict(),
+            **{rc.EPISODE_START_STAMP_KEY: self._stamp_index * self.period_ns})
 
     def _publish_step(self) -> None:
         stamp = rc.ns_to_stamp(self._stamp_index * self.period_ns)

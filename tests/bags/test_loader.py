@@ -72,6 +72,7 @@ def test_write_rollout_bag_from_episode_objects(tmp_path):
     for e in data:
         np.testing.assert_array_equal(e.raw_light, episodes[e.episode].raw_light[:, e.robot])
         assert e.description["arena"] == e.episode and e.complete
+        assert e.description[rc.EPISODE_START_STAMP_KEY] == int(e.stamps_ns[0]) == e.episode * 13 * PERIOD
     from irl_trainer.bags import BagReader
     counts = BagReader(path).message_counts()
     assert counts["/epuck_1/cmd_vel"] == 2 * 12 and counts["/epuck_1/ls0"] == 2 * 13
@@ -158,6 +159,43 @@ def test_recording_that_starts_mid_episode(tmp_path):
     eps = load_bag(tmp_path / "b")
     assert [(e.episode, len(e), e.episode_index, e.complete) for e in eps] == \
         [(0, 4, -1, False), (0, 4, -1, False), (1, 8, 0, False), (1, 8, 0, False)]
+
+
+def _late_delivery_bag(path, with_start_stamps: bool, late: int = 3, steps: int = 10):
+    """Two episodes of one robot whose last `late` steps of episode 0 reach the recorder only
+    after episode 1's marker (DDS delivery lags the publisher under load)."""
+    topics = rc.recorded_topics(rc.robot_names(1))
+    raw, poses, flags = _arrays(2 * steps, 1)
+    stamps = [k * PERIOD for k in range(steps)] + [(k + 1) * PERIOD for k in range(steps, 2 * steps)]
+    with BagWriter(path, topics) as w:
+        def describe(episode: int, log: int) -> None:
+            extra = {rc.EPISODE_START_STAMP_KEY: stamps[episode * steps]} if with_start_stamps else {}
+            w.write(rc.DESCRIPTION_TOPIC, rc.description_message(_desc("searching", 1, episode, steps, **extra)), log)
+            w.write(rc.EPISODE_TOPIC, rc.episode_message(episode), log)
+        describe(0, 0)
+        marker_log = (steps - late) * PERIOD + 500
+        for k, t in enumerate(stamps):
+            log = t + 1_000 if k < steps - late or k >= steps else marker_log + 1_000 * k
+            if k == steps - late:
+                describe(1, marker_log)
+            for topic, m in rc.robot_step_messages("epuck_0", raw[k, 0], poses[k, 0], flags[k, 0], t).items():
+                w.write(topic, m, log)
+    return raw
+
+
+def test_episode_split_by_start_stamps_survives_late_delivery(tmp_path):
+    raw = _late_delivery_bag(tmp_path / "b", with_start_stamps=True)
+    eps = load_bag(tmp_path / "b")
+    assert [(e.episode_index, len(e), e.complete) for e in eps] == [(0, 10, True), (1, 10, True)]
+    np.testing.assert_array_equal(eps[0].raw_light, raw[:10, 0])
+    assert eps[1].description["episode"] == 1
+
+
+def test_episode_split_by_log_time_without_start_stamps(tmp_path):
+    """Bags of other recorders: the marker's log time decides, so late samples move over."""
+    _late_delivery_bag(tmp_path / "b", with_start_stamps=False)
+    eps = load_bag(tmp_path / "b")
+    assert [(e.episode_index, len(e), e.complete) for e in eps] == [(0, 7, False), (1, 13, True)]
 
 
 # --------------------------------------------------------------------------- malformed input

@@ -9,9 +9,13 @@ Alignment rules (docs/bags.md):
   at which some sensor is missing are dropped (counted in the loader's report). Stamps are
   assumed to identify a step across the whole bag (time never runs backwards).
 * Episodes are split at /arena/episode messages (or, if a bag has none, where the
-  description's ``episode`` changes): a step belongs to the new episode if any of its light
-  messages was logged at or after the marker. Steps before the first marker form a partial
-  episode (the recording started mid-episode).
+  description's ``episode`` changes). If every episode's description carries
+  ``episode_start_stamp_ns`` (the header stamp of its first step, as this project's
+  simulator publishes), a step belongs to the episode with the latest start stamp at or
+  before its own stamp: exact however late DDS delivered the sample to the recorder.
+  Otherwise (other recorders, real robots) a step belongs to the new episode if any of its
+  light messages was logged at or after the marker. Steps before the first marker form a
+  partial episode (the recording started mid-episode).
 * Flags (std_msgs/Bool has no stamp): if a robot has exactly one flag per step, the n-th flag
   belongs to the n-th step; otherwise each flag goes to the step whose light messages were
   logged nearest to it (before or after), and a step without a flag gets False.
@@ -76,6 +80,19 @@ def _descriptions(bag: Path, msgs: list[tuple[int, bytes]], override: Mapping | 
             raise LoaderError(f"bag {bag}: description argument: {exc}") from exc
     out.sort(key=lambda x: x[0])
     return out
+
+
+def _start_stamps(marks: list[tuple[int, int]], descs: list[tuple[int, dict]]) -> np.ndarray | None:
+    """Start stamp of every marked episode from its description, or None if one lacks it."""
+    starts: dict[int, int] = {}
+    for _, d in descs:
+        stamp = d.get(rc.EPISODE_START_STAMP_KEY)
+        if isinstance(stamp, int) and not isinstance(stamp, bool) and stamp >= 0:
+            starts.setdefault(int(d["episode"]), stamp)
+    if not marks or any(index not in starts for _, index in marks):
+        return None
+    out = np.array([starts[index] for _, index in marks], dtype=np.int64)
+    return out if np.all(np.diff(out) > 0) else None
 
 
 def _episode_markers(bag: Path, ep_msgs: list[tuple[int, bytes]],
@@ -223,20 +240,28 @@ def load_bag(path: str | Path, task: str | None = None, *, allow_truncated: bool
         rep.dropped_steps[name] = dropped
         rep.missing_flags[name] = missing
         per_robot.append((name, stamps, raw, first_log, last_log, flags, poses))
-    # Episode of every step: the last marker logged at or before any of its light messages;
+    # Episode of every step: the last episode started at or before its stamp (descriptions with
+    # start stamps) or else the last marker logged at or before any of its light messages;
     # segment -1 holds steps before the first marker (a recording that began mid-episode).
+    start_stamps = _start_stamps(marks, descs)
     seg_lists: dict[int, list] = {}
     for r, (name, stamps, raw, first_log, last_log, flags, poses) in enumerate(per_robot):
-        seg = np.searchsorted(mark_logs, last_log, side="right") - 1
+        if start_stamps is not None:
+            seg = np.searchsorted(start_stamps, stamps, side="right") - 1
+        else:
+            seg = np.searchsorted(mark_logs, last_log, side="right") - 1
         for s in np.unique(seg):
             rows = np.nonzero(seg == s)[0]
             seg_lists.setdefault(int(s), []).append((r, name, rows, stamps, raw, flags, poses,
                                                      last_log))
+    episode_desc = {int(d["episode"]): d for _, d in reversed(descs)}   # first description wins
     out: list[RobotEpisode] = []
     for number, s in enumerate(sorted(seg_lists)):
         for r, name, rows, stamps, raw, flags, poses, last_log in seg_lists[s]:
-            k = int(np.searchsorted(desc_logs, int(last_log[rows[0]]), side="right")) - 1
-            desc = descs[max(k, 0)][1]
+            desc = episode_desc.get(marks[s][1]) if s >= 0 else None
+            if desc is None:
+                k = int(np.searchsorted(desc_logs, int(last_log[rows[0]]), side="right")) - 1
+                desc = descs[max(k, 0)][1]
             out.append(RobotEpisode(
                 task=bag_task, bag=str(bag), robot_name=name, robot=r,
                 episode=episode_offset + number, episode_index=marks[s][1] if s >= 0 else -1,

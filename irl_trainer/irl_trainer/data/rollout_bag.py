@@ -125,7 +125,8 @@ def write_rollout_bag(path: str | Path, episodes: Sequence[Any], sim_cfg: Any,
             None if ep_seed is None else int(ep_seed), e, sim_cfg.control_period,
             sim_cfg.episode_steps, arena=int(getattr(ep, "arena", 0)),
             source_episode=int(getattr(ep, "episode", e)),
-            num_boxes=int(getattr(sim_cfg, "num_boxes", len(ep.boxes)))))
+            num_boxes=int(getattr(sim_cfg, "num_boxes", len(ep.boxes))),
+            **{rc.EPISODE_START_STAMP_KEY: int(starts[-1] * period_ns)}))
         raws.append(np.asarray(ep.raw_light))
         poses.append(np.asarray(ep.poses))
         flags.append(np.asarray(ep.flags))

@@ -81,7 +81,6 @@ class LiveConfig:
     expert_bags: tuple[str, ...]
     episodes_per_round: int = 2
     push_reward: bool = True      # push omega_k as reward_weights (policy nodes then publish irl_reward)
-    in_band: bool = True          # live bags come from the simulator: episodes by stamp layout
 
     def __post_init__(self) -> None:
         if self.episodes_per_round < 1:
@@ -92,8 +91,7 @@ class LiveConfig:
     def fingerprint(self) -> dict[str, Any]:
         """What must be equal for a run to be resumed (push_reward does not change results)."""
         return _json_roundtrip({"irl": self.irl.to_dict(), "expert_bags": list(self.expert_bags),
-                                "episodes_per_round": self.episodes_per_round,
-                                "in_band": self.in_band})
+                                "episodes_per_round": self.episodes_per_round})
 
 
 def resolve_expert_bags(paths: list[str]) -> tuple[str, ...]:
@@ -228,69 +226,16 @@ def random_policy_rows(cfg: IRLConfig) -> tuple[dict[str, float], np.ndarray]:
                            seed=cfg.seed + 7, goal_radius=sim_cfg.goal_radius)
 
 
-def live_sequences(bag: Path, task: str, split: dict[str, int] | None = None,
-                   in_band: bool = True) -> list[StateSequence]:
+def live_sequences(bag: Path, task: str) -> list[StateSequence]:
     """The complete robot-episodes of a live bag, read with the standard loader.
 
-    The loader assigns steps to episodes by log time (a step after an /arena/episode marker's
-    log time belongs to the new episode). At lockstep speed on a loaded machine, DDS delivers
-    some sensor samples to the recorder hundreds of ms after the next episode's marker
-    (measured: up to 315 ms, the last ~160 of 800 steps of every robot), so that split cuts
-    episodes short. The simulator also lays episodes out in-band: an episode is
-    episode_steps + 1 observations one period apart, and the stamp skips one period before
-    the next episode starts. With in_band (the live bag starts at an episode start, after a
-    simulator reset), each robot's steps, aligned, flagged and posed by the loader, are
-    re-assigned to episodes by that layout from the bag's first stamp; if some stamp falls
-    into a skipped period, the layout does not hold and the loader's split is kept, as it is
-    without in_band (real robots). A robot-episode is complete, as for the loader, with at
-    least episode_steps steps (one lost step is tolerated). The recording ends a few steps
-    into the episode after the last one asked for; that fragment is left out. `split`, if
-    given, receives the complete robot-episodes by both rules ("loader", "stamps").
+    The simulator's descriptions carry each episode's start stamp, so the loader splits
+    episodes by stamp, exactly, however late DDS delivered samples to the recorder (measured:
+    up to 315 ms after the next episode's marker at lockstep speed under load). The recording
+    ends a few steps into the episode after the last one asked for; the loader marks that
+    fragment incomplete and it is left out, as are episodes with lost steps.
     """
-    from .data import load_bags
-    from .features import normalise_raw
-    episodes = load_bags([Path(bag)], task=task)
-    desc = episodes[-1].description if episodes else {}
-    steps = int(desc.get("episode_steps", 0))
-    by_robot: dict[int, list[Any]] = {}
-    for ep in episodes:
-        by_robot.setdefault(int(ep.robot), []).append(ep)
-    layout = None
-    if in_band and episodes:
-        period = float(desc["control_period"]) * 1e9
-        index = {r: np.rint(np.concatenate([e.stamps_ns for e in eps]) / period).astype(np.int64)
-                 for r, eps in by_robot.items()}
-        first = min(int(ix.min()) for ix in index.values())
-        if all(np.all((ix - first) % (steps + 2) <= steps) for ix in index.values()):
-            layout = (index, first)
-
-    def sequence(ep_rows: list[tuple[Any, np.ndarray]], key: int, robot: int) -> StateSequence:
-        states = np.concatenate([np.asarray(e.states, dtype=np.float64)[rows] for e, rows in ep_rows])
-        flags = np.concatenate([np.asarray(e.flags, dtype=bool)[rows] for e, rows in ep_rows])
-        boxes = len((ep_rows[0][0].description or {}).get("boxes") or [])
-        pair = states[:, [0, 7]] if task == "searching" else states
-        return StateSequence(normalise_raw(task, pair), flags, key, robot, True, boxes)
-
-    out: list[StateSequence] = []
-    for robot, eps in sorted(by_robot.items()):
-        if layout is None:
-            out += [sequence([(e, np.arange(len(e)))], int(e.episode), robot)
-                    for e in eps if e.complete and len(e) > 1]
-            continue
-        index, first = layout
-        number = (index[robot] - first) // (steps + 2)
-        offsets = np.cumsum([0] + [len(e) for e in eps])
-        for j in np.unique(number):
-            rows = np.nonzero(number == j)[0]
-            if len(rows) < max(steps, 2):
-                continue
-            parts = [(e, rows[(rows >= a) & (rows < b)] - a)
-                     for e, a, b in zip(eps, offsets[:-1], offsets[1:])]
-            # episode key: the start stamp in periods, the same for every robot of the episode
-            out.append(sequence([(e, r) for e, r in parts if len(r)], first + int(j) * (steps + 2), robot))
-    if split is not None:
-        split["loader"] = sum(1 for e in episodes if e.complete)
-        split["stamps"] = len(out) if layout is not None else -1
+    out = [s for s in adapters.read_states_bags([Path(bag)], task) if s.complete and len(s.flags) > 1]
     if not out:
         raise ValueError(f"bag {bag}: no complete episode of task {task!r} (was the policy "
                          "graph running while it was recorded?)")
@@ -379,7 +324,7 @@ def _run_live(cfg: LiveConfig, graph: LiveGraph, out_dir: Path, log: Log,
     history: list[np.ndarray] = []
     selection_rows: list[np.ndarray] = []
     for r in state.rounds:
-        seqs = live_sequences(Path(r["bag"]), irl.task, in_band=cfg.in_band)
+        seqs = live_sequences(Path(r["bag"]), irl.task)
         history.append(training_rows(seqs, irl.mode, irl.trim_at_completion))
         selection_rows.append(features(seqs, "continuous"))
     torch.manual_seed(irl.seed)
@@ -473,12 +418,7 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
     timing["live"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    split: dict[str, int] = {}
-    seqs = live_sequences(bag, irl.task, split, in_band=cfg.in_band)
-    if cfg.in_band and split["loader"] != split["stamps"]:
-        log(f"round {k}/{n}: the loader's log-time split found {split['loader']} complete "
-            f"robot-episodes, the simulator's stamp gaps {split['stamps']}; using the latter "
-            "(sensor messages logged after the next episode's marker)")
+    seqs = live_sequences(bag, irl.task)
     rows = training_rows(seqs, irl.mode, irl.trim_at_completion)
     history.append(rows)
     selection_rows.append(features(seqs, "continuous"))
@@ -490,7 +430,7 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
         "bag": str(bag), "live": live,
         "ppo_reward": {"offset": offset, "scale": scale, **dataclasses.asdict(PPOReward.of(irl))},
         "transitions": int(len(selection_rows[-1])), "training_rows": int(len(rows)),
-        "robot_episodes": len(seqs), "complete_robot_episodes": split,
+        "complete_robot_episodes": len(seqs),
         "live_scores": scores, "task_metric": metric,
         "task_metric_ratio": M.ratio(scores[metric], expert_scores[metric]),
         "true_return_ratio": M.ratio(scores["true_return"], expert_scores["true_return"]),

@@ -192,7 +192,7 @@ class TrainerNode(Node):
                         seed=p("seed"), ppo=dict(self.ppo_overrides), sim=sim)
         return LiveConfig(irl=irl, expert_bags=self.expert_bags,
                           episodes_per_round=p("episodes_per_round"),
-                          push_reward=p("push_reward_weights"), in_band=bool(self.sim_name))
+                          push_reward=p("push_reward_weights"))
 
     # -- topics ----------------------------------------------------------------------------
     def _on_description(self, msg: Any) -> None:

@@ -146,7 +146,7 @@ def test_every_round_left_a_loadable_bag_reward_net_and_actor(run: dict) -> None
         seqs = live_sequences(Path(rec["bag"]), "navigation")
         assert len(seqs) == ROBOTS                    # one complete live episode per robot
         assert all(len(s.norm) == STEPS + 1 for s in seqs)
-        assert rec["complete_robot_episodes"]["stamps"] == ROBOTS
+        assert rec["complete_robot_episodes"] == ROBOTS
         load_reward_net(rec["reward"])
         assert load_actor(rec["policy"]).obs_dim == 2
         assert rec["transitions"] == ROBOTS * STEPS and rec["live"]["episodes"]

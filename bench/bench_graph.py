@@ -10,6 +10,7 @@ on a shared 2-core machine other jobs slow every process of the graph.
 
     python bench/bench_graph.py                      # 5 robots, events executor, recorder on
     python bench/bench_graph.py --executor both      # compare EventsExecutor and the default
+    python bench/bench_graph.py --profile /tmp/gprof # cProfile the sim, policy 0 and the recorder
 """
 from __future__ import annotations
 
@@ -49,6 +50,45 @@ def random_actor(task: str, path: Path) -> str:
     return str(path)
 
 
+_PROFILE_MAIN = """
+import cProfile, runpy, sys, time
+out, sys.argv = sys.argv[1], sys.argv[2:]
+prof = cProfile.Profile(time.thread_time)
+try:
+    prof.runcall(runpy.run_path, sys.argv[0], run_name="__main__")
+except SystemExit:
+    pass
+finally:
+    prof.dump_stats(out)
+"""
+
+
+class ProfiledGraph(Graph):
+    """The same graph with the simulator, robot 0's policy node and the recorder run under
+    cProfile (output: <dir>/<node>.prof; `python -m pstats` reads it). Profiling slows the
+    profiled processes, so the figures of such a run are not the benchmark's."""
+
+    def __init__(self, cfg: GraphConfig, out_dir: Path) -> None:
+        super().__init__(cfg)
+        self.out_dir = out_dir
+        out_dir.mkdir(parents=True, exist_ok=True)
+
+    def _wrap(self, cmd: list[str], name: str) -> list[str]:
+        # Timer: the main thread's CPU time, i.e. the Python side without the DDS threads and
+        # without the time the process spends descheduled on a shared machine.
+        return [sys.executable, "-P", "-c", _PROFILE_MAIN, str(self.out_dir / f"{name}.prof")] + cmd
+
+    def sim_command(self) -> list[str]:
+        return self._wrap(super().sim_command(), "sim_node")
+
+    def policy_command(self, index: int) -> list[str]:
+        cmd = super().policy_command(index)
+        return self._wrap(cmd, "policy_node_0") if index == 0 else cmd
+
+    def recorder_command(self) -> list[str]:
+        return self._wrap(super().recorder_command(), "recorder_node")
+
+
 def run_once(args: argparse.Namespace, executor: str, work: Path) -> dict[str, Any]:
     actor = args.actor or default_actor(args.task) or random_actor(args.task, work / "actor.safetensors")
     stats_path = work / f"stats_{executor}.json"
@@ -59,7 +99,7 @@ def run_once(args: argparse.Namespace, executor: str, work: Path) -> dict[str, A
                       sim_params={"stats_path": str(stats_path)},
                       recorder_params={"executor": executor})
     load_start = os.getloadavg()
-    graph = Graph(cfg)
+    graph = ProfiledGraph(cfg, Path(args.profile)) if args.profile else Graph(cfg)
     with GraphProbe("bench_graph") as probe, graph:
         t0 = time.monotonic()
         graph.start()
@@ -106,6 +146,8 @@ def main() -> int:
     p.add_argument("--executor", choices=("events", "single", "both"), default="events")
     p.add_argument("--no-record", dest="record", action="store_false", help="run without the recorder")
     p.add_argument("--actor", default=None, help="actor weights (default: shipped expert, else random)")
+    p.add_argument("--profile", default=None, metavar="DIR",
+                   help="run the simulator, policy node 0 and the recorder under cProfile, output in DIR")
     args = p.parse_args()
     executors = ["events", "single"] if args.executor == "both" else [args.executor]
     with tempfile.TemporaryDirectory(prefix="bench_graph_") as tmp:

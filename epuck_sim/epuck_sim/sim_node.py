@@ -7,7 +7,9 @@ Wraps one arena of :class:`epuck_sim.world.SwarmWorld`. For every robot ``<ns>``
 end the episode, start a new one) and ``~/pause`` (std_srvs/SetBool: true pauses, false resumes).
 
 Every observation is one publish of, per robot in order, task_flag, pose, odom, ls0..ls7, all
-stamped with the step's simulated time; /clock is published first. An episode is
+stamped with the step's simulated time; /clock is published first. The per-step messages are
+published as pre-serialized standard CDR (:mod:`epuck_sim.cdr`) and cmd_vel is taken raw and
+decoded there: rclpy's Python <-> C message conversion was most of this node's CPU per step. An episode is
 ``episode_steps + 1`` observations (the start and one per step); its first observation is
 preceded by ``/arena/episode`` and ``/arena/description``.
 
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import json
 import math
+import struct
 import sys
 import time
 from pathlib import Path
@@ -37,9 +40,11 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from std_srvs.srv import SetBool, Trigger
 
+from . import cdr
 from . import ros_contract as rc
 from .arena_markers import arena_markers
 from .config import SimConfig
@@ -53,8 +58,15 @@ MODES = ("lockstep", "realtime")
 FIRST_ANSWER_TIMEOUT = 15.0   # lockstep: wall seconds granted for the answers to the first observation
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
+_F64X2 = struct.Struct("<2d")
+_F64X6 = struct.Struct("<6d")
+_F64X7 = struct.Struct("<7d")
+_ZERO_COV = bytes(36 * 8)
+
+
+def _wrap_angle(a: float) -> float:
+    """An angle wrapped into [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class TickStats:
@@ -228,7 +240,11 @@ class SimNode(Node):
         q = QoSProfile(history=rc.SENSOR_QOS.history, depth=max(rc.SENSOR_QOS.depth, self.history_depth),
                        reliability=rc.SENSOR_QOS.reliability, durability=rc.SENSOR_QOS.durability)
         self.ls_pubs, self.odom_pubs, self.pose_pubs, self.flag_pubs, self.cmd_subs = [], [], [], [], []
-        self.ls_msgs, self.odom_msgs, self.pose_msgs, self.flag_msgs = [], [], [], []
+        # The constant middle of each serialized message: the frame ids after the stamp.
+        self._ls_tails: list[list[bytes]] = []
+        self._odom_tails: list[bytes] = []
+        self._pose_tail = cdr.frames_tail(rc.ARENA_FRAME)
+        self._twist_t = twist_t
         for i, name in enumerate(self.names):
             t = rc.robot_topics(name)
             self.ls_pubs.append([self.create_publisher(illum, topic, q) for topic in t.ls])
@@ -236,12 +252,10 @@ class SimNode(Node):
             self.pose_pubs.append(self.create_publisher(pose_t, t.pose, q))
             self.flag_pubs.append(self.create_publisher(flag_t, t.task_flag, q))
             self.cmd_subs.append(self.create_subscription(twist_t, t.cmd_vel, self._cmd_callback(i),
-                                                          rc.COMMAND_QOS))
-            # Messages are built once and updated in place each step (cheaper than new ones).
-            self.ls_msgs.append(rc.light_messages(name, np.full(8, 4095.0), 0))
-            self.odom_msgs.append(rc.odom_message(name, (0.0, 0.0, 0.0), (0.0, 0.0), 0))
-            self.pose_msgs.append(rc.pose_message((0.0, 0.0, 0.0), 0))
-            self.flag_msgs.append(rc.flag_message(False))
+                                                          rc.COMMAND_QOS, raw=True))
+            self._ls_tails.append([cdr.frames_tail(rc.light_frame(name, k))
+                                   for k in range(rc.NUM_LIGHT_SENSORS)])
+            self._odom_tails.append(cdr.frames_tail(rc.odom_frame(name), rc.base_frame(name)))
         self.clock_pub = self.create_publisher(rc.message_class(rc.GLOBAL_TYPES[rc.CLOCK_TOPIC]),
                                                rc.CLOCK_TOPIC, rc.CLOCK_QOS)
         self.arena_pub = self.create_publisher(rc.message_class(rc.GLOBAL_TYPES[rc.ARENA_TOPIC]),
@@ -252,7 +266,6 @@ class SimNode(Node):
                                                  rc.EPISODE_TOPIC, rc.EPISODE_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
-        self._clock_msg = rc.clock_message(0)
 
     def unmatched(self) -> list[str]:
         """This node's endpoints that lack the matched peers the first step needs."""
@@ -275,9 +288,14 @@ class SimNode(Node):
         return out
 
     # -- callbacks -------------------------------------------------------------------------
-    def _cmd_callback(self, index: int) -> Callable[[Any], None]:
-        def callback(msg: Any) -> None:
-            if not self.book.on_command(index, msg.linear.x, msg.angular.z, time.monotonic()):
+    def _cmd_callback(self, index: int) -> Callable[[bytes], None]:
+        def callback(data: bytes) -> None:
+            try:
+                v, w = cdr.decode_twist(data)
+            except cdr.CdrError:          # another encoding (e.g. big endian): rclpy decodes it
+                msg = deserialize_message(data, self._twist_t)
+                v, w = msg.linear.x, msg.angular.z
+            if not self.book.on_command(index, v, w, time.monotonic()):
                 self.get_logger().warning(f"{self.names[index]}: non-finite cmd_vel, robot stopped",
                                           throttle_duration_sec=5.0)
             if self.mode == "lockstep" and self.started:
@@ -392,39 +410,36 @@ class SimNode(Node):
             **{rc.EPISODE_START_STAMP_KEY: self._stamp_index * self.period_ns})
 
     def _publish_step(self) -> None:
-        stamp = rc.ns_to_stamp(self._stamp_index * self.period_ns)
+        t_ns = self._stamp_index * self.period_ns
         self._stamp_index += 1
-        self._clock_msg.clock = stamp
-        self.clock_pub.publish(self._clock_msg)
+        # Every message of the step starts with the CDR header and the same stamp; /clock is
+        # exactly that (builtin_interfaces/Time).
+        pre = cdr.stamp_prefix(t_ns)
+        self.clock_pub.publish(pre)
         poses = self.world.poses[0]
-        raw = self.world.raw_light[0]
-        flags = self.world.flags[0]
+        raw = self.world.raw_light[0].tolist()
+        flags = self.world.flags[0].tolist()
         dt = self.cfg.control_period
-        delta = poses - self._prev_pose
-        o = self._odom_origin
-        for i in range(self.cfg.num_robots):
-            x, y, yaw = (float(c) for c in poses[i])
-            self.flag_msgs[i].data = bool(flags[i])
-            self.flag_pubs[i].publish(self.flag_msgs[i])
-            pm = self.pose_msgs[i]
-            pm.header.stamp = stamp
-            pm.pose.position.x, pm.pose.position.y = x, y
-            pm.pose.orientation.z, pm.pose.orientation.w = math.sin(yaw / 2.0), math.cos(yaw / 2.0)
-            self.pose_pubs[i].publish(pm)
-            om = self.odom_msgs[i]
-            om.header.stamp = stamp
-            c, s = math.cos(o[i, 2]), math.sin(o[i, 2])
-            dx, dy = x - o[i, 0], y - o[i, 1]
-            om.pose.pose.position.x, om.pose.pose.position.y = c * dx + s * dy, -s * dx + c * dy
-            oyaw = float(_wrap(yaw - o[i, 2]))
-            om.pose.pose.orientation.z, om.pose.pose.orientation.w = math.sin(oyaw / 2.0), math.cos(oyaw / 2.0)
-            om.twist.twist.linear.x = float(delta[i, 0] * math.cos(yaw) + delta[i, 1] * math.sin(yaw)) / dt
-            om.twist.twist.angular.z = float(_wrap(delta[i, 2])) / dt
-            self.odom_pubs[i].publish(om)
-            for k, (m, pub) in enumerate(zip(self.ls_msgs[i], self.ls_pubs[i])):
-                m.header.stamp = stamp
-                m.illuminance = float(raw[i, k])
-                pub.publish(m)
+        delta = (poses - self._prev_pose).tolist()
+        origins = self._odom_origin.tolist()
+        pose_pre = pre + self._pose_tail
+        for i, (x, y, yaw) in enumerate(poses.tolist()):
+            self.flag_pubs[i].publish(cdr.BOOL_TRUE if flags[i] else cdr.BOOL_FALSE)
+            half = 0.5 * yaw
+            self.pose_pubs[i].publish(pose_pre + _F64X7.pack(x, y, 0.0, 0.0, 0.0, math.sin(half), math.cos(half)))
+            ox, oy, oa = origins[i]
+            c, s = math.cos(oa), math.sin(oa)
+            dx, dy = x - ox, y - oy
+            ohalf = 0.5 * _wrap_angle(yaw - oa)
+            d = delta[i]
+            v = (d[0] * math.cos(yaw) + d[1] * math.sin(yaw)) / dt
+            self.odom_pubs[i].publish(
+                pre + self._odom_tails[i]
+                + _F64X7.pack(c * dx + s * dy, -s * dx + c * dy, 0.0, 0.0, 0.0, math.sin(ohalf), math.cos(ohalf))
+                + _ZERO_COV + _F64X6.pack(v, 0.0, 0.0, 0.0, 0.0, _wrap_angle(d[2]) / dt) + _ZERO_COV)
+            tails = self._ls_tails[i]
+            for k, (value, pub) in enumerate(zip(raw[i], self.ls_pubs[i])):
+                pub.publish(pre + tails[k] + _F64X2.pack(value, 0.0))
         self._prev_pose = poses.copy()
         self.published += 1
         now = time.monotonic()
@@ -436,7 +451,7 @@ class SimNode(Node):
         self._last_cpu = time.process_time()
         if now - self._last_marker >= self.marker_period:
             self._last_marker = now
-            self.arena_pub.publish(self.markers(stamp))
+            self.arena_pub.publish(self.markers(rc.ns_to_stamp(t_ns)))
 
     def publishers(self) -> list[Any]:
         """Every publisher of this node."""

@@ -166,8 +166,7 @@ class RecorderNode(Node):
         self._pending = dict(topics)
         for topic, type_name in topics.items():
             sub = self.create_subscription(
-                rc.message_class(type_name), topic,
-                lambda data, t=topic: self._on_message(t, data),
+                rc.message_class(type_name), topic, self._message_callback(topic),
                 subscription_qos(topic), raw=True)
             self._subs.append(sub)
         self.get_logger().info(f"recording {len(topics)} topics to {path}")
@@ -210,6 +209,22 @@ class RecorderNode(Node):
         if topic in self._pending:
             writer.add_topic(topic, self._pending.pop(topic), self._offered_qos(topic))
         writer.write(topic, data, t)
+
+    def _message_callback(self, topic: str) -> Any:
+        """The subscription callback of one topic: _on_message with one call level less (it
+        runs ~65 times per lockstep step with 5 robots)."""
+        if self._use_sim_time:
+            return lambda data: self._on_message(topic, data)
+        time_ns = time.time_ns
+
+        def callback(data: bytes) -> None:
+            writer = self._writer
+            if writer is None:
+                return
+            if topic in self._pending:
+                writer.add_topic(topic, self._pending.pop(topic), self._offered_qos(topic))
+            writer.write(topic, data, time_ns())
+        return callback
 
     def _on_timer(self) -> None:
         if self._writer is not None:

@@ -4,6 +4,10 @@ This is what leaves training: the ROS policy node, evaluation and IRL load it fr
 `actor.safetensors` file or from bytes pushed at run time. The safetensors header metadata
 makes the file self-describing (format, obs_dim, hidden sizes, noise scheme, std, task), and
 `from_safetensors_bytes` validates size, names, shapes, dtype and finiteness before use.
+
+`act` runs a batch through torch (training, evaluation); `act_one` runs one observation
+through the same weights in numpy, for the policy node's one robot per step, where torch's
+per-call dispatch cost ~10x the arithmetic (measured in the lockstep graph).
 """
 from __future__ import annotations
 
@@ -31,6 +35,11 @@ class ActorPolicy:
         self.action_std = action_std
         self.task = task
         self.reseed(0 if seed is None else seed)
+        # float32 copies of the weights for act_one (the actor is not trained in place here)
+        self._np_layers = [(layer.weight.detach().numpy().copy(), layer.bias.detach().numpy().copy())
+                           for layer in actor.layers]
+        self._np_std = (np.exp(actor.log_std.detach().numpy().astype(np.float64))
+                        if actor.log_std is not None else None)
 
     def reseed(self, seed: int) -> None:
         """Restart the action-noise generator, so that stochastic runs repeat."""
@@ -57,6 +66,24 @@ class ActorPolicy:
                     raise ValueError("ActorPolicy.act: stochastic actions need an action_std")
                 mean = mean + std * torch.randn(mean.shape, generator=self._gen)
         return mean.clamp_(-1.0, 1.0).numpy()
+
+    def act_one(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
+        """Wheel commands (2,) for one observation (obs_dim,), computed in numpy (float32).
+
+        Equal to ``act(obs[None])[0]`` up to float32 rounding; stochastic actions draw their
+        noise from the same generator as `act`.
+        """
+        x = np.asarray(obs, dtype=np.float32)
+        if x.shape != (self.obs_dim,):
+            raise ValueError(f"ActorPolicy.act_one: obs must have shape ({self.obs_dim},), got {x.shape}")
+        for w, b in self._np_layers:
+            x = np.tanh(w @ x + b)
+        if not deterministic:
+            std = self._np_std if self._np_std is not None else self.action_std
+            if std is None:
+                raise ValueError("ActorPolicy.act_one: stochastic actions need an action_std")
+            x = x + std * torch.randn(x.shape, generator=self._gen).numpy()
+        return np.minimum(np.maximum(x, -1.0), 1.0)
 
     def metadata(self) -> dict[str, str]:
         """Header metadata written with the weights."""

@@ -40,6 +40,18 @@ def to_brightness(values: np.ndarray, encoding: str, lux_half: float = 1.0) -> n
     return b
 
 
+def raw_to_brightness_list(values: list[float]) -> list[float]:
+    """``to_brightness(values, "epuck_raw")`` for a short list of Python floats, value for
+    value the same float64 arithmetic without numpy's per-call overhead (the policy node
+    converts 8 values per step)."""
+    out = []
+    for v in values:
+        if v != v or v in (math.inf, -math.inf):     # NaN or inf reads as dark
+            v = RAW_MAX
+        out.append((RAW_MAX - min(max(v, 0.0), RAW_MAX)) / RAW_MAX)
+    return out
+
+
 @dataclass(frozen=True)
 class StepReading:
     """Everything one control step delivered for one robot."""
@@ -58,8 +70,10 @@ class ObservationAssembler:
         self.stale = 0
         self._stamp = -1
         self._done_stamp = -1
-        self._light = np.zeros(NUM_LIGHTS, dtype=np.float64)
-        self._have = np.zeros(NUM_LIGHTS, dtype=bool)
+        # Plain lists, not numpy: a handful of scalar updates per message are cheaper so.
+        self._light = [0.0] * NUM_LIGHTS
+        self._have = [False] * NUM_LIGHTS
+        self._count = 0                    # sensors received for the current stamp
         self._pose: np.ndarray | None = None
 
     def _begin(self, stamp_ns: int) -> bool:
@@ -68,20 +82,23 @@ class ObservationAssembler:
             self.stale += 1
             return False
         if stamp_ns > self._stamp:
-            if self._have.any() or self._pose is not None:
+            if self._count or self._pose is not None:
                 self.dropped += 1
             self._stamp = stamp_ns
-            self._have[:] = False
-            self._pose = None
+            self._clear()
         return True
 
-    def _emit(self) -> StepReading | None:
-        if not self._have.all() or (self.need_pose and self._pose is None):
-            return None
-        reading = StepReading(self._stamp, self._light.copy(), self._pose)
-        self._done_stamp = self._stamp
-        self._have[:] = False
+    def _clear(self) -> None:
+        self._have = [False] * NUM_LIGHTS
+        self._count = 0
         self._pose = None
+
+    def _emit(self) -> StepReading | None:
+        if self._count < NUM_LIGHTS or (self.need_pose and self._pose is None):
+            return None
+        reading = StepReading(self._stamp, np.array(self._light, dtype=np.float64), self._pose)
+        self._done_stamp = self._stamp
+        self._clear()
         return reading
 
     def add_light(self, index: int, stamp_ns: int, value: float) -> StepReading | None:
@@ -91,7 +108,9 @@ class ObservationAssembler:
         if not self._begin(stamp_ns):
             return None
         self._light[index] = value
-        self._have[index] = True
+        if not self._have[index]:
+            self._have[index] = True
+            self._count += 1
         return self._emit()
 
     def add_pose(self, stamp_ns: int, pose: np.ndarray) -> StepReading | None:

@@ -32,6 +32,7 @@ the node keeps the old network and keeps driving.
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import Any, Callable
@@ -44,22 +45,37 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 
+from epuck_sim import cdr
 from epuck_sim import ros_contract as rc
 from epuck_sim import tasks
-from epuck_sim.constants import OBS_DIM, TASKS
-from epuck_sim.kinematics import wheels_to_twist
+from epuck_sim.constants import AXLE_LENGTH, OBS_DIM, OMEGA_MAX, TASKS, V_MAX, WHEEL_SPEED_MAX
 from epuck_sim.ros_params import describe, require_choice, require_xy
 from epuck_sim.ros_spin import run_node
 
 from .actor import ActorPolicy, load_actor
 from .irl_features import normalise_raw
-from .observation import LIGHT_ENCODINGS, ObservationAssembler, StepReading, to_brightness
+from .observation import (LIGHT_ENCODINGS, ObservationAssembler, StepReading, raw_to_brightness_list,
+                          to_brightness)
 from .reward_model import DEFAULT_MAX_BYTES as DEFAULT_MAX_REWARD_BYTES
 from .reward_model import RewardModel, load_reward_model
 
 DEFAULT_MAX_WEIGHTS_BYTES = 4 * 1024 * 1024
 RAW_DARK_COUNT = 4095.0      # a NaN light reading counts as dark, as for the actor
+
+
+def wheels_to_twist_scalar(left: float, right: float) -> tuple[float, float]:
+    """``epuck_sim.kinematics.wheels_to_twist`` of one (left, right) pair of Python floats:
+    the same float64 operations in the same order, so the same (v, omega) bit for bit,
+    without numpy's per-call overhead."""
+    if not (math.isfinite(left) and math.isfinite(right)):
+        return 0.0, 0.0
+    vl = min(max(left, -1.0), 1.0) * WHEEL_SPEED_MAX
+    vr = min(max(right, -1.0), 1.0) * WHEEL_SPEED_MAX
+    v = min(max(0.5 * (vl + vr), 0.0), V_MAX)
+    w = min(max((vr - vl) / AXLE_LENGTH, -OMEGA_MAX), OMEGA_MAX)
+    return v, w
 
 
 def weights_bytes(value: Any, name: str = "actor_weights") -> bytes:
@@ -83,6 +99,7 @@ class PolicyNode(Node):
         self.lux_half: float = self._param("lux_half_brightness")
         self.deterministic: bool = self._param("deterministic")
         self.max_weights_bytes: int = self._param("max_weights_bytes")
+        self.max_reward_bytes: int = self._param("max_reward_bytes")
         self.seed: int = self._param("seed")
         goal = self._param("goal")
         self.goal_center = (float(goal[0]), float(goal[1]))
@@ -118,14 +135,18 @@ class PolicyNode(Node):
         self._warned_no_policy = False
 
         qos = rc.SENSOR_QOS
+        # Sensor topics are taken as serialized bytes and decoded by epuck_sim.cdr (rclpy's
+        # conversion to Python messages cost more than the rest of a step); a message in
+        # another encoding is deserialized by rclpy instead.
+        self._flag_t = rc.message_class(rc.KIND_TYPES["task_flag"])
+        self._pose_t = rc.message_class(rc.KIND_TYPES["pose"])
+        self._light_t = rc.message_class(rc.KIND_TYPES["ls0"])
         # The flag subscription is created first: the simulator publishes it first in a step.
-        self.create_subscription(rc.message_class(rc.KIND_TYPES["task_flag"]), "task_flag",
-                                 self._on_flag, qos)
+        self.create_subscription(self._flag_t, "task_flag", self._on_flag, qos, raw=True)
         if self.task == "navigation":
-            self.create_subscription(rc.message_class(rc.KIND_TYPES["pose"]), "pose", self._on_pose, qos)
-        light_type = rc.message_class(rc.KIND_TYPES["ls0"])
+            self.create_subscription(self._pose_t, "pose", self._on_pose, qos, raw=True)
         for i, kind in enumerate(rc.LIGHT_KINDS):
-            self.create_subscription(light_type, kind, self._light_callback(i), qos)
+            self.create_subscription(self._light_t, kind, self._light_callback(i), qos, raw=True)
         self.create_subscription(rc.message_class(rc.GLOBAL_TYPES[rc.DESCRIPTION_TOPIC]),
                                  rc.DESCRIPTION_TOPIC, self._on_description, rc.DESCRIPTION_QOS)
         # The contract's QoS with a deeper history, so a lagging recorder loses nothing.
@@ -140,7 +161,6 @@ class PolicyNode(Node):
         # Created at start (not when reward weights arrive) so that readers are matched by then.
         self.irl_reward_pub = self.create_publisher(rc.message_class(rc.KIND_TYPES["irl_reward"]),
                                                     "irl_reward", out_qos)
-        self._twist = rc.twist_message(0.0, 0.0)
         # Answer only once our own writers are matched (cmd_vel with the simulator and any
         # recorder, reward with any recorder; a message sent before matching is lost, and the
         # lockstep simulator would wait for it) and, when following it, the arena description
@@ -179,6 +199,8 @@ class PolicyNode(Node):
         self.declare_parameter("max_weights_bytes", DEFAULT_MAX_WEIGHTS_BYTES, describe(
             "size cap of actor weights (bytes)",
             int_range=(1024, 256 * 1024 * 1024)))
+        self.declare_parameter("max_reward_bytes", DEFAULT_MAX_REWARD_BYTES, describe(
+            "size cap of reward-network weights (bytes)", int_range=(1024, 64 * 1024 * 1024)))
         self.declare_parameter("deterministic", True, describe(
             "act with the actor's mean (true) or sample from the policy (false)", read_only=False))
         self.declare_parameter("seed", 0, describe("seed of the action noise when sampling"))
@@ -224,7 +246,7 @@ class PolicyNode(Node):
 
     def _load_reward_path(self, path: str) -> RewardModel:
         try:
-            return load_reward_model(path, expected_task=self.task, max_bytes=DEFAULT_MAX_REWARD_BYTES)
+            return load_reward_model(path, expected_task=self.task, max_bytes=self.max_reward_bytes)
         except OSError as exc:          # FileNotFoundError and unreadable files
             raise ValueError(f"reward_path: {exc}") from None
 
@@ -242,7 +264,7 @@ class PolicyNode(Node):
                 try:
                     data = weights_bytes(p.value, "reward_weights")
                     new_reward = RewardModel.from_bytes(data, source="reward_weights",
-                                                        max_bytes=DEFAULT_MAX_REWARD_BYTES,
+                                                        max_bytes=self.max_reward_bytes,
                                                         expected_task=self.task)
                 except ValueError as exc:
                     return self._reject(str(exc))
@@ -306,27 +328,39 @@ class PolicyNode(Node):
         return SetParametersResult(successful=False, reason=reason)
 
     # -- topics ----------------------------------------------------------------------------
-    def _light_callback(self, index: int) -> Callable[[Any], None]:
-        def callback(msg: Any) -> None:
-            stamp = rc.stamp_to_ns(msg.header.stamp)
-            reading = self.assembler.add_light(index, stamp, float(msg.illuminance))
+    def _light_callback(self, index: int) -> Callable[[bytes], None]:
+        def callback(data: bytes) -> None:
+            try:
+                stamp, value = cdr.decode_illuminance_value(data)
+            except cdr.CdrError:
+                msg = deserialize_message(data, self._light_t)
+                stamp, value = rc.stamp_to_ns(msg.header.stamp), float(msg.illuminance)
+            reading = self.assembler.add_light(index, stamp, value)
             if reading is not None:
                 self._on_step(reading)
         return callback
 
-    def _on_pose(self, msg: Any) -> None:
-        pose = rc.pose_to_array(msg)
+    def _on_pose(self, data: bytes) -> None:
+        try:
+            stamp, _frame, x, y, yaw = cdr.decode_pose_stamped(data)
+            pose = np.array([x, y, yaw], dtype=np.float64)
+        except cdr.CdrError:
+            msg = deserialize_message(data, self._pose_t)
+            stamp, pose = rc.stamp_to_ns(msg.header.stamp), rc.pose_to_array(msg)
         if not np.all(np.isfinite(pose)):
             self.get_logger().warning("ignoring a pose with non-finite values", throttle_duration_sec=5.0)
             return
         self.pose = pose
         if self.assembler.need_pose:
-            reading = self.assembler.add_pose(rc.stamp_to_ns(msg.header.stamp), pose)
+            reading = self.assembler.add_pose(stamp, pose)
             if reading is not None:
                 self._on_step(reading)
 
-    def _on_flag(self, msg: Any) -> None:
-        self.flag = bool(msg.data)
+    def _on_flag(self, data: bytes) -> None:
+        try:
+            self.flag = cdr.decode_bool(data)
+        except cdr.CdrError:
+            self.flag = bool(deserialize_message(data, self._flag_t).data)
 
     def _on_description(self, msg: Any) -> None:
         try:
@@ -373,6 +407,9 @@ class PolicyNode(Node):
     def observation(self, reading: StepReading) -> tuple[np.ndarray, np.ndarray]:
         """(actor observation (obs_dim,), reward state) of one complete step."""
         if self.task == "searching":
+            if self.light_encoding == "epuck_raw":
+                bl = raw_to_brightness_list(reading.light.tolist())
+                return np.array(bl, dtype=np.float32), np.array([bl[0], bl[7]])
             b = to_brightness(reading.light, self.light_encoding, self.lux_half)
             return b.astype(np.float32), np.array([b[0], b[7]])
         d, theta = tasks.navigation_state(reading.pose, self.goal_center)
@@ -392,12 +429,9 @@ class PolicyNode(Node):
                 self.get_logger().warning("no actor weights yet: answering with stop commands")
                 self._warned_no_policy = True
         else:
-            action = policy.act(obs[None, :], deterministic=self.deterministic)
-            v_arr, w_arr = wheels_to_twist(action[0])
-            v, w = float(v_arr), float(w_arr)
-        self._twist.linear.x = v
-        self._twist.angular.z = w
-        self.cmd_pub.publish(self._twist)
+            left, right = policy.act_one(obs, deterministic=self.deterministic).tolist()
+            v, w = wheels_to_twist_scalar(left, right)
+        self.cmd_pub.publish(cdr.encode_twist(v, w))     # serialized: no message conversion
         self.steps += 1
         # A reward needs the previous step of the same episode: consecutive stamps. The
         # simulator skips one period at an episode start, and a lost step breaks the chain too.
@@ -408,10 +442,10 @@ class PolicyNode(Node):
         model = self.reward_model
         norm = self.irl_pair(reading, state) if model is not None else None
         if self.reward_pub is not None and self.prev is not None:
-            self.reward_pub.publish(rc.reward_message(self.reward(self.prev, state)))
+            self.reward_pub.publish(cdr.encode_float32(self.reward(self.prev, state)))
             self.rewards_published += 1
         if model is not None and self.reward_pub is not None and self.prev_norm is not None:
-            self.irl_reward_pub.publish(rc.reward_message(model.step_reward(self.prev_norm, norm, self.flag)))
+            self.irl_reward_pub.publish(cdr.encode_float32(model.step_reward(self.prev_norm, norm, self.flag)))
             self.irl_rewards_published += 1
         self.prev = state
         self.prev_norm = norm

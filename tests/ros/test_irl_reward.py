@@ -32,6 +32,8 @@ ROBOTS = 2
 EPISODES = 3
 STEPS = 150
 TASK = "searching"
+MAX_REWARD_BYTES = 16 * 1024     # small, so that the oversized push stays small (rclpy turns a
+                                 # byte array into one Python object per byte: ~1 s per MiB)
 
 
 def reward_file(work: Path, name: str, seed: int, mode: str, task: str = TASK) -> Path:
@@ -76,7 +78,7 @@ def bad_reward_weights(work: Path) -> dict[str, tuple[bytes, str]]:
         "names": (st_save(extra_name, metadata=meta), "tensor names"),
         "dtype": (st_save(doubles, metadata=meta), "dtype float64"),
         "garbage": (random.Random(0).randbytes(3000), "truncated|not a safetensors|not a readable"),
-        "oversized": (bytes(2 * 1024 * 1024), "exceeds the cap"),
+        "oversized": (bytes(MAX_REWARD_BYTES + 1), "exceeds the cap"),
         "empty": (b"", "empty"),
     }
 
@@ -89,7 +91,8 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> dict:
             "C": reward_file(work, "C", 13, "continuous")}
     cfg = GraphConfig(task=TASK, num_robots=ROBOTS, mode="lockstep", seed=5, episodes=EPISODES,
                       episode_steps=STEPS, actor=actor, record=str(work / "bag"), log_dir=str(work / "logs"),
-                      sim_params={"stats_path": str(work / "stats.json")})
+                      sim_params={"stats_path": str(work / "stats.json")},
+                      policy_params={"max_reward_bytes": MAX_REWARD_BYTES})
     out: dict = {"work": work, "nets": nets, "rejections": {}}
     with GraphProbe("irl_reward_test") as probe, Graph(cfg) as graph:
         listener = Listener(probe, {f"/epuck_{i}/irl_reward": Float32 for i in range(ROBOTS)})
@@ -101,9 +104,11 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> dict:
         graph.set_paused(probe, False)
         wait_until(lambda: listener.count("/epuck_0/irl_reward") >= 40, 60, probe.spin_for,
                    "irl_reward from robot 0")
+        # irl_rewards seen before the request were all computed with A (the count seen after
+        # the answer is no bound: the probe may still hold unprocessed messages then)
+        out["before_b"] = listener.count("/epuck_0/irl_reward")
         result = push(probe, 0, "reward_weights", nets["B"].read_bytes())
         assert result.successful, result.reason
-        out["pushed_b_after"] = listener.count("/epuck_0/irl_reward")
         for case, (data, _) in bad_reward_weights(work).items():
             out["rejections"][case] = push(probe, 1, "reward_weights", data)
         out["rejections"]["missing file"] = push(probe, 1, "reward_path", str(work / "missing.safetensors"))
@@ -123,14 +128,23 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> dict:
 
 
 def offline_rewards(run: dict, robot: int, net: str) -> np.ndarray:
-    """R_omega of every recorded step of one robot, computed as the offline IRL does."""
-    from irl_trainer.irl.adapters import read_states_bags
-    from irl_trainer.irl.sequences import features
+    """R_omega of every recorded step of one robot, computed as the offline IRL does: the
+    recorded raw LS0 / LS7 counts and flags, cut into episodes where the stamps skip a period
+    (the in-band boundary), through irl_trainer's features and the torch RewardNet."""
+    from epuck_sim import ros_contract as rc
+    from irl_trainer.features import features_from_sequences
     from irl_trainer.reward_net import load_reward_net
     model, meta = load_reward_net(run["nets"][net])
-    seqs = [s for s in read_states_bags([run["work"] / "bag"], TASK) if s.robot == robot]
+    msgs = run["msgs"]
+    ls0, ls7 = msgs[f"/epuck_{robot}/ls0"], msgs[f"/epuck_{robot}/ls7"]
+    flags = [m.data.data for m in msgs[f"/epuck_{robot}/task_flag"]]
+    stamps = np.array([rc.stamp_to_ns(m.data.header.stamp) for m in ls0])
+    assert [rc.stamp_to_ns(m.data.header.stamp) for m in ls7] == stamps.tolist()
+    raw = np.array([[a.data.illuminance, b.data.illuminance] for a, b in zip(ls0, ls7)])
+    cuts = np.nonzero(np.diff(stamps) > 1.5 * 64_000_000)[0] + 1
+    seqs = [(r, f) for r, f in zip(np.split(raw, cuts), np.split(np.array(flags, dtype=float), cuts))]
     assert len(seqs) == EPISODES
-    return model.reward(features(seqs, meta["mode"]))
+    return model.reward(features_from_sequences(TASK, seqs, meta["mode"]))
 
 
 def irl_values(run: dict, robot: int) -> np.ndarray:
@@ -149,7 +163,9 @@ def test_irl_reward_equals_the_offline_computation(run: dict) -> None:
     got = irl_values(run, 1)
     want = offline_rewards(run, 1, "C")
     assert np.std(want) > 1e-3, "the test run does not exercise the reward network"
-    np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)
+    bad = np.nonzero(np.abs(got - want) > 1e-5)[0]
+    assert bad.size == 0, (f"{bad.size} of {len(got)} steps differ, first {bad[:20].tolist()}; "
+                           f"got {got[bad[:5]].tolist()}, offline {want[bad[:5]].tolist()}")
 
 
 def test_pushed_weights_replace_the_reward_network_at_one_step(run: dict) -> None:
@@ -158,7 +174,7 @@ def test_pushed_weights_replace_the_reward_network_at_one_step(run: dict) -> Non
     matches_a = np.abs(got - a) < 1e-5
     matches_b = np.abs(got - b) < 1e-5
     switch = int(np.argmin(matches_a)) if not matches_a.all() else len(got)
-    assert run["pushed_b_after"] <= switch < len(got), f"switch at step {switch}"
+    assert run["before_b"] <= switch < len(got), f"switch at step {switch}, at least {run['before_b']} expected"
     assert matches_a[:switch].all() and matches_b[switch:].all()
     assert not np.allclose(a[switch:], b[switch:], atol=1e-3)
 
@@ -171,4 +187,5 @@ def test_bad_reward_weights_are_rejected_with_a_reason(run: dict, case: str) -> 
     reason = {"missing file": "not found"}.get(case) or bad_reward_weights(run["work"])[case][1]
     assert re.search(reason, result.reason), result.reason
     assert run["alive_after_rejections"]
+
 

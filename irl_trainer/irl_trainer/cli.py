@@ -53,7 +53,10 @@ def _add_loop_args(p: argparse.ArgumentParser, defaults: dict[str, Any] | None =
     g.add_argument("--learner-history", choices=("all", "last"), default=None,
                    help=f"default {base.learner_history}")
     g.add_argument("--warm-start", action="store_true",
-                   help="start PPO of round k from pi_{k-1} (default: a fresh policy per round)")
+                   help="start PPO of round k from pi_{k-1} (default: from the best earlier round "
+                        "by state match if it beats a random policy, else fresh)")
+    g.add_argument("--fresh-start", action="store_true",
+                   help="a fresh policy every round (the paper)")
     g.add_argument("--omega0", choices=("random", "random_policy"), default=None,
                    help="omega_0: random weights (paper) or trained on expert vs uniform-random-"
                         "policy states")
@@ -113,6 +116,8 @@ def _loop_overrides(args: argparse.Namespace) -> dict[str, Any]:
         out["warm_start"] = True
     if getattr(args, "warm_start_best", False):
         out["warm_start"] = "best"
+    if getattr(args, "fresh_start", False):
+        out["warm_start"] = False
     if args.no_random_negatives:
         out["random_negatives"] = False
     return out

@@ -67,11 +67,11 @@ class IRLConfig:
     eval_episodes: int = 8                # deterministic arena-episodes per evaluation
     episode_steps: int = 800
     ppo_epochs: int = 80                  # PPO K (Table 1)
-    warm_start: bool | str = False        # True: pi_k starts from pi_{k-1}'s weights; "best": from
+    warm_start: bool | str = "best"       # True: pi_k starts from pi_{k-1}'s weights; "best": from
                                           # the best state-match round so far if it beats random;
                                           # False: fresh weights each round, as the paper
     learner_history: str = "all"          # reward trained vs all previous rounds' states or the last
-    omega0: str = "random"                # omega_0: random weights (paper) | random_policy: trained
+    omega0: str = "random_policy"         # omega_0: random weights (paper) | random_policy: trained
                                           # on expert vs uniform-random-policy states
     random_negatives: bool = True         # random-policy states join the training (label 0) set
     reward_std: float = 0.1               # PPO sees R_omega standardised to this std (see docs)
@@ -431,6 +431,12 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
         with timer.time("metrics"):
             rec["reward_recovery"] = reward_recovery(cfg, net, expert.continuous, eval_rows,
                                                      random_rows, goal_radius)
+            if baseline != "none" or form != "logit":
+                # the same comparison for the reward PPO actually optimised
+                rec["ppo_reward_recovery"] = reward_recovery(
+                    cfg, net, expert.continuous, eval_rows, random_rows, goal_radius,
+                    {"form": form, "baseline": baseline, "gamma": shaping_gamma,
+                     "potential_weight": cfg.potential_weight})
             rec["discriminator_accuracy"] = discriminator_accuracy(net, expert.training, learner_rows)
             rec["state_match"] = select_round(expert.continuous, [selection_rows[-1]], "last",
                                               cfg.selection_flag_weight)["per_round"][0]
@@ -503,11 +509,19 @@ def standardisation(net: RewardNet, expert_rows: np.ndarray, learner_rows: np.nd
 
 def reward_recovery(cfg: IRLConfig, net: RewardNet, expert_rows: np.ndarray,
                     learner_rows: np.ndarray, random_rows: np.ndarray,
-                    goal_radius: float) -> dict[str, float]:
-    """Pearson, Spearman, EPIC of R_omega vs the true reward on the coverage mix."""
+                    goal_radius: float, ppo_form: dict[str, Any] | None = None) -> dict[str, float]:
+    """Pearson, Spearman, EPIC of R_omega vs the true reward on the coverage mix.
+
+    ppo_form (keys form, baseline, gamma, potential_weight): score the reward as PPO sees it
+    (reward_env.ppo_reward of the same net, scale 1, offset 0) instead of R_omega itself."""
     coverage = M.coverage_mix({"expert": expert_rows, "learner": learner_rows,
                                "random": random_rows}, cfg.coverage_per_source, cfg.seed)
-    learned = lambda f: net.reward(apply_mode(f, cfg.mode))
+    if ppo_form is None:
+        learned = lambda f: net.reward(apply_mode(f, cfg.mode))
+    else:
+        learned = lambda f: ppo_reward(net, apply_mode(f, cfg.mode), ppo_form["form"], 1.0, 0.0,
+                                       ppo_form["baseline"], ppo_form["gamma"],
+                                       ppo_form.get("potential_weight", 1.0))
     return M.reward_recovery(cfg.task, learned, coverage, cfg.gamma, cfg.epic_samples, cfg.seed,
                              goal_radius)
 

@@ -29,7 +29,9 @@ def test_small_irl_run_improves_on_omega0_policy(nav_expert_bag, tmp_path):
     cfg = IRLConfig(task="navigation", mode="continuous", rounds=2, robot_steps_per_round=100_000,
                     ppo_epochs=20, ppo={"lr_actor": 1e-3}, episode_steps=EPISODE_STEPS,
                     collect_episodes=4, eval_episodes=4, coverage_per_source=1000,
-                    epic_samples=64, seed=0)
+                    epic_samples=64, seed=0, omega0="random")
+    # omega0="random" (the paper's omega_0): pi_0 is trained on a random reward, so the
+    # final policy must improve on it through the learned reward
     result = run_irl(cfg, [nav_expert_bag], tmp_path, progress=False)
     rounds = result["rounds"]
     assert [r["round"] for r in rounds] == [0, 1]

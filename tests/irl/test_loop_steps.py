@@ -104,6 +104,8 @@ def test_effective_reward_form_and_paper_config():
     assert effective_reward_form(paper, 10) == "logit"
     assert (paper.select_round, paper.learner_history, paper.trim_at_completion,
             paper.random_negatives, paper.absorb_at_completion) == ("last", "last", False, False, False)
+    assert (paper.omega0, paper.warm_start) == ("random", False)
+    assert (IRLConfig().omega0, IRLConfig().warm_start) == ("random_policy", "best")
     with pytest.raises(ValueError):
         IRLConfig(reward_form="exp")
 

@@ -23,6 +23,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+# A private ROS domain (unless one is set): another graph on the same domain and robot names
+# would answer this one's observations. 215..230 are free of Linux's ephemeral ports and of
+# the test suite's domains (1..200).
+os.environ.setdefault("ROS_DOMAIN_ID", str(215 + os.getpid() % 16))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "ros_ws" / "scripts"))
 from graph_tools import GraphProbe  # noqa: E402
@@ -96,7 +102,9 @@ def run_once(args: argparse.Namespace, executor: str, work: Path) -> dict[str, A
     cfg = GraphConfig(task=args.task, num_robots=args.robots, mode="lockstep", seed=args.seed, episodes=1,
                       episode_steps=args.steps, actor=actor, record=str(bag) if bag else None,
                       executor=executor, log_dir=str(work / f"logs_{executor}"),
-                      sim_params={"stats_path": str(stats_path)},
+                      sim_params={"stats_path": str(stats_path),
+                                  **({"history_depth": args.history_depth} if args.history_depth else {})},
+                      policy_params={"history_depth": args.history_depth} if args.history_depth else {},
                       recorder_params={"executor": executor})
     load_start = os.getloadavg()
     graph = ProfiledGraph(cfg, Path(args.profile)) if args.profile else Graph(cfg)
@@ -117,6 +125,7 @@ def run_once(args: argparse.Namespace, executor: str, work: Path) -> dict[str, A
     rec_cpu = ((cpu1.get("recorder_node") or 0) - (cpu0.get("recorder_node") or 0)) if args.record else 0.0
     out: dict[str, Any] = {
         "executor": executor,
+        "history_depth": args.history_depth or 1000,
         "steps": steps,
         "wall_s": round(stats["wall_s"], 3),
         "steps_per_s": round(stats["observations_per_s"], 1),
@@ -146,6 +155,8 @@ def main() -> int:
     p.add_argument("--executor", choices=("events", "single", "both"), default="events")
     p.add_argument("--no-record", dest="record", action="store_false", help="run without the recorder")
     p.add_argument("--actor", default=None, help="actor weights (default: shipped expert, else random)")
+    p.add_argument("--history-depth", type=int, default=0,
+                   help="writer history depth of the sim's and policies' per-robot topics (default: the nodes' 1000)")
     p.add_argument("--profile", default=None, metavar="DIR",
                    help="run the simulator, policy node 0 and the recorder under cProfile, output in DIR")
     args = p.parse_args()
@@ -154,6 +165,7 @@ def main() -> int:
         runs = [run_once(args, ex, Path(tmp)) for ex in executors]
     print(json.dumps({"bench": "graph_lockstep", "task": args.task, "robots": args.robots,
                       "policy_processes": args.robots, "recorder": args.record, "cpus": os.cpu_count(),
+                      "ros_domain_id": int(os.environ["ROS_DOMAIN_ID"]),
                       "target_steps_per_s": 150, "runs": runs}, indent=2))
     return 0
 

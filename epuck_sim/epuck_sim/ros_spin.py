@@ -20,6 +20,20 @@ from rclpy.signals import SignalHandlerOptions
 EXECUTORS = ("events", "single")
 
 
+def raw_publish(pub: Any) -> Callable[[bytes], None]:
+    """A function publishing serialized bytes on `pub`, without rclpy's per-call wrapper.
+
+    ``Publisher.publish`` type-checks its argument and enters the handle's context on every
+    call, ~4 us of the ~20 us a publish costs here; the lockstep simulator publishes 56
+    messages per step with 5 robots. Only for publishers that live as long as their node and
+    are used from the executor's thread. Falls back to ``pub.publish`` if this rclpy version
+    keeps its publisher handle elsewhere.
+    """
+    inner = getattr(pub, "_Publisher__publisher", None)
+    fn = getattr(inner, "publish_raw", None)
+    return fn if callable(fn) else pub.publish
+
+
 def make_executor(kind: str) -> Any:
     """`events` (rclpy.experimental.EventsExecutor) or `single` (SingleThreadedExecutor)."""
     if kind == "events":

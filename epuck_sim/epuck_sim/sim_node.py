@@ -51,7 +51,7 @@ from .config import SimConfig
 from .constants import ROBOT_RADIUS, TASKS
 from .lockstep import CommandBook
 from .ros_params import describe, require_choice, require_xy
-from .ros_spin import run_node
+from .ros_spin import raw_publish, run_node
 from .world import SwarmWorld
 
 MODES = ("lockstep", "realtime")
@@ -256,6 +256,11 @@ class SimNode(Node):
             self._ls_tails.append([cdr.frames_tail(rc.light_frame(name, k))
                                    for k in range(rc.NUM_LIGHT_SENSORS)])
             self._odom_tails.append(cdr.frames_tail(rc.odom_frame(name), rc.base_frame(name)))
+        # publish functions of the per-step messages (serialized bytes)
+        self._ls_out = [[raw_publish(p) for p in pubs] for pubs in self.ls_pubs]
+        self._odom_out = [raw_publish(p) for p in self.odom_pubs]
+        self._pose_out = [raw_publish(p) for p in self.pose_pubs]
+        self._flag_out = [raw_publish(p) for p in self.flag_pubs]
         self.clock_pub = self.create_publisher(rc.message_class(rc.GLOBAL_TYPES[rc.CLOCK_TOPIC]),
                                                rc.CLOCK_TOPIC, rc.CLOCK_QOS)
         self.arena_pub = self.create_publisher(rc.message_class(rc.GLOBAL_TYPES[rc.ARENA_TOPIC]),
@@ -264,6 +269,7 @@ class SimNode(Node):
                                               rc.DESCRIPTION_TOPIC, rc.DESCRIPTION_QOS)
         self.episode_pub = self.create_publisher(rc.message_class(rc.GLOBAL_TYPES[rc.EPISODE_TOPIC]),
                                                  rc.EPISODE_TOPIC, rc.EPISODE_QOS)
+        self._clock_out = raw_publish(self.clock_pub)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
 
@@ -415,7 +421,7 @@ class SimNode(Node):
         # Every message of the step starts with the CDR header and the same stamp; /clock is
         # exactly that (builtin_interfaces/Time).
         pre = cdr.stamp_prefix(t_ns)
-        self.clock_pub.publish(pre)
+        self._clock_out(pre)
         poses = self.world.poses[0]
         raw = self.world.raw_light[0].tolist()
         flags = self.world.flags[0].tolist()
@@ -424,22 +430,21 @@ class SimNode(Node):
         origins = self._odom_origin.tolist()
         pose_pre = pre + self._pose_tail
         for i, (x, y, yaw) in enumerate(poses.tolist()):
-            self.flag_pubs[i].publish(cdr.BOOL_TRUE if flags[i] else cdr.BOOL_FALSE)
+            self._flag_out[i](cdr.BOOL_TRUE if flags[i] else cdr.BOOL_FALSE)
             half = 0.5 * yaw
-            self.pose_pubs[i].publish(pose_pre + _F64X7.pack(x, y, 0.0, 0.0, 0.0, math.sin(half), math.cos(half)))
+            self._pose_out[i](pose_pre + _F64X7.pack(x, y, 0.0, 0.0, 0.0, math.sin(half), math.cos(half)))
             ox, oy, oa = origins[i]
             c, s = math.cos(oa), math.sin(oa)
             dx, dy = x - ox, y - oy
             ohalf = 0.5 * _wrap_angle(yaw - oa)
             d = delta[i]
             v = (d[0] * math.cos(yaw) + d[1] * math.sin(yaw)) / dt
-            self.odom_pubs[i].publish(
+            self._odom_out[i](
                 pre + self._odom_tails[i]
                 + _F64X7.pack(c * dx + s * dy, -s * dx + c * dy, 0.0, 0.0, 0.0, math.sin(ohalf), math.cos(ohalf))
                 + _ZERO_COV + _F64X6.pack(v, 0.0, 0.0, 0.0, 0.0, _wrap_angle(d[2]) / dt) + _ZERO_COV)
-            tails = self._ls_tails[i]
-            for k, (value, pub) in enumerate(zip(raw[i], self.ls_pubs[i])):
-                pub.publish(pre + tails[k] + _F64X2.pack(value, 0.0))
+            for value, tail, out in zip(raw[i], self._ls_tails[i], self._ls_out[i]):
+                out(pre + tail + _F64X2.pack(value, 0.0))
         self._prev_pose = poses.copy()
         self.published += 1
         now = time.monotonic()

@@ -260,7 +260,8 @@ def main(args: list[str] | None = None) -> None:
         node = RecorderNode()
         executor = EXECUTORS[node.get_parameter("executor").value]()
         executor.add_node(node)
-        while rclpy.ok():
+        context = rclpy.get_default_context()       # rclpy.ok() looks it up on every call
+        while context.ok():
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -52,7 +52,7 @@ from epuck_sim import ros_contract as rc
 from epuck_sim import tasks
 from epuck_sim.constants import AXLE_LENGTH, OBS_DIM, OMEGA_MAX, TASKS, V_MAX, WHEEL_SPEED_MAX
 from epuck_sim.ros_params import describe, require_choice, require_xy
-from epuck_sim.ros_spin import run_node
+from epuck_sim.ros_spin import raw_publish, run_node
 
 from .actor import ActorPolicy, load_actor
 from .irl_features import normalise_raw
@@ -161,6 +161,10 @@ class PolicyNode(Node):
         # Created at start (not when reward weights arrive) so that readers are matched by then.
         self.irl_reward_pub = self.create_publisher(rc.message_class(rc.KIND_TYPES["irl_reward"]),
                                                     "irl_reward", out_qos)
+        # serialized publishing without rclpy's per-call wrapper (epuck_sim.ros_spin.raw_publish)
+        self._cmd_out = raw_publish(self.cmd_pub)
+        self._reward_out = raw_publish(self.reward_pub) if self.reward_pub is not None else None
+        self._irl_reward_out = raw_publish(self.irl_reward_pub)
         # Answer only once our own writers are matched (cmd_vel with the simulator and any
         # recorder, reward with any recorder; a message sent before matching is lost, and the
         # lockstep simulator would wait for it) and, when following it, the arena description
@@ -431,7 +435,7 @@ class PolicyNode(Node):
         else:
             left, right = policy.act_one(obs, deterministic=self.deterministic).tolist()
             v, w = wheels_to_twist_scalar(left, right)
-        self.cmd_pub.publish(cdr.encode_twist(v, w))     # serialized: no message conversion
+        self._cmd_out(cdr.encode_twist(v, w))     # serialized: no message conversion
         self.steps += 1
         # A reward needs the previous step of the same episode: consecutive stamps. The
         # simulator skips one period at an episode start, and a lost step breaks the chain too.
@@ -442,10 +446,10 @@ class PolicyNode(Node):
         model = self.reward_model
         norm = self.irl_pair(reading, state) if model is not None else None
         if self.reward_pub is not None and self.prev is not None:
-            self.reward_pub.publish(cdr.encode_float32(self.reward(self.prev, state)))
+            self._reward_out(cdr.encode_float32(self.reward(self.prev, state)))
             self.rewards_published += 1
         if model is not None and self.reward_pub is not None and self.prev_norm is not None:
-            self.irl_reward_pub.publish(cdr.encode_float32(model.step_reward(self.prev_norm, norm, self.flag)))
+            self._irl_reward_out(cdr.encode_float32(model.step_reward(self.prev_norm, norm, self.flag)))
             self.irl_rewards_published += 1
         self.prev = state
         self.prev_norm = norm

@@ -21,6 +21,11 @@ import tempfile
 import time
 from pathlib import Path
 
+# A private ROS domain unless one is set (another graph with the same robot names on the same
+# domain would drive this one's robots); 215..230 avoid Linux's ephemeral ports and the tests'.
+os.environ.setdefault("ROS_DOMAIN_ID", str(215 + os.getpid() % 16))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "ros_ws" / "scripts"))
 sys.path.insert(0, str(REPO / "bench"))

@@ -1,5 +1,6 @@
 """Fast CDR codecs agree with rclpy serialization (both directions) and with rosbags."""
 import math
+import struct
 
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
@@ -68,3 +69,34 @@ def test_decode_rejects_garbage():
     bad[12:16] = (1000).to_bytes(4, "little")      # string length past the end
     with pytest.raises(cdr.CdrError, match="string length"):
         cdr.decode_illuminance(bytes(bad))
+
+
+def test_node_codecs_match_rclpy():
+    """What the nodes publish and decode on the hot path (epuck_sim.cdr) reads back in rclpy."""
+    from builtin_interfaces.msg import Time
+    from epuck_sim import cdr as fast
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Illuminance
+    from std_msgs.msg import Bool, Float32
+    assert deserialize_message(fast.encode_clock(5_000_000_123), Clock).clock == Time(sec=5, nanosec=123)
+    for frame in ("", "a", "epuck_0/ls3", "epuck_12/ls7", "abcdefgh"):
+        m = Illuminance()
+        m.header.stamp = Time(sec=3, nanosec=64_000_000)
+        m.header.frame_id = frame
+        m.illuminance = 1234.5
+        data = serialize_message(m)
+        built = fast.stamp_prefix(3_064_000_000) + fast.frames_tail(frame) + struct.pack("<2d", 1234.5, 0.0)
+        assert built == fast.encode_illuminance(3_064_000_000, frame, 1234.5)
+        back = deserialize_message(built, Illuminance)      # padding bytes may differ, values not
+        assert (back.header.stamp, back.header.frame_id, back.illuminance) == (m.header.stamp, frame, 1234.5)
+        assert fast.decode_illuminance_value(data) == (3_064_000_000, 1234.5)
+    tw = rc.message_class("geometry_msgs/msg/Twist")()
+    tw.linear.x, tw.angular.z = 0.125, -2.5
+    assert fast.decode_twist(serialize_message(tw)) == (0.125, -2.5)
+    assert fast.decode_float32(serialize_message(Float32(data=0.5))) == 0.5
+    assert deserialize_message(fast.BOOL_TRUE, Bool).data is True
+    assert deserialize_message(fast.BOOL_FALSE, Bool).data is False
+    with pytest.raises(fast.CdrError):
+        fast.decode_twist(b"\x01\x00\x00\x00" + bytes(48))          # big-endian header
+    with pytest.raises(fast.CdrError):
+        fast.decode_illuminance_value(b"\x00\x01\x00\x00\x01")

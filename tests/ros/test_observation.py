@@ -53,3 +53,37 @@ def test_unknown_encoding_and_bad_lux_scale_are_errors():
         to_brightness(np.zeros(8), "volts")
     with pytest.raises(ValueError, match="lux_half"):
         to_brightness(np.zeros(8), "lux", 0.0)
+
+
+def test_scalar_fast_paths_equal_the_numpy_functions():
+    """The policy node's per-step shortcuts give exactly what the shared functions give."""
+    from epuck_sim.kinematics import wheels_to_twist
+    from policy_node.observation import raw_to_brightness_list
+    from policy_node.policy_node import wheels_to_twist_scalar
+    rng = np.random.default_rng(1)
+    raw = np.concatenate([rng.uniform(-100, 4200, 500), [np.nan, np.inf, -np.inf, 0.0, 4095.0]])
+    assert raw_to_brightness_list(raw.tolist()) == to_brightness(raw, "epuck_raw").tolist()
+    a = rng.uniform(-1.5, 1.5, size=(2000, 2)).astype(np.float32)
+    a[:4] = [[np.nan, 0.0], [0.0, np.inf], [1.0, -1.0], [-0.0, 0.0]]
+    v, w = wheels_to_twist(a)
+    got = np.array([wheels_to_twist_scalar(l, r) for l, r in a.tolist()])
+    np.testing.assert_array_equal(got[:, 0], v)
+    np.testing.assert_array_equal(got[:, 1], w)
+
+
+@pytest.mark.parametrize("learned_std", [False, True])
+def test_numpy_actor_equals_torch(learned_std):
+    import torch
+    from policy_node.actor import ActorPolicy
+    from policy_node.ppo.networks import Actor
+    torch.manual_seed(0)
+    policy = ActorPolicy(Actor(8, learned_std=learned_std), action_std=0.3)
+    obs = np.random.default_rng(0).uniform(size=(64, 8)).astype(np.float32)
+    np.testing.assert_allclose(np.array([policy.act_one(o) for o in obs]), policy.act(obs), atol=1e-6)
+    policy.reseed(4)
+    sampled = policy.act(obs[:6], deterministic=False)
+    policy.reseed(4)
+    one_by_one = np.array([policy.act_one(o, deterministic=False) for o in obs[:6]])
+    np.testing.assert_allclose(one_by_one, sampled, atol=1e-6)
+    with pytest.raises(ValueError, match="shape"):
+        policy.act_one(obs[:2])

@@ -378,7 +378,8 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
             init_actor, rec["warm_start_from"] = actor, k - 1
         elif cfg.warm_start == "best":
             j = warm_start_round(expert.continuous, selection_rows, random_rows,
-                                 cfg.selection_flag_weight)
+                                 cfg.selection_flag_weight,
+                                 first=1 if cfg.omega0 == "random" else 0)
             if j is not None:
                 init_actor = adapters.load_actor_policy(rounds[j]["policy"])
                 rec["warm_start_from"] = j

@@ -164,5 +164,7 @@ def test_warm_start_round_only_from_a_round_better_than_random():
     assert warm_start_round(expert, [], randomish) is None
     assert warm_start_round(expert, [dead], randomish) is None
     assert warm_start_round(expert, [dead, expert.copy(), dead], randomish) == 1
+    assert warm_start_round(expert, [expert.copy(), dead], randomish, first=1) is None
+    assert warm_start_round(expert, [dead, dead, expert.copy()], randomish, first=1) == 2
     with pytest.raises(ValueError):
         IRLConfig(warm_start="first")

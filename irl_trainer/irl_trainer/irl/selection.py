@@ -59,16 +59,19 @@ def select_round(expert_rows: np.ndarray, rounds_rows: Sequence[np.ndarray], met
 
 
 def warm_start_round(expert_rows: np.ndarray, rounds_rows: Sequence[np.ndarray],
-                     reference_rows: np.ndarray, flag_weight: float = 1.0) -> int | None:
+                     reference_rows: np.ndarray, flag_weight: float = 1.0,
+                     first: int = 0) -> int | None:
     """The earlier round to warm-start the next PPO from (IRLConfig.warm_start="best").
 
     The round with the smallest state_match distance so far, if it is closer to the expert
     than reference_rows (the uniform-random policy's rows) are; else None (fresh weights).
-    A policy no more expert-like than random behaviour is not worth starting from.
+    A policy no more expert-like than random behaviour is not worth starting from. Rounds
+    before `first` are not candidates (the loop passes 1 when omega_0 is random weights: pi_0
+    then learned a random reward, and measured in navigation a warm start from it failed).
     """
-    if not rounds_rows:
+    if len(rounds_rows) <= first:
         return None
-    sel = select_round(expert_rows, rounds_rows, "state_match", flag_weight)
+    sel = select_round(expert_rows, rounds_rows[first:], "state_match", flag_weight)
     ref = state_match_distance(expert_rows, reference_rows, flag_weight)["distance"]
     k = sel["selected"]
-    return k if sel["distances"][k] < ref else None
+    return k + first if sel["distances"][k] < ref else None

@@ -72,7 +72,10 @@ class CommandBook:
 
     def complete(self) -> bool:
         """Every present robot has answered the latest observation."""
-        return self.missing().size == 0
+        # Called on every command: plain Python over the few robots beats numpy's call overhead.
+        published = self.published
+        return all(absent or answers >= published
+                   for absent, answers in zip(self.absent.tolist(), self.answers.tolist()))
 
     def expire(self, now: float, wait_timeout: float) -> list[int]:
         """Mark robots absent that have not answered within `wait_timeout` s of the publish.

@@ -10,10 +10,13 @@
 The paper's final IRL policy is pi_{rounds-1} (select_round="last"); by default the round
 whose collected states best match the expert's is returned instead (irl/selection.py).
 Deviations from the paper are IRLConfig options, documented with their measurements in
-docs/irl.md: learner_history, random_negatives, trim_at_completion, reward_form,
-absorb_at_completion, select_round. Every step the trainer node also needs is a public
-function here or in irl/ taking plain arrays / sequences (training_rows,
-learner_training_rows, effective_reward_form, standardisation, select_round, ...).
+docs/irl.md: learner_history, random_negatives, omega0, warm_start, trim_at_completion,
+absorb_at_completion, reward_form, reward_baseline, potential_weight, select_round;
+IRLConfig.paper() switches them all to the paper. Every step the trainer node also needs is
+a public function here or in irl/ taking plain arrays / sequences (initial_reward_net,
+training_rows, learner_training_rows, effective_reward_form, effective_reward_baseline,
+absorbs, standardisation, irl.reward_env.ppo_reward, irl.selection.select_round and
+warm_start_round, irl.completion.trim_at_completion).
 Every phase is timed (PhaseTimer) for bench_irl.
 """
 from __future__ import annotations
@@ -39,7 +42,7 @@ from .irl import adapters
 from .irl.completion import trim_at_completion, trimmed_fraction
 from .irl.controllers import RandomController
 from .irl.reward_env import BASELINES, REWARD_FORMS, LearnedRewardEnv, ppo_reward
-from .irl.selection import SELECTIONS, select_round, state_match_distance, warm_start_round
+from .irl.selection import SELECTIONS, select_round, warm_start_round
 from .irl.rollouts import collect_episodes
 from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, true_returns
 from .reward_net import (RewardNet, RewardTrainConfig, discriminator_accuracy, init_reward_net,
@@ -213,6 +216,17 @@ def load_expert(bags: list[Path], task: str, mode: str, trim: bool = False) -> E
     return data
 
 
+def initial_reward_net(cfg: IRLConfig, expert_rows: np.ndarray,
+                       random_rows: np.ndarray) -> tuple[RewardNet, dict[str, float] | None]:
+    """omega_0: seeded random weights, then (omega0="random_policy") trained on expert rows vs
+    the uniform-random policy's rows (both in the run's mode). Returns (net, training info)."""
+    net = init_reward_net(cfg.seed)
+    if cfg.omega0 != "random_policy":
+        return net, None
+    return net, train_reward_net(net, expert_rows, random_rows, cfg.reward_train,
+                                 seed=cfg.seed + 999)
+
+
 def training_rows(sequences: list[StateSequence], mode: str, trim: bool) -> np.ndarray:
     """Feature rows the reward network trains on: the sequences, cut at task completion
     (all of an arena's boxes found, from flags and the description's box count) when trim."""
@@ -338,13 +352,10 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
         rnd_scores, random_rows = evaluate_policy(cfg.task, RandomController(cfg.seed), sim_cfg,
                                                   episodes=2, seed=cfg.seed + 7, goal_radius=goal_radius)
 
-    net = init_reward_net(cfg.seed)                     # omega_0
     norm_rows = apply_mode(random_rows, cfg.mode)       # learner-side rows for the standardisation
-    omega0_training = None
-    if cfg.omega0 == "random_policy":
-        with timer.time("reward_training"):
-            omega0_training = train_reward_net(net, expert.training, norm_rows, cfg.reward_train,
-                                               seed=cfg.seed + 999)
+    with timer.time("reward_training"):
+        net, omega0_training = initial_reward_net(cfg, expert.training, norm_rows)   # omega_0
+    if omega0_training is not None:
         log.info("omega_0 trained on expert vs random-policy states: %s", omega0_training)
     actor = None
     learner_history: list[np.ndarray] = []

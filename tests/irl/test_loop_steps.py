@@ -168,3 +168,15 @@ def test_warm_start_round_only_from_a_round_better_than_random():
     assert warm_start_round(expert, [dead, dead, expert.copy()], randomish, first=1) == 2
     with pytest.raises(ValueError):
         IRLConfig(warm_start="first")
+
+
+def test_initial_reward_net_random_or_trained_on_random_policy_states():
+    from irl_trainer.loop import initial_reward_net
+    rng = np.random.default_rng(4)
+    expert = rng.uniform(0.5, 1.0, (300, 5)).astype(np.float32)
+    rnd = rng.uniform(0.0, 0.5, (300, 5)).astype(np.float32)
+    net, info = initial_reward_net(IRLConfig(omega0="random", seed=3), expert, rnd)
+    assert info is None
+    np.testing.assert_allclose(net.reward(expert), init_reward_net(3).reward(expert))
+    net, info = initial_reward_net(IRLConfig(seed=3), expert, rnd)
+    assert info["holdout_accuracy"] > 0.9 and net.reward(expert).mean() > net.reward(rnd).mean()

@@ -2,6 +2,7 @@
 import json
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,7 @@ from epuck_sim import ros_contract as rc
 from irl_trainer.bags import BagError, BagReader, BagWriter, message_definition, type_hash
 from irl_trainer.bags.qos import qos_to_dict
 
-PYMCAP = shutil.which("pymcap-cli")
+PYMCAP = shutil.which("pymcap-cli") or str(Path(sys.executable).parent / "pymcap-cli")  # a test requirement
 STEP_NS = 64_000_000
 
 
@@ -117,7 +118,6 @@ def _doctor(path: Path) -> dict:
     return summary
 
 
-@pytest.mark.skipif(PYMCAP is None, reason="pymcap-cli not installed")
 def test_pymcap_doctor_passes(tmp_path):
     bag = tmp_path / "demo"
     _write_demo(bag, flush_every=5)
@@ -162,16 +162,15 @@ def test_truncated_file_error_partial_read_and_recovery(tmp_path):
     r = BagReader(bag, allow_truncated=True)
     part = [m.log_time_ns for m in r.messages(["/epuck_0/ls0"])]
     assert r.damage is not None and part == full[:30]   # the three whole chunks
-    if PYMCAP is not None:
-        fixed = tmp_path / "fixed.mcap"
-        subprocess.run([PYMCAP, "recover", str(mcap), "-o", str(fixed)], capture_output=True,
-                       timeout=60)
-        rec = [m.log_time_ns for m in BagReader(fixed).messages(["/epuck_0/ls0"])]
-        assert rec == part
-        shutil.move(fixed, mcap)     # metadata.yaml + repaired file: standard readers work again
-        with RosbagsReader(bag) as reader:
-            n = sum(1 for c, _t, _d in reader.messages() if c.topic == "/epuck_0/ls0")
-        assert n == len(part)
+    fixed = tmp_path / "fixed.mcap"
+    subprocess.run([PYMCAP, "recover", str(mcap), "-o", str(fixed)], capture_output=True,
+                   timeout=60)
+    rec = [m.log_time_ns for m in BagReader(fixed).messages(["/epuck_0/ls0"])]
+    assert rec == part
+    shutil.move(fixed, mcap)     # metadata.yaml + repaired file: standard readers work again
+    with RosbagsReader(bag) as reader:
+        n = sum(1 for c, _t, _d in reader.messages() if c.topic == "/epuck_0/ls0")
+    assert n == len(part)
 
 
 def test_qos_mismatch_is_reported(tmp_path):

@@ -19,7 +19,7 @@ from irl_trainer.bags import BagError, BagReader
 from irl_trainer.data import load_bag
 
 HERE = Path(__file__).parent
-PYMCAP = shutil.which("pymcap-cli")
+PYMCAP = shutil.which("pymcap-cli") or str(Path(sys.executable).parent / "pymcap-cli")  # a test requirement
 
 
 def _recorder(*params: str) -> subprocess.Popen:
@@ -157,12 +157,11 @@ def test_sigkill_loses_at_most_about_one_second(tmp_path):
     lost_seconds = (published - len(steps)) / rate
     assert lost_seconds <= 1.5, (published, len(steps))
     assert reader.info is not None and "/epuck_1/ls4" in reader.topics()
-    if PYMCAP is not None:
-        mcap = bag / "killed_0.mcap"
-        fixed = tmp_path / "fixed.mcap"
-        subprocess.run([PYMCAP, "recover", str(mcap), "-o", str(fixed)], capture_output=True,
-                       timeout=60)
-        shutil.move(fixed, mcap)
-        with RosbagsReader(bag) as r:
-            n = sum(1 for c, _t, _d in r.messages() if c.topic == "/epuck_1/ls4")
-        assert n == len(steps)
+    mcap = bag / "killed_0.mcap"
+    fixed = tmp_path / "fixed.mcap"
+    subprocess.run([PYMCAP, "recover", str(mcap), "-o", str(fixed)], capture_output=True,
+                   timeout=60)
+    shutil.move(fixed, mcap)
+    with RosbagsReader(bag) as r:
+        n = sum(1 for c, _t, _d in r.messages() if c.topic == "/epuck_1/ls4")
+    assert n == len(steps)

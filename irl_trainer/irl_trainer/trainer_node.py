@@ -23,9 +23,11 @@ service. The state file always keeps the last finished round.
 """
 from __future__ import annotations
 
+import _thread
 import json
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -478,22 +480,58 @@ def _string(name: str, text: str) -> ParameterMsg:
                                                         string_value=text))
 
 
-def _on_signal(signum: int, _frame: Any) -> None:
-    raise Interrupted(signal.Signals(signum).name)
+class SignalStop:
+    """SIGINT / SIGTERM -> Interrupted in the main thread, re-delivered until main() has it.
+
+    A signal handler's exception is raised wherever the main thread happens to be, and some
+    places swallow it: measured once, it landed in a pymunk garbage-collection callback during
+    PPO, where Python only prints "Exception ignored", and the trainer ran on. So after the
+    first signal a daemon thread re-delivers it to the main thread every second until
+    `caught()` is called.
+    """
+
+    def __init__(self) -> None:
+        self._caught = threading.Event()
+        self._signum: int | None = None
+
+    def install(self) -> None:
+        signal.signal(signal.SIGINT, self._handler)
+        signal.signal(signal.SIGTERM, self._handler)
+
+    def caught(self) -> None:
+        self._caught.set()
+
+    def uninstall(self) -> None:
+        self._caught.set()
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+    def _handler(self, signum: int, _frame: Any) -> None:
+        if self._caught.is_set():
+            return
+        if self._signum is None:
+            self._signum = signum
+            threading.Thread(target=self._redeliver, daemon=True, name="signal-redeliver").start()
+        raise Interrupted(signal.Signals(self._signum).name)
+
+    def _redeliver(self) -> None:
+        while not self._caught.wait(1.0):
+            _thread.interrupt_main(self._signum)
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point: ``trainer_node --ros-args -p expert_bags:=[...] -p out_dir:=...``."""
     argv = list(sys.argv if args is None else args)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _on_signal)
-    signal.signal(signal.SIGTERM, _on_signal)
+    stop = SignalStop()
+    stop.install()
     node: TrainerNode | None = None
     code = 0
     try:
         node = TrainerNode()
         code = node.run()
     except Interrupted as exc:
+        stop.caught()
         print(f"trainer_node: stopped by {exc}; the state file keeps the finished rounds",
               file=sys.stderr)
     except GraphError as exc:
@@ -503,8 +541,7 @@ def main(args: list[str] | None = None) -> int:
         print(f"trainer_node: {exc}", file=sys.stderr)
         code = 2
     finally:
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        stop.uninstall()
         if node is not None:
             node.abort()
             node.destroy_node()

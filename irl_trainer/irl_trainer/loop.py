@@ -88,7 +88,7 @@ class IRLConfig:
     reward_form: str = "logit"            # logit (paper) | log_d | auto = log_d iff absorbing
     reward_baseline: str = "auto"         # none (paper) | still | potential | auto = potential
                                           # iff the arena has boxes (see reward_env.ppo_reward)
-    potential_weight: float = 1.0         # weight of the shaping part of the "potential" baseline
+    potential_weight: float = 0.5         # weight of the shaping part of the "potential" baseline
     select_round: str = "state_match"     # which pi_k is returned: last (paper) | state_match
     selection_flag_weight: float = 1.0    # weight of the relative flag-rate gap in state_match
     seed: int = 0

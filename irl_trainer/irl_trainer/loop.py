@@ -41,7 +41,8 @@ from .features import apply_mode, check_mode, check_task
 from .irl import adapters
 from .irl.completion import trim_at_completion, trimmed_fraction
 from .irl.controllers import RandomController
-from .irl.reward_env import BASELINES, REWARD_FORMS, LearnedRewardEnv, ppo_reward
+from .irl.reward_env import (BASELINES, DEFAULT_POTENTIAL_WEIGHT, REWARD_FORMS, LearnedRewardEnv,
+                             ppo_reward)
 from .irl.selection import SELECTIONS, select_round, warm_start_round
 from .irl.rollouts import collect_episodes
 from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, true_returns
@@ -88,7 +89,7 @@ class IRLConfig:
     reward_form: str = "logit"            # logit (paper) | log_d | auto = log_d iff absorbing
     reward_baseline: str = "auto"         # none (paper) | still | potential | auto = potential
                                           # iff the arena has boxes (see reward_env.ppo_reward)
-    potential_weight: float = 0.5         # weight of the shaping part of the "potential" baseline
+    potential_weight: float = DEFAULT_POTENTIAL_WEIGHT   # shaping weight of "potential" (0.5)
     select_round: str = "state_match"     # which pi_k is returned: last (paper) | state_match
     selection_flag_weight: float = 1.0    # weight of the relative flag-rate gap in state_match
     seed: int = 0
@@ -501,7 +502,7 @@ def state_match(expert_rows: np.ndarray, learner_rows: list[np.ndarray],
 def standardisation(net: RewardNet, expert_rows: np.ndarray, learner_rows: np.ndarray,
                     target_std: float, form: str = "logit",
                     baseline: str = "none", gamma: float = 1.0,
-                    potential_weight: float = 1.0) -> tuple[float, float]:
+                    potential_weight: float = DEFAULT_POTENTIAL_WEIGHT) -> tuple[float, float]:
     """(offset, scale) so that scale * (R - offset) has mean 0 and std target_std over an
     equal mix of expert and learner rows (the states the reward was trained to separate).
 
@@ -533,7 +534,7 @@ def reward_recovery(cfg: IRLConfig, net: RewardNet, expert_rows: np.ndarray,
     else:
         learned = lambda f: ppo_reward(net, apply_mode(f, cfg.mode), ppo_form["form"], 1.0, 0.0,
                                        ppo_form["baseline"], ppo_form["gamma"],
-                                       ppo_form.get("potential_weight", 1.0))
+                                       ppo_form.get("potential_weight", DEFAULT_POTENTIAL_WEIGHT))
     return M.reward_recovery(cfg.task, learned, coverage, cfg.gamma, cfg.epic_samples, cfg.seed,
                              goal_radius)
 

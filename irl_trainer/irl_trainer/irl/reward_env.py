@@ -10,7 +10,10 @@ PPO sees reward_scale * (R_omega - reward_offset): with fixed-length episodes a 
 offset and a positive scale leave the optimal policy unchanged, and they keep value targets
 in a range the critic learns quickly.
 
-Two documented deviations, both off by default (docs/irl.md):
+Documented deviations, all off by default here (the loop's IRLConfig turns some on for
+box arenas; docs/irl.md):
+* reward_baseline="still" / "potential" (ppo_reward): the step's learned reward minus that
+  of staying put, or a gamma-shaped learned potential plus the learned flag value.
 * reward_form="log_d": PPO sees scale * log sigmoid(R_omega) = scale * log D (always < 0)
   instead of the logit R_omega; same network, a monotone transform of its output.
 * absorb_at_completion=True: once an arena's finds add up to its box count (task complete,
@@ -29,6 +32,8 @@ from ..reward_net import RewardNet
 
 REWARD_FORMS = ("logit", "log_d")
 BASELINES = ("none", "still", "potential")
+#: weight of the shaping part of the "potential" baseline (IRLConfig's default; docs/irl.md)
+DEFAULT_POTENTIAL_WEIGHT = 0.5
 
 
 def still_rows(feats: np.ndarray) -> np.ndarray:
@@ -71,7 +76,7 @@ def reward_transform(raw: np.ndarray, form: str) -> np.ndarray:
 
 def ppo_reward(net: RewardNet, feats: np.ndarray, form: str = "logit", scale: float = 1.0,
                offset: float = 0.0, baseline: str = "none", gamma: float = 1.0,
-               potential_weight: float = 1.0) -> np.ndarray:
+               potential_weight: float = DEFAULT_POTENTIAL_WEIGHT) -> np.ndarray:
     """The reward PPO sees for feature rows: scale * (u(feats) - offset), where
     u = transform(R_omega(feats)) (baseline "none"), or with baseline "still"
     u = transform(R_omega(feats)) - transform(R_omega(still_rows(feats))): what the step earns
@@ -105,7 +110,8 @@ class LearnedRewardEnv:
                  reward_scale: float = 1.0, reward_offset: float = 0.0,
                  reward_form: str = "logit", absorb_at_completion: bool = False,
                  num_boxes: int | None = None, reward_baseline: str = "none",
-                 reward_gamma: float = 1.0, potential_weight: float = 1.0) -> None:
+                 reward_gamma: float = 1.0,
+                 potential_weight: float = DEFAULT_POTENTIAL_WEIGHT) -> None:
         if reward_form not in REWARD_FORMS:
             raise ValueError(f"reward_form must be one of {REWARD_FORMS}, got {reward_form!r}")
         if reward_baseline not in BASELINES:

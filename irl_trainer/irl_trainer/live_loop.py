@@ -43,11 +43,11 @@ from .irl.controllers import RandomController
 from .irl.reward_env import LearnedRewardEnv
 from .irl.selection import select_round
 from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, true_returns
-from .loop import (ExpertData, IRLConfig, absorbs, effective_reward_baseline,
-                   effective_reward_form, evaluate_policy, expand_bags, learner_training_rows,
-                   load_expert, make_ppo_config, sim_config, standardisation, training_rows)
-from .reward_net import (RewardNet, discriminator_accuracy, init_reward_net, load_reward_net,
-                         save_reward_net, torch_threads, train_reward_net)
+from .loop import (ExpertData, IRLConfig, PPOReward, evaluate_policy, expand_bags,
+                   initial_reward_net, learner_training_rows, load_expert, make_ppo_config,
+                   sim_config, training_rows, warm_start_source)
+from .reward_net import (RewardNet, discriminator_accuracy, load_reward_net, save_reward_net,
+                         torch_threads, train_reward_net)
 
 STATE_FILE = "trainer_state.json"
 STATE_FORMAT = "swarm-irl-live-trainer/1"
@@ -242,23 +242,6 @@ def live_sequences(bag: Path, task: str) -> list[StateSequence]:
     return out
 
 
-@dataclass(frozen=True)
-class PPOReward:
-    """How PPO sees R_omega in a run (loop.py's options, fixed by the configuration)."""
-
-    form: str
-    baseline: str
-    gamma: float
-    absorb: bool
-    num_boxes: int
-
-    @classmethod
-    def of(cls, cfg: IRLConfig) -> "PPOReward":
-        num_boxes = int(getattr(sim_config(cfg), "effective_num_boxes", 0) or 0)
-        return cls(effective_reward_form(cfg, num_boxes), effective_reward_baseline(cfg, num_boxes),
-                   float(cfg.ppo.get("gamma", cfg.gamma)), absorbs(cfg, num_boxes), num_boxes)
-
-
 def label0_rows(cfg: IRLConfig, history: list[np.ndarray], random_rows: np.ndarray) -> np.ndarray:
     """The label-0 set of the next reward training, as run_irl builds it."""
     return learner_training_rows(history, apply_mode(random_rows, cfg.mode), cfg.learner_history,
@@ -267,14 +250,10 @@ def label0_rows(cfg: IRLConfig, history: list[np.ndarray], random_rows: np.ndarr
 
 def train_policy_round(cfg: IRLConfig, k: int, net: RewardNet, offset: float, scale: float,
                        init_actor: Any, policy_dir: Path) -> Any:
-    """pi_k: PPO offline on the batched simulator with the standardised learned reward."""
-    pr = PPOReward.of(cfg)
-    env = LearnedRewardEnv(adapters.make_env(sim_config(cfg), cfg.ppo_arenas, cfg.seed + 100 * k),
-                           net, cfg.task, cfg.mode, scale, offset, reward_form=pr.form,
-                           absorb_at_completion=pr.absorb, num_boxes=pr.num_boxes,
-                           reward_baseline=pr.baseline, reward_gamma=pr.gamma)
-    actor = adapters.train_policy(make_ppo_config(cfg, k), env,
-                                  init_actor if cfg.warm_start else None, policy_dir, False)
+    """pi_k: PPO offline on the batched simulator with the standardised learned reward,
+    from init_actor's weights (the round warm_start_source picked) or fresh ones (None)."""
+    env = PPOReward.of(cfg).env(cfg, k, net, scale, offset)
+    actor = adapters.train_policy(make_ppo_config(cfg, k), env, init_actor, policy_dir, False)
     actor.task = cfg.task
     actor.save(policy_dir / "actor.safetensors")
     return actor
@@ -329,8 +308,10 @@ def _run_live(cfg: LiveConfig, graph: LiveGraph, out_dir: Path, log: Log,
         selection_rows.append(features(seqs, "continuous"))
     torch.manual_seed(irl.seed)
     if done == 0:
-        net = init_reward_net(irl.seed)
         norm_rows = apply_mode(random_rows, irl.mode)
+        net, omega0_training = initial_reward_net(irl, expert.training, norm_rows)   # omega_0
+        if omega0_training is not None:
+            log(f"omega_0 trained on expert vs random-policy states: {omega0_training}")
     else:
         net, _ = load_reward_net(state.rounds[-1]["next_reward"])
         norm_rows = label0_rows(irl, history, random_rows)
@@ -383,18 +364,22 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
         log(f"round {k}/{n}: reusing pi_{k} trained before the restart ({cur['policy']})")
     else:
         pr = PPOReward.of(irl)
-        offset, scale = standardisation(net, expert.training, norm_rows, irl.reward_std,
-                                        form=pr.form, baseline=pr.baseline, gamma=pr.gamma)
-        if k == 0 or not reward_path.is_file():
-            save_reward_atomic(net, reward_path, irl.task, irl.mode, {"round": k})
+        offset, scale = pr.standardisation(net, expert.training, norm_rows, irl.reward_std)
+        save_reward_atomic(net, reward_path, irl.task, irl.mode,
+                           {"round": k, **pr.file_metadata(offset, scale)})
+        j = warm_start_source(irl, k, expert.continuous, selection_rows, random_rows)
+        init = None if j is None else adapters.load_actor_policy(state.rounds[j]["policy"])
+        if j is not None:
+            log(f"round {k}/{n}: PPO starts from pi_{j}'s weights (warm_start={irl.warm_start!r})")
         log(f"round {k}/{n}: PPO on R_omega_{k} for {irl.robot_steps_per_round} robot-steps "
             f"(offline, {irl.ppo_arenas} arena(s))")
         t = time.perf_counter()
-        actor = train_policy_round(irl, k, net, offset, scale, actor, policy_dir)
+        actor = train_policy_round(irl, k, net, offset, scale, init, policy_dir)
         timing["ppo"] = time.perf_counter() - t
         log(f"round {k}/{n}: pi_{k} trained in {timing['ppo']:.1f} s -> {policy_dir / 'actor.safetensors'}")
         state.current = {"round": k, "reward": str(reward_path),
                          "policy": str(policy_dir / "actor.safetensors"),
+                         "warm_start_from": j,
                          "ppo_reward": {"offset": offset, "scale": scale,
                                         **dataclasses.asdict(PPOReward.of(irl))},
                          "timing_s": dict(timing)}

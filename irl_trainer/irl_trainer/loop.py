@@ -269,6 +269,60 @@ def absorbs(cfg: IRLConfig, num_boxes: int) -> bool:
     return bool(cfg.absorb_at_completion and num_boxes > 0)
 
 
+@dataclass(frozen=True)
+class PPOReward:
+    """How PPO sees R_omega in a run: the effective options of cfg in its arena."""
+
+    form: str
+    baseline: str
+    gamma: float              # PPO's discount, for the "potential" baseline
+    absorb: bool
+    num_boxes: int
+    potential_weight: float
+
+    @classmethod
+    def of(cls, cfg: IRLConfig) -> "PPOReward":
+        num_boxes = int(getattr(sim_config(cfg), "effective_num_boxes", 0) or 0)
+        return cls(effective_reward_form(cfg, num_boxes), effective_reward_baseline(cfg, num_boxes),
+                   float(cfg.ppo.get("gamma", cfg.gamma)), absorbs(cfg, num_boxes), num_boxes,
+                   float(cfg.potential_weight))
+
+    def standardisation(self, net: RewardNet, expert_rows: np.ndarray, learner_rows: np.ndarray,
+                        target_std: float) -> tuple[float, float]:
+        """standardisation() of the reward PPO will see."""
+        return standardisation(net, expert_rows, learner_rows, target_std, form=self.form,
+                               baseline=self.baseline, gamma=self.gamma,
+                               potential_weight=self.potential_weight)
+
+    def env(self, cfg: IRLConfig, k: int, net: RewardNet, scale: float, offset: float) -> LearnedRewardEnv:
+        """Round k's PPO environment: the batched simulator with this learned reward."""
+        return LearnedRewardEnv(adapters.make_env(sim_config(cfg), cfg.ppo_arenas, cfg.seed + 100 * k),
+                                net, cfg.task, cfg.mode, scale, offset, reward_form=self.form,
+                                absorb_at_completion=self.absorb, num_boxes=self.num_boxes,
+                                reward_baseline=self.baseline, reward_gamma=self.gamma,
+                                potential_weight=self.potential_weight)
+
+    def file_metadata(self, offset: float, scale: float) -> dict[str, Any]:
+        """The ppo_* entries saved with a reward network (what a robot needs to reproduce it)."""
+        return {"ppo_offset": offset, "ppo_scale": scale, "ppo_form": self.form,
+                "ppo_baseline": self.baseline, "ppo_gamma": self.gamma,
+                "ppo_potential_weight": self.potential_weight,
+                "ppo_absorb_at_completion": self.absorb}
+
+
+def warm_start_source(cfg: IRLConfig, k: int, expert_rows: np.ndarray,
+                      selection_rows: list[np.ndarray], random_rows: np.ndarray) -> int | None:
+    """The earlier round whose policy pi_k starts from, or None for fresh weights:
+    k - 1 (warm_start=True), the most expert-like earlier round if it beats the random policy
+    ("best", irl.selection.warm_start_round), never with warm_start=False."""
+    if k == 0 or cfg.warm_start is False:
+        return None
+    if cfg.warm_start is True:
+        return k - 1
+    return warm_start_round(expert_rows, selection_rows, random_rows, cfg.selection_flag_weight,
+                            first=1 if cfg.omega0 == "random" else 0)
+
+
 def sim_config(cfg: IRLConfig) -> SimConfig:
     """The simulator configuration of a run (task, swarm size, episode length, cfg.sim extras)."""
     return SimConfig(task=cfg.task, num_robots=cfg.num_robots, episode_steps=cfg.episode_steps,
@@ -336,11 +390,9 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
     sim_cfg = sim_config(cfg)
     goal_radius = sim_cfg.goal_radius
 
-    num_boxes = int(getattr(sim_cfg, "effective_num_boxes", 0) or 0)
     trim = bool(cfg.trim_at_completion)
-    form = effective_reward_form(cfg, num_boxes)
-    baseline = effective_reward_baseline(cfg, num_boxes)
-    shaping_gamma = float(cfg.ppo.get("gamma", cfg.gamma))   # PPO's discount, for "potential"
+    pr = PPOReward.of(cfg)
+    form, baseline, shaping_gamma = pr.form, pr.baseline, pr.gamma
     with timer.time("bag_io"):
         expert = load_expert(expert_bags, cfg.task, cfg.mode, trim=trim)
     expert_scores = task_scores(cfg.task, expert.sequences)
@@ -368,39 +420,21 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
         rec: dict[str, Any] = {"round": k}
         if k == 0 and omega0_training is not None:
             rec["omega0_training"] = omega0_training
-        offset, scale = standardisation(net, expert.training, norm_rows, cfg.reward_std, form=form,
-                                        baseline=baseline, gamma=shaping_gamma,
-                                        potential_weight=cfg.potential_weight)
+        offset, scale = pr.standardisation(net, expert.training, norm_rows, cfg.reward_std)
         rec["ppo_reward"] = {"offset": offset, "scale": scale, "form": form,
                              "baseline": baseline, "gamma": shaping_gamma,
-                             "absorb_at_completion": absorbs(cfg, num_boxes)}
+                             "absorb_at_completion": pr.absorb}
         reward_path = save_reward_net(net, out_dir / f"reward_round{k}.safetensors", cfg.task,
-                                      cfg.mode, {"round": k, "ppo_offset": offset, "ppo_scale": scale,
-                                                 "ppo_form": form,
-                                                 "ppo_baseline": baseline,
-                                                 "ppo_gamma": shaping_gamma,
-                                                 "ppo_potential_weight": cfg.potential_weight,
-                                                 "ppo_absorb_at_completion": absorbs(cfg, num_boxes)})
+                                      cfg.mode, {"round": k, **pr.file_metadata(offset, scale)})
         rec["reward"] = str(reward_path)
 
         bar.set_postfix_str(f"PPO pi_{k}")
         log.info("round %d: PPO on R_omega_%d for %d robot-steps", k, k, cfg.robot_steps_per_round)
-        init_actor, rec["warm_start_from"] = None, None
-        if cfg.warm_start is True and actor is not None:
-            init_actor, rec["warm_start_from"] = actor, k - 1
-        elif cfg.warm_start == "best":
-            j = warm_start_round(expert.continuous, selection_rows, random_rows,
-                                 cfg.selection_flag_weight,
-                                 first=1 if cfg.omega0 == "random" else 0)
-            if j is not None:
-                init_actor = adapters.load_actor_policy(rounds[j]["policy"])
-                rec["warm_start_from"] = j
+        j = rec["warm_start_from"] = warm_start_source(cfg, k, expert.continuous, selection_rows,
+                                                       random_rows)
+        init_actor = None if j is None else adapters.load_actor_policy(rounds[j]["policy"])
         with timer.time("ppo"):
-            env = LearnedRewardEnv(adapters.make_env(sim_cfg, cfg.ppo_arenas, cfg.seed + 100 * k),
-                                   net, cfg.task, cfg.mode, scale, offset, reward_form=form,
-                                   absorb_at_completion=absorbs(cfg, num_boxes), num_boxes=num_boxes,
-                                   reward_baseline=baseline, reward_gamma=shaping_gamma,
-                                   potential_weight=cfg.potential_weight)
+            env = pr.env(cfg, k, net, scale, offset)
             policy_dir = out_dir / f"policy_round{k}"
             actor = adapters.train_policy(make_ppo_config(cfg, k), env, init_actor, policy_dir,
                                           progress)

@@ -48,8 +48,11 @@ from epuck_sim.ros_params import describe, require_choice
 
 from .features import MODES
 from .live_loop import LiveConfig, ResumeError, resolve_expert_bags, run_live
-from .loop import HISTORIES, IRLConfig, load_expert
+from .loop import HISTORIES, OMEGA0_INITS, IRLConfig, load_expert
 
+#: warm_start parameter -> IRLConfig.warm_start
+WARM_STARTS: dict[str, bool | str] = {"best": "best", "previous": True, "none": False}
+WARM_START_NAMES = {v: k for k, v in WARM_STARTS.items()}
 #: the paper's feature mode of each task (mode:="" picks it)
 PAPER_MODE = {"searching": "segmented", "navigation": "continuous"}
 #: seconds between the recorder's metadata.yaml refreshes while the trainer records
@@ -75,6 +78,8 @@ class TrainerNode(Node):
         mode = p("mode") or PAPER_MODE[self.task]
         self.mode: str = require_choice("mode", mode, MODES)
         require_choice("learner_history", p("learner_history"), HISTORIES)
+        require_choice("warm_start", p("warm_start"), tuple(WARM_STARTS))
+        require_choice("omega0", p("omega0"), OMEGA0_INITS)
         for name in ("reward_form", "reward_baseline", "select_round"):
             try:
                 IRLConfig(**{name: p(name)})
@@ -138,8 +143,13 @@ class TrainerNode(Node):
                                       float_range=(1e-6, 1e6)))
         d("learner_history", "all", describe(f"reward trained vs {HISTORIES} rounds' live states"))
         d("random_negatives", True, describe("random-policy states join the label-0 set"))
-        d("warm_start", False, describe("pi_k starts from pi_{k-1}'s weights"))
         base = IRLConfig()
+        d("warm_start", WARM_START_NAMES[base.warm_start], describe(
+            f"weights pi_k starts from: {tuple(WARM_STARTS)} (best: the most expert-like earlier "
+            "round if it beats the random policy; previous: pi_{k-1}; none: fresh)"))
+        d("omega0", base.omega0, describe(f"omega_0: {OMEGA0_INITS} (docs/irl.md)"))
+        d("potential_weight", base.potential_weight, describe(
+            "shaping weight of the potential reward baseline", float_range=(0.0, 100.0)))
         d("trim_at_completion", base.trim_at_completion, describe(
             "cut expert and live episodes once all boxes are found (searching; docs/irl.md)"))
         d("absorb_at_completion", base.absorb_at_completion, describe(
@@ -185,7 +195,8 @@ class TrainerNode(Node):
         irl = IRLConfig(task=self.task, mode=self.mode, rounds=p("rounds"),
                         robot_steps_per_round=p("robot_steps_per_round"), num_robots=self.num_robots,
                         ppo_arenas=p("ppo_arenas"), episode_steps=int(desc["episode_steps"]),
-                        ppo_epochs=p("ppo_epochs"), warm_start=p("warm_start"),
+                        ppo_epochs=p("ppo_epochs"), warm_start=WARM_STARTS[p("warm_start")],
+                        omega0=p("omega0"), potential_weight=p("potential_weight"),
                         learner_history=p("learner_history"), random_negatives=p("random_negatives"),
                         reward_std=p("reward_std"), stochastic_collection=p("stochastic_collection"),
                         trim_at_completion=p("trim_at_completion"),

@@ -170,6 +170,23 @@ def test_warm_start_round_only_from_a_round_better_than_random():
         IRLConfig(warm_start="first")
 
 
+def test_warm_start_source_per_setting():
+    """The one rule both loops (offline and live) use to pick pi_k's initial weights."""
+    from irl_trainer.loop import warm_start_source
+    rng = np.random.default_rng(3)
+    expert = np.column_stack([rng.uniform(0.2, 0.6, (400, 4)), rng.random(400) < 0.05])
+    randomish = np.column_stack([rng.uniform(0.0, 0.4, (400, 4)), rng.random(400) < 0.01])
+    dead = np.column_stack([np.zeros((400, 4)), np.zeros(400)])
+    rows = [dead, expert.copy(), dead]
+    assert warm_start_source(IRLConfig(warm_start=False), 3, expert, rows, randomish) is None
+    assert warm_start_source(IRLConfig(warm_start=True), 3, expert, rows, randomish) == 2
+    assert warm_start_source(IRLConfig(warm_start=True), 0, expert, [], randomish) is None
+    assert warm_start_source(IRLConfig(warm_start="best"), 3, expert, rows, randomish) == 1
+    # with the paper's random omega_0, pi_0 learned a random reward: never a starting point
+    paper_omega0 = IRLConfig(warm_start="best", omega0="random")
+    assert warm_start_source(paper_omega0, 1, expert, [expert.copy()], randomish) is None
+
+
 def test_initial_reward_net_random_or_trained_on_random_policy_states():
     from irl_trainer.loop import initial_reward_net
     rng = np.random.default_rng(4)

@@ -44,7 +44,7 @@ from .irl.reward_env import LearnedRewardEnv
 from .irl.selection import select_round
 from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, true_returns
 from .loop import (ExpertData, IRLConfig, PPOReward, evaluate_policy, expand_bags,
-                   initial_reward_net, learner_training_rows, load_expert, make_ppo_config,
+                   initial_reward_net, jsonable, learner_training_rows, load_expert, make_ppo_config,
                    sim_config, training_rows, warm_start_source)
 from .reward_net import (RewardNet, discriminator_accuracy, load_reward_net, save_reward_net,
                          torch_threads, train_reward_net)
@@ -177,21 +177,7 @@ def _differences(old: Any, new: Any, prefix: str = "") -> list[str]:
 
 
 def _json_roundtrip(x: Any) -> Any:
-    return json.loads(json.dumps(_jsonable(x)))
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, float) and not np.isfinite(x):
-        return None
-    if isinstance(x, Path):
-        return str(x)
-    return x
+    return json.loads(json.dumps(jsonable(x)))
 
 
 # ---------------------------------------------------------------------------- per-round pieces

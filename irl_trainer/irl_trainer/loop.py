@@ -602,7 +602,7 @@ def _write_metrics(out_dir: Path, cfg: IRLConfig, expert: ExpertData, expert_sco
               "timing_s": {k: round(v, 3) for k, v in timer.totals.items()}}
     path = out_dir / "metrics.json"
     tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(_jsonable(result), indent=2, sort_keys=False))
+    tmp.write_text(json.dumps(jsonable(result), indent=2, sort_keys=False))
     tmp.replace(path)
     return result
 
@@ -634,13 +634,16 @@ def _mean_metrics(items: list[dict]) -> dict[str, float]:
             for k in sorted(keys)}
 
 
-def _jsonable(x: Any) -> Any:
+def jsonable(x: Any) -> Any:
+    """x with numpy scalars as Python numbers, paths as strings, NaN/inf as None (JSON-ready)."""
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, np.generic):
-        return x.item()
+        return jsonable(x.item())
     if isinstance(x, float) and not math.isfinite(x):
         return None
+    if isinstance(x, Path):
+        return str(x)
     return x

@@ -23,7 +23,7 @@ import numpy as np
 from safetensors.numpy import load as _st_load_numpy
 
 from .irl_features import MODES, NUM_FEATURES, TASKS, apply_mode, assemble
-from .ppo.tensorfile import read_header_metadata
+from .ppo.tensorfile import capped_bytes, read_header_metadata
 
 FORMAT = "swarm-irl-reward-net/1"
 HIDDEN = 15
@@ -42,13 +42,9 @@ def parse_reward_weights(data: bytes, source: str = "reward weights", max_bytes:
     ``format`` metadata, the tensor names, each tensor's shape, dtype (float32) and finite
     values, then ``task`` (one of the tasks, equal to ``expected_task`` if given) and ``mode``.
     """
-    if not isinstance(data, (bytes, bytearray, memoryview)):
-        raise ValueError(f"{source}: expected bytes, got {type(data).__name__}")
-    data = bytes(data)
+    data = capped_bytes(data, source, max_bytes)
     if not data:
         raise ValueError(f"{source}: empty")
-    if len(data) > max_bytes:
-        raise ValueError(f"{source}: {len(data)} bytes exceeds the cap of {max_bytes} bytes")
     meta = read_header_metadata(data, source)
     try:
         tensors = _st_load_numpy(data)

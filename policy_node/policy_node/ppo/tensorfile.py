@@ -35,13 +35,19 @@ def read_header_metadata(data: bytes, source: str) -> dict[str, str]:
     return {str(k): str(v) for k, v in meta.items()}
 
 
-def load_tensors(data: bytes, source: str, max_bytes: int = DEFAULT_MAX_BYTES) -> tuple[dict[str, torch.Tensor], dict[str, str]]:
-    """Parse a safetensors blob into (tensors, metadata), rejecting oversize or damaged data."""
+def capped_bytes(data: object, source: str, max_bytes: int) -> bytes:
+    """data as bytes, or a ValueError naming source if it is not bytes or exceeds max_bytes."""
     if not isinstance(data, (bytes, bytearray, memoryview)):
         raise ValueError(f"{source}: expected bytes, got {type(data).__name__}")
     data = bytes(data)
     if len(data) > max_bytes:
         raise ValueError(f"{source}: {len(data)} bytes exceeds the cap of {max_bytes} bytes")
+    return data
+
+
+def load_tensors(data: bytes, source: str, max_bytes: int = DEFAULT_MAX_BYTES) -> tuple[dict[str, torch.Tensor], dict[str, str]]:
+    """Parse a safetensors blob into (tensors, metadata), rejecting oversize or damaged data."""
+    data = capped_bytes(data, source, max_bytes)
     meta = read_header_metadata(data, source)
     try:
         tensors = _st_load(data)

@@ -234,6 +234,7 @@ def test_sigterm_stops_the_trainer_cleanly_during_ppo(graph: dict, tmp_path: Pat
     assert "Interrupted: SIGTERM" in state["history"][-1]["event"]
 
 
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")   # the swallowed raise
 def test_a_signal_swallowed_by_a_finaliser_is_delivered_again() -> None:
     """An exception raised in __del__ is only printed by Python; the stop must still happen."""
     import gc

@@ -287,9 +287,9 @@ def _rounds_block(run: Run, out: Path, label: str) -> list[doc.Block]:
         out / f"{run.name}_rounds.png", [r["round"] for r in recs],
         [_num(r["task_metric_ratio"]) for r in recs], [_num(r["true_return_ratio"]) for r in recs],
         [r["reward_recovery"]["pearson"] for r in recs], [r["reward_recovery"]["epic"] for r in recs],
-        f"Progress over IRL rounds ({label})")
+        f"Progress over IRL rounds ({label})", returned=run.final_round)
     cap = ("How to read: left, how close each round's policy comes to the expert (1 = expert "
-           "level); right, how close each round's reward is to the true one (Pearson up and "
+           "level; the ringed point is the policy the run returns); right, how close each round's reward is to the true one (Pearson up and "
            "EPIC down is better). Values as in the table above.")
     return [doc.Heading(3, "Progress over rounds"), _image(out, path, "rounds", cap)]
 

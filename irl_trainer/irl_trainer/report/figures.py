@@ -181,13 +181,19 @@ def paths_figure(path: str | Path, expert_image: np.ndarray, irl_image: np.ndarr
 
 def rounds_figure(path: str | Path, rounds: Sequence[int], metric_ratio: Sequence[float],
                   return_ratio: Sequence[float], pearson: Sequence[float],
-                  epic: Sequence[float], title: str) -> Path:
-    """Progress over IRL rounds: policy quality relative to the expert and reward recovery."""
+                  epic: Sequence[float], title: str, returned: int | None = None) -> Path:
+    """Progress over IRL rounds: policy quality relative to the expert and reward recovery;
+    `returned` (a round number) is ringed: the policy the run returns."""
     r = np.asarray(rounds)
     fig = _figure(10, 3.8)
     ax = fig.add_axes((0.07, 0.15, 0.38, 0.68))
-    ax.plot(r, np.asarray(metric_ratio, dtype=float), "o-", color=IRL_COLOR, label="task metric ratio")
+    ratio = np.asarray(metric_ratio, dtype=float)
+    ax.plot(r, ratio, "o-", color=IRL_COLOR, label="task metric ratio")
     ax.plot(r, np.asarray(return_ratio, dtype=float), "s--", color="#7f7f7f", label="true-return ratio")
+    if returned is not None and returned in list(r):
+        i = list(r).index(returned)
+        ax.plot([r[i]], [ratio[i]], "o", ms=14, mfc="none", mec="black", mew=1.5,
+                label=f"returned policy ($\\pi_{{{returned}}}$)")
     ax.axhline(1.0, color=EXPERT_COLOR, lw=1, ls=":", label="expert level")
     ax.set_xlabel("round k (policy $\\pi_k$)")
     ax.set_ylabel("IRL / expert")

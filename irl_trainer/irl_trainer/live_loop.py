@@ -39,13 +39,11 @@ import torch
 from . import metrics as M
 from .features import apply_mode
 from .irl import adapters
-from .irl.controllers import RandomController
-from .irl.reward_env import LearnedRewardEnv
 from .irl.selection import select_round
-from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, true_returns
-from .loop import (ExpertData, IRLConfig, PPOReward, evaluate_policy, expand_bags,
-                   initial_reward_net, jsonable, learner_training_rows, load_expert, make_ppo_config,
-                   sim_config, training_rows, warm_start_source)
+from .irl.sequences import TASK_METRIC, StateSequence, features
+from .loop import (ExpertData, IRLConfig, PPOReward, expand_bags, initial_reward_net, jsonable,
+                   label0_rows, load_expert, random_policy_rows, sequence_scores, sim_config,
+                   train_round_policy, training_rows, warm_start_source)
 from .reward_net import (RewardNet, discriminator_accuracy, load_reward_net, save_reward_net,
                          torch_threads, train_reward_net)
 
@@ -205,13 +203,6 @@ def save_reward_atomic(net: RewardNet, path: Path, task: str, mode: str, extra: 
     return path
 
 
-def random_policy_rows(cfg: IRLConfig) -> tuple[dict[str, float], np.ndarray]:
-    """Scores and continuous feature rows of the random policy (seeded as run_irl does)."""
-    sim_cfg = sim_config(cfg)
-    return evaluate_policy(cfg.task, RandomController(cfg.seed), sim_cfg, episodes=2,
-                           seed=cfg.seed + 7, goal_radius=sim_cfg.goal_radius)
-
-
 def live_sequences(bag: Path, task: str) -> list[StateSequence]:
     """The complete robot-episodes of a live bag, read with the standard loader.
 
@@ -226,23 +217,6 @@ def live_sequences(bag: Path, task: str) -> list[StateSequence]:
         raise ValueError(f"bag {bag}: no complete episode of task {task!r} (was the policy "
                          "graph running while it was recorded?)")
     return out
-
-
-def label0_rows(cfg: IRLConfig, history: list[np.ndarray], random_rows: np.ndarray) -> np.ndarray:
-    """The label-0 set of the next reward training, as run_irl builds it."""
-    return learner_training_rows(history, apply_mode(random_rows, cfg.mode), cfg.learner_history,
-                                 cfg.random_negatives)
-
-
-def train_policy_round(cfg: IRLConfig, k: int, net: RewardNet, offset: float, scale: float,
-                       init_actor: Any, policy_dir: Path) -> Any:
-    """pi_k: PPO offline on the batched simulator with the standardised learned reward,
-    from init_actor's weights (the round warm_start_source picked) or fresh ones (None)."""
-    env = PPOReward.of(cfg).env(cfg, k, net, scale, offset)
-    actor = adapters.train_policy(make_ppo_config(cfg, k), env, init_actor, policy_dir, False)
-    actor.task = cfg.task
-    actor.save(policy_dir / "actor.safetensors")
-    return actor
 
 
 # ---------------------------------------------------------------------------- the run
@@ -275,9 +249,7 @@ def _run_live(cfg: LiveConfig, graph: LiveGraph, out_dir: Path, log: Log,
     if expert is None:
         expert = load_expert([Path(b) for b in cfg.expert_bags], irl.task, irl.mode,
                              trim=irl.trim_at_completion)
-    expert_scores = task_scores(irl.task, expert.sequences)
-    goal_radius = sim_config(irl).goal_radius
-    expert_scores["true_return"] = true_returns(irl.task, expert.sequences, goal_radius)
+    expert_scores = sequence_scores(irl.task, expert.sequences, sim_config(irl).goal_radius)
     state.data["expert"] = {"bags": expert.bags, "transitions": int(len(expert.features)),
                             "scores": expert_scores}
     _, random_rows = random_policy_rows(irl)
@@ -301,14 +273,12 @@ def _run_live(cfg: LiveConfig, graph: LiveGraph, out_dir: Path, log: Log,
     else:
         net, _ = load_reward_net(state.rounds[-1]["next_reward"])
         norm_rows = label0_rows(irl, history, random_rows)
-    actor = adapters.load_actor_policy(state.rounds[-1]["policy"]) if done else None
 
     try:
         graph.prepare()
         for k in range(done, irl.rounds):
-            actor, net, norm_rows = _round(cfg, k, state, graph, out_dir, log, expert, expert_scores,
-                                           net, norm_rows, actor, history, selection_rows,
-                                           random_rows)
+            net, norm_rows = _round(cfg, k, state, graph, out_dir, log, expert, expert_scores,
+                                    net, norm_rows, history, selection_rows, random_rows)
     except BaseException as exc:
         # The finished rounds stay as they are; the file says why the run stopped.
         state.data["status"] = "stopped"
@@ -332,8 +302,8 @@ def _run_live(cfg: LiveConfig, graph: LiveGraph, out_dir: Path, log: Log,
 
 def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: Path, log: Log,
            expert: ExpertData, expert_scores: dict, net: RewardNet, norm_rows: np.ndarray,
-           actor: Any, history: list[np.ndarray], selection_rows: list[np.ndarray],
-           random_rows: np.ndarray):
+           history: list[np.ndarray], selection_rows: list[np.ndarray],
+           random_rows: np.ndarray) -> tuple[RewardNet, np.ndarray]:
     irl = cfg.irl
     n = irl.rounds
     timing: dict[str, float] = {}
@@ -360,7 +330,7 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
         log(f"round {k}/{n}: PPO on R_omega_{k} for {irl.robot_steps_per_round} robot-steps "
             f"(offline, {irl.ppo_arenas} arena(s))")
         t = time.perf_counter()
-        actor = train_policy_round(irl, k, net, offset, scale, init, policy_dir)
+        actor = train_round_policy(irl, k, net, offset, scale, init, policy_dir)
         timing["ppo"] = time.perf_counter() - t
         log(f"round {k}/{n}: pi_{k} trained in {timing['ppo']:.1f} s -> {policy_dir / 'actor.safetensors'}")
         state.current = {"round": k, "reward": str(reward_path),
@@ -393,8 +363,7 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
     rows = training_rows(seqs, irl.mode, irl.trim_at_completion)
     history.append(rows)
     selection_rows.append(features(seqs, "continuous"))
-    scores = task_scores(irl.task, seqs)
-    scores["true_return"] = true_returns(irl.task, seqs, sim_config(irl).goal_radius)
+    scores = sequence_scores(irl.task, seqs, sim_config(irl).goal_radius)
     metric = TASK_METRIC[irl.task]
     rec: dict[str, Any] = {
         "round": k, "reward": str(reward_path), "policy": str(policy_dir / "actor.safetensors"),
@@ -437,5 +406,5 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
     state.save()
     log(f"round {k}/{n} finished in {timing['round']:.1f} s (PPO {timing['ppo']:.1f} s, "
         f"live {timing['live']:.1f} s); state in {state.path}")
-    return actor, net, norm_rows
+    return net, norm_rows
 

@@ -355,8 +355,7 @@ def run_episodes(task: str, act: Callable[[np.ndarray], np.ndarray], sim_cfg: Si
     rollout, arena_eps = collect_episodes(world, act, seed=seed)
     seqs = adapters.rollout_to_sequences(task, rollout,
                                          int(getattr(sim_cfg, "effective_num_boxes", 0) or 0))
-    scores = task_scores(task, seqs)
-    scores["true_return"] = true_returns(task, seqs, goal_radius)
+    scores = sequence_scores(task, seqs, goal_radius)
     scores["env_episode_metrics"] = _mean_metrics(rollout.episode_metrics)
     return scores, seqs, rollout, arena_eps
 
@@ -366,6 +365,39 @@ def evaluate_policy(task: str, act: Callable[[np.ndarray], np.ndarray], sim_cfg:
     """Scores of complete episodes and their continuous feature rows."""
     scores, seqs, _, _ = run_episodes(task, act, sim_cfg, episodes, seed, goal_radius)
     return scores, features(seqs, "continuous")
+
+
+def sequence_scores(task: str, sequences: list[StateSequence], goal_radius: float) -> dict[str, Any]:
+    """Task metrics of state sequences plus their mean true-reward return ("true_return")."""
+    scores = task_scores(task, sequences)
+    scores["true_return"] = true_returns(task, sequences, goal_radius)
+    return scores
+
+
+def random_policy_rows(cfg: IRLConfig) -> tuple[dict[str, Any], np.ndarray]:
+    """Scores and continuous feature rows of the uniform-random policy (2 seeded episodes)."""
+    sim_cfg = sim_config(cfg)
+    return evaluate_policy(cfg.task, RandomController(cfg.seed), sim_cfg, episodes=2,
+                           seed=cfg.seed + 7, goal_radius=sim_cfg.goal_radius)
+
+
+def label0_rows(cfg: IRLConfig, history: list[np.ndarray], random_rows: np.ndarray) -> np.ndarray:
+    """The label-0 set of the next reward training: learner_training_rows with cfg's options
+    (random_rows: the random policy's continuous rows)."""
+    return learner_training_rows(history, apply_mode(random_rows, cfg.mode), cfg.learner_history,
+                                 cfg.random_negatives)
+
+
+def train_round_policy(cfg: IRLConfig, k: int, net: RewardNet, offset: float, scale: float,
+                       init_actor: Any, policy_dir: Path, progress: bool = False) -> Any:
+    """pi_k: PPO on the batched simulator with the standardised learned reward, from
+    init_actor's weights (the round warm_start_source picked) or fresh ones (None); saved as
+    policy_dir/actor.safetensors."""
+    env = PPOReward.of(cfg).env(cfg, k, net, scale, offset)
+    actor = adapters.train_policy(make_ppo_config(cfg, k), env, init_actor, policy_dir, progress)
+    actor.task = cfg.task
+    actor.save(policy_dir / "actor.safetensors")
+    return actor
 
 
 def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path,
@@ -395,15 +427,13 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
     form, baseline, shaping_gamma = pr.form, pr.baseline, pr.gamma
     with timer.time("bag_io"):
         expert = load_expert(expert_bags, cfg.task, cfg.mode, trim=trim)
-    expert_scores = task_scores(cfg.task, expert.sequences)
-    expert_scores["true_return"] = true_returns(cfg.task, expert.sequences, goal_radius)
+    expert_scores = sequence_scores(cfg.task, expert.sequences, goal_radius)
     log.info("expert: %d transitions from %d bag(s) (%d for training, %.0f %% trimmed); %s; "
              "PPO reward form %s, baseline %s", len(expert.features), len(expert.bags),
              len(expert.training), 100 * expert.trimmed_fraction, expert_scores, form, baseline)
 
     with timer.time("collection"):
-        rnd_scores, random_rows = evaluate_policy(cfg.task, RandomController(cfg.seed), sim_cfg,
-                                                  episodes=2, seed=cfg.seed + 7, goal_radius=goal_radius)
+        rnd_scores, random_rows = random_policy_rows(cfg)
 
     norm_rows = apply_mode(random_rows, cfg.mode)       # learner-side rows for the standardisation
     with timer.time("reward_training"):
@@ -433,13 +463,9 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
         j = rec["warm_start_from"] = warm_start_source(cfg, k, expert.continuous, selection_rows,
                                                        random_rows)
         init_actor = None if j is None else adapters.load_actor_policy(rounds[j]["policy"])
+        policy_dir = out_dir / f"policy_round{k}"
         with timer.time("ppo"):
-            env = pr.env(cfg, k, net, scale, offset)
-            policy_dir = out_dir / f"policy_round{k}"
-            actor = adapters.train_policy(make_ppo_config(cfg, k), env, init_actor, policy_dir,
-                                          progress)
-            actor.task = cfg.task
-            actor.save(policy_dir / "actor.safetensors")
+            actor = train_round_policy(cfg, k, net, offset, scale, init_actor, policy_dir, progress)
         rec["policy"] = str(policy_dir / "actor.safetensors")
 
         bar.set_postfix_str(f"collect pi_{k}")
@@ -491,8 +517,7 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
         if k < cfg.rounds - 1:
             bar.set_postfix_str(f"train omega_{k + 1}")
             with timer.time("reward_training"):
-                training = learner_training_rows(learner_history, apply_mode(random_rows, cfg.mode),
-                                                 cfg.learner_history, cfg.random_negatives)
+                training = label0_rows(cfg, learner_history, random_rows)
                 rec["reward_training"] = train_reward_net(net, expert.training, training,
                                                           cfg.reward_train, seed=cfg.seed + k)
                 norm_rows = training

@@ -36,25 +36,25 @@ BASELINES = ("none", "still", "potential")
 DEFAULT_POTENTIAL_WEIGHT = 0.5
 
 
+def _staying_rows(feats: np.ndarray, at: int) -> np.ndarray:
+    """Rows of staying, without a flag, at the state of column offset `at` (0: t-1, 1: t)."""
+    f = np.asarray(feats, dtype=np.float32)
+    out = np.empty_like(f)
+    out[:, 0] = out[:, 1] = f[:, at]
+    out[:, 2] = out[:, 3] = f[:, 2 + at]
+    out[:, 4] = 0.0
+    return out
+
+
 def still_rows(feats: np.ndarray) -> np.ndarray:
     """For rows [x1_{t-1}, x1_t, x2_{t-1}, x2_t, flag_t]: the row of staying at the t-1 state
     without a flag, [x1_{t-1}, x1_{t-1}, x2_{t-1}, x2_{t-1}, 0] (already in the rows' mode)."""
-    f = np.asarray(feats, dtype=np.float32)
-    out = np.empty_like(f)
-    out[:, 0] = out[:, 1] = f[:, 0]
-    out[:, 2] = out[:, 3] = f[:, 2]
-    out[:, 4] = 0.0
-    return out
+    return _staying_rows(feats, 0)
 
 
 def arrived_still_rows(feats: np.ndarray) -> np.ndarray:
     """The row of staying at the arriving (t) state without a flag: [x1_t, x1_t, x2_t, x2_t, 0]."""
-    f = np.asarray(feats, dtype=np.float32)
-    out = np.empty_like(f)
-    out[:, 0] = out[:, 1] = f[:, 1]
-    out[:, 2] = out[:, 3] = f[:, 3]
-    out[:, 4] = 0.0
-    return out
+    return _staying_rows(feats, 1)
 
 
 def unflagged_rows(feats: np.ndarray) -> np.ndarray:

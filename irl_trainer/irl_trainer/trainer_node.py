@@ -30,7 +30,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import rclpy
 from rcl_interfaces.msg import Parameter as ParameterMsg
@@ -222,6 +222,15 @@ class TrainerNode(Node):
         while time.monotonic() < end:
             self.executor_.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
 
+    def _wait_until(self, ready: Callable[[], bool], timeout: float, problem: Callable[[], str],
+                    poll: float = 0.05) -> None:
+        """Spin until ready() holds; after `timeout` s raise GraphError(problem())."""
+        end = time.monotonic() + timeout
+        while not ready():
+            if time.monotonic() > end:
+                raise GraphError(problem())
+            self.spin_for(poll)
+
     def arena(self) -> dict[str, Any]:
         """What the live arena is, checked against this node's task and robots.
 
@@ -238,12 +247,9 @@ class TrainerNode(Node):
         return desc
 
     def _wait_for_description(self) -> dict[str, Any]:
-        end = time.monotonic() + self.description_timeout
-        while self.description is None:
-            if time.monotonic() > end:
-                raise GraphError(f"no {rc.DESCRIPTION_TOPIC} within {self.description_timeout:.1f} s: "
+        self._wait_until(lambda: self.description is not None, self.description_timeout,
+                         lambda: f"no {rc.DESCRIPTION_TOPIC} within {self.description_timeout:.1f} s: "
                                  "is the graph running?")
-            self.spin_for(0.05)
         return self.description
 
     def _sim_arena(self) -> dict[str, Any]:
@@ -379,18 +385,17 @@ class TrainerNode(Node):
         steps = int(self.arena_info["episode_steps"]) if self.arena_info else 1
         need = {t: episodes * (steps + 1) for t in self._recorded_topics() if t.startswith(f"/{self.prefix}_")}
         need[rc.EPISODE_TOPIC] = episodes + 1
-        end = time.monotonic() + self.service_timeout
-        short: dict[str, tuple[int, int]] = {}
-        while True:
+
+        def short() -> dict[str, tuple[int, int]]:
             counts = _bag_counts(bag)
-            short = {t: (counts.get(t, 0), n) for t, n in need.items() if counts.get(t, 0) < n}
-            if not short:
-                return
-            if time.monotonic() > end:
-                shown = ", ".join(f"{t} {have}/{n}" for t, (have, n) in list(short.items())[:4])
-                raise GraphError(f"{self.recorder_name} wrote too few messages into {bag} within "
-                                 f"{self.service_timeout:.1f} s of the pause: {shown}")
-            self.spin_for(0.05)
+            return {t: (counts.get(t, 0), n) for t, n in need.items() if counts.get(t, 0) < n}
+
+        def problem() -> str:
+            shown = ", ".join(f"{t} {have}/{n}" for t, (have, n) in list(short().items())[:4])
+            return (f"{self.recorder_name} wrote too few messages into {bag} within "
+                    f"{self.service_timeout:.1f} s of the pause: {shown}")
+
+        self._wait_until(lambda: not short(), self.service_timeout, problem)
 
     def _recorded_topics(self) -> list[str]:
         """Topics the loader needs, which the recorder must subscribe before the episode starts."""
@@ -402,27 +407,23 @@ class TrainerNode(Node):
 
     def _wait_recorder_subscriptions(self, topics: list[str], present: bool) -> None:
         """Wait until the recorder's own subscriptions on `topics` are (or are no longer) listed."""
-        end = time.monotonic() + self.service_timeout
-        while True:
-            pending = [t for t in topics if self._recorder_subscribes(t) != present]
-            if not pending:
-                return
-            if time.monotonic() > end:
-                state = "appeared" if present else "gone away"
-                raise GraphError(f"{self.recorder_name}'s subscriptions have not {state} after "
-                                 f"{self.service_timeout:.1f} s on {pending[:4]}"
-                                 + (f" ... ({len(pending)} topics)" if len(pending) > 4 else ""))
-            self.spin_for(0.02)
+        def pending() -> list[str]:
+            return [t for t in topics if self._recorder_subscribes(t) != present]
+
+        def problem() -> str:
+            left = pending()
+            return (f"{self.recorder_name}'s subscriptions have not "
+                    f"{'appeared' if present else 'gone away'} after {self.service_timeout:.1f} s on "
+                    f"{left[:4]}" + (f" ... ({len(left)} topics)" if len(left) > 4 else ""))
+
+        self._wait_until(lambda: not pending(), self.service_timeout, problem, poll=0.02)
 
     def _recorder_subscribes(self, topic: str) -> bool:
         return any(i.node_name == self.recorder_name for i in self.get_subscriptions_info_by_topic(topic))
 
     def _wait_publishers(self, topic: str) -> None:
-        end = time.monotonic() + self.service_timeout
-        while self.count_publishers(topic) < 1:
-            if time.monotonic() > end:
-                raise GraphError(f"no publisher of {topic} after {self.service_timeout:.1f} s")
-            self.spin_for(0.02)
+        self._wait_until(lambda: self.count_publishers(topic) >= 1, self.service_timeout,
+                         lambda: f"no publisher of {topic} after {self.service_timeout:.1f} s", poll=0.02)
 
     def abort(self) -> None:
         """Best effort on the way out: close an open recording and leave the simulator paused."""

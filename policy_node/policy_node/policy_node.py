@@ -304,8 +304,7 @@ class PolicyNode(Node):
                 if not p.value:
                     return self._reject("actor_path is empty")
                 try:
-                    new_policy = load_actor(p.value, max_bytes=self.max_weights_bytes,
-                                            expected_obs_dim=self.obs_dim)
+                    new_policy = self._load_path(p.value)
                 except ValueError as exc:
                     return self._reject(str(exc))
                 source = p.value

@@ -436,14 +436,37 @@ DESCRIPTION_FIELDS = ("task", "num_robots", "robots", "boxes", "goal", "seed", "
 EPISODE_START_STAMP_KEY = "episode_start_stamp_ns"
 """Optional description field: header stamp (ns) of the episode's first step. Bag readers split
 episodes by it exactly; without it they fall back to the log time of /arena/episode."""
+ARENA_SIZE_KEY = "arena_size"
+"""Optional description field: side of the square arena (m, > 0); walls at +-arena_size / 2."""
+LIGHT_KEY = "light"
+"""Optional description field: the light model's parameters (see LIGHT_PARAMS), plus an
+optional ``preset`` name. Drivers that do not simulate light leave it out."""
+LIGHT_PARAMS: dict[str, str] = {
+    "intensity": "light_intensity", "softening": "light_softening", "noise": "light_noise",
+    "find_threshold": "find_threshold", "find_radius": "find_radius"}
+"""Description ``light`` key -> the SimConfig field it mirrors."""
+LIGHT_PRESET_KEY = "preset"
+OPTIONAL_DESCRIPTION_FIELDS = (EPISODE_START_STAMP_KEY, ARENA_SIZE_KEY, LIGHT_KEY)
+
+
+def light_description(cfg: Any, preset: str | None = None) -> dict[str, Any]:
+    """The description's ``light`` dict from an object with SimConfig's light fields."""
+    out: dict[str, Any] = {key: float(getattr(cfg, field)) for key, field in LIGHT_PARAMS.items()}
+    if preset is not None:
+        out[LIGHT_PRESET_KEY] = str(preset)
+    return out
 
 
 def build_description(task: str, robots: Sequence[str], boxes: Sequence[Sequence[float]],
                       goal_center: Sequence[float], goal_radius: float, seed: int | None,
                       episode: int, control_period: float, episode_steps: int,
                       software: Mapping[str, str] | None = None,
+                      arena_size: float | None = None, light: Mapping[str, Any] | None = None,
                       **extra: Any) -> dict[str, Any]:
-    """The /arena/description dict (validated); `extra` keys are kept as they are."""
+    """The /arena/description dict (validated); `extra` keys are kept as they are.
+
+    arena_size and light are optional (left out when None): drivers that do not know them
+    still publish a valid description, and readers fall back to the simulator's defaults."""
     desc: dict[str, Any] = {
         "task": task,
         "num_robots": len(robots),
@@ -459,6 +482,10 @@ def build_description(task: str, robots: Sequence[str], boxes: Sequence[Sequence
         "software": dict(software) if software is not None else software_versions(),
         **extra,
     }
+    if arena_size is not None:
+        desc[ARENA_SIZE_KEY] = float(arena_size)
+    if light is not None:
+        desc[LIGHT_KEY] = dict(light)
     return validate_description(desc)
 
 
@@ -540,6 +567,36 @@ def validate_description(desc: Mapping[str, Any]) -> dict[str, Any]:
                             f"expected {LIGHT_ENCODING!r}")
     software = _require(desc, "software", (dict,))
     out["software"] = {str(k): str(v) for k, v in software.items()}
+    if ARENA_SIZE_KEY in desc:
+        size = _require(desc, ARENA_SIZE_KEY, (int, float))
+        if not size > 0 or not math.isfinite(size):
+            raise ContractError(f"arena description: field {ARENA_SIZE_KEY!r} must be a finite "
+                                f"number > 0 (m), got {size!r}")
+        out[ARENA_SIZE_KEY] = float(size)
+    if LIGHT_KEY in desc:
+        out[LIGHT_KEY] = _light(_require(desc, LIGHT_KEY, (dict,)))
+    return out
+
+
+def _light(light: Mapping[str, Any]) -> dict[str, Any]:
+    """Check the optional ``light`` field: known keys, finite numbers, ``preset`` a string."""
+    unknown = sorted(set(light) - set(LIGHT_PARAMS) - {LIGHT_PRESET_KEY})
+    if unknown:
+        raise ContractError(f"arena description: field 'light' has unknown key(s) {unknown}; "
+                            f"expected {sorted(LIGHT_PARAMS)} and optionally {LIGHT_PRESET_KEY!r}")
+    out: dict[str, Any] = {}
+    for key, value in light.items():
+        if key == LIGHT_PRESET_KEY:
+            if not isinstance(value, str) or not value:
+                raise ContractError(f"arena description: light.{key} must be a non-empty "
+                                    f"string, got {value!r}")
+            out[key] = value
+        elif (not isinstance(value, (int, float)) or isinstance(value, bool)
+              or not math.isfinite(value)):
+            raise ContractError(f"arena description: light.{key} must be a finite number, "
+                                f"got {value!r}")
+        else:
+            out[key] = float(value)
     return out
 
 

@@ -412,6 +412,7 @@ class SimNode(Node):
             task=self.cfg.task, robots=self.names, boxes=boxes, goal_center=self.cfg.goal_center,
             goal_radius=self.cfg.goal_radius, seed=self.seed, episode=max(self.episode, 0),
             control_period=self.cfg.control_period, episode_steps=self.cfg.episode_steps,
+            arena_size=self.cfg.arena_size, light=rc.light_description(self.cfg),
             mode=self.mode, sim_config=self.cfg.to_dict(),
             **{rc.EPISODE_START_STAMP_KEY: self._stamp_index * self.period_ns})
 

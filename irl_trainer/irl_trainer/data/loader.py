@@ -33,7 +33,7 @@ from epuck_sim import ros_contract as rc
 
 from ..bags import BagError, BagReader
 from ..bags import cdr
-from .types import RobotEpisode, TrajectorySet
+from .types import Arena, RobotEpisode, TrajectorySet
 
 
 class LoaderError(ValueError):
@@ -266,8 +266,7 @@ def load_bag(path: str | Path, task: str | None = None, *, allow_truncated: bool
                 task=bag_task, bag=str(bag), robot_name=name, robot=r,
                 episode=episode_offset + number, episode_index=marks[s][1] if s >= 0 else -1,
                 stamps_ns=stamps[rows], raw_light=raw[rows], poses=poses[rows],
-                flags=flags[rows], goal_center=tuple(desc["goal"]["center"]),
-                goal_radius=desc["goal"]["radius"],
+                flags=flags[rows], arena=Arena.from_description(desc), num_boxes=len(desc["boxes"]),
                 complete=s >= 0 and len(rows) >= int(desc["episode_steps"]), description=desc))
     return out
 

@@ -110,6 +110,9 @@ def write_rollout_bag(path: str | Path, episodes: Sequence[Any], sim_cfg: Any,
     if not episodes:
         raise ValueError("write_rollout_bag: no episodes")
     period_ns = int(round(float(sim_cfg.control_period) * 1e9))
+    arena_size = getattr(sim_cfg, "arena_size", None)
+    has_light = all(hasattr(sim_cfg, f) for f in rc.LIGHT_PARAMS.values())
+    light = rc.light_description(sim_cfg) if has_light else None
     robots = rc.robot_names(int(np.asarray(episodes[0].poses).shape[1]))
     descs, starts, stamps, raws, poses, flags, twists = [], [], [], [], [], [], []
     step = 0
@@ -123,7 +126,8 @@ def write_rollout_bag(path: str | Path, episodes: Sequence[Any], sim_cfg: Any,
             sim_cfg.task, robots, np.asarray(ep.boxes).reshape(-1, 2).tolist(),
             sim_cfg.goal_center, sim_cfg.goal_radius,
             None if ep_seed is None else int(ep_seed), e, sim_cfg.control_period,
-            sim_cfg.episode_steps, arena=int(getattr(ep, "arena", 0)),
+            sim_cfg.episode_steps, arena_size=arena_size, light=light,
+            arena=int(getattr(ep, "arena", 0)),
             source_episode=int(getattr(ep, "episode", e)),
             num_boxes=int(getattr(sim_cfg, "num_boxes", len(ep.boxes))),
             **{rc.EPISODE_START_STAMP_KEY: int(starts[-1] * period_ns)}))

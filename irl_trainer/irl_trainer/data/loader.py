@@ -1,73 +1,196 @@
-"""Demonstration loader: rosbag2 MCAP bags that follow the topic contract -> RobotEpisodes.
+"""Demonstration loader: rosbag2 MCAP bags that follow the topic contract -> Trajectories.
 
 Works on bags from this project's recorder, from write_rollout_bag, or from any recorder of
-real robots that publish the contract topics. It reads states and flags only, never actions.
+real robots that publish the contract topics. IRL reads states and flags; commands are kept
+on the trajectories for baselines. The rules (docs/bags.md, "Demonstration loader"):
 
-Alignment rules (docs/bags.md):
-
-* A step of a robot is one header stamp shared by all 8 of its /<ns>/ls<i> messages; stamps
-  at which some sensor is missing are dropped (counted in the loader's report). Stamps are
-  assumed to identify a step across the whole bag (time never runs backwards).
-* Episodes are split at /arena/episode messages (or, if a bag has none, where the
-  description's ``episode`` changes). If every episode's description carries
-  ``episode_start_stamp_ns`` (the header stamp of its first step, as this project's
-  simulator publishes), a step belongs to the episode with the latest start stamp at or
-  before its own stamp: exact however late DDS delivered the sample to the recorder.
-  Otherwise (other recorders, real robots) a step belongs to the new episode if any of its
-  light messages was logged at or after the marker. Steps before the first marker form a
-  partial episode (the recording started mid-episode).
-* Flags (std_msgs/Bool has no stamp): if a robot has exactly one flag per step, the n-th flag
-  belongs to the n-th step; otherwise each flag goes to the step whose light messages were
-  logged nearest to it (before or after), and a step without a flag gets False.
-* Poses: the PoseStamped with the latest stamp at or before the step's stamp (the first pose
-  if none precedes it); NaN if the robot has no pose topic (searching only).
+* The contract is checked per value: raw light counts finite and in [0, 4095]; poses finite
+  and inside the arena plus POSE_MARGIN; header stamps non-decreasing per topic. A bad value
+  is refused (LoaderError naming bag, topic, message index and value), or with
+  ``invalid="drop"`` the steps it touches are dropped and counted.
+* Restarts: stamps that go back on a topic to or below the first stamp of the run so far
+  mean the driver or simulator restarted. Messages after it belong to a new run, and a run
+  never shares an episode with the one before it (with or without /arena/episode and
+  ``episode_start_stamp_ns``). A stamp that goes back inside the span already recorded is
+  an invalid value, not a restart. Unstamped messages (flags, markers, descriptions) belong
+  to the run in progress when they were logged.
+* A step of a robot is one header stamp shared by all 8 of its /<ns>/ls<i> messages within a
+  run; stamps at which some sensor is missing are dropped (counted).
+* Episodes are split, within a run, at /arena/episode messages and at descriptions whose
+  ``episode`` no such message marks. If every marked episode's description carries
+  ``episode_start_stamp_ns``, a step belongs to the episode with the latest start stamp at
+  or before its own stamp (exact however late DDS delivered it); otherwise to the latest
+  marker logged at or before its light messages. Steps before the first marker of a
+  recording are a partial episode; a restart starts a new episode.
+* Flags (std_msgs/Bool has no stamp): if a robot has exactly one flag per step of a run,
+  the n-th flag belongs to the n-th step; otherwise each flag goes to the step whose light
+  messages were logged nearest to it, and a step without a flag gets False (counted).
+* Poses: the PoseStamped of the run with the latest stamp at or before the step's stamp
+  (the run's first pose if none precedes it); NaN if the robot has no pose (searching).
+* Commands: each Twist goes to the latest step of the run logged at or before it.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import json
+import logging
+import math
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 from epuck_sim import ros_contract as rc
 
 from ..bags import BagError, BagReader
 from ..bags import cdr
-from .types import Arena, RobotEpisode, TrajectorySet
+from .types import Arena, Trajectory, TrajectorySet
+
+log = logging.getLogger("irl_trainer.data")
+
+POSE_MARGIN = 0.1
+"""Metres a pose may lie beyond a wall (motion-capture noise, a robot pressed on the wall)."""
+COMPLETENESS_KEY = "completeness"
+COMPLETENESS_FORMAT = "swarm-irl-completeness/1"
+INVALID_MODES = ("refuse", "drop")
+_INT64_MIN = np.iinfo(np.int64).min
 
 
 class LoaderError(ValueError):
     """A bag cannot be turned into demonstrations; the message names the bag and the topic."""
 
 
+# --------------------------------------------------------------------------- accounts
+
 @dataclass
-class LoadReport:
-    """What the loader skipped or repaired in one bag (for logs, never silently lost)."""
+class RobotAccount:
+    """One robot's steps in one bag: what the descriptions promise and what was found."""
+
+    described: int = 0        # sum of episode_steps over the episodes the bag starts
+    found: int = 0            # steps loaded (all 8 sensors, valid values)
+    partial: int = 0          # of those, steps before the first marker (recording began mid-episode)
+    incomplete: int = 0       # stamps dropped because some light sensor had no message
+    invalid: int = 0          # steps dropped for an invalid value (invalid="drop")
+    missing_flags: int = 0    # steps without a task flag (given False)
+
+
+@dataclass
+class BagAccount:
+    """What one bag held, and what the loader dropped, repaired or found missing."""
 
     bag: str
-    dropped_steps: dict[str, int] = field(default_factory=dict)     # robot -> incomplete steps
-    missing_flags: dict[str, int] = field(default_factory=dict)     # robot -> steps without flag
+    robots: dict[str, RobotAccount] = field(default_factory=dict)
+    lost: dict[str, int] = field(default_factory=dict)        # topic -> messages missing
+    invalid: dict[str, int] = field(default_factory=dict)     # topic -> invalid values dropped
+    restarts: list[dict[str, int]] = field(default_factory=list)
+    recorder: dict[str, Any] | None = None                    # the recorder's completeness summary
+    episodes: int = 0
+    complete_episodes: int = 0
     truncated: str | None = None
 
+    @property
+    def dropped_steps(self) -> dict[str, int]:
+        """robot -> steps dropped because a light sensor was missing."""
+        return {r: a.incomplete for r, a in self.robots.items()}
+
+    @property
+    def missing_flags(self) -> dict[str, int]:
+        """robot -> steps that had no flag."""
+        return {r: a.missing_flags for r, a in self.robots.items()}
+
+    def summary(self) -> str:
+        """One log line: episodes, steps found/described, losses, drops, restarts."""
+        found = sum(a.found for a in self.robots.values())
+        described = sum(a.described for a in self.robots.values())
+        parts = [f"bag {self.bag}: {self.complete_episodes}/{self.episodes} episodes complete",
+                 f"{found} robot-steps found of {described} described"]
+        lost = sum(self.lost.values())
+        if lost:
+            worst = max(self.lost, key=self.lost.get)
+            parts.append(f"{lost} messages lost on {sum(1 for v in self.lost.values() if v)} "
+                         f"topics (most on {worst}: {self.lost[worst]})")
+        incomplete = sum(a.incomplete for a in self.robots.values())
+        if incomplete:
+            parts.append(f"{incomplete} steps without all 8 light sensors dropped")
+        invalid = sum(a.invalid for a in self.robots.values())
+        if invalid:
+            parts.append(f"{invalid} steps with invalid values dropped")
+        flags = sum(a.missing_flags for a in self.robots.values())
+        if flags:
+            parts.append(f"{flags} steps without a flag")
+        if self.restarts:
+            parts.append(f"{len(self.restarts)} restart(s)")
+        if self.recorder is not None:
+            parts.append("recorder: " + ("complete" if self.recorder.get("complete") else
+                                         f"incomplete ({_recorder_lost(self.recorder)} lost)"))
+        if self.truncated:
+            parts.append(f"truncated: {self.truncated}")
+        return "; ".join(parts)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready view (for metrics.json)."""
+        d = asdict(self)
+        d["robots"] = {r: asdict(a) for r, a in self.robots.items()}
+        return d
+
+
+#: Former name of BagAccount.
+LoadReport = BagAccount
+
+
+def _recorder_lost(rec: Mapping[str, Any]) -> int:
+    return sum(max(0, t["expected"] - t["received"]) for t in rec.get("topics", {}).values())
+
+
+@dataclass(frozen=True)
+class Demonstrations:
+    """Expert data ready for IRL: trajectories, the one arena they ran in, one account per bag."""
+
+    trajectories: TrajectorySet
+    arena: Arena
+    accounts: tuple[BagAccount, ...]
+
+    @property
+    def task(self) -> str:
+        """The task of every trajectory."""
+        return self.arena.task
+
+    def complete_only(self) -> TrajectorySet:
+        """The trajectories of complete episodes."""
+        return self.trajectories.complete_only()
+
+    def summary(self) -> str:
+        """One line per bag (for logs)."""
+        return "\n".join(a.summary() for a in self.accounts)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready view for metrics.json: the arena and the accounts (not the arrays)."""
+        return {"arena": self.arena.to_dict(), "bags": [a.to_dict() for a in self.accounts],
+                "trajectories": len(self.trajectories),
+                "complete_trajectories": sum(1 for t in self.trajectories if t.complete),
+                "robot_steps": self.trajectories.num_steps}
+
+
+# --------------------------------------------------------------------------- helpers
 
 def _fail(bag: Path, topic: str, problem: str) -> LoaderError:
     return LoaderError(f"bag {bag}: topic {topic}: {problem}")
 
 
-def _decode(bag: Path, topic: str, fn: Any, data: bytes) -> Any:
+def _decode(bag: Path, topic: str, fn: Any, data: bytes, index: int | None = None) -> Any:
     try:
         return fn(data)
     except (cdr.CdrError, ValueError, IndexError) as exc:
-        raise _fail(bag, topic, f"malformed message: {exc}") from exc
+        where = "" if index is None else f"message {index}: "
+        raise _fail(bag, topic, f"{where}malformed message: {exc}") from exc
 
 
 def _descriptions(bag: Path, msgs: list[tuple[int, bytes]], override: Mapping | None
                   ) -> list[tuple[int, dict]]:
     out = []
-    for log, data in msgs:
-        text = _decode(bag, rc.DESCRIPTION_TOPIC, cdr.decode_string, data)
+    for i, (log_ns, data) in enumerate(msgs):
+        text = _decode(bag, rc.DESCRIPTION_TOPIC, cdr.decode_string, data, i)
         try:
-            out.append((log, rc.parse_description(text)))
+            out.append((log_ns, rc.parse_description(text)))
         except rc.ContractError as exc:
             raise _fail(bag, rc.DESCRIPTION_TOPIC, str(exc)) from exc
     if not out:
@@ -75,106 +198,31 @@ def _descriptions(bag: Path, msgs: list[tuple[int, bytes]], override: Mapping | 
             raise _fail(bag, rc.DESCRIPTION_TOPIC, "no message: the bag does not describe its "
                         "arena (pass description= for bags of other recorders)")
         try:
-            out = [(0, rc.validate_description(override))]
+            out = [(_INT64_MIN, rc.validate_description(override))]
         except rc.ContractError as exc:
             raise LoaderError(f"bag {bag}: description argument: {exc}") from exc
     out.sort(key=lambda x: x[0])
     return out
 
 
-def _start_stamps(marks: list[tuple[int, int]], descs: list[tuple[int, dict]]) -> np.ndarray | None:
-    """Start stamp of every marked episode from its description, or None if one lacks it."""
-    starts: dict[int, int] = {}
-    for _, d in descs:
-        stamp = d.get(rc.EPISODE_START_STAMP_KEY)
-        if isinstance(stamp, int) and not isinstance(stamp, bool) and stamp >= 0:
-            starts.setdefault(int(d["episode"]), stamp)
-    if not marks or any(index not in starts for _, index in marks):
-        return None
-    out = np.array([starts[index] for _, index in marks], dtype=np.int64)
-    return out if np.all(np.diff(out) > 0) else None
+def _bag_arena(bag: Path, descs: list[tuple[int, dict]]) -> Arena:
+    """The one arena every description of the bag describes (layouts and seeds may differ)."""
+    first_desc = descs[0][1]
+    arena = Arena.from_description(first_desc)
+    for _, d in descs[1:]:
+        other = Arena.from_description(d)
+        diff = arena.differences(other)
+        if diff:
+            name = diff[0]
+            raise _fail(bag, rc.DESCRIPTION_TOPIC,
+                        f"episode {d['episode']} describes a different arena than episode "
+                        f"{first_desc['episode']}: {name} is {_show(getattr(other, name))}, "
+                        f"was {_show(getattr(arena, name))} (differing: {diff})")
+    return arena
 
 
-def _episode_markers(bag: Path, ep_msgs: list[tuple[int, bytes]],
-                     descs: list[tuple[int, dict]]) -> list[tuple[int, int]]:
-    """(log time, episode index) where an episode starts, sorted.
-
-    /arena/episode messages mark starts; a description whose ``episode`` no such message
-    marks (e.g. the latched description a recorder receives when it joins) marks one too.
-    """
-    marks = {}
-    for log, d in ep_msgs:
-        index = int(_decode(bag, rc.EPISODE_TOPIC, cdr.decode_uint32, d))
-        marks[index] = min(log, marks.get(index, log))
-    from_topic = set(marks)
-    for log, d in descs:
-        index = int(d["episode"])
-        if index not in from_topic:
-            marks[index] = min(log, marks.get(index, log))
-    return sorted((log, index) for index, log in marks.items())
-
-
-def _light_steps(bag: Path, name: str, per_sensor: list[list[tuple[int, bytes]]]
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
-    """(stamps, raw (T, 8), first log, last log, dropped) of the complete steps of one robot."""
-    values: dict[int, list] = {}
-    for i, msgs in enumerate(per_sensor):
-        topic = f"/{name}/ls{i}"
-        for log, data in msgs:
-            stamp, _frame, value = _decode(bag, topic, cdr.decode_illuminance, data)
-            row = values.get(stamp)
-            if row is None:
-                row = values[stamp] = [None] * 8 + [log, log]
-            row[i] = value
-            row[8] = min(row[8], log)
-            row[9] = max(row[9], log)
-    complete = sorted((s, r) for s, r in values.items() if None not in r[:8])
-    dropped = len(values) - len(complete)
-    if not complete:
-        return (np.empty(0, np.int64), np.empty((0, 8)), np.empty(0, np.int64),
-                np.empty(0, np.int64), dropped)
-    stamps = np.array([s for s, _ in complete], dtype=np.int64)
-    table = np.array([r for _, r in complete], dtype=np.float64)
-    return stamps, table[:, :8], table[:, 8].astype(np.int64), table[:, 9].astype(np.int64), dropped
-
-
-def _flags(bag: Path, topic: str, msgs: list[tuple[int, bytes]], first_log: np.ndarray,
-           last_log: np.ndarray) -> tuple[np.ndarray, int]:
-    """Flag per step and the number of steps that had none."""
-    n = len(first_log)
-    ordered = sorted(msgs, key=lambda x: x[0])
-    values = [_decode(bag, topic, cdr.decode_bool, d) for _, d in ordered]
-    if len(values) == n:
-        return np.array(values, dtype=bool), 0
-    # Counts differ: give each flag to the step whose light messages were logged nearest to it
-    # (a publisher may send the flag just before or just after the step's light messages).
-    flags = np.zeros(n, dtype=bool)
-    seen = np.zeros(n, dtype=bool)
-    order = np.argsort(first_log, kind="stable")
-    lo, hi = first_log[order], last_log[order]
-    for (log, _), value in zip(ordered, values):
-        k = int(np.searchsorted(lo, log, side="right"))
-        best, best_gap = -1, None
-        for c in (k - 1, k):
-            if 0 <= c < n:
-                gap = max(lo[c] - log, log - hi[c], 0)
-                if best_gap is None or gap < best_gap:
-                    best, best_gap = c, gap
-        if best >= 0:
-            flags[order[best]] = value
-            seen[order[best]] = True
-    return flags, int(n - seen.sum())
-
-
-def _poses(bag: Path, topic: str, msgs: list[tuple[int, bytes]], stamps: np.ndarray) -> np.ndarray:
-    out = np.full((len(stamps), 3), np.nan)
-    if not msgs:
-        return out
-    decoded = sorted(_decode(bag, topic, cdr.decode_pose_stamped, d) for _, d in msgs)
-    pose_stamps = np.array([p[0] for p in decoded], dtype=np.int64)
-    xyz = np.array([[p[2], p[3], p[4]] for p in decoded], dtype=np.float64)
-    idx = np.clip(np.searchsorted(pose_stamps, stamps, side="right") - 1, 0, len(decoded) - 1)
-    return xyz[idx]
+def _show(value: Any) -> str:
+    return json.dumps(dict(value) if isinstance(value, Mapping) else value)
 
 
 def _check_types(bag: Path, reader: BagReader) -> None:
@@ -187,16 +235,256 @@ def _check_types(bag: Path, reader: BagReader) -> None:
             raise _fail(bag, topic, f"has message type {type_name}, the contract says {expected}")
 
 
-def load_bag(path: str | Path, task: str | None = None, *, allow_truncated: bool = False,
-             description: Mapping[str, Any] | None = None, episode_offset: int = 0,
-             report: LoadReport | None = None) -> list[RobotEpisode]:
-    """RobotEpisodes of one bag (episodes in order, robots in description order)."""
+def _recorder_summary(bag: Path, custom: Mapping[str, str]) -> dict[str, Any] | None:
+    """The recorder's completeness summary from metadata.yaml custom_data, checked."""
+    text = custom.get(COMPLETENESS_KEY)
+    if text is None:
+        return None
+    where = f"bag {bag}: metadata custom_data {COMPLETENESS_KEY!r}"
+    try:
+        data = json.loads(text)
+    except (TypeError, json.JSONDecodeError) as exc:
+        raise LoaderError(f"{where} is not JSON: {exc}") from None
+    if not isinstance(data, dict) or data.get("format") != COMPLETENESS_FORMAT:
+        got = data.get("format") if isinstance(data, dict) else type(data).__name__
+        raise LoaderError(f"{where} has format {got!r}, expected {COMPLETENESS_FORMAT!r}")
+    topics = data.get("topics")
+    if not isinstance(topics, dict) or not all(
+            isinstance(v, dict) and _is_count(v.get("received")) and _is_count(v.get("expected"))
+            for v in topics.values()):
+        raise LoaderError(f"{where}: 'topics' must map each topic to integer 'received' and "
+                          f"'expected' counts, got {topics!r}")
+    restarts = data.get("restarts", [])
+    keys = ("log_time_ns", "stamp_before_ns", "stamp_after_ns")
+    if not isinstance(restarts, list) or not all(
+            isinstance(r, dict) and all(_is_count(r.get(k)) for k in keys) for r in restarts):
+        raise LoaderError(f"{where}: 'restarts' must be a list of {list(keys)} integers, "
+                          f"got {restarts!r}")
+    if not isinstance(data.get("complete"), bool):
+        raise LoaderError(f"{where}: 'complete' must be true or false, got {data.get('complete')!r}")
+    return {"format": COMPLETENESS_FORMAT, "complete": data["complete"],
+            "topics": {str(t): {"received": v["received"], "expected": v["expected"]}
+                       for t, v in topics.items()},
+            "restarts": [{k: r[k] for k in keys} for r in restarts]}
+
+
+def _is_count(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+
+class _Checker:
+    """Applies the per-value contract: refuses, or marks values dropped and counts them."""
+
+    def __init__(self, bag: Path, invalid: str, account: BagAccount) -> None:
+        if invalid not in INVALID_MODES:
+            raise ValueError(f"invalid must be one of {INVALID_MODES}, got {invalid!r}")
+        self.bag, self.drop, self.account = bag, invalid == "drop", account
+
+    def bad(self, topic: str, index: int, problem: str) -> None:
+        """One invalid value: a LoaderError, or (drop) a count and a log line."""
+        if not self.drop:
+            raise _fail(self.bag, topic, f"message {index}: {problem} (load with "
+                        f"invalid='drop' to drop the affected steps instead)")
+        self.account.invalid[topic] = self.account.invalid.get(topic, 0) + 1
+        log.warning("bag %s: topic %s: message %d: %s; dropped", self.bag, topic, index, problem)
+
+
+def _runs(checker: _Checker, topic: str, logs: np.ndarray, stamps: np.ndarray
+          ) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int, int]]]:
+    """Run number of each message of a stamped topic (in log order), the messages to keep,
+    and the restarts seen there as (index, stamp before, stamp after)."""
+    n = len(stamps)
+    run = np.zeros(n, dtype=np.int64)
+    keep = np.ones(n, dtype=bool)
+    restarts: list[tuple[int, int, int]] = []
+    if n < 2 or np.all(np.diff(stamps) >= 0):
+        return run, keep, restarts
+    r, first, last = 0, int(stamps[0]), int(stamps[0])
+    for i in range(1, n):
+        s = int(stamps[i])
+        if s < last:
+            if s <= first:
+                r += 1
+                restarts.append((i, last, s))
+                first = s
+            else:
+                checker.bad(topic, i, f"stamp {s} ns goes back from {last} ns within the run "
+                            f"(a restart would go back to {first} ns or earlier)")
+                keep[i] = False
+                run[i] = r
+                continue
+        last = s
+        run[i] = r
+    return run, keep, restarts
+
+
+@dataclass
+class _Topic:
+    """Decoded messages of one stamped topic, in log order."""
+
+    logs: np.ndarray
+    stamps: np.ndarray
+    values: np.ndarray              # (n,) light or (n, 3) pose
+    index: np.ndarray               # message index on the topic
+    run: np.ndarray = None          # type: ignore[assignment]
+    keep: np.ndarray = None         # type: ignore[assignment]
+
+
+def _by_log(msgs: list[tuple[int, bytes]]) -> list[tuple[int, int, bytes]]:
+    """(message index, log, data) sorted by log time (stable: file order breaks ties)."""
+    return sorted(((i, lg, d) for i, (lg, d) in enumerate(msgs)), key=lambda x: x[1])
+
+
+def _light_topic(bag: Path, topic: str, msgs: list[tuple[int, bytes]]) -> _Topic:
+    rows = _by_log(msgs)
+    logs = np.array([lg for _, lg, _ in rows], dtype=np.int64)
+    stamps = np.empty(len(rows), dtype=np.int64)
+    values = np.empty(len(rows), dtype=np.float64)
+    for k, (i, _, d) in enumerate(rows):
+        stamps[k], _frame, values[k] = _decode(bag, topic, cdr.decode_illuminance, d, i)
+    return _Topic(logs, stamps, values, np.array([i for i, _, _ in rows], dtype=np.int64))
+
+
+def _pose_topic(bag: Path, topic: str, msgs: list[tuple[int, bytes]]) -> _Topic:
+    rows = _by_log(msgs)
+    logs = np.array([lg for _, lg, _ in rows], dtype=np.int64)
+    stamps = np.empty(len(rows), dtype=np.int64)
+    values = np.empty((len(rows), 3), dtype=np.float64)
+    for k, (i, _, d) in enumerate(rows):
+        s, _frame, x, y, yaw = _decode(bag, topic, cdr.decode_pose_stamped, d, i)
+        stamps[k], values[k] = s, (x, y, yaw)
+    return _Topic(logs, stamps, values, np.array([i for i, _, _ in rows], dtype=np.int64))
+
+
+def _check_light(check: _Checker, topic: str, t: _Topic) -> np.ndarray:
+    """Mask of light values that break the contract (each refused or counted)."""
+    v = t.values
+    bad = ~np.isfinite(v) | (v < rc.RAW_MIN) | (v > rc.RAW_MAX)
+    bad &= t.keep
+    for k in np.nonzero(bad)[0]:
+        check.bad(topic, int(t.index[k]), f"raw count {float(v[k])!r} is outside [0, 4095] or not finite")
+    return bad
+
+
+def _check_pose(check: _Checker, topic: str, t: _Topic, half: float) -> np.ndarray:
+    v = t.values
+    finite = np.all(np.isfinite(v), axis=1)
+    with np.errstate(invalid="ignore"):
+        outside = np.any(np.abs(v[:, :2]) > half + POSE_MARGIN, axis=1)
+    bad = (~finite | outside) & t.keep
+    for k in np.nonzero(bad)[0]:
+        x, y, yaw = (float(c) for c in v[k])
+        why = ("is not finite" if not finite[k] else
+               f"is outside the arena (walls at +-{half:g} m, margin {POSE_MARGIN:g} m)")
+        check.bad(topic, int(t.index[k]), f"pose (x={x!r}, y={y!r}, yaw={yaw!r}) {why}")
+    return bad
+
+
+def _run_of_log(boundaries: np.ndarray, logs: np.ndarray) -> np.ndarray:
+    """Run of unstamped messages: how many run boundaries lie before their log time."""
+    return np.searchsorted(boundaries, logs, side="left").astype(np.int64)
+
+
+def _flags(msgs: list[tuple[int, int, bool]], first_log: np.ndarray, last_log: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Flag per step of one run (msgs: (index, log, value) in log order) and which steps got one."""
+    n = len(first_log)
+    values = [v for _, _, v in msgs]
+    if len(values) == n:
+        return np.array(values, dtype=bool), np.ones(n, dtype=bool)
+    # Counts differ: give each flag to the step whose light messages were logged nearest to it
+    # (a publisher may send the flag just before or just after the step's light messages).
+    flags = np.zeros(n, dtype=bool)
+    seen = np.zeros(n, dtype=bool)
+    order = np.argsort(first_log, kind="stable")
+    lo, hi = first_log[order], last_log[order]
+    for _, log_ns, value in msgs:
+        k = int(np.searchsorted(lo, log_ns, side="right"))
+        best, best_gap = -1, None
+        for c in (k - 1, k):
+            if 0 <= c < n:
+                gap = max(lo[c] - log_ns, log_ns - hi[c], 0)
+                if best_gap is None or gap < best_gap:
+                    best, best_gap = c, gap
+        if best >= 0:
+            flags[order[best]] = value
+            seen[order[best]] = True
+    return flags, seen
+
+
+@dataclass
+class _Marker:
+    log: int
+    index: int
+    desc: dict
+    start: int | None          # episode_start_stamp_ns of its description
+    starts_episode: bool = True
+
+
+def _markers(run_descs: list[tuple[int, dict]], run_eps: list[tuple[int, int]],
+             fallback: dict, restart_log: int | None) -> list[_Marker]:
+    """Episode starts of one run, in log order.
+
+    /arena/episode messages mark starts (repeats of the index in a row are one start); a
+    description whose ``episode`` none of them marks (the latched description a recorder
+    gets when it joins) marks one too. A run after a restart starts with an episode.
+    """
+    marks: list[tuple[int, int]] = []
+    for log_ns, index in run_eps:
+        if not marks or marks[-1][1] != index:
+            marks.append((log_ns, index))
+    on_topic = {i for _, i in marks}
+    seen: set[int] = set()
+    for log_ns, d in run_descs:
+        index = int(d["episode"])
+        if index not in on_topic and index not in seen:
+            marks.append((log_ns, index))
+            seen.add(index)
+    marks.sort(key=lambda m: m[0])
+    out = []
+    for log_ns, index in marks:
+        same = [(abs(lg - log_ns), lg, d) for lg, d in run_descs if int(d["episode"]) == index]
+        if same:
+            desc = min(same, key=lambda x: (x[0], x[1]))[2]
+        else:
+            before = [d for lg, d in run_descs if lg <= log_ns]
+            desc = before[-1] if before else fallback
+        start = desc.get(rc.EPISODE_START_STAMP_KEY)
+        ok = isinstance(start, int) and not isinstance(start, bool) and start >= 0
+        out.append(_Marker(log_ns, index, desc, int(start) if ok else None))
+    if restart_log is not None and (not out or out[0].log > restart_log):
+        # the restart itself starts an episode; its start stamp precedes every stamp of the run
+        out.insert(0, _Marker(restart_log, int(fallback["episode"]), fallback, _INT64_MIN))
+    return out
+
+
+# --------------------------------------------------------------------------- one bag
+
+@dataclass
+class _Robot:
+    name: str
+    stamps: np.ndarray
+    run: np.ndarray
+    raw: np.ndarray
+    first_log: np.ndarray
+    last_log: np.ndarray
+    poses: np.ndarray
+    flags: np.ndarray
+    cmd: np.ndarray | None
+
+
+def _load(path: str | Path, task: str | None, *, allow_truncated: bool,
+          description: Mapping[str, Any] | None, episode_offset: int, invalid: str,
+          account: BagAccount | None) -> tuple[list[Trajectory], BagAccount, Arena]:
     bag = Path(path)
+    acc = account if account is not None else BagAccount(str(bag))
+    check = _Checker(bag, invalid, acc)
     try:
         reader = BagReader(bag, allow_truncated=allow_truncated)
     except BagError as exc:
         raise LoaderError(str(exc)) from exc
     _check_types(bag, reader)
+    acc.recorder = _recorder_summary(bag, reader.custom_data)
     topics = reader.topics()
     by_topic: dict[str, list[tuple[int, bytes]]] = {t: [] for t in topics}
     try:
@@ -204,6 +492,11 @@ def load_bag(path: str | Path, task: str | None = None, *, allow_truncated: bool
             by_topic[m.topic].append((m.log_time_ns, m.data))
     except BagError as exc:
         raise LoaderError(str(exc)) from exc
+    acc.truncated = reader.damage
+    for t, count in reader.message_counts().items():
+        unread = count - len(by_topic.get(t, []))
+        if unread > 0 and reader.damage:
+            acc.lost[t] = acc.lost.get(t, 0) + unread
     descs = _descriptions(bag, by_topic.get(rc.DESCRIPTION_TOPIC, []), description)
     tasks = {d["task"] for _, d in descs}
     if len(tasks) > 1:
@@ -215,80 +508,294 @@ def load_bag(path: str | Path, task: str | None = None, *, allow_truncated: bool
     for _, d in descs[1:]:
         if d["robots"] != robots:
             raise _fail(bag, rc.DESCRIPTION_TOPIC, f"robot list changes from {robots} to {d['robots']}")
-    marks = _episode_markers(bag, by_topic.get(rc.EPISODE_TOPIC, []), descs)
-    mark_logs = np.array([m[0] for m in marks], dtype=np.int64)
-    desc_logs = np.array([log for log, _ in descs], dtype=np.int64)
-    rep = report if report is not None else LoadReport(str(bag))
-    rep.truncated = reader.damage
-    per_robot = []
+    arena = _bag_arena(bag, descs)
+
+    # Stamped topics: decode, find restarts (runs), check values.
+    lights: dict[str, list[_Topic]] = {}
+    poses: dict[str, _Topic | None] = {}
+    restarts: dict[int, tuple[int, int, int]] = {}      # run -> (log, before, after), earliest
+    last_log_of_run: dict[int, int] = {}
     for name in robots:
         t = rc.robot_topics(name)
         required = list(t.ls) + [t.task_flag] + ([t.pose] if bag_task == "navigation" else [])
         for topic in required:
             if topic not in topics:
                 raise _fail(bag, topic, f"missing (robot {name} of the description)")
-        per_sensor = [by_topic[x] for x in t.ls]
-        if not any(per_sensor):
+        if not any(by_topic[x] for x in t.ls):
             raise _fail(bag, t.ls[0], f"robot {name} has no light messages")
-        stamps, raw, first_log, last_log, dropped = _light_steps(bag, name, per_sensor)
-        if len(stamps) == 0:
-            raise _fail(bag, t.ls[0], f"robot {name} has no step with all 8 light sensors")
         if bag_task == "navigation" and not by_topic[t.pose]:
             raise _fail(bag, t.pose, f"robot {name} has no pose messages (navigation needs them)")
-        flags, missing = _flags(bag, t.task_flag, by_topic[t.task_flag], first_log, last_log)
-        poses = _poses(bag, t.pose, by_topic.get(t.pose, []), stamps)
-        rep.dropped_steps[name] = dropped
-        rep.missing_flags[name] = missing
-        per_robot.append((name, stamps, raw, first_log, last_log, flags, poses))
-    # Episode of every step: the last episode started at or before its stamp (descriptions with
-    # start stamps) or else the last marker logged at or before any of its light messages;
-    # segment -1 holds steps before the first marker (a recording that began mid-episode).
-    start_stamps = _start_stamps(marks, descs)
-    seg_lists: dict[int, list] = {}
-    for r, (name, stamps, raw, first_log, last_log, flags, poses) in enumerate(per_robot):
-        if start_stamps is not None:
-            seg = np.searchsorted(start_stamps, stamps, side="right") - 1
-        else:
-            seg = np.searchsorted(mark_logs, last_log, side="right") - 1
-        for s in np.unique(seg):
-            rows = np.nonzero(seg == s)[0]
-            seg_lists.setdefault(int(s), []).append((r, name, rows, stamps, raw, flags, poses,
-                                                     last_log))
-    episode_desc = {int(d["episode"]): d for _, d in reversed(descs)}   # first description wins
-    out: list[RobotEpisode] = []
-    for number, s in enumerate(sorted(seg_lists)):
-        for r, name, rows, stamps, raw, flags, poses, last_log in seg_lists[s]:
-            desc = episode_desc.get(marks[s][1]) if s >= 0 else None
-            if desc is None:
-                k = int(np.searchsorted(desc_logs, int(last_log[rows[0]]), side="right")) - 1
-                desc = descs[max(k, 0)][1]
-            out.append(RobotEpisode(
-                task=bag_task, bag=str(bag), robot_name=name, robot=r,
-                episode=episode_offset + number, episode_index=marks[s][1] if s >= 0 else -1,
-                stamps_ns=stamps[rows], raw_light=raw[rows], poses=poses[rows],
-                flags=flags[rows], arena=Arena.from_description(desc), num_boxes=len(desc["boxes"]),
-                complete=s >= 0 and len(rows) >= int(desc["episode_steps"]), description=desc))
-    return out
+        stamped = [(x, _light_topic(bag, x, by_topic[x])) for x in t.ls]
+        pose = _pose_topic(bag, t.pose, by_topic[t.pose]) if by_topic.get(t.pose) else None
+        if pose is not None:
+            stamped.append((t.pose, pose))
+        for topic, tp in stamped:
+            tp.run, tp.keep, found = _runs(check, topic, tp.logs, tp.stamps)
+            for k, (i, before, after) in enumerate(found, start=1):
+                if k not in restarts or tp.logs[i] < restarts[k][0]:
+                    restarts[k] = (int(tp.logs[i]), before, after)
+            for r in np.unique(tp.run[tp.keep]):
+                last = int(tp.logs[tp.keep & (tp.run == r)].max())
+                last_log_of_run[int(r)] = max(last_log_of_run.get(int(r), last), last)
+        runs_seen = {topic: int(tp.run.max()) if len(tp.run) else 0 for topic, tp in stamped}
+        if len(set(runs_seen[x] for x in t.ls if by_topic[x])) > 1:
+            raise _fail(bag, t.ls[0], f"robot {name}'s light topics disagree on restarts "
+                        f"(stamps going back): runs per topic {runs_seen}")
+        lights[name] = [tp for _, tp in stamped[:8]]
+        poses[name] = pose
+    num_runs = max(restarts) + 1 if restarts else 1
+    acc.restarts = [{"log_time_ns": restarts[k][0], "stamp_before_ns": restarts[k][1],
+                     "stamp_after_ns": restarts[k][2]} for k in sorted(restarts)]
+    for r in acc.restarts:
+        log.warning("bag %s: stamps go back from %d ns to %d ns at log time %d ns: the driver or "
+                    "simulator restarted; the steps after it start a new episode", bag,
+                    r["stamp_before_ns"], r["stamp_after_ns"], r["log_time_ns"])
+    # Unstamped messages belong to the run in progress when they were logged: run k begins
+    # after the last message logged in run k - 1.
+    boundaries = np.array([last_log_of_run.get(k - 1, _INT64_MIN) for k in range(1, num_runs)],
+                          dtype=np.int64)
+    per_robot = [_robot(bag, name, lights[name], poses[name], by_topic, check, arena, acc,
+                        boundaries) for name in robots]
+
+    # Episode starts per run.
+    desc_runs = _run_of_log(boundaries, np.array([lg for lg, _ in descs], dtype=np.int64))
+    ep_msgs = [(lg, int(_decode(bag, rc.EPISODE_TOPIC, cdr.decode_uint32, d, i)))
+               for i, lg, d in _by_log(by_topic.get(rc.EPISODE_TOPIC, []))]
+    ep_runs = _run_of_log(boundaries, np.array([lg for lg, _ in ep_msgs], dtype=np.int64))
+    out: list[Trajectory] = []
+    number = episode_offset
+    arenas: dict[int, Arena] = {}
+    for run in range(num_runs):
+        run_descs = [x for x, r in zip(descs, desc_runs) if r == run]
+        before = [d for (lg, d), r in zip(descs, desc_runs) if r <= run]
+        fallback = (before or [descs[0][1]])[-1] if run_descs == [] else run_descs[0][1]
+        marks = _markers(run_descs, [x for x, r in zip(ep_msgs, ep_runs) if r == run], fallback,
+                         None if run == 0 else int(boundaries[run - 1]))
+        starts = [m.start for m in marks]
+        use_stamps = bool(marks) and all(s is not None for s in starts) and \
+            all(b > a for a, b in zip(starts, starts[1:]))
+        segments: dict[int, list[tuple[int, np.ndarray]]] = {}
+        for j, rob in enumerate(per_robot):
+            rows = np.nonzero(rob.run == run)[0]
+            if len(rows) == 0:
+                continue
+            if use_stamps:
+                seg = np.searchsorted(np.array(starts, dtype=np.int64), rob.stamps[rows], side="right") - 1
+            else:
+                seg = np.searchsorted(np.array([m.log for m in marks], dtype=np.int64),
+                                      rob.last_log[rows], side="right") - 1
+            for s in np.unique(seg):
+                segments.setdefault(int(s), []).append((j, rows[seg == s]))
+        for s in sorted(segments):
+            mark = marks[s] if s >= 0 else None
+            desc = mark.desc if mark is not None else fallback
+            key = id(desc)
+            if key not in arenas:
+                arenas[key] = Arena.from_description(desc)
+            complete_any = False
+            for j, rows in segments[s]:
+                rob = per_robot[j]
+                ra = acc.robots[rob.name]
+                if mark is None:
+                    ra.partial += len(rows)
+                complete = mark is not None and len(rows) >= int(desc["episode_steps"])
+                complete_any |= complete
+                out.append(Trajectory(
+                    task=bag_task, bag=str(bag), robot_name=rob.name, robot=j, episode=number,
+                    episode_index=mark.index if mark is not None else -1,
+                    stamps_ns=rob.stamps[rows], raw_light=rob.raw[rows], poses=rob.poses[rows],
+                    flags=rob.flags[rows], complete=complete, arena=arenas[key],
+                    description=desc, cmd=None if rob.cmd is None else rob.cmd[rows],
+                    num_boxes=len(desc["boxes"])))
+            if mark is not None:
+                for rob in per_robot:
+                    acc.robots[rob.name].described += int(desc["episode_steps"])
+            acc.episodes += 1
+            acc.complete_episodes += int(complete_any)
+            number += 1
+    return out, acc, arena
+
+
+def _robot(bag: Path, name: str, lights: list[_Topic], pose: _Topic | None,
+           by_topic: Mapping[str, list[tuple[int, bytes]]], check: _Checker, arena: Arena,
+           acc: BagAccount, boundaries: np.ndarray) -> _Robot:
+    """Steps of one robot: (run, stamp) keys with all 8 valid light values, poses, flags, cmds."""
+    t = rc.robot_topics(name)
+    ra = acc.robots.setdefault(name, RobotAccount())
+    cells: dict[tuple[int, int], list] = {}
+    bad_keys: set[tuple[int, int]] = set()
+    for i, tp in enumerate(lights):
+        bad = _check_light(check, t.ls[i], tp)
+        for k in range(len(tp.stamps)):
+            if not tp.keep[k]:
+                continue
+            key = (int(tp.run[k]), int(tp.stamps[k]))
+            if bad[k]:
+                bad_keys.add(key)
+            row = cells.get(key)
+            if row is None:
+                row = cells[key] = [None] * 8 + [int(tp.logs[k]), int(tp.logs[k])]
+            row[i] = tp.values[k]
+            row[8] = min(row[8], int(tp.logs[k]))
+            row[9] = max(row[9], int(tp.logs[k]))
+    if pose is not None:
+        bad = _check_pose(check, t.pose, pose, arena.half_size)
+        for k in np.nonzero(bad)[0]:
+            bad_keys.add((int(pose.run[k]), int(pose.stamps[k])))
+        pose.keep &= ~bad
+    # Messages lost: a light topic missing a stamp some other sensor of the robot has.
+    for i, tp in enumerate(lights):
+        lost = len(cells) - int(tp.keep.sum())
+        if lost > 0:
+            acc.lost[t.ls[i]] = acc.lost.get(t.ls[i], 0) + lost
+    # Flags are matched against every stamp the robot published (before steps are dropped),
+    # so a dropped step cannot shift the flags of the steps after it.
+    all_keys = sorted(cells)
+    all_runs = np.array([k[0] for k in all_keys], dtype=np.int64)
+    all_first = np.array([cells[k][8] for k in all_keys], dtype=np.int64)
+    all_last = np.array([cells[k][9] for k in all_keys], dtype=np.int64)
+    flag_msgs = [(i, lg, bool(_decode(bag, t.task_flag, cdr.decode_bool, d, i)))
+                 for i, lg, d in _by_log(by_topic.get(t.task_flag, []))]
+    flag_runs = _run_of_log(boundaries, np.array([lg for _, lg, _ in flag_msgs], dtype=np.int64))
+    all_flags = np.zeros(len(all_keys), dtype=bool)
+    has_flag = np.ones(len(all_keys), dtype=bool)
+    for r in np.unique(all_runs):
+        rows = np.nonzero(all_runs == r)[0]
+        f, seen = _flags([m for m, fr in zip(flag_msgs, flag_runs) if fr == r],
+                         all_first[rows], all_last[rows])
+        all_flags[rows], has_flag[rows] = f, seen
+    complete = np.array([None not in cells[k][:8] for k in all_keys], dtype=bool)
+    valid = np.array([k not in bad_keys for k in all_keys], dtype=bool)
+    ra.incomplete += int((~complete).sum())
+    ra.invalid += int((complete & ~valid).sum())
+    sel = np.nonzero(complete & valid)[0]
+    keys = [all_keys[i] for i in sel]
+    if not keys:
+        raise _fail(bag, t.ls[0], f"robot {name} has no step with all 8 valid light sensors")
+    flags = all_flags[sel]
+    missing = int((~has_flag[sel]).sum())
+    ra.missing_flags += missing
+    if missing:
+        acc.lost[t.task_flag] = acc.lost.get(t.task_flag, 0) + missing
+    runs = all_runs[sel]
+    stamps = np.array([k[1] for k in keys], dtype=np.int64)
+    raw = np.array([cells[k][:8] for k in keys], dtype=np.float64)
+    first_log, last_log = all_first[sel], all_last[sel]
+    ra.found += len(keys)
+    # Poses: latest of the run at or before the step's stamp (else the run's first).
+    xyz = np.full((len(keys), 3), np.nan)
+    if pose is not None:
+        for r in np.unique(runs):
+            sel = pose.keep & (pose.run == r)
+            if not sel.any():
+                continue
+            order = np.argsort(pose.stamps[sel], kind="stable")
+            ps, pv = pose.stamps[sel][order], pose.values[sel][order]
+            rows = np.nonzero(runs == r)[0]
+            idx = np.clip(np.searchsorted(ps, stamps[rows], side="right") - 1, 0, len(ps) - 1)
+            xyz[rows] = pv[idx]
+        if len(keys) and pose.keep.sum() < len(keys):
+            acc.lost[t.pose] = acc.lost.get(t.pose, 0) + int(len(keys) - pose.keep.sum())
+    # Commands: unstamped, so by log time within the run.
+    cmd = None
+    cmd_msgs = by_topic.get(t.cmd_vel, [])
+    if cmd_msgs:
+        cmd = np.full((len(keys), 2), np.nan)
+        rows_by_log = _by_log(cmd_msgs)
+        cmd_runs = _run_of_log(boundaries, np.array([lg for _, lg, _ in rows_by_log], dtype=np.int64))
+        for (i, lg, d), r in zip(rows_by_log, cmd_runs):
+            rows = np.nonzero(runs == r)[0]
+            k = int(np.searchsorted(first_log[rows], lg, side="right")) - 1
+            if k >= 0:
+                cmd[rows[k]] = _decode(bag, t.cmd_vel, cdr.decode_twist, d, i)
+    return _Robot(name, stamps, runs, raw, first_log, last_log, xyz, flags, cmd)
+
+
+# --------------------------------------------------------------------------- public
+
+def load_bag(path: str | Path, task: str | None = None, *, allow_truncated: bool = False,
+             description: Mapping[str, Any] | None = None, episode_offset: int = 0,
+             report: BagAccount | None = None, invalid: str = "refuse") -> list[Trajectory]:
+    """Trajectories of one bag (episodes in order, robots in description order).
+
+    report, if given, is filled with the bag's account. Incomplete episodes are kept
+    (flagged ``complete=False``); load_demonstrations refuses bags without a complete one.
+    """
+    trajectories, _acc, _arena = _load(path, task, allow_truncated=allow_truncated,
+                                       description=description, episode_offset=episode_offset,
+                                       invalid=invalid, account=report)
+    return trajectories
 
 
 def load_bags(paths: Iterable[str | Path], task: str | None = None, *,
               allow_truncated: bool = False, description: Mapping[str, Any] | None = None,
-              reports: list[LoadReport] | None = None) -> TrajectorySet:
+              reports: list[BagAccount] | None = None, invalid: str = "refuse") -> TrajectorySet:
     """Load several bags of one task; episode numbers run on across bags."""
     paths = [Path(p) for p in paths]
     if not paths:
         raise LoaderError("no bag given")
-    episodes: list[RobotEpisode] = []
+    episodes: list[Trajectory] = []
     offset = 0
     bag_task = task
     for p in paths:
-        rep = LoadReport(str(p))
-        eps = load_bag(p, bag_task, allow_truncated=allow_truncated, description=description,
-                       episode_offset=offset, report=rep)
+        eps, acc, _arena = _load(p, bag_task, allow_truncated=allow_truncated,
+                                 description=description, episode_offset=offset,
+                                 invalid=invalid, account=None)
         if reports is not None:
-            reports.append(rep)
+            reports.append(acc)
         if eps:
             bag_task = eps[0].task
             offset = max(e.episode for e in eps) + 1
         episodes.extend(eps)
     return TrajectorySet(bag_task or "searching", tuple(episodes), tuple(str(p) for p in paths))
+
+
+def load_demonstrations(paths: Sequence[str | Path] | str | Path, task: str | None = None, *,
+                        invalid: str = "refuse", allow_truncated: bool = False,
+                        description: Mapping[str, Any] | None = None) -> Demonstrations:
+    """Expert demonstrations from bags of one arena, with one account per bag.
+
+    Refuses (LoaderError) bags of another task, bags that describe a different arena than
+    the first bag (naming both and the field), invalid values unless ``invalid="drop"``,
+    and a bag without a complete episode. Each bag's account is logged as one line.
+    """
+    if isinstance(paths, (str, Path)):
+        paths = [paths]
+    paths = [Path(p) for p in paths]
+    if not paths:
+        raise LoaderError("no bag given")
+    if invalid not in INVALID_MODES:
+        raise ValueError(f"invalid must be one of {INVALID_MODES}, got {invalid!r}")
+    trajectories: list[Trajectory] = []
+    accounts: list[BagAccount] = []
+    arena: Arena | None = None
+    offset = 0
+    for p in paths:
+        eps, acc, bag_arena = _load(p, task, allow_truncated=allow_truncated,
+                                    description=description, episode_offset=offset,
+                                    invalid=invalid, account=None)
+        if arena is None:
+            arena, first = bag_arena, p
+            task = bag_arena.task
+        else:
+            diff = arena.differences(bag_arena)
+            if diff:
+                name = diff[0]
+                raise LoaderError(
+                    f"bags {first} and {p} describe different arenas: {name} is "
+                    f"{_show(getattr(arena, name))} in {first} and {_show(getattr(bag_arena, name))} "
+                    f"in {p} (differing: {diff}); train on bags of one arena")
+        if acc.complete_episodes == 0:
+            raise LoaderError(f"bag {p}: no complete episode ({acc.summary()}); a demonstration "
+                              f"needs at least one episode recorded from its start to its "
+                              f"episode_steps")
+        log.info("%s", acc.summary())
+        accounts.append(acc)
+        trajectories.extend(eps)
+        offset = max(e.episode for e in eps) + 1
+    assert arena is not None
+    if arena.defaulted:
+        log.info("the bags' description does not carry %s: SimConfig defaults used",
+                 ", ".join(arena.defaulted))
+    return Demonstrations(TrajectorySet(arena.task, tuple(trajectories), tuple(map(str, paths))),
+                          arena, tuple(accounts))

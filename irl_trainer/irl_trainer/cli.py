@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 from typing import Any, Sequence
 
-from .features import MODES, TASKS
+from policy_node.irl_features import MODES, TASKS
 
 log = logging.getLogger("swarm_irl")
 

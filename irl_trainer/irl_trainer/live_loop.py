@@ -37,7 +37,7 @@ import numpy as np
 import torch
 
 from . import metrics as M
-from .features import apply_mode
+from policy_node.irl_features import apply_mode
 from .irl import adapters
 from .irl.selection import select_round
 from .irl.sequences import TASK_METRIC, StateSequence, features

@@ -37,7 +37,7 @@ import torch
 from epuck_sim.config import SimConfig
 
 from . import metrics as M
-from .features import apply_mode, check_mode, check_task
+from policy_node.irl_features import apply_mode, check_mode, check_task
 from .irl import adapters
 from .irl.completion import trim_at_completion, trimmed_fraction
 from .irl.controllers import RandomController

@@ -27,7 +27,7 @@ from scipy import stats
 
 from epuck_sim import tasks as sim_tasks
 
-from .features import NUM_FEATURES, check_task, denormalise
+from policy_node.irl_features import NUM_FEATURES, check_task, denormalise
 
 RewardFn = Callable[[np.ndarray], np.ndarray]
 

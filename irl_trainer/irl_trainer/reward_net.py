@@ -5,24 +5,22 @@ sigmoid(R) is the probability that a feature row comes from the expert. The loss
 BCE the paper's Eq. 7 means: -log sigmoid(R_expert) - log(1 - sigmoid(R_training)),
 computed on balanced batches (the same number of expert and training rows in every batch,
 drawn with replacement from the smaller set), so neither set dominates by its size.
-Weights travel as safetensors with a small JSON metadata block; loading validates names,
-shapes and finiteness and never unpickles anything.
+Weights travel in the reward-network file format of policy_node.reward_model (safetensors
+with a small JSON metadata block), written and validated there: one definition for the
+trainer and the policy node; nothing is ever unpickled.
 """
 from __future__ import annotations
 
-import json
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
-from policy_node.reward_model import EXPECTED_SHAPES, FORMAT, HIDDEN  # noqa: F401 (re-exported)
-from policy_node.reward_model import parse_reward_weights, read_reward_file
-from safetensors.torch import save_file
+from policy_node.reward_model import HIDDEN, parse_reward_weights, read_reward_file, write_reward_file
 from torch import nn
 
-from .features import NUM_FEATURES, check_mode, check_task
+from policy_node.irl_features import NUM_FEATURES, check_mode, check_task
 
 
 class RewardNet(nn.Module):
@@ -142,16 +140,11 @@ def _train(net: RewardNet, expert: np.ndarray, training: np.ndarray, cfg: Reward
 
 def save_reward_net(net: RewardNet, path: str | Path, task: str, mode: str,
                     extra: dict | None = None) -> Path:
-    """Write weights + metadata (task, mode, format) as a safetensors file."""
+    """Write weights + metadata (task, mode, format) as a reward-weights file (atomic)."""
     check_task(task)
     check_mode(mode)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    meta = {"format": FORMAT, "task": task, "mode": mode,
-            "extra": json.dumps(extra or {}, sort_keys=True)}
-    tensors = {k: v.detach().contiguous().clone() for k, v in net.state_dict().items()}
-    save_file(tensors, str(path), metadata=meta)
-    return path
+    tensors = {k: v.detach().cpu().numpy().astype(np.float32) for k, v in net.state_dict().items()}
+    return write_reward_file(path, tensors, task, mode, extra)
 
 
 def load_reward_net(path: str | Path) -> tuple[RewardNet, dict[str, str]]:

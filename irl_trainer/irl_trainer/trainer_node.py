@@ -46,7 +46,7 @@ from epuck_sim import ros_contract as rc
 from epuck_sim.constants import TASKS
 from epuck_sim.ros_params import describe, require_choice
 
-from .features import MODES
+from policy_node.irl_features import MODES
 from .live_loop import LiveConfig, ResumeError, resolve_expert_bags, run_live
 from .loop import HISTORIES, OMEGA0_INITS, IRLConfig, load_expert
 

@@ -1,8 +1,10 @@
 """Feature extractor of the paper's Table 2: phi (Eq. 6), the per-robot shift, bins.
 
-Pure numpy, no ROS and no simulator import. It lives in policy_node so that a policy node can
-evaluate the learned reward on a robot with exactly the functions the offline IRL trains on;
-``irl_trainer.features`` re-exports everything from here.
+Pure numpy, no ROS and no simulator import. It lives in policy_node, the lower of the two
+packages that use it (epuck_sim <- policy_node <- irl_trainer), so a policy node evaluates the
+learned reward on a robot with exactly the functions the offline IRL trains on; the trainer
+imports it from here directly. The reward network's file format is its neighbour,
+:mod:`policy_node.reward_model`.
 
 Per step t of one robot in one episode the extractor emits 5 values:
 
@@ -29,7 +31,6 @@ segmented value inside its own range and the features in [0, 1].
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Iterable, Sequence
 
 import numpy as np
@@ -37,7 +38,7 @@ import numpy as np
 __all__ = [
     "TASKS", "MODES", "NUM_FEATURES", "NUM_BINS", "RAW_DARK", "MAX_DISTANCE", "BIN_CENTRES",
     "FEATURE_NAMES", "check_task", "check_mode", "phi", "light_phi", "distance_phi", "angle_phi",
-    "segment", "normalise_raw", "normalise_obs", "assemble", "shift_features", "Sequence2",
+    "segment", "normalise_raw", "normalise_obs", "assemble", "shift_features",
     "features_from_sequences", "features_from_obs", "denormalise", "segment_features",
     "apply_mode",
 ]
@@ -175,22 +176,15 @@ def shift_features(norm: np.ndarray, flags: np.ndarray, sequence_ids: np.ndarray
     return assemble(norm[idx - 1], norm[idx], flags[idx], mode)
 
 
-@dataclass(frozen=True)
-class Sequence2:
-    """One robot's states in one episode, as Table 2 input: raw (T, 2) and flags (T,)."""
-
-    raw: np.ndarray
-    flags: np.ndarray
-
-
-def features_from_sequences(task: str, sequences: Iterable[Sequence2 | tuple],
+def features_from_sequences(task: str, sequences: Iterable[tuple[np.ndarray, np.ndarray]],
                             mode: str) -> np.ndarray:
-    """Feature rows of many (robot, episode) sequences; each is (raw (T, 2), flags (T,))."""
+    """Feature rows of many (robot, episode) sequences, each a pair (raw (T, 2), flags (T,))
+    of Table 2 input (trajectories give it as ``states[:, [0, 7]]`` or ``states``)."""
     check_task(task)
     check_mode(mode)
     rows = []
     for i, seq in enumerate(sequences):
-        raw, flags = (seq.raw, seq.flags) if isinstance(seq, Sequence2) else seq
+        raw, flags = seq
         raw = _as_2col(raw, f"sequence {i} raw")
         flags = np.asarray(flags).reshape(-1)
         if len(flags) != len(raw):

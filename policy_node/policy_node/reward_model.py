@@ -1,15 +1,18 @@
-"""RewardModel: numpy inference of the learned 5-15-1 reward network R_omega.
+"""The learned 5-15-1 reward network R_omega: its file format and numpy inference.
 
-The IRL trainer (``irl_trainer.reward_net``) trains the network in torch and writes it with
-``save_reward_net`` as safetensors: tensors ``fc1.weight`` (15, 5), ``fc1.bias`` (15,),
-``fc2.weight`` (1, 15), ``fc2.bias`` (1,), all float32, and string metadata ``format``
-(``swarm-irl-reward-net/1``), ``task``, ``mode`` (segmented or continuous) and ``extra`` (a JSON
-object; the IRL loop stores the round and PPO's standardisation ``ppo_offset``/``ppo_scale``
-there). R_omega(x) = fc2.weight @ tanh(fc1.weight @ x + fc1.bias) + fc2.bias.
+The format, in one place for its writer and its readers: safetensors with tensors
+``fc1.weight`` (15, 5), ``fc1.bias`` (15,), ``fc2.weight`` (1, 15), ``fc2.bias`` (1,), all
+float32, and string metadata ``format`` (``swarm-irl-reward-net/1``), ``task``, ``mode``
+(segmented or continuous) and ``extra`` (a JSON object; the IRL loop stores the round and
+PPO's standardisation ``ppo_offset``/``ppo_scale`` there).
+R_omega(x) = fc2.weight @ tanh(fc1.weight @ x + fc1.bias) + fc2.bias.
 
-This module is the one validator of that format: a policy node uses it for weights pushed at
-run time, and ``irl_trainer.reward_net.load_reward_net`` uses it for files. Every failure is a
-ValueError naming the source and the problem; nothing is unpickled (safetensors only).
+``reward_weights_bytes``/``write_reward_file`` write it (the IRL trainer's
+``irl_trainer.reward_net.save_reward_net`` calls them with its torch weights);
+``parse_reward_weights`` is the one validator: a policy node uses it for weights pushed at run
+time, and ``irl_trainer.reward_net.load_reward_net`` for files. Every failure is a ValueError
+naming the source and the problem; nothing is unpickled (safetensors only). No ROS import:
+the policy node and the trainer import this module directly.
 """
 from __future__ import annotations
 
@@ -21,6 +24,7 @@ from typing import Any, Mapping
 
 import numpy as np
 from safetensors.numpy import load as _st_load_numpy
+from safetensors.numpy import save as _st_save_numpy
 
 from .irl_features import MODES, NUM_FEATURES, TASKS, apply_mode, assemble
 from .ppo.tensorfile import capped_bytes, read_header_metadata
@@ -71,6 +75,46 @@ def parse_reward_weights(data: bytes, source: str = "reward weights", max_bytes:
         raise ValueError(f"{source}: metadata mode is {meta.get('mode')!r}, expected one of {MODES}")
     _extra(meta, source)
     return {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in tensors.items()}, meta
+
+
+def reward_weights_bytes(tensors: Mapping[str, np.ndarray], task: str, mode: str,
+                         extra: Mapping[str, Any] | None = None) -> bytes:
+    """Serialise a 5-15-1 network's float32 arrays and metadata in the format above.
+
+    The result is checked with :func:`parse_reward_weights` before it is returned, so a
+    writer cannot produce a file the readers refuse (e.g. NaN weights, a wrong shape).
+    """
+    if task not in TASKS:
+        raise ValueError(f"reward weights: task must be one of {TASKS}, got {task!r}")
+    if mode not in MODES:
+        raise ValueError(f"reward weights: mode must be one of {MODES}, got {mode!r}")
+    if set(tensors) != set(EXPECTED_SHAPES):
+        raise ValueError(f"reward weights: tensor names {sorted(tensors)} != {sorted(EXPECTED_SHAPES)}")
+    arrays = {k: np.ascontiguousarray(np.asarray(v), dtype=np.float32) for k, v in tensors.items()}
+    try:
+        extra_text = json.dumps(dict(extra or {}), sort_keys=True, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"reward weights: extra is not a JSON object of finite values ({exc})") from None
+    meta = {"format": FORMAT, "task": task, "mode": mode, "extra": extra_text}
+    data = _st_save_numpy(arrays, metadata=meta)
+    parse_reward_weights(data, "reward weights being written", max_bytes=max(DEFAULT_MAX_BYTES, len(data)))
+    return data
+
+
+def write_reward_file(path: str | os.PathLike, tensors: Mapping[str, np.ndarray], task: str,
+                      mode: str, extra: Mapping[str, Any] | None = None) -> Path:
+    """Write a reward-weights file atomically (temporary file, then rename): a reader never
+    sees half a file, even if the writer is killed."""
+    data = reward_weights_bytes(tensors, task, mode, extra)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
 
 
 def _extra(meta: Mapping[str, str], source: str) -> dict[str, Any]:

@@ -1,5 +1,5 @@
-"""Feature extractor (policy_node.irl_features, re-exported by irl_trainer.features): phi
-ranges, bin edges, the shift at episode and robot boundaries."""
+"""Feature extractor (policy_node.irl_features, imported by the policy node and the trainer):
+phi ranges, bin edges, the shift at episode and robot boundaries."""
 import math
 
 import numpy as np
@@ -8,10 +8,8 @@ import pytest
 from policy_node import irl_features as F
 
 
-def test_irl_trainer_features_re_exports_the_policy_node_module():
-    from irl_trainer import features as trainer_features
-    for name in F.__all__:
-        assert getattr(trainer_features, name) is getattr(F, name), name
+def test_every_public_name_exists():
+    assert all(hasattr(F, name) for name in F.__all__)
 
 
 def test_light_phi_maps_raw_counts_to_brightness():

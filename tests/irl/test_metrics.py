@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from irl_trainer import metrics as M
-from irl_trainer.features import segment_features
+from policy_node.irl_features import segment_features
 
 
 def _rows(n=600, seed=0):

@@ -5,7 +5,7 @@ import pytest
 from epuck_sim.config import SimConfig
 from epuck_sim.vec_env import BatchedSwarmEnv
 from epuck_sim.world import SwarmWorld
-from irl_trainer.features import features_from_obs
+from policy_node.irl_features import features_from_obs
 from irl_trainer.irl.controllers import RandomController, expert_controller
 from irl_trainer.irl.reward_env import LearnedRewardEnv, arrived_observation
 from irl_trainer.irl.rollouts import collect, collect_episodes

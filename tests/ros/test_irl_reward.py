@@ -58,7 +58,8 @@ def push(probe: GraphProbe, robot: int, name: str, data: bytes | str):
 
 
 def bad_reward_weights(work: Path) -> dict[str, tuple[bytes, str]]:
-    from irl_trainer.reward_net import FORMAT, init_reward_net
+    from irl_trainer.reward_net import init_reward_net
+    from policy_node.reward_model import FORMAT
     tensors = {k: v.clone() for k, v in init_reward_net(5).state_dict().items()}
     meta = {"format": FORMAT, "task": TASK, "mode": "continuous", "extra": "{}"}
     nan = dict(tensors)
@@ -132,7 +133,7 @@ def offline_rewards(run: dict, robot: int, net: str) -> np.ndarray:
     recorded raw LS0 / LS7 counts and flags, cut into episodes where the stamps skip a period
     (the in-band boundary), through irl_trainer's features and the torch RewardNet."""
     from epuck_sim import ros_contract as rc
-    from irl_trainer.features import features_from_sequences
+    from policy_node.irl_features import features_from_sequences
     from irl_trainer.reward_net import load_reward_net
     model, meta = load_reward_net(run["nets"][net])
     msgs = run["msgs"]

@@ -14,7 +14,7 @@ import numpy as np
 from epuck_sim.config import SimConfig
 
 from .rollouts import Rollout
-from ..features import normalise_raw
+from policy_node.irl_features import normalise_raw
 from .sequences import StateSequence, from_observations
 
 

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from ..features import features_from_obs
+from policy_node.irl_features import features_from_obs
 from ..reward_net import RewardNet
 
 REWARD_FORMS = ("logit", "log_d")

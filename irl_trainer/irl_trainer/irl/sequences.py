@@ -12,7 +12,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from ..features import assemble, check_task, normalise_obs
+from policy_node.irl_features import assemble, check_task, normalise_obs
 
 #: name of the per-episode task score of each task (higher is better)
 TASK_METRIC = {"searching": "boxes_collected", "navigation": "fraction_in_goal"}

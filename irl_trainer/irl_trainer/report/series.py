@@ -12,7 +12,7 @@ import numpy as np
 
 from epuck_sim.tasks import navigation_state
 
-from ..features import MAX_DISTANCE, angle_phi, apply_mode, assemble, distance_phi, light_phi
+from policy_node.irl_features import MAX_DISTANCE, angle_phi, apply_mode, assemble, distance_phi, light_phi
 from ..metrics import pearson, true_reward
 from .episodes import Episode, RobotTrack
 from .runs import ReportError

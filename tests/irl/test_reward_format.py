@@ -1,0 +1,56 @@
+"""The reward-network file format (policy_node.reward_model): one writer, one validator,
+shared by the trainer's save_reward_net and the policy node's RewardModel."""
+import numpy as np
+import pytest
+
+from irl_trainer.reward_net import init_reward_net, load_reward_net, save_reward_net
+from policy_node.reward_model import (EXPECTED_SHAPES, FORMAT, RewardModel, load_reward_model,
+                                      parse_reward_weights, reward_weights_bytes, write_reward_file)
+
+
+def _arrays(seed=0):
+    rng = np.random.default_rng(seed)
+    return {k: rng.normal(size=s).astype(np.float32) for k, s in EXPECTED_SHAPES.items()}
+
+
+def test_written_bytes_parse_back_with_metadata():
+    arrays = _arrays()
+    data = reward_weights_bytes(arrays, "navigation", "segmented", {"round": 2, "ppo_scale": 0.5})
+    tensors, meta = parse_reward_weights(data, "x", expected_task="navigation")
+    assert meta["format"] == FORMAT and meta["mode"] == "segmented"
+    for k in arrays:
+        np.testing.assert_array_equal(tensors[k], arrays[k])
+    model = RewardModel.from_bytes(data)
+    assert model.ppo_scale == 0.5 and model.extra["round"] == 2
+
+
+@pytest.mark.parametrize("change,match", [
+    (lambda a: a.update({"fc2.bias": np.array([np.nan], np.float32)}), r"fc2\.bias contains NaN"),
+    (lambda a: a.update({"fc1.weight": np.zeros((15, 4), np.float32)}), r"fc1\.weight has shape"),
+    (lambda a: a.pop("fc1.bias"), r"tensor names"),
+])
+def test_writer_refuses_what_readers_refuse(change, match):
+    arrays = _arrays()
+    change(arrays)
+    with pytest.raises(ValueError, match=match):
+        reward_weights_bytes(arrays, "searching", "continuous")
+    with pytest.raises(ValueError, match="task must be one of"):
+        reward_weights_bytes(_arrays(), "sorting", "continuous")
+    with pytest.raises(ValueError, match="extra is not a JSON object of finite values"):
+        reward_weights_bytes(_arrays(), "searching", "continuous", {"x": float("inf")})
+
+
+def test_atomic_write_leaves_only_the_file(tmp_path):
+    path = write_reward_file(tmp_path / "sub" / "r.safetensors", _arrays(), "searching", "continuous")
+    assert sorted(p.name for p in path.parent.iterdir()) == ["r.safetensors"]
+    assert load_reward_model(path).task == "searching"
+
+
+def test_trainer_file_is_what_the_policy_node_reads(tmp_path):
+    net = init_reward_net(3)
+    path = save_reward_net(net, tmp_path / "r.safetensors", "searching", "continuous", {"round": 1})
+    x = np.random.default_rng(0).random((20, 5)).astype(np.float32)
+    np.testing.assert_allclose(load_reward_model(path).reward(x), net.reward(x), rtol=1e-5, atol=1e-6)
+    loaded, meta = load_reward_net(path)
+    np.testing.assert_array_equal(loaded.reward(x), net.reward(x))
+    assert meta["extra"] == '{"round": 1}'

@@ -184,6 +184,8 @@ def test_restart_splits_episodes(tmp_path, caplog, episode_topic, start_stamps):
     r = demos.accounts[0].restarts
     assert len(r) == 1 and r[0]["stamp_before_ns"] == 6 * PERIOD and r[0]["stamp_after_ns"] == 0
     assert demos.accounts[0].episodes == 2 and demos.accounts[0].complete_episodes == 1
+    assert demos.accounts[0].summary().endswith(
+        "b: 1/2 episodes complete; 36 robot-steps found of 40 described; 1 restart(s)")
 
 
 def test_restart_without_a_new_description_starts_an_episode(tmp_path):
@@ -193,13 +195,17 @@ def test_restart_without_a_new_description_starts_an_episode(tmp_path):
         w.write(rc.DESCRIPTION_TOPIC, rc.description_message(_desc(n=1, steps=5)), 0)
         log = 10
         for run in range(2):
-            for k in range(6):
-                for topic, m in rc.robot_step_messages("epuck_0", [100] * 8, (0, 0, 0), False,
+            for k in range(6):      # the flag is sent just before the step's light messages
+                for topic, m in rc.robot_step_messages("epuck_0", [100] * 8, (0, 0, 0), k == 0,
                                                        k * PERIOD).items():
-                    w.write(topic, m, log)
+                    w.write(topic, m, log - 5 if topic.endswith("flag") else log)
                 log += PERIOD
-    eps = load_bag(tmp_path / "b")
+            log += 10 ** 9
+    acc = BagAccount("b")
+    eps = load_bag(tmp_path / "b", report=acc)
     assert [(e.episode, len(e), e.complete) for e in eps] == [(0, 6, True), (1, 6, True)]
+    assert [e.flags.tolist() for e in eps] == [[True] + [False] * 5] * 2
+    assert acc.missing_flags == {"epuck_0": 0} and len(acc.restarts) == 1
 
 
 def test_multiple_episodes_per_run_and_restart(tmp_path):

@@ -13,7 +13,8 @@ on the trajectories for baselines. The rules (docs/bags.md, "Demonstration loade
   never shares an episode with the one before it (with or without /arena/episode and
   ``episode_start_stamp_ns``). A stamp that goes back inside the span already recorded is
   an invalid value, not a restart. Unstamped messages (flags, markers, descriptions) belong
-  to the run in progress when they were logged.
+  to the run in progress when they were logged; a run begins at the first marker logged
+  after the previous run's last stamped message, at the latest half way to its own first.
 * A step of a robot is one header stamp shared by all 8 of its /<ns>/ls<i> messages within a
   run; stamps at which some sensor is missing are dropped (counted).
 * Episodes are split, within a run, at /arena/episode messages and at descriptions whose
@@ -52,6 +53,8 @@ POSE_MARGIN = 0.1
 COMPLETENESS_KEY = "completeness"
 COMPLETENESS_FORMAT = "swarm-irl-completeness/1"
 INVALID_MODES = ("refuse", "drop")
+LOGGED_PER_TOPIC = 5
+"""Invalid values logged one by one per topic; the rest are counted (the account has them all)."""
 _INT64_MIN = np.iinfo(np.int64).min
 
 
@@ -285,8 +288,12 @@ class _Checker:
         if not self.drop:
             raise _fail(self.bag, topic, f"message {index}: {problem} (load with "
                         f"invalid='drop' to drop the affected steps instead)")
-        self.account.invalid[topic] = self.account.invalid.get(topic, 0) + 1
-        log.warning("bag %s: topic %s: message %d: %s; dropped", self.bag, topic, index, problem)
+        count = self.account.invalid[topic] = self.account.invalid.get(topic, 0) + 1
+        if count <= LOGGED_PER_TOPIC:
+            more = (f" (further invalid values on {topic} are counted, not logged)"
+                    if count == LOGGED_PER_TOPIC else "")
+            log.warning("bag %s: topic %s: message %d: %s; dropped%s", self.bag, topic, index,
+                        problem, more)
 
 
 def _runs(checker: _Checker, topic: str, logs: np.ndarray, stamps: np.ndarray
@@ -381,8 +388,8 @@ def _check_pose(check: _Checker, topic: str, t: _Topic, half: float) -> np.ndarr
 
 
 def _run_of_log(boundaries: np.ndarray, logs: np.ndarray) -> np.ndarray:
-    """Run of unstamped messages: how many run boundaries lie before their log time."""
-    return np.searchsorted(boundaries, logs, side="left").astype(np.int64)
+    """Run of unstamped messages: how many runs began at or before their log time."""
+    return np.searchsorted(boundaries, logs, side="right").astype(np.int64)
 
 
 def _flags(msgs: list[tuple[int, int, bool]], first_log: np.ndarray, last_log: np.ndarray
@@ -515,6 +522,7 @@ def _load(path: str | Path, task: str | None, *, allow_truncated: bool,
     poses: dict[str, _Topic | None] = {}
     restarts: dict[int, tuple[int, int, int]] = {}      # run -> (log, before, after), earliest
     last_log_of_run: dict[int, int] = {}
+    first_log_of_run: dict[int, int] = {}
     for name in robots:
         t = rc.robot_topics(name)
         required = list(t.ls) + [t.task_flag] + ([t.pose] if bag_task == "navigation" else [])
@@ -535,8 +543,10 @@ def _load(path: str | Path, task: str | None, *, allow_truncated: bool,
                 if k not in restarts or tp.logs[i] < restarts[k][0]:
                     restarts[k] = (int(tp.logs[i]), before, after)
             for r in np.unique(tp.run[tp.keep]):
-                last = int(tp.logs[tp.keep & (tp.run == r)].max())
+                logs_r = tp.logs[tp.keep & (tp.run == r)]
+                last, first = int(logs_r.max()), int(logs_r.min())
                 last_log_of_run[int(r)] = max(last_log_of_run.get(int(r), last), last)
+                first_log_of_run[int(r)] = min(first_log_of_run.get(int(r), first), first)
         runs_seen = {topic: int(tp.run.max()) if len(tp.run) else 0 for topic, tp in stamped}
         if len(set(runs_seen[x] for x in t.ls if by_topic[x])) > 1:
             raise _fail(bag, t.ls[0], f"robot {name}'s light topics disagree on restarts "
@@ -550,17 +560,26 @@ def _load(path: str | Path, task: str | None, *, allow_truncated: bool,
         log.warning("bag %s: stamps go back from %d ns to %d ns at log time %d ns: the driver or "
                     "simulator restarted; the steps after it start a new episode", bag,
                     r["stamp_before_ns"], r["stamp_after_ns"], r["log_time_ns"])
-    # Unstamped messages belong to the run in progress when they were logged: run k begins
-    # after the last message logged in run k - 1.
-    boundaries = np.array([last_log_of_run.get(k - 1, _INT64_MIN) for k in range(1, num_runs)],
-                          dtype=np.int64)
+    # Unstamped messages belong to the run in progress when they were logged. Between the
+    # last stamped message of run k - 1 and the first of run k, run k begins at the first
+    # description or episode marker (the restarted process announces itself), and at the
+    # latest half way (a driver without markers: the old process's last flags are logged
+    # just after its last step, the new one's first flags just before its first step).
+    ep_msgs = [(lg, int(_decode(bag, rc.EPISODE_TOPIC, cdr.decode_uint32, d, i)))
+               for i, lg, d in _by_log(by_topic.get(rc.EPISODE_TOPIC, []))]
+    marker_logs = sorted([lg for lg, _ in descs] + [lg for lg, _ in ep_msgs])
+    bounds = []
+    for k in range(1, num_runs):
+        end, begin = last_log_of_run[k - 1], first_log_of_run[k]
+        mid = end + max(0, begin - end) // 2 + 1
+        announced = [lg for lg in marker_logs if end < lg <= begin]
+        bounds.append(min([mid] + announced[:1]))
+    boundaries = np.array(bounds, dtype=np.int64)
     per_robot = [_robot(bag, name, lights[name], poses[name], by_topic, check, arena, acc,
                         boundaries) for name in robots]
 
     # Episode starts per run.
     desc_runs = _run_of_log(boundaries, np.array([lg for lg, _ in descs], dtype=np.int64))
-    ep_msgs = [(lg, int(_decode(bag, rc.EPISODE_TOPIC, cdr.decode_uint32, d, i)))
-               for i, lg, d in _by_log(by_topic.get(rc.EPISODE_TOPIC, []))]
     ep_runs = _run_of_log(boundaries, np.array([lg for lg, _ in ep_msgs], dtype=np.int64))
     out: list[Trajectory] = []
     number = episode_offset

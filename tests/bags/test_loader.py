@@ -6,7 +6,7 @@ import pytest
 
 from epuck_sim import ros_contract as rc
 from irl_trainer.bags import BagWriter
-from irl_trainer.data import (LoaderError, LoadReport, load_bag, load_bags, write_contract_bag,
+from irl_trainer.data import (LoaderError, BagAccount, load_bag, load_bags, write_contract_bag,
                               write_rollout_bag)
 
 PERIOD = 64_000_000
@@ -81,7 +81,7 @@ def test_write_rollout_bag_from_episode_objects(tmp_path):
 def test_load_bags_numbers_episodes_across_bags(tmp_path):
     _write(tmp_path / "a")
     _write(tmp_path / "b", seed=1)
-    reports: list[LoadReport] = []
+    reports: list[BagAccount] = []
     data = load_bags([tmp_path / "a", tmp_path / "b"], task="searching", reports=reports)
     assert sorted(data.by_episode()) == list(range(6))
     assert [e.episode_index for e in data][-1] == 2
@@ -127,7 +127,7 @@ def _manual_bag(path, drop=(), flag_every=1, desc_late=False, pose_stride=1, typ
 
 def test_incomplete_step_is_dropped_and_reported(tmp_path):
     raw, _p, flags = _manual_bag(tmp_path / "b", drop={(5, "/epuck_1/ls3")})
-    rep = LoadReport("b")
+    rep = BagAccount("b")
     eps = load_bag(tmp_path / "b", report=rep)
     assert rep.dropped_steps == {"epuck_0": 0, "epuck_1": 1}
     e1 = eps[1]
@@ -140,7 +140,7 @@ def test_incomplete_step_is_dropped_and_reported(tmp_path):
 @pytest.mark.parametrize("flag_offset", [10, -10])   # flag sent after / before the light
 def test_flags_by_log_time_when_some_are_missing(tmp_path, flag_offset):
     _raw, _p, flags = _manual_bag(tmp_path / "b", flag_every=2, flag_offset=flag_offset)
-    rep = LoadReport("b")
+    rep = BagAccount("b")
     e0 = load_bag(tmp_path / "b", report=rep)[0]
     expected = flags[:, 0].copy()
     expected[1::2] = False

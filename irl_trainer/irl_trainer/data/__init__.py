@@ -1,9 +1,9 @@
 """Demonstration data: trajectory types, the contract-bag loader, and the rollout bag writer."""
-from .loader import (BagAccount, Demonstrations, LoaderError, LoadReport, RobotAccount, load_bag,
+from .loader import (BagAccount, Demonstrations, LoaderError, RobotAccount, load_bag,
                      load_bags, load_demonstrations)
 from .rollout_bag import write_contract_bag, write_rollout_bag
 from .types import Arena, RobotEpisode, Trajectory, TrajectorySet
 
-__all__ = ["Arena", "BagAccount", "Demonstrations", "LoadReport", "LoaderError", "RobotAccount",
+__all__ = ["Arena", "BagAccount", "Demonstrations", "LoaderError", "RobotAccount",
            "RobotEpisode", "Trajectory", "TrajectorySet", "load_bag", "load_bags",
            "load_demonstrations", "write_contract_bag", "write_rollout_bag"]

@@ -136,10 +136,6 @@ class BagAccount:
         return d
 
 
-#: Former name of BagAccount.
-LoadReport = BagAccount
-
-
 def _recorder_lost(rec: Mapping[str, Any]) -> int:
     return sum(max(0, t["expected"] - t["received"]) for t in rec.get("topics", {}).values())
 

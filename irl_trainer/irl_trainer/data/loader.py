@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
@@ -437,12 +436,12 @@ def _markers(run_descs: list[tuple[int, dict]], run_eps: list[tuple[int, int]],
         if not marks or marks[-1][1] != index:
             marks.append((log_ns, index))
     on_topic = {i for _, i in marks}
-    seen: set[int] = set()
+    previous = None
     for log_ns, d in run_descs:
         index = int(d["episode"])
-        if index not in on_topic and index not in seen:
+        if index not in on_topic and index != previous:
             marks.append((log_ns, index))
-            seen.add(index)
+        previous = index
     marks.sort(key=lambda m: m[0])
     out = []
     for log_ns, index in marks:
@@ -556,25 +555,40 @@ def _load(path: str | Path, task: str | None, *, allow_truncated: bool,
         log.warning("bag %s: stamps go back from %d ns to %d ns at log time %d ns: the driver or "
                     "simulator restarted; the steps after it start a new episode", bag,
                     r["stamp_before_ns"], r["stamp_after_ns"], r["log_time_ns"])
-    # Unstamped messages belong to the run in progress when they were logged. Between the
-    # last stamped message of run k - 1 and the first of run k, run k begins at the first
-    # description or episode marker (the restarted process announces itself), and at the
-    # latest half way (a driver without markers: the old process's last flags are logged
-    # just after its last step, the new one's first flags just before its first step).
     ep_msgs = [(lg, int(_decode(bag, rc.EPISODE_TOPIC, cdr.decode_uint32, d, i)))
                for i, lg, d in _by_log(by_topic.get(rc.EPISODE_TOPIC, []))]
-    marker_logs = sorted([lg for lg, _ in descs] + [lg for lg, _ in ep_msgs])
+    boundaries = _run_boundaries(num_runs, first_log_of_run, last_log_of_run,
+                                 [lg for lg, _ in descs] + [lg for lg, _ in ep_msgs])
+    per_robot = [_robot(bag, name, lights[name], poses[name], by_topic, check, arena, acc,
+                        boundaries) for name in robots]
+    out = _episodes(bag, bag_task, per_robot, descs, ep_msgs, boundaries, num_runs,
+                    episode_offset, acc)
+    return out, acc, arena
+
+
+def _run_boundaries(num_runs: int, first_log: Mapping[int, int], last_log: Mapping[int, int],
+                    marker_logs: list[int]) -> np.ndarray:
+    """Log time at which each run after the first begins, for unstamped messages.
+
+    Between the last stamped message of run k - 1 and the first of run k, run k begins at
+    the first description or episode marker (the restarted process announces itself), and
+    at the latest half way (a driver without markers: the old process's last flags are
+    logged just after its last step, the new one's first flags just before its first step).
+    """
+    marker_logs = sorted(marker_logs)
     bounds = []
     for k in range(1, num_runs):
-        end, begin = last_log_of_run[k - 1], first_log_of_run[k]
+        end, begin = last_log[k - 1], first_log[k]
         mid = end + max(0, begin - end) // 2 + 1
         announced = [lg for lg in marker_logs if end < lg <= begin]
         bounds.append(min([mid] + announced[:1]))
-    boundaries = np.array(bounds, dtype=np.int64)
-    per_robot = [_robot(bag, name, lights[name], poses[name], by_topic, check, arena, acc,
-                        boundaries) for name in robots]
+    return np.array(bounds, dtype=np.int64)
 
-    # Episode starts per run.
+
+def _episodes(bag: Path, task: str, per_robot: list[_Robot], descs: list[tuple[int, dict]],
+              ep_msgs: list[tuple[int, int]], boundaries: np.ndarray, num_runs: int,
+              episode_offset: int, acc: BagAccount) -> list[Trajectory]:
+    """Split every run's steps into episodes (module docstring) and build the Trajectories."""
     desc_runs = _run_of_log(boundaries, np.array([lg for lg, _ in descs], dtype=np.int64))
     ep_runs = _run_of_log(boundaries, np.array([lg for lg, _ in ep_msgs], dtype=np.int64))
     out: list[Trajectory] = []
@@ -582,8 +596,10 @@ def _load(path: str | Path, task: str | None, *, allow_truncated: bool,
     arenas: dict[int, Arena] = {}
     for run in range(num_runs):
         run_descs = [x for x, r in zip(descs, desc_runs) if r == run]
-        before = [d for (lg, d), r in zip(descs, desc_runs) if r <= run]
-        fallback = (before or [descs[0][1]])[-1] if run_descs == [] else run_descs[0][1]
+        earlier = [d for (_, d), r in zip(descs, desc_runs) if r < run]
+        # the run's first description, else the last one before it (a driver that
+        # describes its arena once), else the bag's first
+        fallback = run_descs[0][1] if run_descs else (earlier or [descs[0][1]])[-1]
         marks = _markers(run_descs, [x for x, r in zip(ep_msgs, ep_runs) if r == run], fallback,
                          None if run == 0 else int(boundaries[run - 1]))
         starts = [m.start for m in marks]
@@ -595,31 +611,29 @@ def _load(path: str | Path, task: str | None, *, allow_truncated: bool,
             if len(rows) == 0:
                 continue
             if use_stamps:
-                seg = np.searchsorted(np.array(starts, dtype=np.int64), rob.stamps[rows], side="right") - 1
+                edges, at = np.array(starts, dtype=np.int64), rob.stamps[rows]
             else:
-                seg = np.searchsorted(np.array([m.log for m in marks], dtype=np.int64),
-                                      rob.last_log[rows], side="right") - 1
+                edges, at = np.array([m.log for m in marks], dtype=np.int64), rob.last_log[rows]
+            seg = np.searchsorted(edges, at, side="right") - 1
             for s in np.unique(seg):
                 segments.setdefault(int(s), []).append((j, rows[seg == s]))
         for s in sorted(segments):
-            mark = marks[s] if s >= 0 else None
+            mark = marks[s] if s >= 0 else None       # None: before the recording's first marker
             desc = mark.desc if mark is not None else fallback
-            key = id(desc)
-            if key not in arenas:
-                arenas[key] = Arena.from_description(desc)
+            if id(desc) not in arenas:
+                arenas[id(desc)] = Arena.from_description(desc)
             complete_any = False
             for j, rows in segments[s]:
                 rob = per_robot[j]
-                ra = acc.robots[rob.name]
                 if mark is None:
-                    ra.partial += len(rows)
+                    acc.robots[rob.name].partial += len(rows)
                 complete = mark is not None and len(rows) >= int(desc["episode_steps"])
                 complete_any |= complete
                 out.append(Trajectory(
-                    task=bag_task, bag=str(bag), robot_name=rob.name, robot=j, episode=number,
+                    task=task, bag=str(bag), robot_name=rob.name, robot=j, episode=number,
                     episode_index=mark.index if mark is not None else -1,
                     stamps_ns=rob.stamps[rows], raw_light=rob.raw[rows], poses=rob.poses[rows],
-                    flags=rob.flags[rows], complete=complete, arena=arenas[key],
+                    flags=rob.flags[rows], complete=complete, arena=arenas[id(desc)],
                     description=desc, cmd=None if rob.cmd is None else rob.cmd[rows],
                     num_boxes=len(desc["boxes"])))
             if mark is not None:
@@ -628,7 +642,7 @@ def _load(path: str | Path, task: str | None, *, allow_truncated: bool,
             acc.episodes += 1
             acc.complete_episodes += int(complete_any)
             number += 1
-    return out, acc, arena
+    return out
 
 
 def _robot(bag: Path, name: str, lights: list[_Topic], pose: _Topic | None,

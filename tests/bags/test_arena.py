@@ -113,3 +113,20 @@ def test_trajectory_from_observations_matches_a_recorded_one():
     assert np.all(np.isnan(nav.raw_light)) and nav.cmd is None
     with pytest.raises(ValueError, match=r"Trajectory.obs has shape \(2, 3\)"):
         Trajectory.from_observations("navigation", np.zeros((2, 3)), [False, True])
+
+
+def test_rollout_bags_describe_the_whole_arena(tmp_path):
+    """write_rollout_bag publishes arena_size and light, so nothing is defaulted on reading."""
+    from types import SimpleNamespace
+
+    from irl_trainer.data import load_demonstrations, write_rollout_bag
+    cfg = SimConfig(task="navigation", num_robots=2, episode_steps=6, arena_size=2.4,
+                    goal_center=(-0.5, 0.4), light_noise=0.03)
+    rng = np.random.default_rng(0)
+    ep = SimpleNamespace(boxes=np.zeros((0, 2)), raw_light=rng.integers(0, 4096, (7, 2, 8)),
+                         poses=rng.uniform(-1.1, 1.1, (7, 2, 3)), flags=np.zeros((7, 2), bool))
+    demos = load_demonstrations([write_rollout_bag(tmp_path / "r", [ep], cfg, seed=1)])
+    assert demos.arena == Arena.from_sim_config(cfg) and demos.arena.defaulted == ()
+    rebuilt = demos.arena.sim_config()
+    assert {k: v for k, v in rebuilt.to_dict().items() if k != "num_boxes"} == \
+        {k: v for k, v in cfg.to_dict().items() if k != "num_boxes"}

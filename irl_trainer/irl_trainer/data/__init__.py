@@ -2,8 +2,8 @@
 from .loader import (BagAccount, Demonstrations, LoaderError, RobotAccount, load_bag,
                      load_bags, load_demonstrations)
 from .rollout_bag import write_contract_bag, write_rollout_bag
-from .types import Arena, RobotEpisode, Trajectory, TrajectorySet
+from .types import Arena, Trajectory, TrajectorySet
 
 __all__ = ["Arena", "BagAccount", "Demonstrations", "LoaderError", "RobotAccount",
-           "RobotEpisode", "Trajectory", "TrajectorySet", "load_bag", "load_bags",
+           "Trajectory", "TrajectorySet", "load_bag", "load_bags",
            "load_demonstrations", "write_contract_bag", "write_rollout_bag"]

@@ -341,10 +341,6 @@ class Trajectory:
         return normalise_raw(self.task, states[:, [0, 7]] if self.task == "searching" else states)
 
 
-#: Former name of Trajectory, kept while callers migrate.
-RobotEpisode = Trajectory
-
-
 @dataclass(frozen=True)
 class TrajectorySet:
     """Trajectories from one or more bags, in bag order then episode then robot."""

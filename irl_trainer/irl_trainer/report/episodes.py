@@ -2,7 +2,7 @@
 
 Bags are read with `irl_trainer.data.load_bag`, the same loader (and so the same step, flag
 and episode alignment rules, docs/bags.md) that feeds IRL training, so the heat maps bin
-exactly the transitions the reward network saw. Its per-robot RobotEpisodes are regrouped
+exactly the transitions the reward network saw. Its per-robot Trajectories are regrouped
 into one `Episode` per recorded episode, with times in seconds from the episode's first stamp.
 """
 from __future__ import annotations
@@ -70,7 +70,7 @@ def read_episodes(bag: str | Path, task: str | None = None) -> list[Episode]:
 
 
 def _episode(bag: Path, members: list[Any]) -> Episode:
-    """One Episode from the RobotEpisodes of its robots."""
+    """One Episode from the Trajectories of its robots."""
     t0 = min(int(m.stamps_ns[0]) for m in members if len(m.stamps_ns))
     desc = dict(members[0].description)
     tracks = []

@@ -9,10 +9,21 @@ writes every message with its receive time as log time (simulated time under
 overwritten. The bag is flushed every ``flush_interval`` seconds, so a SIGKILL loses at most
 about that much data; see docs/bags.md for reading or repairing such a bag.
 
+Each subscription is made once the topic has a publisher, with the QoS rosbag2 would pick from
+the publishers' offers (best effort if any publisher is best effort, transient-local only if
+all are). The recorder counts what it got against what was published
+(:mod:`irl_trainer.bags.completeness`), logs losses while recording (at most every
+``loss_log_interval``) and restarts (stamps going back) once, publishes the counts on
+``~/completeness`` and writes the summary into the bag at close (custom_data
+``completeness``). On SIGINT/SIGTERM it first drains what DDS already delivered.
+
     recorder_node --ros-args -p output_path:=/tmp/demo_bag -p num_robots:=5 -p autostart:=true
 """
 from __future__ import annotations
 
+import json
+import signal
+import struct
 import sys
 import time
 from pathlib import Path
@@ -22,32 +33,59 @@ import rclpy
 import rclpy.executors
 import rclpy.experimental
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from epuck_sim import cdr
 from epuck_sim import ros_contract as rc
 from epuck_sim.ros_params import describe
 from irl_trainer.bags import BagError, BagWriter
+from irl_trainer.bags import completeness as cm
 
 EXECUTORS = {"events": rclpy.experimental.EventsExecutor,
              "single": rclpy.executors.SingleThreadedExecutor}
 
-# Receive-queue depth of the recorder's own subscriptions: deep enough to ride out a
-# burst while a chunk is compressed (publishers' depths are in the contract).
-RECORD_DEPTH = 1000
+# Receive-queue depth of the recorder's own subscriptions. Reliable keep-last drops the oldest
+# sample silently once the queue is full, so it must hold everything DDS delivers while the
+# executor is busy elsewhere (a chunk compressed, a metadata refresh, a CPU starved by other
+# processes): 10000 samples is > 30 s per topic at the lockstep rate. Depth does not affect
+# QoS matching, and Fast DDS allocates the queue as it fills.
+RECORD_DEPTH = 10000
+# Latched topics (description, /arena) and the completeness topic.
+COMPLETENESS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                              reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+_STAMP_LE, _STAMP_BE = struct.Struct("<iI"), struct.Struct(">iI")
 
 
-def subscription_qos(topic: str) -> QoSProfile:
-    """QoS the recorder requests: the contract's reliability/durability, a deep queue."""
-    try:
-        offered = rc.topic_qos(topic)
-    except rc.ContractError:
-        offered = rc.SENSOR_QOS
-    depth = 1 if offered.durability == DurabilityPolicy.TRANSIENT_LOCAL else RECORD_DEPTH
+def adapted_qos(offered: list, depth: int = RECORD_DEPTH) -> QoSProfile:
+    """The subscription QoS rosbag2 derives from the publishers' offered profiles.
+
+    Best effort if any publisher offers best effort (a reliable reader would match none of
+    them), else reliable; transient-local only if every publisher offers it (a
+    transient-local reader matches no volatile writer); keep-last with a deep queue.
+    """
+    best_effort = any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offered)
+    latched = bool(offered) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                    for q in offered)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=ReliabilityPolicy.RELIABLE, durability=offered.durability)
+                      reliability=ReliabilityPolicy.BEST_EFFORT if best_effort
+                      else ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                      else DurabilityPolicy.VOLATILE)
+
+
+def header_stamp_ns(data: bytes) -> int | None:
+    """header.stamp of a serialized message that starts with a std_msgs/Header (None if short)."""
+    if len(data) < 12:
+        return None
+    sec, nsec = (_STAMP_LE if data[1] == 1 else _STAMP_BE).unpack_from(data, 4)
+    return sec * 1_000_000_000 + nsec
 
 
 class RecorderNode(Node):
@@ -78,6 +116,18 @@ class RecorderNode(Node):
         self.declare_parameter("metadata_interval", 2.0, settable(
             "seconds between metadata.yaml refreshes (counts after a SIGKILL lag by at most this "
             "much; the topic list is always current)", float_range=(0.1, 60.0)))
+        self.declare_parameter("queue_depth", RECORD_DEPTH, settable(
+            "receive queue (keep-last depth) of each subscription; a full queue drops the oldest "
+            "message, which the completeness summary counts", int_range=(1, 1_000_000)))
+        self.declare_parameter("loss_log_interval", 2.0, settable(
+            "seconds between loss checks while recording (a warning when messages were lost "
+            "since the last one; the counts are published on ~/completeness)",
+            float_range=(0.1, 600.0)))
+        self.declare_parameter("drain_quiet", 0.5, settable(
+            "on SIGINT/SIGTERM keep recording until no message came for this long (s)",
+            float_range=(0.0, 60.0)))
+        self.declare_parameter("drain_timeout", 10.0, settable(
+            "on SIGINT/SIGTERM drain for at most this long (s)", float_range=(0.0, 600.0)))
         self.declare_parameter("executor", "events", describe(
             "events (rclpy EventsExecutor, default) or single (SingleThreadedExecutor); "
             "read once by main()"))
@@ -87,13 +137,25 @@ class RecorderNode(Node):
             raise ValueError(f"parameter executor must be one of {sorted(EXECUTORS)}, "
                              f"got {executor!r}")
         self._writer: BagWriter | None = None
-        self._subs: list = []
+        self._subs: dict[str, Any] = {}      # topic -> subscription
+        self._sub_qos: dict[str, QoSProfile] = {}
+        self._offered: dict[str, list] = {}  # topic -> offered profiles when subscribed
+        self._unsubscribed: dict[str, str] = {}   # topic -> type, no publisher seen yet
         self._pending: dict[str, str] = {}   # topic -> type, no channel registered yet
+        self._tracker: cm.CompletenessTracker | None = None
+        self._warned_qos: set[str] = set()
+        self._last_lost: dict[str, int] = {}
+        self._last_message = time.monotonic()
+        self.last_summary: dict[str, Any] | None = None
         self._use_sim_time = bool(self.get_parameter("use_sim_time").value)
         self.create_service(Trigger, "~/start", self._on_start)
         self.create_service(Trigger, "~/stop", self._on_stop)
+        self._completeness_pub = self.create_publisher(String, "~/completeness", COMPLETENESS_QOS)
         period = float(self.get_parameter("flush_interval").value)
         self.create_timer(period / 2.0, self._on_timer)
+        self.create_timer(0.2, self._subscribe_discovered)
+        self._loss_timer = self.create_timer(
+            float(self.get_parameter("loss_log_interval").value), self._check_loss)
         if self.get_parameter("autostart").value:
             ok, text = self.start()
             if not ok:
@@ -164,36 +226,78 @@ class RecorderNode(Node):
         except (BagError, OSError, ValueError) as exc:
             return False, str(exc)
         self._pending = dict(topics)
-        for topic, type_name in topics.items():
-            sub = self.create_subscription(
-                rc.message_class(type_name), topic, self._message_callback(topic),
-                subscription_qos(topic), raw=True)
-            self._subs.append(sub)
-        self.get_logger().info(f"recording {len(topics)} topics to {path}")
-        return True, f"recording {len(topics)} topics to {path}"
-
-    def stop(self) -> tuple[bool, str]:
-        """Unsubscribe and close the bag; (ok, message)."""
-        if self._writer is None:
-            return False, "not recording"
-        for sub in self._subs:
-            self.destroy_subscription(sub)
-        self._subs = []
-        writer, self._writer = self._writer, None
-        for topic, type_name in self._pending.items():   # topics that never had a message
-            writer.add_topic(topic, type_name, rc.topic_qos(topic) if rc.parse_robot_topic(topic)
-                             or topic in rc.GLOBAL_TYPES else None)
-        self._pending = {}
-        writer.close()
-        text = f"wrote {writer.message_count} messages to {writer.path}"
-        if self.context.ok():
-            self.get_logger().info(text)
+        self._unsubscribed = dict(topics)
+        self._offered, self._sub_qos = {}, {}
+        self._tracker = cm.CompletenessTracker(topics)
+        self._last_lost = {}
+        self._warned_qos = set()
+        self._last_message = time.monotonic()
+        self._subscribe_discovered()
+        waiting = len(self._unsubscribed)
+        text = (f"recording {len(topics)} topics to {path}"
+                + (f" ({waiting} subscribed once they have a publisher)" if waiting else ""))
+        self.get_logger().info(text)
         return True, text
 
+    def stop(self) -> tuple[bool, str]:
+        """Unsubscribe and close the bag with its completeness summary; (ok, message)."""
+        if self._writer is None:
+            return False, "not recording"
+        for sub in self._subs.values():
+            self.destroy_subscription(sub)
+        self._subs = {}
+        writer, self._writer = self._writer, None
+        for topic, type_name in self._pending.items():   # topics that never had a message
+            writer.add_topic(topic, type_name, self._offered.get(topic) or (
+                rc.topic_qos(topic) if rc.parse_robot_topic(topic) or topic in rc.GLOBAL_TYPES
+                else None))
+        self._pending = {}
+        self._unsubscribed = {}
+        summary = self._tracker.summary() if self._tracker is not None else None
+        self._tracker = None
+        writer.close(custom_data={cm.CUSTOM_DATA_KEY: cm.dumps(summary)} if summary else None)
+        text = f"wrote {writer.message_count} messages to {writer.path}"
+        if summary is not None:
+            text += "; " + cm.describe_loss(summary)
+            if summary["restarts"]:
+                text += f"; {len(summary['restarts'])} restart(s) of the stamps"
+            self.last_summary = summary
+            self._publish_completeness(summary, str(writer.path), writer.message_count, final=True)
+        if self.context.ok():
+            (self.get_logger().info if summary is None or summary["complete"]
+             else self.get_logger().warning)(text)
+        return True, text
+
+    # ------------------------------------------------------------------ subscriptions
+
+    def _publishers_of(self, topic: str) -> list:
+        """Endpoint infos of the topic's publishers other than this node."""
+        return [i for i in self.get_publishers_info_by_topic(topic)
+                if not (i.node_name == self.get_name() and i.node_namespace == self.get_namespace())]
+
+    def _subscribe_discovered(self) -> None:
+        """Subscribe every recorded topic that has a publisher now, with the adapted QoS."""
+        if self._writer is None or not self._unsubscribed:
+            return
+        known = {name for name, _types in self.get_topic_names_and_types()}
+        depth = int(self.get_parameter("queue_depth").value)
+        for topic in [t for t in self._unsubscribed if t in known]:
+            offered = [i.qos_profile for i in self._publishers_of(topic)]
+            if not offered:
+                continue
+            type_name = self._unsubscribed.pop(topic)
+            qos = adapted_qos(offered, depth)
+            self._offered[topic] = offered
+            self._sub_qos[topic] = qos
+            self._subs[topic] = self.create_subscription(
+                rc.message_class(type_name), topic, self._message_callback(topic), qos, raw=True)
+            if qos.reliability == ReliabilityPolicy.BEST_EFFORT:
+                self.get_logger().info(f"{topic}: a publisher offers best effort; recording it "
+                                       "best effort (as rosbag2 does)")
+
     def _offered_qos(self, topic: str) -> list:
-        """QoS profiles the topic's publishers offer now (contract QoS if none is visible)."""
-        infos = self.get_publishers_info_by_topic(topic)
-        profiles = [i.qos_profile for i in infos if i.node_name != self.get_name()]
+        """QoS profiles the topic's publishers offer (contract QoS if none is visible)."""
+        profiles = [i.qos_profile for i in self._publishers_of(topic)] or self._offered.get(topic)
         if profiles:
             return profiles
         return [rc.topic_qos(topic)]
@@ -201,30 +305,94 @@ class RecorderNode(Node):
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds if self._use_sim_time else time.time_ns()
 
-    def _on_message(self, topic: str, data: bytes) -> None:
-        writer = self._writer
-        if writer is None:
-            return
-        t = self._now_ns()
-        if topic in self._pending:
-            writer.add_topic(topic, self._pending.pop(topic), self._offered_qos(topic))
-        writer.write(topic, data, t)
-
     def _message_callback(self, topic: str) -> Any:
-        """The subscription callback of one topic: _on_message with one call level less (it
-        runs ~65 times per lockstep step with 5 robots)."""
-        if self._use_sim_time:
-            return lambda data: self._on_message(topic, data)
-        time_ns = time.time_ns
+        """The subscription callback of one topic (it runs ~65 times per lockstep step with 5
+        robots): write the message and count it with its header stamp.
+
+        The message info (DDS publication sequence numbers, which would reveal losses on
+        stamp-less topics too) is not used: with raw messages, rclpy 7.1.6 fails in
+        ``spin_once`` with ``SystemError: null argument to internal routine`` on both executors
+        when a callback takes it."""
+        clock = self._now_ns if self._use_sim_time else time.time_ns
+        stamped = self._tracker is not None and self._tracker.is_stamped(topic)
+        is_description = topic == rc.DESCRIPTION_TOPIC
 
         def callback(data: bytes) -> None:
             writer = self._writer
             if writer is None:
                 return
+            t = clock()
+            self._last_message = time.monotonic()
             if topic in self._pending:
                 writer.add_topic(topic, self._pending.pop(topic), self._offered_qos(topic))
-            writer.write(topic, data, time_ns())
+            writer.write(topic, data, t)
+            restart = self._tracker.on_message(topic, t, header_stamp_ns(data) if stamped else None)
+            if is_description:
+                restart = self._on_description(data, t) or restart
+            if restart is not None:
+                self._log_restart(topic, restart)
         return callback
+
+    def _on_description(self, data: bytes, t: int) -> cm.Restart | None:
+        try:
+            desc = json.loads(cdr.decode_string(data))
+            if not isinstance(desc, dict):
+                raise ValueError("not a JSON object")
+        except (ValueError, UnicodeDecodeError) as exc:
+            self.get_logger().warning(f"{rc.DESCRIPTION_TOPIC}: unreadable description ({exc}); "
+                                      "it is recorded but not used for the completeness counts")
+            return None
+        return self._tracker.on_description(desc, t)
+
+    def _log_restart(self, topic: str, r: cm.Restart) -> None:
+        self.get_logger().warning(
+            f"{topic}: stamps went back from {r.stamp_before_ns / 1e9:.3f} s to "
+            f"{r.stamp_after_ns / 1e9:.3f} s: the simulator or driver restarted; recording goes "
+            "on and the restart is recorded in the bag (custom_data completeness) so readers "
+            "split episodes there")
+
+    def _check_loss(self) -> None:
+        """Every loss_log_interval: warn about new losses, publish the counts, watch the QoS."""
+        writer, tracker = self._writer, self._tracker
+        if writer is None or tracker is None:
+            return
+        for topic, qos in self._sub_qos.items():
+            if topic not in self._subs:
+                continue
+            offered = [i.qos_profile for i in self._publishers_of(topic)]
+            if (qos.reliability == ReliabilityPolicy.RELIABLE and topic not in self._warned_qos
+                    and any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offered)):
+                self._warned_qos.add(topic)
+                self.get_logger().warning(
+                    f"{topic}: a best-effort publisher appeared after the recorder subscribed "
+                    "reliable; its messages are not recorded (restart the recording to adapt)")
+        summary = tracker.summary()
+        lost = cm.lost_by_topic(summary)
+        new = {t: n - self._last_lost.get(t, 0) for t, n in lost.items()
+               if n > self._last_lost.get(t, 0)}
+        self._last_lost = lost
+        if new:
+            worst = sorted(new.items(), key=lambda kv: (-kv[1], kv[0]))
+            self.get_logger().warning(
+                f"lost {sum(new.values())} messages since the last check ({sum(lost.values())} in "
+                "this recording): " + ", ".join(f"{t} {n}" for t, n in worst[:8])
+                + (f", ... ({len(new)} topics)" if len(new) > 8 else ""))
+        self.last_summary = summary
+        self._publish_completeness(summary, str(writer.path), writer.message_count, final=False)
+
+    def _publish_completeness(self, summary: dict[str, Any], path: str, count: int,
+                              final: bool) -> None:
+        """~/completeness: JSON {output_path, final, message_count, lost, completeness}."""
+        if not self.context.ok():
+            return
+        payload = {"output_path": path, "final": final, "message_count": int(count),
+                   "lost": sum(cm.lost_by_topic(summary).values()), "completeness": summary}
+        self._completeness_pub.publish(String(data=json.dumps(payload, sort_keys=True)))
+
+    @property
+    def idle_for(self) -> float:
+        """Seconds since the last recorded message."""
+        return time.monotonic() - self._last_message
 
     def _on_timer(self) -> None:
         if self._writer is not None:
@@ -247,13 +415,43 @@ class RecorderNode(Node):
         super().destroy_node()
 
 
+def _drain(node: RecorderNode, executor: Any) -> None:
+    """Keep recording what DDS already delivered until no message came for ``drain_quiet``
+    (at most ``drain_timeout``): a lockstep simulator exits as soon as every reader has
+    *acknowledged* its samples, which may still sit unprocessed in the recorder's queues."""
+    if not node.recording:
+        return
+    quiet = float(node.get_parameter("drain_quiet").value)
+    end = time.monotonic() + float(node.get_parameter("drain_timeout").value)
+    start_count = node._writer.message_count
+    t0 = time.monotonic()
+    while node.idle_for < quiet and time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+    if time.monotonic() >= end and node.idle_for < quiet:
+        node.get_logger().warning(
+            f"still receiving after drain_timeout ({node.get_parameter('drain_timeout').value} s); "
+            "closing the bag now")
+    if node._writer is not None and node._writer.message_count > start_count:
+        node.get_logger().info(f"drained {node._writer.message_count - start_count} queued messages "
+                               f"in {time.monotonic() - t0:.2f} s before closing")
+
+
 def main(args: list[str] | None = None) -> None:
     """Run the recorder (EventsExecutor by default: ~1.5x the loss-free rate, ~2x less CPU).
 
     ``EventsExecutor.spin()`` (rclpy 7.1.6) ignores SIGINT/SIGTERM and busy-waits once the
-    context is shut down, so the node is spun with ``spin_once`` until rclpy is no longer ok.
+    context is shut down, so the node is spun with ``spin_once`` under its own signal flag; on
+    a signal it drains the queues, closes the bag and exits 0. A bad parameter is one line on
+    stderr and exit code 2.
     """
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = {"signal": None}
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop["signal"] = signum
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
     node = None
     status = 0
     try:
@@ -261,10 +459,15 @@ def main(args: list[str] | None = None) -> None:
         executor = EXECUTORS[node.get_parameter("executor").value]()
         executor.add_node(node)
         context = rclpy.get_default_context()       # rclpy.ok() looks it up on every call
-        while context.ok():
+        while context.ok() and stop["signal"] is None:
             executor.spin_once(timeout_sec=0.1)
+        if context.ok():
+            _drain(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (ParameterException, ParameterUninitializedException) as exc:
+        print(f"recorder_node: bad parameter: {exc}", file=sys.stderr)
+        status = 2
     except (RuntimeError, ValueError, rc.ContractError) as exc:
         print(f"recorder_node: {exc}", file=sys.stderr)
         status = 1

@@ -182,3 +182,31 @@ def test_qos_mismatch_is_reported(tmp_path):
         "offered_qos_profiles"][0]["depth"] = 7
     meta.write_text(yaml.safe_dump(doc))
     assert BagReader(bag).qos_mismatches() == [rc.DESCRIPTION_TOPIC]
+
+
+def test_custom_data_set_at_close_reaches_yaml_mcap_and_other_readers(tmp_path):
+    """The recorder writes its completeness summary at close: metadata.yaml and the MCAP's
+    rosbag2 record both hold it, and pymcap-cli doctor and rosbags still accept the bag."""
+    from irl_trainer.bags.completeness import CompletenessTracker, dumps, loads
+    bag = tmp_path / "closing"
+    tracker = CompletenessTracker(rc.recorded_topics(["epuck_0"]))
+    for k in range(3):
+        tracker.on_message("/epuck_0/ls0", k, stamp_ns=k * STEP_NS)
+    text = dumps(tracker.summary())
+    w = BagWriter(bag, {"/epuck_0/ls0": "sensor_msgs/msg/Illuminance"},
+                  custom_data={"recorder": "test"})
+    for k in range(3):
+        w.write("/epuck_0/ls0", rc.light_messages("epuck_0", [7.0] * 8, k * STEP_NS)[0], k)
+    w.close(custom_data={"completeness": text})
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["custom_data"] == {"recorder": "test", "completeness": text}
+    reader = BagReader(bag)
+    record = yaml.safe_load(reader.rosbag2_metadata["serialized_metadata"])
+    assert record["rosbag2_bagfile_information"]["custom_data"]["completeness"] == text
+    assert loads(reader.custom_data["completeness"])["topics"]["/epuck_0/ls0"] == \
+        {"received": 3, "expected": 3}
+    s = _doctor(bag / "closing_0.mcap")
+    assert s["returncode"] == 0 and s["errors"] == 0 and s["warnings"] == 0, s["findings"]
+    with RosbagsReader(bag) as r:
+        assert r.storage.metadata.custom["completeness"] == text
+        assert sum(1 for _ in r.messages()) == 3

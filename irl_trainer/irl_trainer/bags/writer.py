@@ -189,10 +189,23 @@ class BagWriter:
     def _write_metadata_yaml(self) -> None:
         md.write_atomic(self.path, self.info())
 
-    def close(self) -> None:
-        """Finish the MCAP file (summary, footer) and write the final metadata.yaml."""
+    def set_custom_data(self, key: str, value: str) -> None:
+        """Set one custom_data entry; it reaches metadata.yaml at the next refresh and the
+        MCAP's rosbag2 metadata record at close (what the recorder's completeness uses)."""
+        self._check_open()
+        self.custom_data.update(self._check_custom({key: value}))
+        self._topics_changed = True
+
+    def close(self, custom_data: Mapping[str, str] | None = None) -> None:
+        """Finish the MCAP file (summary, footer) and write the final metadata.yaml.
+
+        `custom_data` entries are added first, so they are in both the MCAP's rosbag2
+        metadata record and metadata.yaml (rosbag2's custom_data: str -> str).
+        """
         if self._closed:
             return
+        if custom_data:
+            self.custom_data.update(self._check_custom(custom_data))
         text = md.dump(self.info())
         self._mcap.add_metadata("rosbag2", {"serialized_metadata": text,
                                             "ROS_DISTRO": md.ROS_DISTRO})

@@ -17,6 +17,16 @@ Example: record 10 expert episodes of searching in lockstep:
     python ros_ws/scripts/launch_graph.py --task searching --episodes 10 \\
         --actor recordings/experts/searching/actor.safetensors --record /tmp/demo_bag
 
+Supervision: a policy node or the recorder that dies is restarted, at most ``--max-restarts``
+times per node (a log line each time), while the other robots keep driving; a restarted
+recorder records into ``<record>.<k>`` (its first bag is left as the crash left it). The
+simulator or a trainer that dies ends the run. At the end the launcher reads the recording's
+completeness summary (custom_data ``completeness``) and, in lockstep with ``--episodes``, checks
+that every recorded sensor topic holds episodes x (episode_steps + 1) messages; it names the
+robots and topics that lost messages and exits with code 3 when the recording is incomplete.
+Exit codes: 0 done, 1 a node failed, 2 bad arguments, 3 incomplete recording, 130 Ctrl-C
+(SIGINT), 143 SIGTERM.
+
 With ``--train --expert DIR --train-out OUT`` it also starts the trainer_node (the IRL-RL
 loop against this graph) and an idle recorder that the trainer starts and stops; the
 simulator then stays paused until the trainer resumes it, and the launcher ends when the
@@ -127,6 +137,8 @@ class GraphConfig:
     idle_recorder: bool = False
     # trainer_node parameters (task, robots and prefix are added); None = no trainer.
     trainer_params: dict[str, Any] | None = None
+    # Restarts allowed per policy node / recorder when it dies (0 = a death ends the run).
+    max_restarts: int = 3
 
     def robots(self) -> list[str]:
         return [f"{self.robot_prefix}_{i}" for i in range(self.num_robots)]
@@ -138,14 +150,14 @@ class GraphConfig:
 class Child:
     """One node process."""
 
-    def __init__(self, name: str, cmd: list[str], log_dir: str | None) -> None:
+    def __init__(self, name: str, cmd: list[str], log_dir: str | None, append: bool = False) -> None:
         self.name = name
         self.cmd = cmd
         self.log: IO[bytes] | None = None
         out: Any = None
         if log_dir:
             Path(log_dir).mkdir(parents=True, exist_ok=True)
-            self.log = open(Path(log_dir) / f"{name}.log", "wb")
+            self.log = open(Path(log_dir) / f"{name}.log", "ab" if append else "wb")
             out = self.log
         self.proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT if out else None,
                                      start_new_session=True)
@@ -187,6 +199,8 @@ class Graph:
             raise ValueError("record and a trainer/idle recorder exclude each other: the trainer "
                              "records its own bags")
         self.actor = cfg.actor if cfg.actor is not None else default_actor(cfg.task)
+        self.restarts: dict[str, int] = {}
+        self.record_paths: list[str] = [str(cfg.record)] if cfg.record else []
 
     # -- start -----------------------------------------------------------------------------
     def sim_command(self) -> list[str]:
@@ -225,7 +239,7 @@ class Graph:
         params: dict[str, Any] = {"num_robots": c.num_robots, "robot_prefix": c.robot_prefix,
                                   "autostart": bool(c.record)}
         if c.record:
-            params["output_path"] = str(c.record)
+            params["output_path"] = self.record_paths[-1]
         if c.record_topics is not None:
             params["topics"] = list(c.record_topics)
         params.update(c.recorder_params)
@@ -253,10 +267,43 @@ class Graph:
         for i in c.with_policy():
             self.policies[i] = Child(f"policy_node_{i}", self.policy_command(i), c.log_dir)
 
-    def start_policy(self, index: int) -> Child:
-        """(Re)start the policy node of one robot."""
-        self.policies[index] = Child(f"policy_node_{index}", self.policy_command(index), self.cfg.log_dir)
+    def start_policy(self, index: int, append: bool = False) -> Child:
+        """(Re)start the policy node of one robot (`append`: keep the log of the previous one)."""
+        self.policies[index] = Child(f"policy_node_{index}", self.policy_command(index), self.cfg.log_dir,
+                                     append=append)
         return self.policies[index]
+
+    def supervise(self) -> str:
+        """Restart a dead policy node or recorder (within max_restarts); returns '' or why the
+        run must end (the simulator died, or a node died once too often)."""
+        for child in self.children():
+            if child is self.trainer or child.poll() is None:
+                continue
+            code = child.poll()
+            what = f"{child.name} (pid {child.pid}) exited with code {code}"
+            if child is self.sim:
+                return what
+            used = self.restarts.get(child.name, 0)
+            if used >= self.cfg.max_restarts:
+                return f"{what} and was restarted {used} time(s) already (--max-restarts)"
+            self.restarts[child.name] = used + 1
+            child.close_log()
+            if child is self.recorder:
+                note = ""
+                if self.cfg.record:
+                    self.record_paths.append(f"{self.cfg.record}.{used + 1}")
+                    note = (f"; the recording goes on in {self.record_paths[-1]} "
+                            f"({self.record_paths[-2]} ends where it crashed)")
+                self.recorder = Child("recorder_node", self.recorder_command(), self.cfg.log_dir,
+                                      append=True)
+                new = self.recorder
+            else:
+                index = next(i for i, c in self.policies.items() if c is child)
+                new = self.start_policy(index, append=True)
+                note = "; the other robots keep driving"
+            print(f"[launch_graph] {what}; restarted it as pid {new.pid} "
+                  f"(restart {used + 1} of {self.cfg.max_restarts}){note}", file=sys.stderr, flush=True)
+        return ""
 
     def children(self) -> list[Child]:
         out = [self.trainer] if self.trainer is not None else []
@@ -348,7 +395,8 @@ class Graph:
             self._stop_group([self.trainer], grace)
         self._stop_group(list(self.policies.values()) + ([self.sim] if self.sim else []), grace)
         if self.recorder is not None:
-            self._stop_group([self.recorder], grace)
+            # It drains its queues (at most drain_timeout, 10 s) before closing the bag.
+            self._stop_group([self.recorder], grace + 15.0)
         for c in self.children():
             c.close_log()
 
@@ -357,6 +405,59 @@ class Graph:
 
     def __exit__(self, *exc: Any) -> None:
         self.stop()
+
+
+def recording_report(graph: Graph, sim_finished: bool) -> tuple[bool, list[str]]:
+    """(complete, lines) for the bag(s) of a --record run: the recorder's completeness
+    summary of each bag and, in lockstep with --episodes after the simulator finished, the
+    exact count every recorded sensor topic must hold (docs/ros_graph.md)."""
+    from irl_trainer.bags import completeness as cm
+    from irl_trainer.bags import metadata as md
+    c = graph.cfg
+    complete, lines = True, []
+    counts: dict[str, int] = {}
+    for path in graph.record_paths:
+        meta = Path(path) / md.METADATA_FILE
+        try:
+            info = md.parse(meta.read_text(), source=str(meta))
+        except (OSError, md.MetadataError) as exc:
+            complete = False
+            lines.append(f"{path}: no readable metadata.yaml ({exc})")
+            continue
+        for t in info.topics:
+            counts[t.name] = counts.get(t.name, 0) + t.message_count
+        text = info.custom_data.get(cm.CUSTOM_DATA_KEY)
+        if text is None:
+            complete = False
+            lines.append(f"{path}: no completeness summary (the recorder did not close the bag: "
+                         "killed?)")
+            continue
+        try:
+            summary = cm.loads(text, source=f"{meta} custom_data completeness")
+        except ValueError as exc:
+            complete = False
+            lines.append(str(exc))
+            continue
+        if not summary["complete"]:
+            complete = False
+        lines.append(f"{path}: {info.message_count} messages, {cm.describe_loss(summary)}"
+                     + (f", {len(summary['restarts'])} restart(s)" if summary["restarts"] else ""))
+    if c.mode == "lockstep" and c.episodes and sim_finished and graph.record_paths:
+        want = c.episodes * (c.episode_steps + 1)
+        short = []
+        for name in c.robots():
+            for kind in LIGHTS + ("odom", "pose", "task_flag"):
+                topic = f"/{name}/{kind}"
+                if c.record_topics is not None and topic not in c.record_topics:
+                    continue
+                if counts.get(topic, 0) != want:
+                    short.append(f"{topic} {counts.get(topic, 0)}")
+        if short:
+            complete = False
+            lines.append(f"expected {want} messages on every sensor topic "
+                         f"({c.episodes} x {c.episode_steps + 1}); got: " + ", ".join(short[:12])
+                         + (f", ... ({len(short)} topics)" if len(short) > 12 else ""))
+    return complete, lines
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
@@ -379,6 +480,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--executor", choices=("events", "single"), default="events")
     p.add_argument("--log-dir", default=None, help="write each node's output to <dir>/<node>.log")
     p.add_argument("--discovery-timeout", type=float, default=60.0)
+    p.add_argument("--max-restarts", type=int, default=3,
+                   help="restarts allowed per policy node / recorder that dies (0 = a death ends the run)")
     p.add_argument("--sim-param", action="append", default=[], metavar="NAME:=VALUE",
                    help="extra sim_node parameter (repeatable)")
     p.add_argument("--policy-param", action="append", default=[], metavar="NAME:=VALUE",
@@ -397,6 +500,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     t.add_argument("--trainer-param", action="append", default=[], metavar="NAME:=VALUE",
                    help="extra trainer_node parameter, e.g. rounds:=2 (repeatable)")
     a = p.parse_args(argv)
+    if a.num_robots < 1:
+        p.error(f"--num-robots must be >= 1 (got {a.num_robots})")
+    if a.episodes < 0 or a.episode_steps < 1:
+        p.error(f"--episodes must be >= 0 and --episode-steps >= 1 (got {a.episodes}, {a.episode_steps})")
+    if a.max_restarts < 0:
+        p.error(f"--max-restarts must be >= 0 (got {a.max_restarts})")
     if a.train and (not a.expert or not a.train_out):
         p.error("--train needs --expert and --train-out")
     if (a.train or a.idle_recorder) and a.record:
@@ -427,7 +536,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                       sim_params=_kv(a.sim_param, "--sim-param"),
                       policy_params=_kv(a.policy_param, "--policy-param"),
                       recorder_params=_kv(a.recorder_param, "--recorder-param"),
-                      idle_recorder=a.idle_recorder)
+                      idle_recorder=a.idle_recorder, max_restarts=a.max_restarts)
     if a.train:
         cfg.trainer_params = {"expert_bags": [str(Path(e).resolve()) for e in a.expert],
                               "out_dir": str(Path(a.train_out).resolve()),
@@ -439,7 +548,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    graph = Graph(cfg)
+    try:
+        graph = Graph(cfg)
+    except ValueError as exc:
+        print(f"launch_graph: {exc}", file=sys.stderr, flush=True)
+        return 2
     if graph.actor is None:
         print("[launch_graph] no actor weights: robots will stand still", file=sys.stderr, flush=True)
     code = 0
@@ -470,7 +583,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 code = graph.sim.poll() or 0
                 print(f"[launch_graph] sim_node finished (code {code})", flush=True)
                 break
-            problem = graph.dead_child()
+            problem = graph.supervise()
             if problem:
                 print(f"[launch_graph] {problem}; stopping the graph", file=sys.stderr, flush=True)
                 code = 1
@@ -482,8 +595,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         probe.close()
         graph.stop()
+    if cfg.record:
+        sim_finished = graph.sim is not None and graph.sim.poll() == 0 and stop["signal"] is None
+        complete, lines = recording_report(graph, sim_finished)
+        for line in lines:
+            print(f"[launch_graph] recording {line}", flush=True, file=sys.stdout if complete else sys.stderr)
+        if not complete:
+            print("[launch_graph] the recording is INCOMPLETE (see above)", file=sys.stderr, flush=True)
+            if code == 0:
+                code = 3
     if stop["signal"] is not None:
         print(f"[launch_graph] stopped by {signal.Signals(stop['signal']).name}", flush=True)
+        code = 128 + stop["signal"]
     return code
 
 

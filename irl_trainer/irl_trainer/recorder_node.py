@@ -53,9 +53,10 @@ EXECUTORS = {"events": rclpy.experimental.EventsExecutor,
 # Receive-queue depth of the recorder's own subscriptions. Reliable keep-last drops the oldest
 # sample silently once the queue is full, so it must hold everything DDS delivers while the
 # executor is busy elsewhere (a chunk compressed, a metadata refresh, a CPU starved by other
-# processes): 10000 samples is > 30 s per topic at the lockstep rate. Depth does not affect
+# processes): 5000 samples (Fast DDS caps keep-last at that by default) is > 15 s per topic
+# at the lockstep rate. Depth does not affect
 # QoS matching, and Fast DDS allocates the queue as it fills.
-RECORD_DEPTH = 10000
+RECORD_DEPTH = 5000
 # Latched topics (description, /arena) and the completeness topic.
 COMPLETENESS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                               reliability=ReliabilityPolicy.RELIABLE,
@@ -147,6 +148,7 @@ class RecorderNode(Node):
         self._last_lost: dict[str, int] = {}
         self._last_message = time.monotonic()
         self.last_summary: dict[str, Any] | None = None
+        self._callback_errors = 0
         self._use_sim_time = bool(self.get_parameter("use_sim_time").value)
         self.create_service(Trigger, "~/start", self._on_start)
         self.create_service(Trigger, "~/stop", self._on_stop)
@@ -318,6 +320,15 @@ class RecorderNode(Node):
         is_description = topic == rc.DESCRIPTION_TOPIC
 
         def callback(data: bytes) -> None:
+            try:
+                record(data)
+            except Exception as exc:  # noqa: BLE001 - the EventsExecutor would swallow it
+                self._callback_errors += 1
+                if self._callback_errors <= 5 or self._callback_errors % 1000 == 0:
+                    self.get_logger().error(f"{topic}: recording a message failed "
+                                            f"({self._callback_errors} so far): {exc!r}")
+
+        def record(data: bytes) -> None:
             writer = self._writer
             if writer is None:
                 return
@@ -353,6 +364,12 @@ class RecorderNode(Node):
 
     def _check_loss(self) -> None:
         """Every loss_log_interval: warn about new losses, publish the counts, watch the QoS."""
+        try:
+            self._check_loss_now()
+        except Exception as exc:  # noqa: BLE001 - the EventsExecutor would swallow it
+            self.get_logger().error(f"loss check failed: {exc!r}")
+
+    def _check_loss_now(self) -> None:
         writer, tracker = self._writer, self._tracker
         if writer is None or tracker is None:
             return
@@ -366,7 +383,7 @@ class RecorderNode(Node):
                 self.get_logger().warning(
                     f"{topic}: a best-effort publisher appeared after the recorder subscribed "
                     "reliable; its messages are not recorded (restart the recording to adapt)")
-        summary = tracker.summary()
+        summary = tracker.summary(final=False)
         lost = cm.lost_by_topic(summary)
         new = {t: n - self._last_lost.get(t, 0) for t, n in lost.items()
                if n > self._last_lost.get(t, 0)}
@@ -375,7 +392,7 @@ class RecorderNode(Node):
             worst = sorted(new.items(), key=lambda kv: (-kv[1], kv[0]))
             self.get_logger().warning(
                 f"lost {sum(new.values())} messages since the last check ({sum(lost.values())} in "
-                "this recording): " + ", ".join(f"{t} {n}" for t, n in worst[:8])
+                "this recording so far; topics judged up to their newest stamp): " + ", ".join(f"{t} {n}" for t, n in worst[:8])
                 + (f", ... ({len(new)} topics)" if len(new) > 8 else ""))
         self.last_summary = summary
         self._publish_completeness(summary, str(writer.path), writer.message_count, final=False)

@@ -52,6 +52,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from graph_tools import Expectation, GraphProbe  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
+# Fast DDS protocol timing for the graph (100 ms heartbeats); see the file and docs/ros_graph.md.
+FASTDDS_PROFILE = REPO / "ros_ws" / "config" / "fastdds_graph.xml"
+# Writer history of the simulator's and policy nodes' topics while recording: a recorder starved
+# of CPU can fall this many samples behind on a topic before a sample it missed is gone (Fast
+# DDS caps keep-last readers and writers at 5000 samples by default).
+RECORD_HISTORY_DEPTH = 5000
 TASKS = ("searching", "navigation")
 LIGHTS = tuple(f"ls{i}" for i in range(8))
 
@@ -139,6 +145,9 @@ class GraphConfig:
     trainer_params: dict[str, Any] | None = None
     # Restarts allowed per policy node / recorder when it dies (0 = a death ends the run).
     max_restarts: int = 3
+    # Fast DDS XML profile for every node (FASTRTPS_DEFAULT_PROFILES_FILE), unless the
+    # environment sets one; "" = none.
+    fastdds_profile: str = str(FASTDDS_PROFILE)
 
     def robots(self) -> list[str]:
         return [f"{self.robot_prefix}_{i}" for i in range(self.num_robots)]
@@ -150,7 +159,8 @@ class GraphConfig:
 class Child:
     """One node process."""
 
-    def __init__(self, name: str, cmd: list[str], log_dir: str | None, append: bool = False) -> None:
+    def __init__(self, name: str, cmd: list[str], log_dir: str | None, append: bool = False,
+                 extra_env: dict[str, str] | None = None) -> None:
         self.name = name
         self.cmd = cmd
         self.log: IO[bytes] | None = None
@@ -159,8 +169,10 @@ class Child:
             Path(log_dir).mkdir(parents=True, exist_ok=True)
             self.log = open(Path(log_dir) / f"{name}.log", "ab" if append else "wb")
             out = self.log
+        env = dict(os.environ)
+        env.update(extra_env or {})
         self.proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT if out else None,
-                                     start_new_session=True)
+                                     start_new_session=True, env=env)
 
     @property
     def pid(self) -> int:
@@ -210,6 +222,8 @@ class Graph:
             "mode": c.mode, "episode_steps": c.episode_steps, "max_episodes": c.episodes,
             "start_paused": True, "recorders": 1 if c.record else 0,
             "min_subscribers": 1 if len(c.with_policy()) == c.num_robots else 0}
+        if c.record or self.wants_idle_recorder:
+            params["history_depth"] = RECORD_HISTORY_DEPTH
         params.update(c.sim_params)
         return node_command("epuck_sim", "sim_node", c.install_base) + ["--executor", c.executor] + ros_args(params)
 
@@ -226,6 +240,8 @@ class Graph:
                                   "reward_subscribers": self._recorded(f"/{c.robot_prefix}_{index}/reward")}
         if self.actor:
             params["actor_path"] = self.actor
+        if c.record or self.wants_idle_recorder:
+            params["history_depth"] = RECORD_HISTORY_DEPTH
         params.update(c.policy_params)
         return (node_command("policy_node", "policy_node", c.install_base) + ["--executor", c.executor]
                 + ros_args(params, namespace=f"/{c.robot_prefix}_{index}"))
@@ -255,23 +271,29 @@ class Graph:
 
     def start_trainer(self, extra: dict[str, Any] | None = None, name: str = "trainer_node") -> Child:
         """(Re)start the trainer (after discovery: it pauses and resumes the simulator itself)."""
-        self.trainer = Child(name, self.trainer_command(extra), self.cfg.log_dir)
+        self.trainer = Child(name, self.trainer_command(extra), self.cfg.log_dir, extra_env=self.env())
         return self.trainer
 
     def start(self) -> None:
         """Start every process (the simulator paused); the trainer is started by start_trainer."""
         c = self.cfg
         if c.record or self.wants_idle_recorder:
-            self.recorder = Child("recorder_node", self.recorder_command(), c.log_dir)
-        self.sim = Child("sim_node", self.sim_command(), c.log_dir)
+            self.recorder = Child("recorder_node", self.recorder_command(), c.log_dir, extra_env=self.env())
+        self.sim = Child("sim_node", self.sim_command(), c.log_dir, extra_env=self.env())
         for i in c.with_policy():
-            self.policies[i] = Child(f"policy_node_{i}", self.policy_command(i), c.log_dir)
+            self.policies[i] = Child(f"policy_node_{i}", self.policy_command(i), c.log_dir, extra_env=self.env())
 
     def start_policy(self, index: int, append: bool = False) -> Child:
         """(Re)start the policy node of one robot (`append`: keep the log of the previous one)."""
         self.policies[index] = Child(f"policy_node_{index}", self.policy_command(index), self.cfg.log_dir,
-                                     append=append)
+                                     append=append, extra_env=self.env())
         return self.policies[index]
+
+    def env(self) -> dict[str, str]:
+        """Environment additions of every node: the graph's Fast DDS profile (if not set)."""
+        if self.cfg.fastdds_profile and "FASTRTPS_DEFAULT_PROFILES_FILE" not in os.environ:
+            return {"FASTRTPS_DEFAULT_PROFILES_FILE": self.cfg.fastdds_profile}
+        return {}
 
     def supervise(self) -> str:
         """Restart a dead policy node or recorder (within max_restarts); returns '' or why the
@@ -295,7 +317,7 @@ class Graph:
                     note = (f"; the recording goes on in {self.record_paths[-1]} "
                             f"({self.record_paths[-2]} ends where it crashed)")
                 self.recorder = Child("recorder_node", self.recorder_command(), self.cfg.log_dir,
-                                      append=True)
+                                      append=True, extra_env=self.env())
                 new = self.recorder
             else:
                 index = next(i for i, c in self.policies.items() if c is child)

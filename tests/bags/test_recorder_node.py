@@ -11,11 +11,14 @@ from pathlib import Path
 
 import pytest
 import rclpy
+import yaml
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosbags.rosbag2 import Reader as RosbagsReader
 from std_srvs.srv import Trigger
 
 from epuck_sim import ros_contract as rc
 from irl_trainer.bags import BagError, BagReader
+from irl_trainer.bags import completeness as cm
 from irl_trainer.data import load_bag
 
 HERE = Path(__file__).parent
@@ -29,10 +32,23 @@ def _recorder(*params: str) -> subprocess.Popen:
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def _publisher(robots: int, steps: int, rate: float) -> subprocess.Popen:
+def _publisher(robots: int, steps: int, rate: float, *extra: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, str(HERE / "contract_publisher.py"), "--robots",
-                             str(robots), "--steps", str(steps), "--rate", str(rate)],
+                             str(robots), "--steps", str(steps), "--rate", str(rate), *extra],
                             stdout=subprocess.PIPE, text=True)
+
+
+def _summary(bag: Path) -> dict:
+    return cm.loads(BagReader(bag).custom_data[cm.CUSTOM_DATA_KEY])
+
+
+def _wait_count(bag: Path, count: int, timeout: float = 30.0) -> None:
+    """Wait until metadata.yaml counts `count` messages (the recorder lags the publisher)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if f"message_count: {count}\n" in (bag / "metadata.yaml").read_text():
+            return
+        time.sleep(0.1)
 
 
 def _stop(proc: subprocess.Popen, sig: int = signal.SIGINT) -> str:
@@ -86,8 +102,13 @@ def test_records_expected_counts_over_services(tmp_path, ros_node):
             time.sleep(0.1)
         done = _call(ros_node, "/recorder_node/stop")
         assert done.success and "wrote 1322 messages" in done.message, done.message
+        assert "no messages lost" in done.message
     finally:
         out = _stop(rec)
+    summary = _summary(bag)
+    assert summary["complete"] and summary["restarts"] == []
+    assert summary["topics"]["/epuck_1/ls4"] == {"received": 60, "expected": 60}
+    assert summary["topics"]["/epuck_0/task_flag"] == {"received": 60, "expected": 60}
     counts = Counter(m.topic for m in BagReader(bag).messages(raw=True))
     for name in rc.robot_names(2):
         for topic in rc.robot_topics(name).sensors():
@@ -165,3 +186,85 @@ def test_sigkill_loses_at_most_about_one_second(tmp_path):
     with RosbagsReader(bag) as r:
         n = sum(1 for c, _t, _d in r.messages() if c.topic == "/epuck_1/ls4")
     assert n == len(steps)
+
+
+def test_losses_and_a_restart_are_counted_logged_published_and_stored(tmp_path, ros_node):
+    """Two messages of one topic and one whole step are left out, then the publisher is
+    restarted (stamps from 0 again): the bag's summary counts exactly those, the loss is logged
+    while recording, the restart once, and ~/completeness carries the final counts."""
+    from std_msgs.msg import String
+    bag = tmp_path / "lossy"
+    payloads = []
+    ros_node.create_subscription(String, "/recorder_node/completeness",
+                                 lambda m: payloads.append(json.loads(m.data)),
+                                 QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    rec = _recorder(f"output_path:={bag}", "num_robots:=2", "autostart:=true",
+                    "metadata_interval:=0.2", "loss_log_interval:=0.3")
+    try:
+        first = _publisher(2, 60, 200.0, "--mode", "lockstep", "--drop", "/epuck_0/ls3:10",
+                           "--drop", "/epuck_0/ls3:11", "--skip-step", "20")
+        out1, _ = first.communicate(timeout=60)
+        assert first.returncode == 0, out1
+        _wait_count(bag, 2 + 59 * 22 - 2)        # 1298: 22 sensor messages per step
+        deadline = time.monotonic() + 10       # a loss check runs every 0.3 s
+        while not any(p["message_count"] == 1298 for p in payloads) and time.monotonic() < deadline:
+            rclpy.spin_once(ros_node, timeout_sec=0.1)
+        # while recording only stamped topics are judged (2 + the 20 of the skipped step)
+        assert any(p["lost"] == 2 + 20 and not p["final"] for p in payloads
+                   if p["message_count"] == 1298), ([(p["message_count"], p["lost"]) for p in payloads],
+                                                    payloads[-1]["completeness"]["topics"])
+        second = _publisher(2, 30, 200.0, "--mode", "lockstep")
+        out2, _ = second.communicate(timeout=60)
+        assert second.returncode == 0, out2
+        _wait_count(bag, 1298 + 2 + 30 * 22)
+        done = _call(ros_node, "/recorder_node/stop")
+        assert done.success and "24 messages lost on robots epuck_0, epuck_1" in done.message
+        assert "1 restart(s)" in done.message, done.message
+        deadline = time.monotonic() + 10
+        while not (payloads and payloads[-1]["final"]) and time.monotonic() < deadline:
+            rclpy.spin_once(ros_node, timeout_sec=0.1)
+    finally:
+        out = _stop(rec)
+    s = _summary(bag)
+    assert not s["complete"]
+    assert s["topics"]["/epuck_0/ls3"] == {"received": 87, "expected": 90}
+    assert s["topics"]["/epuck_1/ls0"] == {"received": 89, "expected": 90}
+    assert s["topics"]["/epuck_1/task_flag"] == {"received": 89, "expected": 90}
+    assert [(r["stamp_before_ns"], r["stamp_after_ns"]) for r in s["restarts"]] == [(59 * 64_000_000, 0)]
+    assert payloads[-1]["final"] and payloads[-1]["completeness"] == s
+    assert payloads[-1]["output_path"] == str(bag) and payloads[-1]["lost"] == 24
+    assert "since the last check" in out and out.count("stamps went back") == 1, out
+    with RosbagsReader(bag) as reader:            # the summary does not disturb other readers
+        assert reader.message_count == 1298 + 2 + 30 * 22
+
+
+def test_best_effort_publisher_is_recorded(tmp_path):
+    """A driver publishing SensorDataQoS (best effort) is recorded best effort, as rosbag2
+    does; a reliable subscription would match none of its writers."""
+    bag = tmp_path / "best_effort"
+    rec = _recorder(f"output_path:={bag}", "num_robots:=1", "autostart:=true",
+                    "metadata_interval:=0.2")
+    try:
+        pub = _publisher(1, 40, 50.0, "--best-effort")
+        out_pub, _ = pub.communicate(timeout=60)
+        assert pub.returncode == 0, out_pub
+        _wait_count(bag, 2 + 40 * 11)
+    finally:
+        out = _stop(rec)
+    counts = BagReader(bag).message_counts()
+    assert counts["/epuck_0/ls0"] == 40 and counts["/epuck_0/pose"] == 40, (counts, out)
+    qos = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    topic = [t for t in qos["topics_with_message_count"] if t["topic_metadata"]["name"] == "/epuck_0/ls0"][0]
+    assert [q["reliability"] for q in topic["topic_metadata"]["offered_qos_profiles"]] == ["best_effort"]
+    assert "/epuck_0/ls0: a publisher offers best effort" in out
+    assert _summary(bag)["complete"]
+
+
+@pytest.mark.parametrize("param, name", [("num_robots:=abc", "num_robots"),
+                                         ("flush_interval:=fast", "flush_interval"),
+                                         ("num_robots:=0", "num_robots")])
+def test_wrong_parameter_type_is_one_line(tmp_path, param, name):
+    proc = _recorder(f"output_path:={tmp_path / 'x'}", param)
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 2, out
+    assert "Traceback" not in out and name in out and len(out.strip().splitlines()) == 1, out

@@ -1,4 +1,6 @@
-"""launch_graph.py as a user runs it: it starts the graph, and Ctrl-C (SIGINT) stops every node."""
+"""launch_graph.py as a user runs it: Ctrl-C (SIGINT) stops every node (exit 130), bad arguments
+are one line (exit 2), a SIGKILLed policy node is restarted while the other robots keep their
+command rate, and an incomplete lockstep recording (a SIGKILLed recorder) gives exit code 3."""
 from __future__ import annotations
 
 import os
@@ -8,7 +10,9 @@ import subprocess
 import sys
 import time
 
-from ros_graph_helpers import REPO
+from ros_graph_helpers import REPO, Listener
+
+LAUNCHER = str(REPO / "ros_ws" / "scripts" / "launch_graph.py")
 
 
 def _alive(pid: int) -> bool:
@@ -42,7 +46,113 @@ def test_ctrl_c_stops_the_whole_graph_cleanly(tmp_path) -> None:
             proc.kill()
             proc.wait()
     text = "".join(lines) + out
-    assert proc.returncode == 0, text
+    assert proc.returncode == 130, text
     assert "stopped by SIGINT" in text and "needed SIG" not in text      # no escalation
     assert not any(_alive(p) for p in pids)
     assert (tmp_path / "bag" / "metadata.yaml").is_file()
+
+
+def _start(args: list[str]) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, LAUNCHER, *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, bufsize=1)
+
+
+def _read_until(proc: subprocess.Popen, lines: list[str], pattern: str, timeout: float) -> re.Match:
+    """Read launcher output lines until one matches `pattern` (non-blocking wrt. the test's
+    own ROS spinning is not needed: the launcher prints often enough)."""
+    end = time.monotonic() + timeout
+    while True:
+        for x in lines:
+            m = re.search(pattern, x)
+            if m:
+                return m
+        line = proc.stdout.readline()
+        assert line or proc.poll() is None, "launcher exited early:\n" + "".join(lines)
+        lines.append(line)
+        assert time.monotonic() < end, f"no {pattern!r} within {timeout} s:\n" + "".join(lines)
+
+
+def test_bad_arguments_are_one_line() -> None:
+    for args, word in ((["--num-robots", "0"], "--num-robots"), (["--episodes", "-1"], "--episodes")):
+        proc = subprocess.run([sys.executable, LAUNCHER, *args], capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 2, proc.stderr
+        assert "Traceback" not in proc.stderr and word in proc.stderr.splitlines()[-1], proc.stderr
+
+
+def test_killed_policy_node_is_restarted_while_the_others_keep_driving(tmp_path) -> None:
+    """Realtime mode, 3 robots: SIGKILL robot 1's policy node. The launcher logs the restart,
+    robot 1 answers again, and robots 0 and 2 keep their cmd_vel rate meanwhile."""
+    import rclpy  # noqa: F401 (the probe needs the venv's rclpy)
+    from geometry_msgs.msg import Twist
+    from graph_tools import GraphProbe
+    proc = _start(["--task", "navigation", "--num-robots", "3", "--mode", "realtime", "--actor", "",
+                   "--log-dir", str(tmp_path / "logs")])
+    lines: list[str] = []
+    probe = GraphProbe("launcher_test_probe")
+    try:
+        listener = Listener(probe, {f"/epuck_{i}/cmd_vel": Twist for i in range(3)})
+        _read_until(proc, lines, "discovery complete", 120)
+        pid = int(_read_until(proc, lines, r"started policy_node_1 \(pid (\d+)\)", 1).group(1))
+        end = time.monotonic() + 60
+        while min(listener.count(f"/epuck_{i}/cmd_vel") for i in range(3)) < 30:
+            assert time.monotonic() < end, "robots do not answer"
+            probe.spin_for(0.1)
+        t_before = time.monotonic()
+        probe.spin_for(3.0)
+        t_kill = time.monotonic()
+        os.kill(pid, signal.SIGKILL)
+        probe.spin_for(3.0)
+        t_after = time.monotonic()
+        for i in (0, 2):
+            topic = f"/epuck_{i}/cmd_vel"
+            before = len(listener.since(topic, t_before)) - len(listener.since(topic, t_kill))
+            after = len(listener.since(topic, t_kill)) - len(listener.since(topic, t_after))
+            assert before > 0 and after >= 0.5 * before, (topic, before, after)
+        # the restart is logged, and the new node answers
+        lines_text = []
+        end = time.monotonic() + 90
+        while not any("restarted it as pid" in x for x in lines_text):
+            line = proc.stdout.readline()
+            assert line, "launcher exited:\n" + "".join(lines + lines_text)
+            lines_text.append(line)
+            assert time.monotonic() < end, "".join(lines + lines_text)
+        restart = [x for x in lines_text if "restarted it as pid" in x][0]
+        assert "policy_node_1" in restart and "exited with code -9" in restart and "1 of 3" in restart
+        t_restart = time.monotonic()
+        end = time.monotonic() + 90
+        while not listener.since("/epuck_1/cmd_vel", t_restart):
+            assert time.monotonic() < end, "the restarted policy node does not answer"
+            probe.spin_for(0.1)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        probe.close()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, "".join(lines) + out
+
+
+def test_incomplete_lockstep_recording_exits_3(tmp_path) -> None:
+    """SIGKILL the recorder mid-run: it is restarted into <bag>.1, and at the end the launcher
+    names the bag without a summary and the short topics, and exits 3."""
+    bag = tmp_path / "bag"
+    proc = _start(["--task", "searching", "--num-robots", "2", "--episodes", "2", "--episode-steps", "400",
+                   "--actor", "", "--record", str(bag), "--log-dir", str(tmp_path / "logs")])
+    lines: list[str] = []
+    try:
+        pid = int(_read_until(proc, lines, r"started recorder_node \(pid (\d+)\)", 60).group(1))
+        _read_until(proc, lines, "discovery complete", 120)
+        time.sleep(1.0)
+        os.kill(pid, signal.SIGKILL)
+        out, _ = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    text = "".join(lines) + out
+    assert proc.returncode == 3, text
+    assert "recorder_node" in text and "restarted it as pid" in text, text
+    assert f"{bag}: no completeness summary" in text, text
+    assert "expected 802 messages on every sensor topic" in text and "INCOMPLETE" in text, text
+    assert (tmp_path / "bag.1" / "metadata.yaml").is_file()

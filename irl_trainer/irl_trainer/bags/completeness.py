@@ -127,6 +127,9 @@ class CompletenessTracker:
         if stamp_ns is not None and s.stamped:
             if s.last_stamp is not None and stamp_ns < s.last_stamp:
                 restart = self._pass_restart(s, s.last_stamp, stamp_ns, log_time_ns)
+            elif s.last_stamp is None and self.restarts and \
+                    stamp_ns < self.restarts[-1].stamp_before_ns:
+                s.segment = len(self.restarts)     # a topic first heard after a restart
             s.last_stamp = stamp_ns
             s.stamps.add(stamp_ns + s.segment * _SEGMENT)
         return restart
@@ -219,8 +222,14 @@ class CompletenessTracker:
             out[key] = expected
         return out
 
-    def topic_counts(self) -> dict[str, dict[str, int]]:
-        """{topic: {"received": n, "expected": m}} (m >= n)."""
+    def topic_counts(self, final: bool = True) -> dict[str, dict[str, int]]:
+        """{topic: {"received": n, "expected": m}} (m >= n).
+
+        `final` = False gives a lower bound while recording: a topic is only blamed for the
+        steps before its own newest stamp (a reliable subscription delivers each writer's
+        samples in order, so a step it has passed will not come any more), since topics run
+        up to seconds apart while DDS repairs a sample; task_flag is then not judged.
+        """
         steps = self._expected_steps()
         flag_steps = self.period_ns is not None     # a description of this simulator is known
         out = {}
@@ -228,17 +237,24 @@ class CompletenessTracker:
             lost = 0
             if s.stamped:
                 expected_steps = steps.get(self._group(s), set())
+                if not final:
+                    if s.last_stamp is None:
+                        expected_steps = set()
+                    else:
+                        newest = s.last_stamp + s.segment * _SEGMENT
+                        expected_steps = {k for k in expected_steps if k <= newest}
                 lost = len(expected_steps) - len(s.stamps & expected_steps)
-            elif s.flag and flag_steps:
+            elif s.flag and flag_steps and final:
                 group = None if self.lockstep and (not self.robots or s.robot in self.robots) \
                     else s.robot
                 lost = max(0, len(steps.get(group, ())) - s.received)
             out[topic] = {"received": s.received, "expected": s.received + lost}
         return out
 
-    def summary(self) -> dict[str, Any]:
-        """The completeness summary (format swarm-irl-completeness/1)."""
-        topics = self.topic_counts()
+    def summary(self, final: bool = True) -> dict[str, Any]:
+        """The completeness summary (format swarm-irl-completeness/1); `final` as in
+        :meth:`topic_counts` (the bag gets the final one)."""
+        topics = self.topic_counts(final)
         complete = all(c["received"] >= c["expected"] for t, c in topics.items()
                        if t not in SUPERSEDED_TOPICS)
         return {"format": FORMAT, "topics": topics,

@@ -45,6 +45,7 @@ def snapshot_root() -> Path:
     shutil.copytree(REPO / "scripts", root / "scripts")
     (root / "ros_ws").mkdir()
     shutil.copytree(REPO / "ros_ws" / "scripts", root / "ros_ws" / "scripts")
+    shutil.copytree(REPO / "ros_ws" / "config", root / "ros_ws" / "config")
     shutil.copy(REPO / "requirements.txt", root / "requirements.txt")
     for name in (".venv", "epuck_sim", "policy_node", "irl_trainer", "recordings"):
         os.symlink(REPO / name, root / name)
@@ -96,6 +97,10 @@ def main() -> int:
     ap.add_argument("--keep-bags", action="store_true", help="keep every bag (default: only incomplete ones)")
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per run before it is killed")
     a = ap.parse_args()
+    # Started in the background, SIGINT may be ignored: make SIGINT and SIGTERM end the runs
+    # through the finally below (burners and the running graph are stopped).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     out = Path(a.out or tempfile.mkdtemp(prefix="graph_load_"))
     out.mkdir(parents=True, exist_ok=True)
     root = REPO if a.no_snapshot else snapshot_root()
@@ -119,6 +124,10 @@ def main() -> int:
                 except subprocess.TimeoutExpired:
                     os.killpg(proc.pid, signal.SIGINT)
                     code = proc.wait(timeout=60)
+                except KeyboardInterrupt:
+                    os.killpg(proc.pid, signal.SIGINT)     # the launcher stops its nodes
+                    proc.wait(timeout=60)
+                    raise
             wall = time.monotonic() - t0
             row = {"run": k, "exit_code": code, "wall_s": round(wall, 1),
                    "load_start": round(load_start, 2), "load_end": round(os.getloadavg()[0], 2)}

@@ -54,10 +54,6 @@ from graph_tools import Expectation, GraphProbe  # noqa: E402
 REPO = Path(__file__).resolve().parents[2]
 # Fast DDS protocol timing for the graph (100 ms heartbeats); see the file and docs/ros_graph.md.
 FASTDDS_PROFILE = REPO / "ros_ws" / "config" / "fastdds_graph.xml"
-# Writer history of the simulator's and policy nodes' topics while recording: a recorder starved
-# of CPU can fall this many samples behind on a topic before a sample it missed is gone (Fast
-# DDS caps keep-last readers and writers at 5000 samples by default).
-RECORD_HISTORY_DEPTH = 5000
 TASKS = ("searching", "navigation")
 LIGHTS = tuple(f"ls{i}" for i in range(8))
 
@@ -222,8 +218,6 @@ class Graph:
             "mode": c.mode, "episode_steps": c.episode_steps, "max_episodes": c.episodes,
             "start_paused": True, "recorders": 1 if c.record else 0,
             "min_subscribers": 1 if len(c.with_policy()) == c.num_robots else 0}
-        if c.record or self.wants_idle_recorder:
-            params["history_depth"] = RECORD_HISTORY_DEPTH
         params.update(c.sim_params)
         return node_command("epuck_sim", "sim_node", c.install_base) + ["--executor", c.executor] + ros_args(params)
 
@@ -240,8 +234,6 @@ class Graph:
                                   "reward_subscribers": self._recorded(f"/{c.robot_prefix}_{index}/reward")}
         if self.actor:
             params["actor_path"] = self.actor
-        if c.record or self.wants_idle_recorder:
-            params["history_depth"] = RECORD_HISTORY_DEPTH
         params.update(c.policy_params)
         return (node_command("policy_node", "policy_node", c.install_base) + ["--executor", c.executor]
                 + ros_args(params, namespace=f"/{c.robot_prefix}_{index}"))
@@ -290,10 +282,18 @@ class Graph:
         return self.policies[index]
 
     def env(self) -> dict[str, str]:
-        """Environment additions of every node: the graph's Fast DDS profile (if not set)."""
-        if self.cfg.fastdds_profile and "FASTRTPS_DEFAULT_PROFILES_FILE" not in os.environ:
-            return {"FASTRTPS_DEFAULT_PROFILES_FILE": self.cfg.fastdds_profile}
-        return {}
+        """Environment additions of every node: the graph's Fast DDS profile (unless the caller
+        set FASTRTPS_DEFAULT_PROFILES_FILE)."""
+        if not self.cfg.fastdds_profile or "FASTRTPS_DEFAULT_PROFILES_FILE" in os.environ:
+            return {}
+        if not Path(self.cfg.fastdds_profile).is_file():
+            if not getattr(self, "_warned_profile", False):
+                self._warned_profile = True
+                print(f"[launch_graph] Fast DDS profile {self.cfg.fastdds_profile} is missing; running "
+                      "with Fast DDS defaults (3 s heartbeats: recordings lose messages under load)",
+                      file=sys.stderr, flush=True)
+            return {}
+        return {"FASTRTPS_DEFAULT_PROFILES_FILE": self.cfg.fastdds_profile}
 
     def supervise(self) -> str:
         """Restart a dead policy node or recorder (within max_restarts); returns '' or why the

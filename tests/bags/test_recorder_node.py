@@ -268,3 +268,15 @@ def test_wrong_parameter_type_is_one_line(tmp_path, param, name):
     out, _ = proc.communicate(timeout=30)
     assert proc.returncode == 2, out
     assert "Traceback" not in out and name in out and len(out.strip().splitlines()) == 1, out
+
+
+def test_adapted_qos_follows_the_rosbag2_rule():
+    from rclpy.qos import ReliabilityPolicy, qos_profile_sensor_data
+    from irl_trainer.recorder_node import adapted_qos
+    latched, sensor = rc.LATCHED_QOS, rc.SENSOR_QOS
+    q = adapted_qos([latched, latched])
+    assert q.reliability == ReliabilityPolicy.RELIABLE and q.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    q = adapted_qos([latched, sensor])          # one volatile writer: a latched reader would miss it
+    assert q.durability == DurabilityPolicy.VOLATILE
+    q = adapted_qos([sensor, qos_profile_sensor_data])   # one best-effort writer
+    assert q.reliability == ReliabilityPolicy.BEST_EFFORT and q.depth == 5000

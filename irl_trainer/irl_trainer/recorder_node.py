@@ -231,6 +231,9 @@ class RecorderNode(Node):
         self._unsubscribed = dict(topics)
         self._offered, self._sub_qos = {}, {}
         self._tracker = cm.CompletenessTracker(topics)
+        self.destroy_timer(self._loss_timer)          # loss_log_interval may have changed
+        self._loss_timer = self.create_timer(
+            float(self.get_parameter("loss_log_interval").value), self._check_loss)
         self._last_lost = {}
         self._warned_qos = set()
         self._last_message = time.monotonic()
@@ -281,6 +284,12 @@ class RecorderNode(Node):
         """Subscribe every recorded topic that has a publisher now, with the adapted QoS."""
         if self._writer is None or not self._unsubscribed:
             return
+        try:
+            self._subscribe_discovered_now()
+        except Exception as exc:  # noqa: BLE001 - the EventsExecutor would swallow it
+            self.get_logger().error(f"subscribing discovered topics failed: {exc!r}")
+
+    def _subscribe_discovered_now(self) -> None:
         known = {name for name, _types in self.get_topic_names_and_types()}
         depth = int(self.get_parameter("queue_depth").value)
         for topic in [t for t in self._unsubscribed if t in known]:

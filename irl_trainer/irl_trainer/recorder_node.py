@@ -62,6 +62,9 @@ COMPLETENESS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                               reliability=ReliabilityPolicy.RELIABLE,
                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
 _STAMP_LE, _STAMP_BE = struct.Struct("<iI"), struct.Struct(">iI")
+# Steps older than this (stamp time) behind the newest are settled at each loss check, which
+# keeps the counting's memory and cost bounded on long recordings (~15 MB for 5 robots).
+SETTLE_HORIZON_NS = 300 * 1_000_000_000
 
 
 def adapted_qos(offered: list, depth: int = RECORD_DEPTH) -> QoSProfile:
@@ -392,6 +395,7 @@ class RecorderNode(Node):
                 self.get_logger().warning(
                     f"{topic}: a best-effort publisher appeared after the recorder subscribed "
                     "reliable; its messages are not recorded (restart the recording to adapt)")
+        tracker.compact(SETTLE_HORIZON_NS)
         summary = tracker.summary(final=False)
         lost = cm.lost_by_topic(summary)
         new = {t: n - self._last_lost.get(t, 0) for t, n in lost.items()

@@ -131,3 +131,24 @@ def test_loads_names_bad_summaries():
         cm.loads(json.dumps({"format": "other"}))
     with pytest.raises(ValueError, match="restarts"):
         cm.loads(json.dumps({"format": cm.FORMAT, "topics": {}, "restarts": 3, "complete": True}))
+
+
+def test_compaction_keeps_the_counts_and_bounds_memory():
+    """Settling old steps gives the same counts as keeping every stamp, also for a topic whose
+    messages arrive long after the others (a stalled DDS reader releasing its samples)."""
+    lagging = "/epuck_1/ls7"
+
+    def feed(tr, compact_every=0):
+        tr.on_description(_desc(mode="lockstep", steps=1000), 0)
+        for k in range(300):
+            _step(tr, "epuck_0", k, skip={"/epuck_0/ls2"} if k in (10, 150) else ())
+            _step(tr, "epuck_1", k, skip={"/epuck_1/pose", lagging} if k == 299 else {lagging})
+            if compact_every and k % compact_every == 0:
+                tr.compact(50 * P)
+        for k in range(299):                      # the lagging topic, all but its last step
+            tr.on_message(lagging, 1000 + k, k * P)
+        return tr
+    plain, packed = feed(_tracker()), feed(_tracker(), compact_every=20)
+    assert packed.summary() == plain.summary()
+    assert max(len(s.stamps) for s in packed._streams.values()) <= 71
+    assert cm.lost_by_topic(packed.summary()) == {"/epuck_0/ls2": 2, "/epuck_1/pose": 1, lagging: 1}

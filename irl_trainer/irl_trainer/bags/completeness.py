@@ -77,6 +77,7 @@ class _Stream:
     stamps: set[int] = field(default_factory=set)
     received: int = 0
     flag: bool = False
+    final_lost: int = 0          # losses among the steps already compacted away
 
 
 class CompletenessTracker:
@@ -99,6 +100,8 @@ class CompletenessTracker:
         self.episode_steps: int | None = None
         self.lockstep = False
         self.robots: set[str] = set()
+        self._cutoff: int | None = None               # segment-keyed; older steps are compacted
+        self._final_steps: dict[str | None, int] = {}  # compacted expected steps per group
 
     def add_topic(self, topic: str) -> None:
         """Track `topic` (idempotent)."""
@@ -131,7 +134,11 @@ class CompletenessTracker:
                     stamp_ns < self.restarts[-1].stamp_before_ns:
                 s.segment = len(self.restarts)     # a topic first heard after a restart
             s.last_stamp = stamp_ns
-            s.stamps.add(stamp_ns + s.segment * _SEGMENT)
+            key = stamp_ns + s.segment * _SEGMENT
+            if self._cutoff is not None and key < self._cutoff:
+                s.final_lost = max(0, s.final_lost - 1)   # late: it was counted lost at compaction
+            else:
+                s.stamps.add(key)
         return restart
 
     def on_description(self, description: Mapping[str, Any], log_time_ns: int) -> Restart | None:
@@ -222,6 +229,34 @@ class CompletenessTracker:
             out[key] = expected
         return out
 
+    def compact(self, horizon_ns: int) -> int:
+        """Settle the steps older than `horizon_ns` of stamp time behind the newest stamp (of
+        the newest segment): their losses are counted and their stamps dropped, so memory and
+        the cost of a check stay bounded on long recordings. Returns the stamps dropped.
+
+        A message of a settled step that arrives later is taken off its topic's losses."""
+        newest = max((max(s.stamps) for s in self._streams.values() if s.stamped and s.stamps),
+                     default=None)
+        if newest is None:
+            return 0
+        cutoff = newest - int(horizon_ns)
+        if self._cutoff is not None and cutoff <= self._cutoff:
+            return 0
+        steps = self._expected_steps()
+        dropped = 0
+        for group, expected in steps.items():
+            old = {k for k in expected if k < cutoff}
+            self._final_steps[group] = self._final_steps.get(group, 0) + len(old)
+            for s in self._streams.values():
+                if not s.stamped or self._group(s) != group:
+                    continue
+                have = {k for k in s.stamps if k < cutoff}
+                s.final_lost += len(old) - len(have & old)
+                s.stamps -= have
+                dropped += len(have)
+        self._cutoff = cutoff
+        return dropped
+
     def topic_counts(self, final: bool = True) -> dict[str, dict[str, int]]:
         """{topic: {"received": n, "expected": m}} (m >= n).
 
@@ -243,11 +278,11 @@ class CompletenessTracker:
                     else:
                         newest = s.last_stamp + s.segment * _SEGMENT
                         expected_steps = {k for k in expected_steps if k <= newest}
-                lost = len(expected_steps) - len(s.stamps & expected_steps)
+                lost = s.final_lost + len(expected_steps) - len(s.stamps & expected_steps)
             elif s.flag and flag_steps and final:
-                group = None if self.lockstep and (not self.robots or s.robot in self.robots) \
-                    else s.robot
-                lost = max(0, len(steps.get(group, ())) - s.received)
+                group = self._group(s)
+                total = self._final_steps.get(group, 0) + len(steps.get(group, ()))
+                lost = max(0, total - s.received)
             out[topic] = {"received": s.received, "expected": s.received + lost}
         return out
 

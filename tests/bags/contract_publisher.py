@@ -16,6 +16,7 @@ import sys
 import time
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.qos import qos_profile_sensor_data
 
 from epuck_sim import ros_contract as rc
@@ -74,8 +75,11 @@ def main() -> None:
     elapsed = time.monotonic() - t0
     print(json.dumps({"steps": args.steps, "messages": args.steps * len(pubs) + 2,
                       "elapsed": elapsed, "wall_end": time.time()}), flush=True)
-    # Stay up briefly so reliable retransmissions can complete.
-    time.sleep(0.5)
+    # Stay up until every reader acknowledged every sample: a reader that missed one holds the
+    # later ones until the repair, which Fast DDS sends after its next heartbeat (3 s default).
+    for pub in [*pubs.values(), ep_pub, desc_pub]:
+        pub.wait_for_all_acked(Duration(seconds=15))
+    time.sleep(0.2)
     node.destroy_node()
     rclpy.shutdown()
 

@@ -167,8 +167,8 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
             changed = sorted(k for k, v in cfg.to_dict().items()
                              if k not in RESUMABLE_CHANGES and saved_cfg.get(k) != v)
             if changed:
-                raise ValueError(f"{ckpt_dir}: checkpoint was made with different PPOConfig field(s) {changed}; "
-                                 "pass resume=False (--no-resume) or use another output directory")
+                raise ckpt.ResumeError(f"{ckpt_dir}: checkpoint was made with different PPOConfig field(s) "
+                                       f"{changed}; pass resume=False (--no-resume) or use another output directory")
             ckpt.apply_checkpoint(tensors, actor, critic, learner.optimizer, learner.generator)
             start_update, robot_steps = int(record["update"]), int(record["robot_steps"])
             timings.update(record.get("timings", {}))
@@ -332,8 +332,33 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_out_dir(out: Path) -> None:
+    """Create the run directory now, so that a bad --out fails before any work (OSError names it)."""
+    for parent in [out, *out.parents]:
+        if parent.exists() and not parent.is_dir():
+            raise NotADirectoryError(f"--out {out}: {parent} exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def _interrupted_message(out: Path) -> str:
+    saved = ckpt.list_checkpoints(out / "checkpoints")
+    if not saved:
+        return f"swarm-train: interrupted; no checkpoint in {out} yet, a rerun starts from update 0"
+    update = int(saved[-1].stem.split("_")[1])
+    return (f"swarm-train: interrupted; checkpoints in {out / 'checkpoints'} kept (latest: update {update}), "
+            "rerun the same command to resume")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    try:
+        return _main(args, argv)
+    except KeyboardInterrupt:
+        print(_interrupted_message(args.out), file=sys.stderr)
+        return 130
+
+
+def _main(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
     from epuck_sim.config import SimConfig
     from epuck_sim.vec_env import BatchedSwarmEnv
     try:
@@ -342,19 +367,23 @@ def main(argv: Sequence[str] | None = None) -> int:
                             episode_steps=args.episode_steps)
         if args.num_arenas < 1:
             raise ValueError(f"--num-arenas must be >= 1, got {args.num_arenas}")
-    except ValueError as exc:
+        _check_out_dir(args.out)
+    except (ValueError, OSError) as exc:
         print(f"swarm-train: {exc}", file=sys.stderr)
         return 2
     env = BatchedSwarmEnv(sim_cfg, num_arenas=args.num_arenas, seed=cfg.seed)
     command = "swarm-train " + " ".join(sys.argv[1:] if argv is None else argv)
-    result = train(cfg, env, out_dir=args.out, progress=not args.no_progress, resume=not args.no_resume,
-                   extra_metadata={"command": command, "num_arenas": args.num_arenas})
+    try:
+        result = train(cfg, env, out_dir=args.out, progress=not args.no_progress, resume=not args.no_resume,
+                       extra_metadata={"command": command, "num_arenas": args.num_arenas})
+    except ckpt.ResumeError as exc:
+        print(f"swarm-train: {exc}", file=sys.stderr)
+        return 2
     summary = {"robot_steps": result.robot_steps, "updates": result.updates,
                "wall_time_s": round(result.wall_time_s, 1), "actor": str(result.actor_path),
                "eval": (result.last_eval or {}).get("summary")}
     print(json.dumps(summary, indent=2))
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())

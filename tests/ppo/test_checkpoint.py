@@ -73,8 +73,35 @@ def test_truncated_checkpoint_is_rejected_and_skipped(tmp_path):
     st.write_bytes(st.read_bytes()[:-100])
     with pytest.raises(ValueError, match="SHA-256"):
         ckpt.read_checkpoint(good, Actor(2), Critic(2))
+    lines = []
+    record, _ = ckpt.latest_checkpoint(tmp_path, Actor(2), Critic(2), log=lines.append)
+    assert record["update"] == 1
+    assert len(lines) == 2 and "ckpt_000002.json" in lines[0] and "SHA-256" in lines[0]
+    assert "ckpt_000001.json" in lines[1]
+
+
+def test_latest_checkpoint_names_the_skipped_one_on_stderr(tmp_path, capsys):
+    actor, critic, opt, gen = trained_learner()
+    ckpt.save_checkpoint(tmp_path, 1, actor, critic, opt, gen, {"robot_steps": 1}, {})
+    ckpt.save_checkpoint(tmp_path, 2, actor, critic, opt, gen, {"robot_steps": 2}, {})
+    (tmp_path / "ckpt_000002.json").write_text("{not json")
     record, _ = ckpt.latest_checkpoint(tmp_path, Actor(2), Critic(2))
     assert record["update"] == 1
+    captured = capsys.readouterr()
+    assert captured.out == "" and "skipping damaged checkpoint ckpt_000002.json" in captured.err
+
+
+def test_all_checkpoints_damaged_is_refused_and_nothing_is_deleted(tmp_path):
+    actor, critic, opt, gen = trained_learner()
+    for update in (1, 2):
+        ckpt.save_checkpoint(tmp_path, update, actor, critic, opt, gen, {"robot_steps": update}, {})
+    for st in tmp_path.glob("*.safetensors"):
+        st.write_bytes(st.read_bytes()[:50])
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    with pytest.raises(ckpt.ResumeError, match=r"none of the 2 checkpoint\(s\) loads.*--no-resume"):
+        ckpt.latest_checkpoint(tmp_path, Actor(2), Critic(2), log=lambda line: None)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+    assert ckpt.latest_checkpoint(tmp_path / "absent", Actor(2), Critic(2)) is None
 
 
 def test_checkpoint_for_another_network_names_the_tensor(tmp_path):

@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -148,3 +149,80 @@ def test_same_seed_same_actor():
     a, b = (r.policy.actor.state_dict() for r in runs)
     assert all(torch.equal(a[k], b[k]) for k in a)   # (safetensors header key order is not canonical)
     assert runs[0].history[-1]["policy_loss"] == runs[1].history[-1]["policy_loss"]
+
+
+# --- the real swarm-train console script: one-line errors, Ctrl-C, damaged checkpoints ---------
+
+SWARM_TRAIN = [str(Path(sys.executable).with_name("swarm-train"))]
+TINY = ["--task", "navigation", "--num-robots", "1", "--num-arenas", "1", "--episode-steps", "100",
+        "--robot-steps-per-update", "200", "--epochs", "2", "--checkpoint-every", "1", "--eval-every", "0",
+        "--eval-episodes", "1", "--no-progress"]
+
+
+def swarm_train(out, steps=800, extra=(), timeout=180):
+    return subprocess.run([*SWARM_TRAIN, *TINY, "--total-robot-steps", str(steps), "--out", str(out), *extra],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def one_line(stderr):
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    assert "Traceback" not in stderr and len(lines) == 1, stderr
+    return lines[0]
+
+
+def test_cli_out_under_a_file_is_one_line_exit_2(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    run = swarm_train(blocker / "run")
+    assert run.returncode == 2
+    line = one_line(run.stderr)
+    assert line.startswith("swarm-train: --out") and str(blocker) in line and "not a directory" in line
+
+
+def test_cli_ctrl_c_is_one_line_exit_130_and_resumable(tmp_path):
+    cmd = [*SWARM_TRAIN, *TINY, "--total-robot-steps", "400000", "--out", str(tmp_path)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list((tmp_path / "checkpoints").glob("ckpt_*.json")):
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    line = one_line(err)
+    assert "interrupted" in line and "checkpoints" in line and "resume" in line
+    kept = sorted(p.name for p in (tmp_path / "checkpoints").glob("ckpt_*.json"))
+    assert kept and f"update {int(kept[-1][5:11])}" in line
+    # the same command with a budget that ends soon resumes from the kept checkpoint
+    resumed = swarm_train(tmp_path, steps=(int(kept[-1][5:11]) + 1) * 200)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"resumed from checkpoint at update {int(kept[-1][5:11])}" in resumed.stderr
+
+
+def _damage(path):
+    data = path.read_bytes()
+    path.write_bytes(data[:len(data) // 2])
+
+
+def test_cli_skips_a_damaged_latest_checkpoint_by_name(tmp_path):
+    assert swarm_train(tmp_path, steps=600).returncode == 0          # checkpoints 2 and 3 kept
+    _damage(tmp_path / "checkpoints" / "ckpt_000003.safetensors")
+    run = swarm_train(tmp_path, steps=800)
+    assert run.returncode == 0, run.stderr
+    assert "skipping damaged checkpoint ckpt_000003.json" in run.stderr
+    assert "resumed from checkpoint at update 2" in run.stderr
+    assert json.loads(run.stdout)["robot_steps"] == 800
+
+
+def test_cli_refuses_when_every_checkpoint_is_damaged_and_deletes_nothing(tmp_path):
+    assert swarm_train(tmp_path, steps=600).returncode == 0
+    for st in (tmp_path / "checkpoints").glob("*.safetensors"):
+        _damage(st)
+    before = {p.name: p.read_bytes() for p in (tmp_path / "checkpoints").iterdir()}
+    progress = (tmp_path / "progress.csv").read_text()
+    run = swarm_train(tmp_path, steps=800)
+    assert run.returncode == 2 and "Traceback" not in run.stderr
+    assert "none of the 2 checkpoint(s) loads" in run.stderr and "--no-resume" in run.stderr
+    assert "ckpt_000002" in run.stderr and "ckpt_000003" in run.stderr
+    assert {p.name: p.read_bytes() for p in (tmp_path / "checkpoints").iterdir()} == before
+    assert (tmp_path / "progress.csv").read_text() == progress       # no restart from update 0

@@ -12,8 +12,9 @@ import hashlib
 import json
 import os
 import re
+import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import torch
 from safetensors.torch import save as _st_save
@@ -145,12 +146,32 @@ def apply_checkpoint(tensors: dict[str, torch.Tensor], actor: Actor, critic: Cri
     generator.set_state(tensors[RNG_KEY].clone())
 
 
-def latest_checkpoint(ckpt_dir: str | os.PathLike, actor: Actor, critic: Critic
+class ResumeError(ValueError):
+    """A run directory's checkpoints cannot be continued (all damaged, or another config)."""
+
+
+def latest_checkpoint(ckpt_dir: str | os.PathLike, actor: Actor, critic: Critic, log: Callable[[str], None] | None = None
                       ) -> tuple[dict[str, Any], dict[str, torch.Tensor]] | None:
-    """The newest checkpoint that validates, skipping damaged ones; None if there is none."""
+    """The newest checkpoint that validates; None if the directory holds none.
+
+    A damaged checkpoint is skipped with a log line naming it (`log`, default stderr), and an
+    older one is used. When checkpoints exist but none loads, ResumeError lists every failure:
+    the caller must not start over silently (that would discard the run), nor delete them.
+    """
+    log = log or (lambda line: print(line, file=sys.stderr, flush=True))
+    failures = []
     for json_path in reversed(list_checkpoints(ckpt_dir)):
         try:
-            return read_checkpoint(json_path, actor, critic)
+            found = read_checkpoint(json_path, actor, critic)
         except ValueError as exc:
-            print(f"[swarm-train] skipping checkpoint: {exc}")
+            failures.append(str(exc))
+            log(f"[swarm-train] skipping damaged checkpoint {json_path.name}: {exc}")
+            continue
+        if failures:
+            log(f"[swarm-train] using the older checkpoint {json_path.name} instead "
+                f"({len(failures)} newer one(s) skipped)")
+        return found
+    if failures:
+        raise ResumeError(f"{ckpt_dir}: none of the {len(failures)} checkpoint(s) loads ({'; '.join(failures)}); "
+                          "nothing was deleted: repair or move them away, or pass --no-resume to start over")
     return None

@@ -5,6 +5,10 @@ mean action (arenas in parallel, one policy call per step), and returns JSON-abl
 per episode and summarised: searching - boxes collected and the time of each; navigation -
 fraction of robots inside P at the end, time to first reach, path length. Returns are the
 simulator's hand-made (true) rewards. Optionally renders the first episode as a GIF.
+
+`swarm-eval --policy random|scripted --task T` evaluates a baseline through the same code:
+uniform random wheel commands, or the hand-written controller of the task from
+`epuck_sim.demo` (phototaxis for searching, goal seeking for navigation), both seeded.
 """
 from __future__ import annotations
 
@@ -22,6 +26,41 @@ from epuck_sim.vec_env import BatchedSwarmEnv
 from .actor import ActorPolicy, load_actor
 
 MAX_PARALLEL_ARENAS = 8
+BASELINES = ("random", "scripted")
+
+
+class ControllerPolicy:
+    """A baseline controller behind the `act(obs, deterministic)` interface `evaluate` uses.
+
+    "random": uniform wheel commands in [-1, 1]; "scripted": epuck_sim.demo's phototaxis
+    (searching) or goal-seeking (navigation) controller. Both are seeded, so a run repeats;
+    `deterministic` does not apply (random stays random). The controller is built at the first
+    call, when the batch size (arenas x robots) is known.
+    """
+
+    def __init__(self, name: str, sim_cfg: SimConfig, seed: int) -> None:
+        if name not in BASELINES:
+            raise ValueError(f"unknown baseline policy {name!r}; expected one of {BASELINES}")
+        self.name, self.task, self.obs_dim = name, sim_cfg.task, sim_cfg.obs_dim
+        self._goal_radius, self._seed = sim_cfg.goal_radius, seed
+        self._controller = None
+
+    def describe(self) -> str:
+        if self.name == "random":
+            return "random: uniform wheel commands in [-1, 1]"
+        kind = "PhototaxisController" if self.task == "searching" else "GoalSeekingController"
+        return f"scripted: epuck_sim.demo.{kind}"
+
+    def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
+        from epuck_sim.demo import GoalSeekingController, PhototaxisController, RandomController
+        if self._controller is None:
+            if self.name == "random":
+                self._controller = RandomController(self._seed)
+            elif self.task == "searching":
+                self._controller = PhototaxisController(len(obs), seed=self._seed)
+            else:
+                self._controller = GoalSeekingController(self._goal_radius)
+        return np.asarray(self._controller(obs), np.float32)
 
 
 def _mean(values: list[float]) -> float | None:
@@ -57,7 +96,7 @@ def summarise(task: str, episodes: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def evaluate(actor: ActorPolicy, sim_cfg: SimConfig, episodes: int, seed: int,
+def evaluate(actor: ActorPolicy | ControllerPolicy, sim_cfg: SimConfig, episodes: int, seed: int,
              render_path: str | Path | None = None, num_arenas: int | None = None,
              deterministic: bool = True) -> dict[str, Any]:
     """Run `episodes` episodes (mean actions unless deterministic=False); JSON-able
@@ -93,7 +132,11 @@ def evaluate(actor: ActorPolicy, sim_cfg: SimConfig, episodes: int, seed: int,
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="swarm-eval", description="Evaluate a trained swarm actor (JSON task metrics).")
-    parser.add_argument("actor", type=Path, help="actor.safetensors, a checkpoint, or a run directory")
+    parser.add_argument("actor", type=Path, nargs="?",
+                        help="actor.safetensors, a checkpoint, or a run directory (with --policy actor)")
+    parser.add_argument("--policy", choices=("actor", *BASELINES), default="actor",
+                        help="what drives the robots: the trained actor (default), uniform random wheel "
+                             "commands, or the task's hand-written controller (needs --task)")
     parser.add_argument("--task", choices=("searching", "navigation"),
                         help="task (default: the one recorded in the actor file)")
     parser.add_argument("--episodes", type=int, default=10, help="deterministic episodes (default %(default)s)")
@@ -106,27 +149,60 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _prepare_output(path: Path | None, flag: str) -> None:
+    """Create the parent folder of an output file now, so a bad path fails before the episodes run."""
+    if path is None:
+        return
+    if path.is_dir():
+        raise IsADirectoryError(f"{flag} {path}: is a directory, expected a file path")
+    for parent in path.parents:
+        if parent.exists() and not parent.is_dir():
+            raise NotADirectoryError(f"{flag} {path}: {parent} exists and is not a directory")
+    path.parent.mkdir(parents=True, exist_ok=True)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        actor = load_actor(args.actor)
-        task = args.task or actor.task
-        if task not in ("searching", "navigation"):
-            raise ValueError(f"{args.actor}: no task recorded in the actor file; pass --task")
+        return _main(args)
+    except KeyboardInterrupt:
+        print("swarm-eval: interrupted; nothing written", file=sys.stderr)
+        return 130
+
+
+def _main(args: argparse.Namespace) -> int:
+    try:
+        _prepare_output(args.out, "--out")
+        _prepare_output(args.render, "--render")
+        if args.policy == "actor":
+            if args.actor is None:
+                raise ValueError("give an actor file or run directory, or --policy random|scripted")
+            actor: ActorPolicy | ControllerPolicy = load_actor(args.actor)
+            task = args.task or actor.task
+            if task not in ("searching", "navigation"):
+                raise ValueError(f"{args.actor}: no task recorded in the actor file; pass --task")
+        else:
+            if args.actor is not None:
+                raise ValueError(f"--policy {args.policy} takes no actor file (got {args.actor})")
+            if args.task is None:
+                raise ValueError(f"--policy {args.policy} needs --task")
+            task = args.task
         sim_cfg = SimConfig(task=task, num_robots=args.num_robots, num_boxes=args.num_boxes,
                             episode_steps=args.episode_steps)
+        if args.policy != "actor":
+            actor = ControllerPolicy(args.policy, sim_cfg, args.seed)
         result = evaluate(actor, sim_cfg, args.episodes, args.seed, render_path=args.render)
-    except ValueError as exc:
+        result["policy"] = args.policy if args.policy == "actor" else actor.describe()
+        result["actor"] = str(args.actor) if args.actor is not None else None
+        text = json.dumps(result, indent=2)
+        if args.out:
+            args.out.write_text(text + "\n")
+    except (ValueError, OSError) as exc:
         print(f"swarm-eval: {exc}", file=sys.stderr)
         return 2
-    result["actor"] = str(args.actor)
-    text = json.dumps(result, indent=2)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")
-    print(json.dumps({"task": task, "summary": result["summary"]}, indent=2) if args.out else text)
+    print(json.dumps({"task": task, "policy": result["policy"], "summary": result["summary"]}, indent=2)
+          if args.out else text)
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())

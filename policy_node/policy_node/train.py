@@ -39,8 +39,8 @@ RESUMABLE_CHANGES = frozenset({"torch_threads", "parallel_update", "manual_backw
                                "eval_every", "eval_episodes",
                                "total_robot_steps"})
 CSV_FIELDS = ("update", "robot_steps", "wall_time_s", "robot_steps_per_s", "episodes", "mean_return",
-              "metric_name", "metric", "action_std", "policy_loss", "value_loss", "approx_kl",
-              "clip_fraction", "entropy", "rollout_s", "inference_s", "update_s", "eval_metric")
+              "metric_name", "metric", "action_std", "policy_loss", "value_loss", "explained_variance",
+              "approx_kl", "clip_fraction", "entropy", "rollout_s", "inference_s", "update_s", "eval_metric")
 
 
 @dataclass
@@ -134,6 +134,9 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
     With out_dir and resume=True an existing checkpoint there is continued.
     """
     configure_torch(cfg.torch_threads)
+    if cfg.noise == "decay" and cfg.entropy_coef != PPOConfig.entropy_coef:
+        print(f"[swarm-train] note: entropy_coef={cfg.entropy_coef} has no effect with noise='decay' "
+              "(the std follows its schedule); it acts with --noise learned", file=sys.stderr)
     sim_cfg = getattr(env, "cfg", None)
     task = task or str(getattr(sim_cfg, "task", "") or "")
     eval_fn = eval_fn if eval_fn is not None else _default_eval_fn(env, cfg)
@@ -262,7 +265,8 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
 
         t_upd, c_upd = time.perf_counter(), time.process_time()
         advantages, returns = compute_gae(buf.rewards, buf.values, buf.next_values, buf.episode_ends,
-                                          cfg.gamma, cfg.gae_lambda, buf.terminated)
+                                          cfg.gamma, cfg.gae_lambda)
+        ev = explained_variance(buf.values, returns)
         stats = ppo_update(actor, critic, learner.optimizer, Batch.from_buffer(buf, advantages, returns),
                            cfg, action_std)
         timings["update_s"] += time.perf_counter() - t_upd
@@ -277,6 +281,7 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
             "metric": float(np.mean(finished_metrics)) if finished_metrics else "",
             "action_std": action_std if action_std is not None else float(torch.exp(actor.log_std.detach()).mean()),
             **{k: round(v, 6) for k, v in stats.items()},
+            "explained_variance": round(ev, 6) if ev is not None else "",
             **{k: round(timings[k], 3) for k in ("rollout_s", "inference_s", "update_s")},
             "eval_metric": "",
         }
@@ -311,6 +316,17 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
                                             "actor": actor_path.name, "last_eval": last_eval})
     return TrainResult(policy, robot_steps, update, wall, dict(timings), history, last_eval, out,
                        actor_path, resumed_from)
+
+
+def explained_variance(values: np.ndarray, returns: np.ndarray) -> float | None:
+    """1 - Var(returns - values) / Var(returns) of the rollout's critic values (before the update):
+    1 = the critic predicts the value targets, 0 = no better than their mean, < 0 worse.
+    None when the targets do not vary (undefined)."""
+    returns = np.asarray(returns, np.float64).ravel()
+    var = float(np.var(returns))
+    if not var > 0.0:
+        return None
+    return 1.0 - float(np.var(returns - np.asarray(values, np.float64).ravel())) / var
 
 
 def _fmt(value: Any) -> str:

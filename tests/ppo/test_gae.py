@@ -57,3 +57,13 @@ def test_robots_are_independent_columns():
 def test_shape_mismatch_is_rejected():
     with pytest.raises(ValueError, match="shape"):
         compute_gae(np.zeros((3, 1)), np.zeros((3, 1)), np.zeros((2, 1)), np.zeros((3, 1), bool), 0.9, 0.9)
+
+
+def test_explained_variance_of_the_critic():
+    from policy_node.train import explained_variance
+    returns = np.array([[1.0, 2.0], [3.0, 4.0]])
+    assert explained_variance(returns, returns) == 1.0
+    assert explained_variance(np.full_like(returns, returns.mean()), returns) == pytest.approx(0.0)
+    # residuals r - v = [0.5, -0.5, 0.5, -0.5]: Var 0.25 against Var(returns) 1.25
+    assert explained_variance(returns - np.array([[0.5, -0.5], [0.5, -0.5]]), returns) == pytest.approx(0.8)
+    assert explained_variance(np.zeros(3), np.ones(3)) is None      # constant targets: undefined

@@ -5,7 +5,7 @@ import math
 import pytest
 import torch
 
-from policy_node.ppo.algorithm import (Batch, clipped_surrogate_loss, gaussian_entropy, gaussian_log_prob,
+from policy_node.ppo.algorithm import (VALUE_LOSS_SCALE, Batch, clipped_surrogate_loss, gaussian_entropy, gaussian_log_prob,
                                        make_optimizer, policy_log_std, ppo_update)
 from policy_node.ppo.config import PPOConfig
 from policy_node.ppo.mlp_grad import ActorGrad, CriticGrad
@@ -61,9 +61,9 @@ def test_critic_gradient_matches_autograd(chunk_rows):
     _, critic, batch, _ = make_setup("decay")
     cfg = PPOConfig()
     value_loss = (critic(batch.obs) - batch.returns).pow(2).mean()
-    (cfg.value_coef * value_loss).backward()
+    (VALUE_LOSS_SCALE * value_loss).backward()
     reference = grads(critic).clone()
-    manual = CriticGrad(critic, batch.obs, batch.returns, cfg.value_coef, chunk_rows=chunk_rows)
+    manual = CriticGrad(critic, batch.obs, batch.returns, VALUE_LOSS_SCALE, chunk_rows=chunk_rows)
     manual()
     torch.testing.assert_close(grads(critic), reference, rtol=1e-4, atol=1e-6)
     torch.testing.assert_close(manual.value_loss(), value_loss.detach())

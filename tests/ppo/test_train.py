@@ -38,6 +38,12 @@ def test_small_navigation_run_beats_random(tmp_path):
     rand = evaluate(RandomPolicy(0), sim_cfg, episodes=8, seed=99)["summary"]
     print("stochastic", stochastic, "deterministic", deterministic, "random", rand)
     assert result.robot_steps == 32_000 and len(result.history) == 10
+    # the critic's explained variance is logged per update, and the critic learns
+    ev = [row["explained_variance"] for row in result.history]
+    assert all(isinstance(v, float) and v <= 1.0 for v in ev) and ev[-1] > 0.3 and ev[-1] > ev[0]
+    import csv as _csv
+    logged = [float(r["explained_variance"]) for r in _csv.DictReader(open(tmp_path / "progress.csv"))]
+    assert logged == pytest.approx(ev, abs=1e-6)
     assert rand["fraction_in_goal_at_end"] <= 0.125
     # the policy PPO optimised (std 0.6 this early) and its mean action both beat random widely
     assert stochastic["fraction_in_goal_at_end"] >= 0.6
@@ -87,6 +93,16 @@ class NanEnv(TargetEnv):
         out = list(super().step(actions))
         out[1][0] = np.nan
         return tuple(out)
+
+
+def test_entropy_coef_under_decayed_std_is_reported(capsys):
+    cfg = PPOConfig(total_robot_steps=800, robot_steps_per_update=800, epochs=1, eval_every=0, checkpoint_every=0,
+                    entropy_coef=0.05)
+    train(cfg, TargetEnv(), progress=False)
+    assert "entropy_coef=0.05 has no effect with noise='decay'" in capsys.readouterr().err
+    train(PPOConfig(**{**cfg.to_dict(), "hidden": (128, 64, 32), "entropy_coef": 0.01}), TargetEnv(), progress=False)
+    train(PPOConfig(**{**cfg.to_dict(), "hidden": (128, 64, 32), "noise": "learned"}), TargetEnv(), progress=False)
+    assert "entropy_coef" not in capsys.readouterr().err          # default value, or a learned std
 
 
 def test_non_finite_rewards_are_an_error():

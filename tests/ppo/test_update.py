@@ -85,3 +85,29 @@ def test_parallel_update_equals_sequential(noise):
     assert s0 == s1
     for a, b in zip(p0, p1):
         assert torch.equal(a, b)
+
+
+def _update_with_entropy(noise, entropy_coef):
+    torch.manual_seed(0)
+    cfg = PPOConfig(epochs=5, noise=noise, entropy_coef=entropy_coef)
+    actor = Actor(3, cfg.hidden, learned_std=noise == "learned", log_std_init=math.log(0.5))
+    critic = Critic(3, cfg.hidden)
+    std = 0.5 if noise == "decay" else None
+    stats = ppo_update(actor, critic, make_optimizer(actor, critic, cfg), make_batch(actor, std), cfg, std)
+    return actor.state_dict(), stats
+
+
+def test_entropy_coef_acts_only_on_a_learned_std():
+    # decay: the std is the schedule's, its entropy a constant of the update: no effect at all
+    (a0, s0), (a1, s1) = _update_with_entropy("decay", 0.0), _update_with_entropy("decay", 0.5)
+    assert all(torch.equal(a0[k], a1[k]) for k in a0) and s0["entropy"] == s1["entropy"]
+    # learned: the bonus pushes the log-std up
+    (l0, _), (l1, _) = _update_with_entropy("learned", 0.0), _update_with_entropy("learned", 0.5)
+    assert (l1["log_std"] > l0["log_std"]).all()
+
+
+def test_value_coef_is_gone():
+    # it was no knob (the critic's own Adam cancels a constant loss scale); the flag is refused
+    assert "value_coef" not in PPOConfig().to_dict()
+    with pytest.raises(ValueError, match="value_coef"):
+        PPOConfig.from_dict({"value_coef": 0.5})

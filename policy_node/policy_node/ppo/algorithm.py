@@ -31,8 +31,8 @@ class RolloutBuffer:
         self.values = np.zeros((steps, num_robots), np.float32)
         # V of the state reached after step t: V(obs_{t+1}), or V(terminal obs) when an episode ended.
         self.next_values = np.zeros((steps, num_robots), np.float32)
+        # Every episode end is a time limit (the tasks have no terminal state): a truncation.
         self.episode_ends = np.zeros((steps, num_robots), bool)
-        self.terminated = np.zeros((steps, num_robots), bool)
 
 
 def compute_gae(rewards: np.ndarray, values: np.ndarray, next_values: np.ndarray,
@@ -43,6 +43,7 @@ def compute_gae(rewards: np.ndarray, values: np.ndarray, next_values: np.ndarray
     `episode_ends[t]` cuts the advantage recursion after step t (any episode end, also a time
     limit); `terminated[t]` additionally drops the bootstrap V(s_{t+1}) (a true terminal state).
     Time-limit ends keep the bootstrap from `next_values`, the value of the terminal observation.
+    The swarm tasks only have time limits, so `train` passes no `terminated`.
     """
     rewards = np.asarray(rewards, np.float64)
     values = np.asarray(values, np.float64)
@@ -183,16 +184,23 @@ def policy_stats(ratio: torch.Tensor, advantages: torch.Tensor, log_std: torch.T
             "clip_fraction": float(((ratio - 1).abs() > clip).float().mean())}
 
 
+VALUE_LOSS_SCALE = 0.5
+"""The critic minimises 0.5 * mean (V - R)^2 (gradient: the mean residual). A coefficient on this
+loss would be no knob: the critic has its own Adam, which is invariant to a constant loss
+scale (up to its eps), so its step size is lr_critic. 0.5 is the former value_coef default,
+kept so that results stay bit-identical."""
+
+
 def critic_epochs(critic: Critic, optimizer: torch.optim.Optimizer, batch: Batch, cfg: PPOConfig) -> dict[str, float]:
-    """K epochs of value regression (value_coef * MSE to the returns) on the critic (gradient as in actor_epochs)."""
-    manual = CriticGrad(critic, batch.obs, batch.returns, cfg.value_coef) if cfg.manual_backward else None
+    """K epochs of value regression (0.5 * MSE to the returns) on the critic (gradient as in actor_epochs)."""
+    manual = CriticGrad(critic, batch.obs, batch.returns, VALUE_LOSS_SCALE) if cfg.manual_backward else None
     for _ in range(cfg.epochs):
         if manual is not None:
             manual()
         else:
             value_loss = (critic(batch.obs) - batch.returns).pow(2).mean()
             optimizer.zero_grad(set_to_none=True)
-            (cfg.value_coef * value_loss).backward()
+            (VALUE_LOSS_SCALE * value_loss).backward()
         if cfg.max_grad_norm > 0:
             nn.utils.clip_grad_norm_(critic.parameters(), cfg.max_grad_norm)
         optimizer.step()
@@ -203,7 +211,7 @@ def critic_epochs(critic: Critic, optimizer: torch.optim.Optimizer, batch: Batch
 
 def ppo_update(actor: Actor, critic: Critic, optimizer: PPOOptimizer, batch: Batch,
                cfg: PPOConfig, action_std: float | None = None) -> dict[str, float]:
-    """K full-batch epochs of loss = clipped surrogate + value_coef * MSE - entropy_coef * entropy.
+    """K full-batch epochs of loss = clipped surrogate + 0.5 * MSE - entropy_coef * entropy.
 
     Actor and critic share no parameters, so the gradient of that sum is the actor's part for
     the actor and the critic's part for the critic: the two K-epoch loops are independent and,

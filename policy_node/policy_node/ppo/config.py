@@ -38,8 +38,10 @@ class PPOConfig:
     lr_actor: float = 3e-4
     lr_critic: float = 1e-3
     hidden: tuple[int, ...] = (128, 64, 32)
-    value_coef: float = 0.5
     entropy_coef: float = 0.01
+    """Weight of the policy's entropy bonus. It acts only with noise="learned" (the log-std is
+    then a parameter); under the default "decay" the std follows the schedule, the entropy is a
+    constant of the update, and its gradient is 0 (swarm-train says so when it is set)."""
     normalize_advantages: bool = True
     parallel_update: bool = True
     """Run the actor's and the critic's K epochs on two threads at once (same maths; ~2x on 2 cores)."""
@@ -80,7 +82,7 @@ class PPOConfig:
         for name in ("gamma", "gae_lambda"):
             value = getattr(self, name)
             _require(0.0 <= value <= 1.0, name, f"must be in [0, 1], got {value}")
-        for name in ("value_coef", "entropy_coef", "max_grad_norm", "action_std_decay"):
+        for name in ("entropy_coef", "max_grad_norm", "action_std_decay"):
             value = getattr(self, name)
             _require(math.isfinite(value) and value >= 0, name, f"must be finite and >= 0, got {value}")
         _require(self.action_std_min <= self.action_std_init, "action_std_min",

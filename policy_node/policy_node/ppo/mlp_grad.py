@@ -16,7 +16,7 @@ and for act = tanh, dL/dz = dL/dh' * (1 - h'^2) (tanh' written with the output).
 independent until the loss sums them, so summing dL/dW, dL/db over chunks gives exactly the
 full-batch gradient. The loss-side gradients G of the last layer:
 
-- critic, L = value_coef * mean_i (v_i - R_i)^2:  dL/dv_i = 2 value_coef (v_i - R_i) / n.
+- critic, L = c * mean_i (v_i - R_i)^2 (c = algorithm.VALUE_LOSS_SCALE = 0.5):  dL/dv_i = 2 c (v_i - R_i) / n.
 - actor, L = -mean_i min(r_i A_i, clip(r_i) A_i) - entropy_coef * H, with
   r_i = exp(log p_i - log p_old_i), log p_i = sum_j [-(a_ij - mu_ij)^2 / (2 s_j^2) - log s_j] - const:
   dL/dr_i = -A_i / n where the unclipped term is the minimum (ties included: inside the clip
@@ -128,14 +128,14 @@ def row_chunks(n: int, chunk_rows: int) -> list[slice]:
 
 
 class CriticGrad:
-    """Full-batch gradient of value_coef * mean (V(obs) - returns)^2 into critic.parameters()' .grad."""
+    """Full-batch gradient of loss_scale * mean (V(obs) - returns)^2 into critic.parameters()' .grad."""
 
-    def __init__(self, critic: nn.Module, obs: torch.Tensor, returns: torch.Tensor, value_coef: float,
+    def __init__(self, critic: nn.Module, obs: torch.Tensor, returns: torch.Tensor, loss_scale: float,
                  chunk_rows: int = DEFAULT_CHUNK_ROWS) -> None:
         n = obs.shape[0]
         self.grads = FlatGrads(list(critic.parameters()))
         self.mlp = TanhMLPGrad(critic.layers, False, self.grads, obs, min(chunk_rows, n))
-        self.scale = 2.0 * value_coef / n
+        self.scale = 2.0 * loss_scale / n
         self.errors = torch.empty(n, 1)   # V - R at the latest call, for the logged loss
         returns = returns.reshape(n, 1)
         self.rows = [(returns[s], self.errors[s]) for s in self.mlp.slices]

@@ -28,23 +28,36 @@ class _RecordingNet:
 def test_wrapper_features_use_terminal_obs_and_restart_after_reset(task):
     cfg = SimConfig(task=task, num_robots=2, episode_steps=3)
     env = BatchedSwarmEnv(cfg, num_arenas=2, seed=4)
+    twin = BatchedSwarmEnv(cfg, num_arenas=2, seed=4)      # the same env, unwrapped: the true rewards
     rec = _RecordingNet()
     wrapped = LearnedRewardEnv(env, rec, task, "continuous")
     obs = wrapped.reset()
+    np.testing.assert_array_equal(obs, twin.reset())
     ctrl = RandomController(1)
     history = [obs]
+    boundaries, nonzero_true = 0, False
     for step in range(7):
-        nxt, r, flags, dones, info = wrapped.step(ctrl(obs))
+        actions = ctrl(obs)
+        nxt, r, flags, dones, info = wrapped.step(actions)
+        twin_obs, twin_rewards, twin_flags, twin_dones, _ = twin.step(actions)
         cur = np.where(dones[:, None], info["terminal_observation"], nxt)
         expected = features_from_obs(task, history[-1], cur, flags, "continuous")
         np.testing.assert_allclose(rec.batches[-1], expected)
-        np.testing.assert_allclose(info["true_reward"], info.get("true_reward"))
+        # the env's own reward passes through as true_reward; PPO sees the net's (all zeros here)
+        np.testing.assert_array_equal(info["true_reward"], twin_rewards)
+        nonzero_true |= bool(np.any(twin_rewards != 0))
+        np.testing.assert_array_equal(r, np.zeros_like(twin_rewards))
+        np.testing.assert_array_equal(nxt, twin_obs)
+        np.testing.assert_array_equal(flags, twin_flags)
+        np.testing.assert_array_equal(dones, twin_dones)
         if dones.any():
+            boundaries += 1
             # next step's t-1 state must be the *new* episode's first observation
             assert not np.allclose(nxt[dones], info["terminal_observation"][dones])
         history.append(nxt)
         obs = nxt
-    assert (step + 1) // 3 >= 2         # two episode boundaries crossed
+    assert boundaries == 2               # episodes of 3 steps: the boundaries after steps 3 and 6
+    assert nonzero_true                  # the true-reward comparison was not between zeros
 
 
 def test_wrapper_true_reward_kept_and_learned_reward_used():

@@ -51,8 +51,8 @@ def test_goal_seeking_turns_towards_p() -> None:
 
 
 def test_demo_drives_robots_with_a_saved_actor(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    actor_mod = pytest.importorskip("policy_node.actor")
-    networks = pytest.importorskip("policy_node.ppo.networks")
+    import policy_node.actor as actor_mod          # our own package: a missing module must fail, not skip
+    import policy_node.ppo.networks as networks
     import torch
 
     torch.manual_seed(0)

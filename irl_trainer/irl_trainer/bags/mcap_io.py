@@ -394,5 +394,9 @@ def read_summary(stream: BinaryIO) -> list[Record] | None:
             stream.seek(offset)
             rec = stream.read(rec_len)
             if len(rec) == rec_len and rec[0] == OP_METADATA:
-                out.append(_parse(OP_METADATA, memoryview(rec)[9:]))
+                # the record sits in the data section, outside the summary's CRC
+                try:
+                    out.append(_parse(OP_METADATA, memoryview(rec)[9:]))
+                except (UnicodeDecodeError, struct.error, IndexError, ValueError) as exc:
+                    raise McapFormatError(f"metadata record at byte {offset} is corrupt ({exc})") from None
     return out

@@ -17,7 +17,7 @@ from epuck_sim.ros_contract import ContractError, message_class
 from rclpy.serialization import deserialize_message
 
 from . import metadata as md
-from .mcap_io import ChannelRecord, MetadataRecord, SchemaRecord, iter_records, read_summary
+from .mcap_io import ChannelRecord, McapFormatError, MetadataRecord, SchemaRecord, iter_records, read_summary
 from .qos import QosError, parse_qos_yaml
 from .writer import BagError
 
@@ -83,7 +83,10 @@ class BagReader:
         self.info: md.BagInfo | None = None
         meta = self.path / md.METADATA_FILE
         if self.path.is_dir() and meta.is_file():
-            self.info = md.parse(meta.read_text(), source=str(meta))
+            try:
+                self.info = md.parse(meta.read_text(), source=str(meta))
+            except (ValueError, TypeError, KeyError, AttributeError) as exc:   # a damaged metadata.yaml
+                raise BagError(f"bag {self.path}: {meta.name} is unusable ({type(exc).__name__}: {exc})") from None
         self.files = _mcap_files(self.path, self.info)
         self.allow_truncated = allow_truncated
         self.damage: str | None = None
@@ -117,7 +120,10 @@ class BagReader:
         for path in self.files:
             schemas: dict[int, SchemaRecord] = {}
             with open(path, "rb") as f:
-                summary = read_summary(f)
+                try:
+                    summary = read_summary(f)
+                except McapFormatError as exc:
+                    raise BagError(f"bag {self.path}: {path.name}: {exc}") from None
             for record in summary if summary is not None else self._records(path):
                 if isinstance(record, SchemaRecord):
                     schemas[record.id] = record

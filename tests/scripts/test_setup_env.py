@@ -100,3 +100,17 @@ def test_main_entry_point_still_reaches_swarm_irl():
     run = subprocess.run(["bash", "scripts/main.sh", "--help"], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     assert "reproduce" in run.stdout
+
+
+def test_overlay_sources_in_a_shell_that_sourced_setup_env(tmp_path: Path):
+    # The overlay's setup.bash reads unset variables (COLCON_TRACE, ...): it must not kill a
+    # shell that sourced setup_env.sh, and a failing command afterwards must not close it.
+    build = subprocess.run(["bash", "scripts/build_overlay.sh", "--build-base", str(tmp_path / "build"),
+                            "--install-base", str(tmp_path / "install")], cwd=ROOT, capture_output=True, text=True,
+                           timeout=600, env={**os.environ, "COLCON_LOG_PATH": str(tmp_path / "log")})
+    assert build.returncode == 0, build.stdout[-2000:] + build.stderr[-2000:]
+    out = _bash(f". '{SETUP}'; set -o > {tmp_path}/a.opts; . '{tmp_path}/install/setup.bash'; echo overlay-rc=$?; "
+                f"false; echo still-here; command -v sim_node >/dev/null; echo \"$AMENT_PREFIX_PATH\"")
+    assert "overlay-rc=0" in out.stdout and "still-here" in out.stdout, out.stderr
+    assert str(tmp_path / "install") in out.stdout
+    assert "unbound variable" not in out.stderr

@@ -33,6 +33,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "ros_ws" / "scripts"))
 from graph_tools import GraphProbe  # noqa: E402
 from launch_graph import Graph, GraphConfig, default_actor  # noqa: E402
+from _results import BenchRun  # noqa: E402  (bench/_results.py: the results file)
 
 CONTROL_PERIOD = 0.064
 
@@ -160,13 +161,14 @@ def main() -> int:
     p.add_argument("--profile", default=None, metavar="DIR",
                    help="run the simulator, policy node 0 and the recorder under cProfile, output in DIR")
     args = p.parse_args()
+    run = BenchRun("graph")
     executors = ["events", "single"] if args.executor == "both" else [args.executor]
     with tempfile.TemporaryDirectory(prefix="bench_graph_") as tmp:
         runs = [run_once(args, ex, Path(tmp)) for ex in executors]
-    print(json.dumps({"bench": "graph_lockstep", "task": args.task, "robots": args.robots,
-                      "policy_processes": args.robots, "recorder": args.record, "cpus": os.cpu_count(),
-                      "ros_domain_id": int(os.environ["ROS_DOMAIN_ID"]),
-                      "target_steps_per_s": 150, "runs": runs}, indent=2))
+    run.finish({"bench": "graph_lockstep", "task": args.task, "robots": args.robots,
+                "policy_processes": args.robots, "recorder": args.record, "cpus": os.cpu_count(),
+                "ros_domain_id": int(os.environ["ROS_DOMAIN_ID"]),
+                "target_steps_per_s": 150, "runs": runs})
     return 0
 
 

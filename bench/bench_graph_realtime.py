@@ -32,6 +32,7 @@ sys.path.insert(0, str(REPO / "bench"))
 from bench_graph import random_actor  # noqa: E402
 from graph_tools import GraphProbe  # noqa: E402
 from launch_graph import Graph, GraphConfig, default_actor  # noqa: E402
+from _results import BenchRun  # noqa: E402  (bench/_results.py: the results file)
 
 
 def main() -> int:
@@ -44,6 +45,7 @@ def main() -> int:
     p.add_argument("--no-record", dest="record", action="store_false")
     p.add_argument("--actor", default=None)
     args = p.parse_args()
+    run = BenchRun("graph_realtime")
     policies = args.robots if args.policies is None else args.policies
     with tempfile.TemporaryDirectory(prefix="bench_rt_") as tmp:
         work = Path(tmp)
@@ -67,7 +69,7 @@ def main() -> int:
                     raise SystemExit(f"bench_graph_realtime: {problem}")
                 time.sleep(0.2)
         stats = json.loads((work / "stats.json").read_text())
-    print(json.dumps({
+    run.finish({
         "bench": "graph_realtime", "task": args.task, "robots": args.robots, "policy_processes": policies,
         "recorder": args.record, "executor": args.executor, "duration_s": args.duration,
         "control_period_ms": 64.0, "ticks": stats["ticks"], "missed_periods": stats["missed_periods"],
@@ -76,8 +78,7 @@ def main() -> int:
         "tick_work_p99_ms": round(stats["work_p99_ms"], 3),
         "stale_command_robot_ticks": stats["stale_command_robot_ticks"],
         "startup_s": round(startup, 1), "cpus": os.cpu_count(),
-        "load_avg_1min_start": round(load0[0], 2), "load_avg_1min_end": round(os.getloadavg()[0], 2)},
-        indent=2))
+        "load_avg_1min_start": round(load0[0], 2), "load_avg_1min_end": round(os.getloadavg()[0], 2)})
     return 0
 
 

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from irl_trainer.cli import DEFAULT_DEMOS, PAPER_SETTINGS, PRESETS, expert_dir
 from irl_trainer.loop import IRLConfig, run_irl
+from _results import BenchRun  # bench/_results.py: the results file with command, commit, dates, load
 
 
 def expert_bags(task: str, demos: Path, tmp: Path) -> tuple[Path, str]:
@@ -48,6 +49,7 @@ def main() -> int:
     p.add_argument("--demos", type=Path, default=DEFAULT_DEMOS)
     p.add_argument("--out", type=Path, default=None, help="keep outputs here (default: temp)")
     args = p.parse_args()
+    run = BenchRun("irl")
     modes = dict(PAPER_SETTINGS)
     if args.other_modes:
         modes = {t: ("continuous" if m == "segmented" else "segmented") for t, m in modes.items()}
@@ -82,8 +84,7 @@ def main() -> int:
                                      "final": result["final"],
                                      "last_round": result["last_round"]}
     report["machine"]["load_avg_1m_at_end"] = os.getloadavg()[0]
-    json.dump(report, sys.stdout, indent=2)
-    print()
+    run.finish(report)
     return 0
 
 

@@ -28,6 +28,7 @@ from policy_node.ppo.config import PPOConfig
 from policy_node.ppo.networks import Actor, Critic
 from policy_node.ppo.perf import configure_torch
 from policy_node.train import train
+from _results import BenchRun  # bench/_results.py: the results file with command, commit, dates, load
 
 PER = 1_000_000
 
@@ -90,6 +91,7 @@ def main() -> None:
     parser.add_argument("--backward", choices=("manual", "autograd"), default="manual",
                         help="gradient path of the training run and the bare updates (default manual)")
     args = parser.parse_args()
+    run = BenchRun("ppo")
 
     load_before = os.getloadavg()
     sim_cfg = SimConfig(task=args.task, num_robots=args.num_robots)
@@ -131,7 +133,7 @@ def main() -> None:
         "loadavg_before": [round(x, 2) for x in load_before], "loadavg_after": [round(x, 2) for x in os.getloadavg()],
         "cpu_count": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__,
     }
-    print(json.dumps(report, indent=2))
+    run.finish(report)
 
 
 if __name__ == "__main__":

@@ -22,6 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _results import BenchRun  # bench/_results.py: the results file with command, commit, dates, load
+
 ROOT = Path(__file__).resolve().parents[1]
 PUBLISHER = ROOT / "tests" / "bags" / "contract_publisher.py"
 TOPICS_PER_ROBOT = 11
@@ -128,6 +130,7 @@ def main() -> None:
                     help="episode length for the offline write/load measurement (0: skip)")
     ap.add_argument("--no-live", action="store_true", help="skip the recorder-process runs")
     args = ap.parse_args()
+    run = BenchRun("recorder")
     os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     results = []
@@ -143,10 +146,10 @@ def main() -> None:
     best = {e: max([r["achieved_publish_rate"] for r in results
                     if r["executor"] == e and r["loss_free"]], default=0.0)
             for e in args.executor}
-    print(json.dumps({"benchmark": "recorder_node", "robots": args.robots,
-                      "seconds_per_run": args.seconds, "max_loss_free_msgs_per_s": best,
-                      "runs": results, "offline_bag_io": io,
-                      "note": "shared 2-core machine; noisy"}, indent=1))
+    run.finish({"benchmark": "recorder_node", "robots": args.robots,
+                "seconds_per_run": args.seconds, "max_loss_free_msgs_per_s": best,
+                "runs": results, "offline_bag_io": io,
+                "note": "shared 2-core machine; noisy"}, indent=1)
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ import pymunk
 
 from epuck_sim.config import SimConfig
 from epuck_sim.vec_env import BatchedSwarmEnv
+from _results import BenchRun  # bench/_results.py: the results file with command, commit, dates, load
 
 TARGET_CONFIG = (64, 5)
 TARGET_ROBOT_STEPS_PER_S = 250_000
@@ -118,9 +119,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="timed runs per configuration (best CPU time kept)")
     ap.add_argument("--light-table", action="store_true", help="print the light calibration table instead")
     args = ap.parse_args(argv)
+    run = BenchRun("sim_light_table" if args.light_table else "sim", argv=[__file__, *(sys.argv[1:] if argv is None else argv)])
     if args.light_table:
-        json.dump(light_table(), sys.stdout, indent=2)
-        sys.stdout.write("\n")
+        run.finish(light_table())
         return 0
     try:
         configs = [tuple(int(x) for x in c.lower().split("x")) for c in args.configs.split(",")]
@@ -142,8 +143,7 @@ def main(argv: list[str] | None = None) -> int:
         report["target"] = {"config": list(TARGET_CONFIG), "robot_steps_per_s": TARGET_ROBOT_STEPS_PER_S,
                             "met_cpu": target["robot_steps_per_s_cpu"] >= TARGET_ROBOT_STEPS_PER_S,
                             "met_wall": target["robot_steps_per_s_wall"] >= TARGET_ROBOT_STEPS_PER_S}
-    json.dump(report, sys.stdout, indent=2)
-    sys.stdout.write("\n")
+    run.finish(report)
     return 0
 
 

@@ -26,6 +26,7 @@ from epuck_sim.gym_env import EpuckEnv
 from epuck_sim.parallel_env import EpuckParallelEnv
 from epuck_sim.render import ArenaRenderer, EpisodeRecorder, frame_from_world, with_trails, write_gif
 from epuck_sim.world import SwarmWorld
+from _results import BenchRun  # bench/_results.py: the results file with command, commit, dates, load
 
 
 def timed(fn: Callable[[int], object], n: int) -> dict[str, float]:
@@ -100,14 +101,14 @@ def main() -> int:
     p.add_argument("--frames", type=int, default=100)
     p.add_argument("--width", type=int, default=640)
     args = p.parse_args()
+    run = BenchRun("sim_api")
     out = {
         "bench": "sim_api", "python": platform.python_version(),
         "note": "CPU time is the better cost figure on a shared machine",
         "wrappers": [bench_wrappers(t, args.steps, args.robots) for t in ("searching", "navigation")],
         "render": bench_render(args.frames, args.width),
     }
-    json.dump(out, sys.stdout, indent=1)
-    print()
+    run.finish(out, indent=1)
     return 0
 
 

@@ -1,0 +1,47 @@
+"""Every bench script, at its smallest settings, prints its JSON and writes the same JSON with
+the run block (command, commit, dates, CPU count, load at start and end) to its results file.
+Not a timing test: the figures are not checked, only that they are produced and recorded."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+BENCH = ROOT / "bench"
+
+SMOKE = {
+    "sim": ["bench_sim.py", "--configs", "2x3", "--seconds", "0.05", "--repeats", "1"],
+    "sim_light_table": ["bench_sim.py", "--light-table"],
+    "sim_api": ["bench_sim_api.py", "--steps", "10", "--robots", "2", "--frames", "3", "--width", "200"],
+    "ppo": ["bench_ppo.py", "--robot-steps", "3200", "--repeats", "1", "--num-arenas", "1"],
+    "irl": ["bench_irl.py", "--preset", "quick", "--tasks", "navigation", "--rounds", "1",
+            "--robot-steps-per-round", "3200"],
+    "graph": ["bench_graph.py", "--robots", "2", "--steps", "30"],
+    "graph_realtime": ["bench_graph_realtime.py", "--robots", "2", "--duration", "2"],
+    "recorder": ["bench_recorder.py", "--rates", "200", "--seconds", "0.5", "--robots", "1", "--io-steps", "10"],
+}
+
+
+@pytest.mark.parametrize("bench", sorted(SMOKE))
+def test_bench_writes_its_results_file(bench, tmp_path):
+    script, *args = SMOKE[bench]
+    run = subprocess.run([sys.executable, str(BENCH / script), *args], cwd=ROOT, capture_output=True, text=True,
+                         timeout=900, env={**os.environ, "SWARM_BENCH_RESULTS_DIR": str(tmp_path)})
+    assert run.returncode == 0, run.stderr[-3000:]
+    (path,) = tmp_path.glob(f"{bench}-*.json")
+    assert f"results written to {path}" in run.stderr
+    saved = json.loads(path.read_text())
+    assert json.loads(run.stdout) == saved
+    info = saved["run"]
+    assert info["bench"] == bench and script in info["command"] and all(a in info["command"] for a in args)
+    assert len(info["git_commit"]) == 40 and isinstance(info["git_dirty"], bool)
+    assert info["cpu_count"] == os.cpu_count()
+    assert len(info["load_average_start"]) == 3 and len(info["load_average_end"]) == 3
+    assert info["date_start_utc"] <= info["date_end_utc"]
+    assert path.name.startswith(f"{bench}-{info['date_start_utc'][:10].replace('-', '')}T")
+    assert set(saved) - {"run"}, "the benchmark's own figures are missing"

@@ -3,6 +3,7 @@ time, bytes, order) for any payloads, compression and chunk size; a contract bag
 random steps loads back as the same steps; and a damaged bag (a flipped byte, a truncation) is
 refused with BagError / LoaderError, or else loads as exactly the original data, never as
 something else and never with another exception."""
+import atexit
 import math
 import shutil
 import tempfile
@@ -97,7 +98,9 @@ def _reference_bag() -> tuple[Path, list]:
     raw = rng.integers(0, 4096, (t_len, n, 8)).astype(np.float64)
     poses = np.concatenate([rng.uniform(-1.4, 1.4, (t_len, n, 2)), rng.uniform(-3, 3, (t_len, n, 1))], axis=2)
     flags = rng.random((t_len, n)) < 0.3
-    path = _write(_scratch() / "reference", "navigation", n, t_len, raw, poses, flags)
+    root = _scratch()
+    atexit.register(shutil.rmtree, root, True)              # made once per session, removed at exit
+    path = _write(root / "reference", "navigation", n, t_len, raw, poses, flags)
     return path, _summary(load_bag(path, "navigation"))
 
 

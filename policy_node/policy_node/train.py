@@ -39,8 +39,8 @@ RESUMABLE_CHANGES = frozenset({"torch_threads", "parallel_update", "manual_backw
                                "eval_every", "eval_episodes",
                                "total_robot_steps"})
 CSV_FIELDS = ("update", "robot_steps", "wall_time_s", "robot_steps_per_s", "episodes", "mean_return",
-              "metric_name", "metric", "action_std", "policy_loss", "value_loss", "approx_kl",
-              "clip_fraction", "entropy", "rollout_s", "inference_s", "update_s", "eval_metric")
+              "metric_name", "metric", "action_std", "policy_loss", "value_loss", "explained_variance",
+              "approx_kl", "clip_fraction", "entropy", "rollout_s", "inference_s", "update_s", "eval_metric")
 
 
 @dataclass
@@ -134,6 +134,9 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
     With out_dir and resume=True an existing checkpoint there is continued.
     """
     configure_torch(cfg.torch_threads)
+    if cfg.noise == "decay" and cfg.entropy_coef != PPOConfig.entropy_coef:
+        print(f"[swarm-train] note: entropy_coef={cfg.entropy_coef} has no effect with noise='decay' "
+              "(the std follows its schedule); it acts with --noise learned", file=sys.stderr)
     sim_cfg = getattr(env, "cfg", None)
     task = task or str(getattr(sim_cfg, "task", "") or "")
     eval_fn = eval_fn if eval_fn is not None else _default_eval_fn(env, cfg)
@@ -167,8 +170,8 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
             changed = sorted(k for k, v in cfg.to_dict().items()
                              if k not in RESUMABLE_CHANGES and saved_cfg.get(k) != v)
             if changed:
-                raise ValueError(f"{ckpt_dir}: checkpoint was made with different PPOConfig field(s) {changed}; "
-                                 "pass resume=False (--no-resume) or use another output directory")
+                raise ckpt.ResumeError(f"{ckpt_dir}: checkpoint was made with different PPOConfig field(s) "
+                                       f"{changed}; pass resume=False (--no-resume) or use another output directory")
             ckpt.apply_checkpoint(tensors, actor, critic, learner.optimizer, learner.generator)
             start_update, robot_steps = int(record["update"]), int(record["robot_steps"])
             timings.update(record.get("timings", {}))
@@ -262,7 +265,8 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
 
         t_upd, c_upd = time.perf_counter(), time.process_time()
         advantages, returns = compute_gae(buf.rewards, buf.values, buf.next_values, buf.episode_ends,
-                                          cfg.gamma, cfg.gae_lambda, buf.terminated)
+                                          cfg.gamma, cfg.gae_lambda)
+        ev = explained_variance(buf.values, returns)
         stats = ppo_update(actor, critic, learner.optimizer, Batch.from_buffer(buf, advantages, returns),
                            cfg, action_std)
         timings["update_s"] += time.perf_counter() - t_upd
@@ -277,6 +281,7 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
             "metric": float(np.mean(finished_metrics)) if finished_metrics else "",
             "action_std": action_std if action_std is not None else float(torch.exp(actor.log_std.detach()).mean()),
             **{k: round(v, 6) for k, v in stats.items()},
+            "explained_variance": round(ev, 6) if ev is not None else "",
             **{k: round(timings[k], 3) for k in ("rollout_s", "inference_s", "update_s")},
             "eval_metric": "",
         }
@@ -313,6 +318,17 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
                        actor_path, resumed_from)
 
 
+def explained_variance(values: np.ndarray, returns: np.ndarray) -> float | None:
+    """1 - Var(returns - values) / Var(returns) of the rollout's critic values (before the update):
+    1 = the critic predicts the value targets, 0 = no better than their mean, < 0 worse.
+    None when the targets do not vary (undefined)."""
+    returns = np.asarray(returns, np.float64).ravel()
+    var = float(np.var(returns))
+    if not var > 0.0:
+        return None
+    return 1.0 - float(np.var(returns - np.asarray(values, np.float64).ravel())) / var
+
+
 def _fmt(value: Any) -> str:
     return f"{value:.3g}" if isinstance(value, float) else "-"
 
@@ -332,8 +348,33 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_out_dir(out: Path) -> None:
+    """Create the run directory now, so that a bad --out fails before any work (OSError names it)."""
+    for parent in [out, *out.parents]:
+        if parent.exists() and not parent.is_dir():
+            raise NotADirectoryError(f"--out {out}: {parent} exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def _interrupted_message(out: Path) -> str:
+    saved = ckpt.list_checkpoints(out / "checkpoints")
+    if not saved:
+        return f"swarm-train: interrupted; no checkpoint in {out} yet, a rerun starts from update 0"
+    update = int(saved[-1].stem.split("_")[1])
+    return (f"swarm-train: interrupted; checkpoints in {out / 'checkpoints'} kept (latest: update {update}), "
+            "rerun the same command to resume")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    try:
+        return _main(args, argv)
+    except KeyboardInterrupt:
+        print(_interrupted_message(args.out), file=sys.stderr)
+        return 130
+
+
+def _main(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
     from epuck_sim.config import SimConfig
     from epuck_sim.vec_env import BatchedSwarmEnv
     try:
@@ -342,19 +383,23 @@ def main(argv: Sequence[str] | None = None) -> int:
                             episode_steps=args.episode_steps)
         if args.num_arenas < 1:
             raise ValueError(f"--num-arenas must be >= 1, got {args.num_arenas}")
-    except ValueError as exc:
+        _check_out_dir(args.out)
+    except (ValueError, OSError) as exc:
         print(f"swarm-train: {exc}", file=sys.stderr)
         return 2
     env = BatchedSwarmEnv(sim_cfg, num_arenas=args.num_arenas, seed=cfg.seed)
     command = "swarm-train " + " ".join(sys.argv[1:] if argv is None else argv)
-    result = train(cfg, env, out_dir=args.out, progress=not args.no_progress, resume=not args.no_resume,
-                   extra_metadata={"command": command, "num_arenas": args.num_arenas})
+    try:
+        result = train(cfg, env, out_dir=args.out, progress=not args.no_progress, resume=not args.no_resume,
+                       extra_metadata={"command": command, "num_arenas": args.num_arenas})
+    except ckpt.ResumeError as exc:
+        print(f"swarm-train: {exc}", file=sys.stderr)
+        return 2
     summary = {"robot_steps": result.robot_steps, "updates": result.updates,
                "wall_time_s": round(result.wall_time_s, 1), "actor": str(result.actor_path),
                "eval": (result.last_eval or {}).get("summary")}
     print(json.dumps(summary, indent=2))
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -6,6 +6,7 @@ ValueError naming the offending field, instead of producing a silently broken wo
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 from dataclasses import dataclass
 from typing import Any, Mapping
@@ -20,6 +21,7 @@ MAX_SUBSTEP: float = 0.05
 """Longest physics substep (s): at 0.25 m/s a robot moves 12.5 mm, a third of its radius."""
 PLACEMENT_CLEARANCE: float = 0.02
 """Minimum free gap (m) between robots, boxes and walls in an initial layout."""
+_LOG = logging.getLogger(__name__)
 
 
 def require_known_fields(cls: type, data: Mapping[str, Any]) -> None:
@@ -27,6 +29,69 @@ def require_known_fields(cls: type, data: Mapping[str, Any]) -> None:
     unknown = sorted(set(data) - {f.name for f in dataclasses.fields(cls)})
     if unknown:
         raise ValueError(f"{cls.__name__}: unknown field(s) {unknown}")
+
+
+@dataclass(frozen=True)
+class LightPreset:
+    """One named calibration of the light model and the find rule (docs/simulator.md)."""
+
+    light_intensity: float
+    light_softening: float
+    light_noise: float
+    find_threshold: float
+    find_radius: float
+    light_ambient: float = 0.0
+    light_noise_raw: float = 0.0
+    light_range: float = 0.0
+
+    @staticmethod
+    def field_names() -> tuple[str, ...]:
+        """SimConfig fields a preset sets."""
+        return tuple(f.name for f in dataclasses.fields(LightPreset))
+
+    def values(self) -> dict[str, float]:
+        """{SimConfig field: value}."""
+        return dataclasses.asdict(self)
+
+
+DEFAULT_LIGHT_PRESET = "paper"
+LIGHT_PRESETS: dict[str, LightPreset] = {
+    # The calibration the shipped experts and demonstrations use: light readable across the
+    # whole arena, multiplicative noise only, darkness exactly dark.
+    "paper": LightPreset(light_intensity=0.04, light_softening=0.01, light_noise=0.02,
+                         find_threshold=0.8, find_radius=0.15),
+    # Modelled on the e-puck's ambient-light readings in a lit room: a baseline of ambient
+    # light, additive noise of the raw counts and a limited range, so a box is seen only nearby.
+    "epuck_ambient": LightPreset(light_intensity=0.04, light_softening=0.01, light_noise=0.02,
+                                 find_threshold=0.9, find_radius=0.15, light_ambient=0.078,
+                                 light_noise_raw=20.0, light_range=0.3),
+}
+"""Named light calibrations (SimConfig.light_preset); values and sources in docs/simulator.md."""
+PRESET_FIXED_FIELDS: tuple[str, ...] = ("light_ambient", "light_noise_raw", "light_range")
+"""Preset fields arena descriptions do not carry: the preset name alone determines them."""
+
+
+def get_light_preset(name: str) -> LightPreset:
+    """The preset called `name`; ValueError naming the known ones otherwise."""
+    if not isinstance(name, str) or name not in LIGHT_PRESETS:
+        raise ValueError(f"SimConfig.light_preset must be one of {sorted(LIGHT_PRESETS)} (got {name!r})")
+    return LIGHT_PRESETS[name]
+
+
+def light_preset_for_description(name: Any) -> str:
+    """The SimConfig.light_preset to rebuild a description's ``light.preset`` with.
+
+    None (no name) means the default preset. A name this simulator does not know (another
+    driver's label) also gives the default preset, with a warning: the description's own
+    light values are still used, only the fields it cannot carry come from the default."""
+    if name is None:
+        return DEFAULT_LIGHT_PRESET
+    if name not in LIGHT_PRESETS:
+        _LOG.warning("light preset %r is not one of %s: its described light values are used, the "
+                     "undescribed ones (%s) come from preset %r", name, sorted(LIGHT_PRESETS),
+                     ", ".join(PRESET_FIXED_FIELDS), DEFAULT_LIGHT_PRESET)
+        return DEFAULT_LIGHT_PRESET
+    return str(name)
 
 
 @dataclass(frozen=True)
@@ -46,12 +111,18 @@ class SimConfig:
     physics_substeps: int = 3
     collision_slop: float = 0.001
     box_size: float = 0.05
-    # light model (docs/simulator.md, "Light calibration")
-    light_intensity: float = 0.04
-    light_softening: float = 0.01
-    light_noise: float = 0.02
-    find_threshold: float = 0.8
-    find_radius: float = 0.15
+    # light model (docs/simulator.md, "Light calibration"): a named preset (LIGHT_PRESETS)
+    # fills every light field left at None; the described fields (intensity, softening,
+    # noise, find_threshold, find_radius) may be overridden, the others are fixed by the preset
+    light_preset: str = DEFAULT_LIGHT_PRESET
+    light_intensity: float = None  # type: ignore[assignment]
+    light_softening: float = None  # type: ignore[assignment]
+    light_noise: float = None  # type: ignore[assignment]
+    find_threshold: float = None  # type: ignore[assignment]
+    find_radius: float = None  # type: ignore[assignment]
+    light_ambient: float = None  # type: ignore[assignment]
+    light_noise_raw: float = None  # type: ignore[assignment]
+    light_range: float = None  # type: ignore[assignment]
     # hand-made rewards (Eqs. 1-4)
     r_box: float = 1.1
     r_goal: float = 0.1
@@ -67,7 +138,22 @@ class SimConfig:
         except (TypeError, IndexError, ValueError):
             raise ValueError(f"SimConfig.goal_center must be a pair (x, y) of numbers (got {gc!r})") from None
         object.__setattr__(self, "goal_center", gc_t)
+        self._resolve_light_preset()
         self._validate()
+
+    def _resolve_light_preset(self) -> None:
+        """Fill the light fields left at None from the named preset; the fields a description
+        does not carry must equal the preset's (else the preset name would not rebuild them)."""
+        preset = get_light_preset(self.light_preset)
+        for name, value in preset.values().items():
+            given = getattr(self, name)
+            if given is None:
+                object.__setattr__(self, name, value)
+            elif name in PRESET_FIXED_FIELDS and given != value:
+                raise ValueError(
+                    f"SimConfig.{name}={given!r} differs from light preset {self.light_preset!r} ({value!r}): "
+                    f"{name} is not carried by arena descriptions, so it is fixed by the preset name; "
+                    f"add a preset to epuck_sim.config.LIGHT_PRESETS instead")
 
     # -- validation ------------------------------------------------------------------------
     def _validate(self) -> None:
@@ -79,7 +165,8 @@ class SimConfig:
                 raise ValueError(f"SimConfig.{name} must be an int (got {value!r})")
         floats = ("goal_radius", "control_period", "arena_size", "collision_slop", "box_size",
                   "light_intensity", "light_softening", "light_noise", "find_threshold",
-                  "find_radius", "r_box", "r_goal", "heading_weight")
+                  "find_radius", "light_ambient", "light_noise_raw", "light_range",
+                  "r_box", "r_goal", "heading_weight")
         for name in floats:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
@@ -109,6 +196,9 @@ class SimConfig:
         self._require(self.light_noise >= 0, "light_noise", ">= 0", self.light_noise)
         self._require(0 < self.find_threshold < 1, "find_threshold", "in (0, 1) (brightness)", self.find_threshold)
         self._require(self.find_radius > 0, "find_radius", "> 0 m", self.find_radius)
+        self._require(self.light_ambient >= 0, "light_ambient", ">= 0", self.light_ambient)
+        self._require(self.light_noise_raw >= 0, "light_noise_raw", ">= 0 counts", self.light_noise_raw)
+        self._require(self.light_range >= 0, "light_range", ">= 0 m (0 = unlimited)", self.light_range)
         self._require(self.goal_radius > 0, "goal_radius", "> 0 m", self.goal_radius)
         half = 0.5 * self.arena_size
         gx, gy = self.goal_center
@@ -169,5 +259,20 @@ class SimConfig:
         return cls(**data)
 
     def replace(self, **changes: Any) -> "SimConfig":
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again). Changing light_preset resets
+        every light field not named in `changes` to the new preset's value."""
+        if "light_preset" in changes and changes["light_preset"] != self.light_preset:
+            for name in LightPreset.field_names():
+                changes.setdefault(name, None)
         return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def from_light_preset(cls, preset: str, **fields: Any) -> "SimConfig":
+        """A SimConfig with the named light preset (``SimConfig(light_preset=preset, ...)``)."""
+        return cls(light_preset=preset, **fields)
+
+    @property
+    def described_light_preset(self) -> str | None:
+        """The preset name an arena description carries: None for the default preset (a
+        description without a name means it), else the name."""
+        return None if self.light_preset == DEFAULT_LIGHT_PRESET else self.light_preset

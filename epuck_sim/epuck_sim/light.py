@@ -2,15 +2,19 @@
 
 Every lit box is a point light. The irradiance at a sensor is
 
-    E = sum_boxes  I * max(0, n . l) / (r^2 + s^2)
+    E = E_amb + sum_boxes  I * max(0, n . l) / (r^2 + s^2) * g(r),   g(r) = exp(-(r / L)^2)
 
 with n the sensor's outward normal, l the unit vector from the sensor to the light, r their
-distance, I = ``light_intensity`` and s = ``light_softening`` (keeps E finite at r = 0).
-Sensor noise is multiplicative (log-normal with relative spread ``light_noise``), so darkness
-stays exactly dark. The sensor saturates smoothly: brightness b = E / (1 + E), and the wire
-value is the e-puck raw count raw = round(4095 * (1 - b)) = round(4095 / (1 + E)), where
-4095 = dark. Observations use b = (4095 - raw) / 4095, i.e. exactly what a ROS subscriber
-recovers from the published raw counts. Calibration numbers are in docs/simulator.md.
+distance, I = ``light_intensity``, s = ``light_softening`` (keeps E finite at r = 0),
+E_amb = ``light_ambient`` (room light, the same at every sensor) and L = ``light_range``
+(g = 1 when L = 0: unlimited range). Noise is multiplicative (log-normal with relative
+spread ``light_noise``) on E and, when ``light_noise_raw`` > 0, additive Gaussian on the raw
+count (the ADC and power-supply noise of the real sensor, in counts). The sensor saturates
+smoothly: brightness b = E / (1 + E), and the wire value is the e-puck raw count
+raw = round(4095 / (1 + E) + noise_raw), clipped to 0..4095, where 4095 = dark. With the
+default ("paper") preset E_amb = 0, L = 0 and noise_raw = 0, so darkness stays exactly dark.
+Observations use b = (4095 - raw) / 4095, i.e. exactly what a ROS subscriber recovers from
+the published raw counts. Calibration numbers and presets are in docs/simulator.md.
 
 The batched kernel works in float32 on arrays laid out (sensor, box, robot) so that every
 numpy operation runs over long contiguous rows; :func:`box_contributions` is the plain
@@ -19,6 +23,7 @@ float64 reference of the same formula (used by tests and single-robot tools).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -81,11 +86,13 @@ def sensor_frames(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 
 def box_contributions(poses: np.ndarray, boxes: np.ndarray, lit: np.ndarray,
-                      intensity: float, softening: float) -> tuple[np.ndarray, np.ndarray]:
-    """Reference (float64) irradiance of each box at each sensor, noise-free.
+                      intensity: float, softening: float,
+                      light_range: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Reference (float64) irradiance of each box at each sensor, noise-free, without ambient.
 
     poses (M, N, 3), boxes (M, B, 2), lit (M, B) bool -> (contrib (M, N, 8, B), dist2 (M, N, 8, B))
-    where dist2 is the squared sensor-to-box distance (m^2).
+    where dist2 is the squared sensor-to-box distance (m^2); light_range > 0 applies the
+    range factor exp(-dist2 / light_range^2).
     """
     sx, sy, nx, ny = sensor_frames(poses)
     dx = boxes[:, None, None, :, 0] - sx[..., None]
@@ -93,6 +100,8 @@ def box_contributions(poses: np.ndarray, boxes: np.ndarray, lit: np.ndarray,
     d2 = dx * dx + dy * dy
     dot = np.maximum(dx * nx[..., None] + dy * ny[..., None], 0.0)      # = r cos(angle)
     contrib = dot * (intensity * lit[:, None, None, :]) / (np.sqrt(d2 + 1e-18) * (d2 + softening * softening))
+    if light_range > 0.0:
+        contrib = contrib * np.exp(-d2 / (light_range * light_range))
     return contrib, d2
 
 
@@ -100,9 +109,10 @@ def box_contributions(poses: np.ndarray, boxes: np.ndarray, lit: np.ndarray,
 class LightReading:
     """One batched light measurement.
 
-    raw (M, N, 8) int32 counts; irradiance (M, N, 8) noisy E; front_contrib and front_dist2
-    (M, N, 2, B): noise-free per-box irradiance at and squared distance to LS0 and LS7
-    (what the find rule needs), computed only when asked for.
+    raw (M, N, 8) int32 counts; irradiance (M, N, 8) noisy E (ambient included, before the
+    additive raw-count noise); front_contrib and front_dist2 (M, N, 2, B): noise-free per-box
+    irradiance (range factor included) at and squared distance to LS0 and LS7 (what the find
+    rule needs), computed only when asked for.
     """
 
     raw: np.ndarray
@@ -124,11 +134,27 @@ class LightReading:
 
 @dataclass(frozen=True)
 class LightModel:
-    """The calibrated light model: intensity, softening and relative noise of SimConfig."""
+    """The calibrated light model (SimConfig's light fields): intensity, softening, relative
+    noise, and the ambient light, additive raw-count noise and range of the other presets."""
 
     intensity: float
     softening: float
     noise: float
+    ambient: float = 0.0
+    noise_raw: float = 0.0
+    range: float = 0.0
+
+    @classmethod
+    def from_config(cls, cfg: Any) -> "LightModel":
+        """The model of a SimConfig (its light preset already resolved into fields)."""
+        return cls(cfg.light_intensity, cfg.light_softening, cfg.light_noise,
+                   cfg.light_ambient, cfg.light_noise_raw, cfg.light_range)
+
+    def _to_raw(self, e: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
+        if rng is None or self.noise_raw <= 0.0:
+            return irradiance_to_raw(e)
+        counts = RAW_MAX / (1.0 + np.maximum(e, 0.0)) + self.noise_raw * rng.standard_normal(e.shape)
+        return np.rint(np.clip(counts, 0.0, RAW_MAX)).astype(np.int32)
 
     def measure(self, poses: np.ndarray, boxes: np.ndarray, lit: np.ndarray,
                 rng: np.random.Generator | None) -> LightReading:
@@ -138,9 +164,11 @@ class LightModel:
         b = boxes.shape[1]
         r = m * n
         if b == 0:
-            e = np.zeros((m, n, NUM_LIGHT_SENSORS), dtype=np.float64)
+            e = np.full((m, n, NUM_LIGHT_SENSORS), self.ambient, dtype=np.float64)
+            if rng is not None and self.noise > 0.0 and self.ambient > 0.0:
+                e *= np.exp(self.noise * rng.standard_normal(e.shape))
             empty = np.zeros((NUM_LIGHT_SENSORS, 0, r), dtype=_F32)
-            return LightReading(irradiance_to_raw(e), e, empty, empty, (m, n), self.intensity)
+            return LightReading(self._to_raw(e, rng), e, empty, empty, (m, n), self.intensity)
         px = poses[..., 0].reshape(1, r)
         py = poses[..., 1].reshape(1, r)
         c = np.cos(poses[..., 2]).reshape(1, r)
@@ -164,9 +192,13 @@ class LightModel:
         den = np.sqrt(d2)
         den *= d2 + _F32(self.softening * self.softening)
         q /= den                                                             # cos / (r^2 + s^2)
+        if self.range > 0.0:                                                 # limited range
+            q *= np.exp(d2 * _F32(-1.0 / (self.range * self.range)))
         e = q.sum(axis=1).astype(np.float64)                                 # (8, R)
         e *= self.intensity
+        if self.ambient > 0.0:
+            e += self.ambient
         if rng is not None and self.noise > 0.0:
             e *= np.exp(self.noise * rng.standard_normal(e.shape))
         e = np.ascontiguousarray(e.T).reshape(m, n, NUM_LIGHT_SENSORS)
-        return LightReading(irradiance_to_raw(e), e, q, d2, (m, n), self.intensity)
+        return LightReading(self._to_raw(e, rng), e, q, d2, (m, n), self.intensity)

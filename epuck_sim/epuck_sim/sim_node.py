@@ -47,7 +47,7 @@ from std_srvs.srv import SetBool, Trigger
 from . import cdr
 from . import ros_contract as rc
 from .arena_markers import arena_markers
-from .config import SimConfig
+from .config import DEFAULT_LIGHT_PRESET, LIGHT_PRESETS, SimConfig
 from .constants import ROBOT_RADIUS, TASKS
 from .lockstep import CommandBook
 from .ros_params import describe, require_choice, require_xy
@@ -171,6 +171,8 @@ class SimNode(Node):
             "fixed box positions as a flat list [x0, y0, x1, y1, ...] (m); unset = random layouts"))
         self.declare_parameter("goal", [1.0, 1.0], describe("goal area centre [x, y] (m)"))
         self.declare_parameter("goal_radius", 0.25, describe("goal area radius (m)", float_range=(0.01, 1.5)))
+        self.declare_parameter("light_preset", DEFAULT_LIGHT_PRESET, describe(
+            f"light calibration, one of {sorted(LIGHT_PRESETS)} (named in /arena/description)"))
         self.declare_parameter("cmd_timeout", 0.5, describe(
             "realtime: a robot whose last command is older than this (wall s) stops",
             float_range=(0.001, 60.0)))
@@ -207,7 +209,8 @@ class SimNode(Node):
             return SimConfig(task=task, num_robots=self._p("num_robots"), num_boxes=num_boxes,
                              goal_center=(goal[0], goal[1]), goal_radius=self._p("goal_radius"),
                              control_period=self._p("control_period"),
-                             episode_steps=self._p("episode_steps"))
+                             episode_steps=self._p("episode_steps"),
+                             light_preset=self._p("light_preset"))
         except ValueError as exc:
             raise ValueError(f"sim_node parameters: {exc}") from None
 
@@ -412,7 +415,8 @@ class SimNode(Node):
             task=self.cfg.task, robots=self.names, boxes=boxes, goal_center=self.cfg.goal_center,
             goal_radius=self.cfg.goal_radius, seed=self.seed, episode=max(self.episode, 0),
             control_period=self.cfg.control_period, episode_steps=self.cfg.episode_steps,
-            arena_size=self.cfg.arena_size, light=rc.light_description(self.cfg),
+            arena_size=self.cfg.arena_size,
+            light=rc.light_description(self.cfg, preset=self.cfg.described_light_preset),
             mode=self.mode, sim_config=self.cfg.to_dict(),
             **{rc.EPISODE_START_STAMP_KEY: self._stamp_index * self.period_ns})
 

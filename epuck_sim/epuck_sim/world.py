@@ -94,7 +94,7 @@ class SwarmWorld:
         self.num_arenas = int(num_arenas)
         self.num_robots = cfg.num_robots
         self.num_boxes = cfg.effective_num_boxes
-        self.light = LightModel(cfg.light_intensity, cfg.light_softening, cfg.light_noise)
+        self.light = LightModel.from_config(cfg)
         self.physics = SwarmPhysics(cfg, self.num_arenas)
         self.seed = self._check_seed(seed)
         self.reset(self.seed)

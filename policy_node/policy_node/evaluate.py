@@ -101,6 +101,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--num-robots", type=int, default=5)
     parser.add_argument("--num-boxes", type=int, default=10)
     parser.add_argument("--episode-steps", type=int, default=800)
+    parser.add_argument("--light-preset", default="paper",
+                        help="light calibration, a name of epuck_sim.config.LIGHT_PRESETS (default %(default)s)")
     parser.add_argument("--render", type=Path, help="write the first episode as a GIF here")
     parser.add_argument("--out", type=Path, help="also write the JSON here")
     return parser
@@ -114,7 +116,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if task not in ("searching", "navigation"):
             raise ValueError(f"{args.actor}: no task recorded in the actor file; pass --task")
         sim_cfg = SimConfig(task=task, num_robots=args.num_robots, num_boxes=args.num_boxes,
-                            episode_steps=args.episode_steps)
+                            episode_steps=args.episode_steps,
+                            light_preset=args.light_preset)
         result = evaluate(actor, sim_cfg, args.episodes, args.seed, render_path=args.render)
     except ValueError as exc:
         print(f"swarm-eval: {exc}", file=sys.stderr)

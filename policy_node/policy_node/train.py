@@ -325,6 +325,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--num-arenas", type=int, default=4,
                         help="arenas simulated side by side; one policy call serves all (default %(default)s)")
     parser.add_argument("--episode-steps", type=int, default=800, help="steps per episode (default %(default)s)")
+    parser.add_argument("--light-preset", default="paper",
+                        help="light calibration, a name of epuck_sim.config.LIGHT_PRESETS (default %(default)s)")
     parser.add_argument("--out", type=Path, required=True, help="run directory (checkpoints, logs, actor)")
     parser.add_argument("--no-resume", action="store_true", help="ignore checkpoints already in --out")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -339,7 +341,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         cfg = from_args(args)
         sim_cfg = SimConfig(task=args.task, num_robots=args.num_robots, num_boxes=args.num_boxes,
-                            episode_steps=args.episode_steps)
+                            episode_steps=args.episode_steps,
+                            light_preset=args.light_preset)
         if args.num_arenas < 1:
             raise ValueError(f"--num-arenas must be >= 1, got {args.num_arenas}")
     except ValueError as exc:

@@ -112,7 +112,8 @@ def write_rollout_bag(path: str | Path, episodes: Sequence[Any], sim_cfg: Any,
     period_ns = int(round(float(sim_cfg.control_period) * 1e9))
     arena_size = getattr(sim_cfg, "arena_size", None)
     has_light = all(hasattr(sim_cfg, f) for f in rc.LIGHT_PARAMS.values())
-    light = rc.light_description(sim_cfg) if has_light else None
+    light = (rc.light_description(sim_cfg, preset=getattr(sim_cfg, "described_light_preset", None))
+             if has_light else None)
     robots = rc.robot_names(int(np.asarray(episodes[0].poses).shape[1]))
     descs, starts, stamps, raws, poses, flags, twists = [], [], [], [], [], [], []
     step = 0

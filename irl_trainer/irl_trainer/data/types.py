@@ -18,7 +18,7 @@ from typing import Any, Iterator, Mapping, Sequence
 
 import numpy as np
 from epuck_sim import ros_contract as rc
-from epuck_sim.config import MAX_SUBSTEP, SimConfig
+from epuck_sim.config import MAX_SUBSTEP, SimConfig, light_preset_for_description
 from epuck_sim.light import raw_to_brightness
 from epuck_sim.tasks import navigation_state
 from policy_node.irl_features import normalise_obs, normalise_raw
@@ -163,6 +163,7 @@ class Arena:
             control_period=self.control_period, episode_steps=self.episode_steps,
             arena_size=self.arena_size,
             physics_substeps=max(_SIM_DEFAULTS.physics_substeps, math.ceil(period / MAX_SUBSTEP - 1e-9)),
+            light_preset=light_preset_for_description(self.light.get(rc.LIGHT_PRESET_KEY)),
             **{sim_field: self.light[key] for key, sim_field in rc.LIGHT_PARAMS.items()})
         fields.update(overrides)
         return SimConfig(**fields)
@@ -193,7 +194,8 @@ class Arena:
         return cls(task=cfg.task, robots=names, num_boxes=cfg.effective_num_boxes,
                    goal_center=cfg.goal_center, goal_radius=cfg.goal_radius,
                    arena_size=cfg.arena_size, episode_steps=cfg.episode_steps,
-                   control_period=cfg.control_period, light=rc.light_description(cfg))
+                   control_period=cfg.control_period,
+                   light=rc.light_description(cfg, preset=cfg.described_light_preset))
 
 
 def _finite(value: Any) -> bool:

@@ -151,3 +151,27 @@ def test_sim_node_description_names_the_preset():
             SimNode(parameter_overrides=[Parameter("light_preset", value="disco")])
     finally:
         rclpy.shutdown()
+
+
+def test_shipped_hard_expert_and_demos_use_the_preset():
+    """recordings/experts/searching_hard meets its target on the preset (and is recorded as
+    trained on it); its demonstration bags name the preset, so IRL rebuilds it from them."""
+    import json
+    from pathlib import Path
+
+    from irl_trainer.data import load_demonstrations
+    from policy_node.actor import load_actor
+    from policy_node.evaluate import evaluate, main as eval_main
+    root = Path(__file__).resolve().parents[2] / "recordings"
+    expert = root / "experts" / "searching_hard"
+    meta = json.loads((expert / "metadata.json").read_text())
+    assert meta["sim_config"]["light_preset"] == "epuck_ambient" and meta["robot_steps"] >= 1_000_000
+    assert json.loads((expert / "eval.json").read_text())["summary"]["boxes_collected"] >= 8.0
+    cfg = SimConfig(light_preset="epuck_ambient")
+    summary = evaluate(load_actor(expert), cfg, episodes=2, seed=777)["summary"]
+    assert summary["boxes_collected"] >= 8.0
+    assert eval_main([str(expert), "--light-preset", "disco", "--episodes", "1"]) == 2
+    demos = load_demonstrations([root / "demos" / "searching_hard_expert" / "seed_0"])
+    assert demos.arena.light["preset"] == "epuck_ambient" and demos.arena.defaulted == ()
+    rebuilt = demos.arena.sim_config()
+    assert rebuilt == cfg and len(demos.trajectories) == 5

@@ -9,6 +9,13 @@ answered observation k once it has sent k commands in total. A late answer to an
 observation therefore never counts for a newer one. A robot that does not answer within the
 wait timeout is marked absent: it gets a zero command (it stops) and is not waited for until
 it sends a command again, so one dead policy node costs one timeout, not one per step.
+When every robot is absent the simulator keeps stepping them with zero commands (at the
+control period, see sim_node); a robot that answers again is waited for from then on.
+
+The wait timeout follows the measured answer latency (:class:`AdaptiveTimeout`): a high
+quantile of the recent steps' latencies times a factor, between a floor and a ceiling, so a
+loaded machine does not get healthy robots marked absent while a dead one still costs seconds,
+not minutes.
 
 Realtime: the simulator steps on a wall-clock timer with each robot's latest command; a robot
 whose latest command is older than the command timeout stops.
@@ -16,6 +23,7 @@ whose latest command is older than the command timeout stops.
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
@@ -38,6 +46,7 @@ class CommandBook:
         self.publish_time = -math.inf
         self.rejected = 0
         self.timeouts = 0
+        self.returned: list[int] = []     # robots back from absence since the last call of returns()
 
     # -- events ----------------------------------------------------------------------------
     def on_published(self, now: float) -> None:
@@ -61,6 +70,7 @@ class CommandBook:
             # Back after an absence: count this command as the answer to the current observation.
             self.absent[robot] = False
             self.answers[robot] = self.published
+            self.returned.append(robot)
         else:
             self.answers[robot] += 1
         return ok
@@ -69,6 +79,15 @@ class CommandBook:
     def missing(self) -> np.ndarray:
         """Indices of present robots that have not answered the latest observation yet."""
         return np.flatnonzero(~self.absent & (self.answers < self.published))
+
+    def all_absent(self) -> bool:
+        """No robot is waited for (every one timed out and has not answered since)."""
+        return bool(self.absent.all())
+
+    def returns(self) -> list[int]:
+        """Robots that answered again after an absence since the last call (for a log line)."""
+        out, self.returned = self.returned, []
+        return out
 
     def complete(self) -> bool:
         """Every present robot has answered the latest observation."""
@@ -108,3 +127,51 @@ class CommandBook:
     def stale(self, now: float) -> np.ndarray:
         """Boolean mask of robots whose latest command is older than cmd_timeout."""
         return (now - self.last_time) > self.cmd_timeout
+
+
+class AdaptiveTimeout:
+    """The lockstep wait timeout from the measured answer latency.
+
+    timeout = min(ceiling, max(floor, factor * q)), q the `quantile` of the latencies (wall s
+    from publishing an observation to its last answer) of the last `window` steps, recomputed
+    every `every` steps. Until `every` steps are measured the timeout is the floor.
+    """
+
+    def __init__(self, floor: float, ceiling: float, factor: float = 10.0, quantile: float = 0.99,
+                 window: int = 2000, every: int = 50) -> None:
+        if not (0 < floor <= ceiling and math.isfinite(ceiling)):
+            raise ValueError(f"AdaptiveTimeout: need 0 < floor <= ceiling < inf (got {floor}, {ceiling})")
+        if not (factor >= 1 and 0 < quantile <= 1 and window >= every >= 1):
+            raise ValueError(f"AdaptiveTimeout: bad factor {factor}, quantile {quantile}, "
+                             f"window {window} or every {every}")
+        self.floor, self.ceiling, self.factor, self.quantile = float(floor), float(ceiling), factor, quantile
+        self.every = every
+        self.latencies: deque[float] = deque(maxlen=window)
+        self.timeout = self.floor
+        self.logged = self.floor          # the value last reported by changed_a_lot()
+        self.max_latency = 0.0
+        self._since = 0
+
+    def add(self, latency: float) -> None:
+        """One step's answer latency (s)."""
+        self.latencies.append(latency)
+        self.max_latency = max(self.max_latency, latency)
+        self._since += 1
+        if self._since >= self.every:
+            self._since = 0
+            q = float(np.quantile(np.fromiter(self.latencies, dtype=np.float64), self.quantile))
+            self.timeout = min(self.ceiling, max(self.floor, self.factor * q))
+
+    def changed_a_lot(self, ratio: float = 1.5) -> bool:
+        """True once per change by more than `ratio` since the last report (for a log line)."""
+        if self.timeout > self.logged * ratio or self.timeout * ratio < self.logged:
+            self.logged = self.timeout
+            return True
+        return False
+
+    def quantiles(self) -> dict[str, float]:
+        """p50 / p99 / max of the recent latencies, in ms (statistics)."""
+        lat = np.fromiter(self.latencies, dtype=np.float64) if self.latencies else np.zeros(1)
+        return {"answer_latency_p50_ms": float(np.percentile(lat, 50) * 1e3),
+                "answer_latency_p99_ms": float(np.percentile(lat, 99) * 1e3),
+                "answer_latency_max_ms": float(self.max_latency * 1e3)}

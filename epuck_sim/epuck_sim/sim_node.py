@@ -14,12 +14,18 @@ decoded there: rclpy's Python <-> C message conversion was most of this node's C
 preceded by ``/arena/episode`` and ``/arena/description``.
 
 mode=lockstep: after publishing, the node waits until every robot answered with one cmd_vel
-(see :mod:`epuck_sim.lockstep`), or ``lockstep_timeout`` wall seconds, after which the missing
-robots get a zero command and are no longer waited for; then it steps. The first observation
-is published only once this node's own endpoints are matched: every robot's cmd_vel has a
-publisher and its sensor topics have ``min_subscribers`` policy subscribers plus ``recorders``
-recorder subscribers (matched counts as DDS reports them, which is what delivery needs; a
-graph listing can run ahead of matching), so nothing of episode 0 is lost to discovery.
+(see :mod:`epuck_sim.lockstep`), or the wait timeout, after which the missing robots get a zero
+command and are no longer waited for; then it steps. The timeout follows the measured answer
+latency (a high quantile times a factor, between ``lockstep_timeout`` and
+``lockstep_timeout_max``; logged when it changes a lot). With every robot absent it keeps
+stepping them with zero commands, one step per control period, until one answers again. The
+first observation is published only once this node's own endpoints are matched: every robot's
+cmd_vel has a publisher and its sensor topics have ``min_subscribers`` policy subscribers plus
+``recorders`` recorder subscribers (matched counts as DDS reports them, which is what delivery
+needs; a graph listing can run ahead of matching), so nothing of episode 0 is lost to
+discovery. Until then it logs every few seconds what it waits for and how to proceed
+(``-p mode:=realtime`` for outside clients); the description of episode 0 is published
+(latched) at start, so a client can read the arena before the first step.
 mode=realtime: a steady-clock timer steps every ``control_period`` with each robot's latest
 command; a robot whose command is older than ``cmd_timeout`` stops.
 """
@@ -49,13 +55,14 @@ from . import ros_contract as rc
 from .arena_markers import arena_markers
 from .config import SimConfig
 from .constants import ROBOT_RADIUS, TASKS
-from .lockstep import CommandBook
+from .lockstep import AdaptiveTimeout, CommandBook
 from .ros_params import describe, require_choice, require_xy
 from .ros_spin import raw_publish, run_node
 from .world import SwarmWorld
 
 MODES = ("lockstep", "realtime")
 FIRST_ANSWER_TIMEOUT = 15.0   # lockstep: wall seconds granted for the answers to the first observation
+WAIT_LOG_PERIOD = 5.0         # wall seconds between "still waiting" log lines
 
 
 _F64X2 = struct.Struct("<2d")
@@ -124,6 +131,11 @@ class SimNode(Node):
 
         self.world = SwarmWorld(self.cfg, num_arenas=1, seed=self.seed)
         self.book = CommandBook(self.cfg.num_robots, self._p("cmd_timeout"))
+        if self._p("lockstep_timeout_max") < self.lockstep_timeout:
+            raise ValueError(f"parameter 'lockstep_timeout_max' ({self._p('lockstep_timeout_max')}) must be "
+                             f">= lockstep_timeout ({self.lockstep_timeout})")
+        self.wait_timeout = AdaptiveTimeout(self.lockstep_timeout, self._p("lockstep_timeout_max"),
+                                            factor=self._p("lockstep_timeout_factor"))
         self.period_ns = int(round(self.cfg.control_period * 1e9))
         self.published = 0            # observations published
         self._stamp_index = 0         # stamp of the next observation, in periods
@@ -141,12 +153,22 @@ class SimNode(Node):
         self._first_cpu = self._last_cpu = 0.0
         self._odom_origin = np.zeros((self.cfg.num_robots, 3))
         self._prev_pose = np.zeros((self.cfg.num_robots, 3))
+        self._desc_json = ""             # the last published description (not republished unchanged)
+        self._created = time.monotonic()
+        self._last_wait_log = time.monotonic()
+        self._all_absent_logged = False
 
         self._make_interfaces()
+        # Episode 0 is laid out already: latch its description now, so that a client sees the
+        # arena (and its mode) before the first step, e.g. while the simulator waits for it.
+        if self.fixed_boxes is not None:
+            self._apply_fixed_boxes(self.fixed_boxes)
+        self._publish_description()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.mode == "realtime":
             self._rt_timer = self.create_timer(self.cfg.control_period, self._on_tick, clock=steady)
-        poll = min(0.05, self.lockstep_timeout / 5.0)
+        # Also the pace of stepping when every robot is absent (one step per control period).
+        poll = min(0.05, self.lockstep_timeout / 5.0, self.cfg.control_period / 4.0)
         self.create_timer(poll, self._on_watchdog, clock=steady)
         self.get_logger().info(
             f"{self.mode} {self.cfg.task}, {self.cfg.num_robots} robots {self.names[0]}..{self.names[-1]}, "
@@ -175,8 +197,15 @@ class SimNode(Node):
             "realtime: a robot whose last command is older than this (wall s) stops",
             float_range=(0.001, 60.0)))
         self.declare_parameter("lockstep_timeout", 1.0, describe(
-            "lockstep: wall seconds to wait for every robot's command before stepping without it",
+            "lockstep: least wall seconds to wait for every robot's command before stepping without it "
+            "(the wait follows the measured answer latency above this)",
             float_range=(0.005, 600.0)))
+        self.declare_parameter("lockstep_timeout_max", 30.0, describe(
+            "lockstep: most wall seconds the latency-following wait may grow to",
+            float_range=(0.005, 3600.0)))
+        self.declare_parameter("lockstep_timeout_factor", 10.0, describe(
+            "lockstep: wait = this factor x the 99th percentile of recent answer latencies (within the "
+            "floor and ceiling above)", float_range=(1.0, 1000.0)))
         self.declare_parameter("min_subscribers", 1, describe(
             "lockstep: policy subscribers every robot's sensor topics need before the first step "
             "(0: do not wait for robots)", int_range=(0, 100)))
@@ -308,23 +337,64 @@ class SimNode(Node):
                 self._try_advance()
         return callback
 
+    def _wait_log_due(self, now: float) -> bool:
+        if now - self._last_wait_log < WAIT_LOG_PERIOD:
+            return False
+        self._last_wait_log = now
+        return True
+
     def _on_watchdog(self) -> None:
-        if self.done.done() or self.mode != "lockstep" or self.paused:
+        if self.done.done():
+            return
+        now = time.monotonic()
+        if self.paused:
+            if self._wait_log_due(now):
+                self.get_logger().info("paused: call the ~/pause service with data false to run "
+                                       "(the launcher does so after discovery)")
+            return
+        if self.mode != "lockstep":
             return
         if not self.started:
-            if not self.unmatched():
+            missing = self.unmatched()
+            if not missing:
                 self.started = True
+                self._try_advance()
+            elif self._wait_log_due(now):
+                shown = ", ".join(missing[:6]) + (f", ... ({len(missing)} in all)" if len(missing) > 6 else "")
+                self.get_logger().info(
+                    f"lockstep: waiting {now - self._created:.0f} s for matched endpoints before the first step: "
+                    f"{shown}. Start a policy node per robot (bash scripts/run_policy.sh <i> ...); for outside "
+                    "clients that do not answer every observation use -p mode:=realtime, or -p "
+                    "min_subscribers:=0 to step without waiting for robots")
+            return
+        for i in self.book.returns():
+            self.get_logger().info(f"{self.names[i]} answers again: waiting for it from now on")
+            self._all_absent_logged = False
+        if self.book.all_absent():
+            # Nobody to wait for: keep stepping (zero commands) at the control period.
+            if not self._all_absent_logged:
+                self.get_logger().warning("every robot is absent: stepping them with zero commands, one step "
+                                          "per control period, until one answers again")
+                self._all_absent_logged = True
+            if now - self.book.publish_time >= self.cfg.control_period:
                 self._try_advance()
             return
         # The first answers may take longer: a policy node answers only once its own writers are
         # matched and the arena description has arrived, which under load can take seconds.
-        timeout = max(self.lockstep_timeout, FIRST_ANSWER_TIMEOUT) if self.published <= 1 else self.lockstep_timeout
-        late = self.book.expire(time.monotonic(), timeout)
+        timeout = self.wait_timeout.timeout
+        if self.published <= 1:
+            timeout = max(timeout, FIRST_ANSWER_TIMEOUT)
+        waited = now - self.book.publish_time
+        late = self.book.expire(now, timeout)
         if late:
             self.get_logger().warning(
-                f"no command within {timeout} s from {[self.names[i] for i in late]}: "
+                f"no command within {timeout:.2f} s from {[self.names[i] for i in late]}: "
                 "stopping them and no longer waiting for them")
             self._try_advance()
+        elif waited >= WAIT_LOG_PERIOD and self._wait_log_due(now):
+            self.get_logger().info(
+                f"waiting {waited:.0f} s for the answers of {[self.names[i] for i in self.book.missing()]} to "
+                f"observation {self.published - 1}; they are marked absent after {timeout:.1f} s")
 
     def _on_tick(self) -> None:
         if self.done.done() or self.paused:
@@ -356,6 +426,13 @@ class SimNode(Node):
     def _try_advance(self) -> None:
         if self.paused or self.done.done() or not self.book.complete():
             return
+        if self.published and not self.book.all_absent():
+            self.wait_timeout.add(time.monotonic() - self.book.publish_time)
+            if self.wait_timeout.changed_a_lot():
+                self.get_logger().info(
+                    f"lockstep wait timeout now {self.wait_timeout.timeout:.2f} s "
+                    f"({self.wait_timeout.factor:g} x the p{100 * self.wait_timeout.quantile:g} answer latency, "
+                    f"within {self.wait_timeout.floor:g}..{self.wait_timeout.ceiling:g} s)")
         v, w = self.book.lockstep_commands()
         self._advance(v, w)
 
@@ -388,8 +465,15 @@ class SimNode(Node):
         self._odom_origin = self.world.poses[0].copy()
         self._prev_pose = self._odom_origin.copy()
         self.episode_pub.publish(rc.episode_message(self.episode))
-        self.desc_pub.publish(rc.description_message(self.description()))
+        self._publish_description()
         self._last_marker = -math.inf
+
+    def _publish_description(self) -> None:
+        """Latch the current episode's description, unless exactly that one is latched already."""
+        msg = rc.description_message(self.description())
+        if msg.data != self._desc_json:
+            self._desc_json = msg.data
+            self.desc_pub.publish(msg)
 
     def _apply_fixed_boxes(self, boxes: np.ndarray) -> None:
         """Replace the random box layout of the episode by the `boxes` parameter."""
@@ -505,6 +589,9 @@ class SimNode(Node):
                                "observations_per_s": (self.published - 1) / wall if wall > 0 else 0.0,
                                "advance_p50_ms": float(np.percentile(steps, 50) * 1e3),
                                "advance_p99_ms": float(np.percentile(steps, 99) * 1e3)}
+        if self.mode == "lockstep":
+            out.update(self.wait_timeout.quantiles())
+            out["wait_timeout_s"] = self.wait_timeout.timeout
         if self.mode == "realtime":
             out.update(self.ticks.summary())
             out["stale_command_robot_ticks"] = self.stale_robot_ticks

@@ -6,6 +6,12 @@ per stamp and hands out a :class:`StepReading` once the step is complete: all 8 
 plus the pose when the task needs it. A newer stamp discards an incomplete older step (counted
 in ``dropped``); messages older than the step being assembled are ignored (``stale``).
 
+Time going back on one topic means a restart: one publisher's stamps only grow (DDS keeps a
+writer's order), so a stamp below the previous one *of the same topic* comes from a restarted
+simulator or driver whose clock started again. The assembler then forgets everything (counted
+in ``restarts``, the stamps in ``last_restart``) and assembles the new run from that message
+on, instead of discarding it as stale until the old time is passed again.
+
 The light encoding turns the wire values into brightness in [0, 1]:
 ``epuck_raw`` (default) is the e-puck raw count, 0..4095, higher = darker, b = (4095 - raw) / 4095;
 ``lux`` is an irradiance E >= 0 from a driver that reports light physically,
@@ -75,9 +81,28 @@ class ObservationAssembler:
         self._have = [False] * NUM_LIGHTS
         self._count = 0                    # sensors received for the current stamp
         self._pose: np.ndarray | None = None
+        # Newest stamp per topic (lights 0..7, pose 8): where time going back is seen.
+        self._last = [-1] * (NUM_LIGHTS + 1)
+        self.restarts = 0
+        self.last_restart: tuple[int, int] = (-1, -1)   # (old stamp, new stamp) in ns
 
-    def _begin(self, stamp_ns: int) -> bool:
+    def _restart(self, old_ns: int, new_ns: int) -> None:
+        self.restarts += 1
+        self.last_restart = (old_ns, new_ns)
+        self._stamp = -1
+        self._done_stamp = -1
+        self._last = [-1] * (NUM_LIGHTS + 1)
+        self._clear()
+
+    def _begin(self, stamp_ns: int, topic: int) -> bool:
         """Make `stamp_ns` the step being assembled; False if the message is stale."""
+        last = self._last[topic]
+        if stamp_ns < last:
+            self._restart(last, stamp_ns)
+        elif stamp_ns == last:            # a duplicate of this topic's newest message
+            self.stale += 1
+            return False
+        self._last[topic] = stamp_ns
         if stamp_ns <= self._done_stamp or stamp_ns < self._stamp:
             self.stale += 1
             return False
@@ -105,7 +130,7 @@ class ObservationAssembler:
         """Add sensor `index`'s value for `stamp_ns`; returns the step when it became complete."""
         if not 0 <= index < NUM_LIGHTS:
             raise ValueError(f"light sensor index must be in 0..7 (got {index})")
-        if not self._begin(stamp_ns):
+        if not self._begin(stamp_ns, index):
             return None
         self._light[index] = value
         if not self._have[index]:
@@ -115,7 +140,7 @@ class ObservationAssembler:
 
     def add_pose(self, stamp_ns: int, pose: np.ndarray) -> StepReading | None:
         """Add the pose (x, y, yaw) for `stamp_ns`; returns the step when it became complete."""
-        if not self._begin(stamp_ns):
+        if not self._begin(stamp_ns, NUM_LIGHTS):
             return None
         self._pose = np.asarray(pose, dtype=np.float64).copy()
         return self._emit()

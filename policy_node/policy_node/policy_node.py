@@ -1,7 +1,9 @@
 """policy_node: runs one robot's actor on the live ROS graph (one process per robot).
 
 Run it in the robot's namespace, e.g.
-``policy_node --ros-args -r __ns:=/epuck_3 -p task:=searching -p actor_path:=actor.safetensors``.
+``policy_node --ros-args -r __ns:=/epuck_3 -p actor_path:=recordings/experts/searching``.
+The task comes from the actor file (its metadata, else its observation size) unless ``task``
+is set; with neither, the node names what to set and exits with code 2.
 
 It subscribes ``ls0..ls7`` and ``pose`` (relative names, so the namespace applies), builds the
 task's observation once every message of one stamp has arrived (8 brightness values for
@@ -12,12 +14,28 @@ hand-made reward of the step on ``reward``. The goal follows ``/arena/descriptio
 stamps one period apart (the simulator skips a period at each episode start), so none is
 published for an episode's first observation or after a lost step.
 
+Restarts: a stamp below the previous one on the same topic means the simulator or driver
+restarted with its clock starting again; the node starts over at once (a new reward chain),
+logs it once, and in lockstep holds the first answer until its cmd_vel writer has matched the
+new reader (a command sent earlier is lost, and the simulator would wait for it).
+
+Sensor QoS (``sensor_qos``): ``auto`` subscribes each sensor topic as rosbag2 records, with
+the reliability its publishers offer (reliable if all offer reliable, else best effort, which
+receives from both); a best-effort publisher appearing later turns that subscription best
+effort. ``reliable`` and ``best_effort`` fix it.
+
+A pose that is not finite or lies outside the arena gives a zero command (the step is still
+answered) and no reward for that step, with a rate-limited warning.
+
 Actor weights come from the ``actor_path`` file at start, and can be replaced at run time by
 setting ``actor_weights`` (a byte array holding safetensors data) or ``actor_path`` over the
 standard parameter service. New weights are validated (size cap, tensor names and shapes,
 finite values, observation size of this task) before they replace the old ones in one
 assignment; bad weights are rejected with the reason and the node keeps driving with the old
-ones. Without weights the node answers every observation with a stop command.
+ones. Without weights the node answers every observation with a stop command. The parameter
+services run in their own thread and refuse an oversized byte array before converting it, and
+every request is all or nothing (``policy_node.param_service``), so a push never holds up the
+control callbacks.
 
 The learned reward: once a reward network is set (``reward_path`` at start or at run time,
 or ``reward_weights``, safetensors bytes as ``irl_trainer.reward_net.save_reward_net`` writes
@@ -32,6 +50,7 @@ the node keeps the old network and keeps driving.
 """
 from __future__ import annotations
 
+import ctypes
 import math
 import sys
 import time
@@ -42,9 +61,10 @@ import torch
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from epuck_sim import cdr
@@ -56,6 +76,7 @@ from epuck_sim.ros_spin import raw_publish, run_node
 
 from .actor import ActorPolicy, load_actor
 from .irl_features import normalise_raw
+from .param_service import ParameterServices, RawParameter
 from .observation import (LIGHT_ENCODINGS, ObservationAssembler, StepReading, raw_to_brightness_list,
                           to_brightness)
 from .reward_model import DEFAULT_MAX_BYTES as DEFAULT_MAX_REWARD_BYTES
@@ -63,6 +84,28 @@ from .reward_model import RewardModel, load_reward_model
 
 DEFAULT_MAX_WEIGHTS_BYTES = 4 * 1024 * 1024
 RAW_DARK_COUNT = 4095.0      # a NaN light reading counts as dark, as for the actor
+SENSOR_QOS_MODES = ("auto", "reliable", "best_effort")
+ARENA_MARGIN = 0.1           # m beyond the walls a pose may lie (motion-capture noise) before it is refused
+RESTART_HOLD_S = 3.0         # lockstep: longest wait for the restarted simulator's cmd_vel reader
+BIG_REQUEST_BYTES = 1 << 20  # after a request this large, give freed memory back to the system
+
+
+def task_of_actor(policy: ActorPolicy) -> str:
+    """The task an actor was trained for: its metadata, else the task of its observation size."""
+    if policy.task in TASKS:
+        return policy.task
+    matches = [t for t in TASKS if OBS_DIM[t] == policy.obs_dim]
+    if len(matches) != 1:
+        raise ValueError(f"the actor's observation size {policy.obs_dim} matches no task; set task")
+    return matches[0]
+
+
+def _trim_memory() -> None:
+    """Return freed heap memory to the system (glibc), so a big push leaves no RSS behind."""
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
 
 
 def wheels_to_twist_scalar(left: float, right: float) -> tuple[float, float]:
@@ -91,9 +134,22 @@ class PolicyNode(Node):
     """One robot's actor: sensor topics in, cmd_vel and the hand-made reward out."""
 
     def __init__(self, **kwargs: Any) -> None:
+        # The parameter services are served from their own thread (ParameterServices below).
+        kwargs.setdefault("start_parameter_services", False)
         super().__init__("policy_node", **kwargs)
         self._declare_parameters()
+        path = self._param("actor_path")
         self.task: str = self._param("task")
+        first_policy: ActorPolicy | None = None
+        if not self.task:
+            if not path:
+                raise ValueError("parameter 'task' is not set and there is no actor_path to take it "
+                                 f"from: set -p task:=<one of {TASKS}> or -p actor_path:=<actor>")
+            first_policy = load_actor(path, max_bytes=self._param("max_weights_bytes"))
+            try:
+                self.task = task_of_actor(first_policy)
+            except ValueError as exc:
+                raise ValueError(f"actor_path {path}: {exc}") from None
         self.obs_dim = OBS_DIM[self.task]
         self.light_encoding: str = self._param("light_encoding")
         self.lux_half: float = self._param("lux_half_brightness")
@@ -106,10 +162,13 @@ class PolicyNode(Node):
         self.goal_radius: float = self._param("goal_radius")
         self.follow_description: bool = self._param("follow_arena_description")
 
+        self._created = time.monotonic()
+        self._warned_no_publisher = False
         self.description_received = False
+        self.lockstep = False              # the description's mode (restart handling)
+        self.arena_half = 1.5              # m, half the arena side (the description's, once known)
         self.policy: ActorPolicy | None = None
         self.weights_source = ""
-        path = self._param("actor_path")
         if path:
             # A bad file at start is a configuration error: fail loudly rather than drive blind.
             self.policy = self._load_path(path)
@@ -121,6 +180,7 @@ class PolicyNode(Node):
             self.reward_model = self._load_reward_path(reward_path)
             self.reward_source = reward_path
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._staged: dict[str, Any] = {}   # weights parsed by _prevalidate, used by _on_set_parameters
 
         self.assembler = ObservationAssembler(need_pose=self.task == "navigation")
         self.flag = False
@@ -132,28 +192,42 @@ class PolicyNode(Node):
         self.steps = 0
         self.rewards_published = 0
         self.irl_rewards_published = 0
+        self.bad_poses = 0
         self._warned_no_policy = False
+        self._restarts_seen = 0
 
-        qos = rc.SENSOR_QOS
         # Sensor topics are taken as serialized bytes and decoded by epuck_sim.cdr (rclpy's
         # conversion to Python messages cost more than the rest of a step); a message in
         # another encoding is deserialized by rclpy instead.
         self._flag_t = rc.message_class(rc.KIND_TYPES["task_flag"])
         self._pose_t = rc.message_class(rc.KIND_TYPES["pose"])
         self._light_t = rc.message_class(rc.KIND_TYPES["ls0"])
-        # The flag subscription is created first: the simulator publishes it first in a step.
-        self.create_subscription(self._flag_t, "task_flag", self._on_flag, qos, raw=True)
+        self.sensor_qos: str = self._param("sensor_qos")
+        # The flag first: the simulator publishes it first in a step.
+        self._sensor_topics: list[tuple[str, Any, Callable[[bytes], None]]] = [
+            ("task_flag", self._flag_t, self._on_flag)]
         if self.task == "navigation":
-            self.create_subscription(self._pose_t, "pose", self._on_pose, qos, raw=True)
-        for i, kind in enumerate(rc.LIGHT_KINDS):
-            self.create_subscription(self._light_t, kind, self._light_callback(i), qos, raw=True)
+            self._sensor_topics.append(("pose", self._pose_t, self._on_pose))
+        self._sensor_topics += [(kind, self._light_t, self._light_callback(i))
+                                for i, kind in enumerate(rc.LIGHT_KINDS)]
+        self._sensor_subs: dict[str, tuple[Any, ReliabilityPolicy]] = {}
+        self._qos_timer = None
+        self._ensure_subscriptions()
+        if len(self._sensor_subs) < len(self._sensor_topics) or self.sensor_qos == "auto":
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self._qos_timer = self.create_timer(0.02, self._ensure_subscriptions, clock=steady)
         self.create_subscription(rc.message_class(rc.GLOBAL_TYPES[rc.DESCRIPTION_TOPIC]),
                                  rc.DESCRIPTION_TOPIC, self._on_description, rc.DESCRIPTION_QOS)
         # The contract's QoS with a deeper history, so a lagging recorder loses nothing.
         out_qos = QoSProfile(history=rc.COMMAND_QOS.history,
                              depth=max(rc.COMMAND_QOS.depth, self._param("history_depth")),
                              reliability=rc.COMMAND_QOS.reliability, durability=rc.COMMAND_QOS.durability)
-        self.cmd_pub = self.create_publisher(rc.message_class(rc.KIND_TYPES["cmd_vel"]), "cmd_vel", out_qos)
+        # Matched events count new cmd_vel readers: after a restart the first answer waits for one.
+        self._cmd_readers_matched = 0
+        self._readers_at_answer = 0
+        self.cmd_pub = self.create_publisher(
+            rc.message_class(rc.KIND_TYPES["cmd_vel"]), "cmd_vel", out_qos,
+            event_callbacks=PublisherEventCallbacks(matched=self._on_cmd_matched))
         self.reward_pub = None
         if self._param("publish_reward"):
             self.reward_pub = self.create_publisher(rc.message_class(rc.KIND_TYPES["reward"]), "reward",
@@ -172,8 +246,8 @@ class PolicyNode(Node):
         self.cmd_subscribers: int = self._param("cmd_subscribers")
         self.reward_subscribers: int = self._param("reward_subscribers")
         self._pending: StepReading | None = None
-        self._created = time.monotonic()
         self._warned_no_description = False
+        self._hold_until = 0.0            # after a restart (lockstep): wait for a new cmd_vel reader until then
         self._links_ready = self._links_matched()
         self._link_timer = None
         if not self._links_ready:
@@ -182,11 +256,20 @@ class PolicyNode(Node):
         self.get_logger().info(
             f"task={self.task} light_encoding={self.light_encoding} deterministic={self.deterministic} "
             f"weights={'<none: stop commands>' if self.policy is None else self.weights_source} "
-            f"reward_weights={self.reward_source or '<none: no irl_reward>'}")
+            f"reward_weights={self.reward_source or '<none: no irl_reward>'} sensor_qos={self.sensor_qos}")
+        # Last: the parameter services answer only once the node is complete.
+        self.param_services = ParameterServices(self, self._byte_cap, self._prevalidate, self._after_request)
+
+    def destroy_node(self) -> None:
+        services = getattr(self, "param_services", None)
+        if services is not None:
+            services.close()
+        super().destroy_node()
 
     # -- parameters ------------------------------------------------------------------------
     def _declare_parameters(self) -> None:
-        self.declare_parameter("task", "searching", describe(f"task, one of {TASKS}"))
+        self.declare_parameter("task", "", describe(
+            f"task, one of {TASKS}; empty: the task of the actor file (actor_path)"))
         self.declare_parameter("actor_path", "", describe(
             "safetensors actor file (or a directory holding actor.safetensors) to load; "
             "setting it at run time loads that file", read_only=False))
@@ -233,13 +316,18 @@ class PolicyNode(Node):
         self.declare_parameter("reward_subscribers", 0, describe(
             "matched reward subscribers (recorders) required before the first answer",
             int_range=(0, 100)))
+        self.declare_parameter("sensor_qos", "auto", describe(
+            f"reliability of the sensor subscriptions, one of {SENSOR_QOS_MODES}: auto follows what "
+            "the publishers offer (best effort if any offers best effort), as rosbag2 does"))
         self._validate_parameters()
 
     def _param(self, name: str) -> Any:
         return self.get_parameter(name).value
 
     def _validate_parameters(self) -> None:
-        require_choice("task", self._param("task"), TASKS)
+        if self._param("task"):
+            require_choice("task", self._param("task"), TASKS)
+        require_choice("sensor_qos", self._param("sensor_qos"), SENSOR_QOS_MODES)
         require_choice("light_encoding", self._param("light_encoding"), LIGHT_ENCODINGS)
         require_xy("goal", self._param("goal"))
 
@@ -254,6 +342,51 @@ class PolicyNode(Node):
         except OSError as exc:          # FileNotFoundError and unreadable files
             raise ValueError(f"reward_path: {exc}") from None
 
+    # -- parameter pushes (served from the parameter-services thread) ----------------------
+    def _byte_cap(self, name: str) -> tuple[int, str]:
+        if name == "actor_weights":
+            return self.max_weights_bytes, "max_weights_bytes"
+        if name == "reward_weights":
+            return self.max_reward_bytes, "max_reward_bytes"
+        return 64 * 1024, "the cap of byte arrays this node does not declare"
+
+    def _prevalidate(self, raw: list[RawParameter]) -> str:
+        """Parse pushed weights from the request's bytes before rclpy's conversion; '' if they
+        are valid (the parsed objects wait in _staged for _on_set_parameters), else the reason."""
+        self._staged = {}
+        for p in raw:
+            if p.type_ != Parameter.Type.BYTE_ARRAY or p.name not in ("actor_weights", "reward_weights"):
+                continue
+            try:
+                self._staged[p.name] = (len(p.value), self._parse_weights(p.name, p.value))
+            except ValueError as exc:
+                self._staged = {}
+                return self._reject(str(exc)).reason
+        return ""
+
+    def _after_request(self, raw: list[RawParameter]) -> None:
+        self._staged = {}
+        if sum(len(p.value) for p in raw if isinstance(p.value, bytes)) >= BIG_REQUEST_BYTES:
+            _trim_memory()
+
+    def _parse_weights(self, name: str, data: bytes) -> Any:
+        if name == "reward_weights":
+            return RewardModel.from_bytes(data, source="reward_weights", max_bytes=self.max_reward_bytes,
+                                          expected_task=self.task)
+        if not data:
+            raise ValueError("actor_weights is empty")
+        return ActorPolicy.from_safetensors_bytes(data, max_bytes=self.max_weights_bytes,
+                                                  expected_obs_dim=self.obs_dim, source="actor_weights")
+
+    def _weights(self, p: Parameter) -> tuple[bytes | None, Any]:
+        """(bytes or None, parsed weights) of a byte-array parameter: staged by _prevalidate if
+        this is the request it parsed, else parsed now."""
+        staged = self._staged.get(p.name)
+        if staged is not None and staged[0] == len(p.value):
+            return None, staged[1]
+        data = weights_bytes(p.value, p.name)
+        return data, self._parse_weights(p.name, data)
+
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Validate run-time parameter changes; new weights are swapped in only if all are valid."""
         new_policy: ActorPolicy | None = None
@@ -266,13 +399,10 @@ class PolicyNode(Node):
                 if p.type_ != Parameter.Type.BYTE_ARRAY:
                     return self._reject(f"reward_weights must be a byte array, got type {p.type_.name}")
                 try:
-                    data = weights_bytes(p.value, "reward_weights")
-                    new_reward = RewardModel.from_bytes(data, source="reward_weights",
-                                                        max_bytes=self.max_reward_bytes,
-                                                        expected_task=self.task)
+                    _data, new_reward = self._weights(p)
                 except ValueError as exc:
                     return self._reject(str(exc))
-                reward_source = f"reward_weights ({len(data)} bytes)"
+                reward_source = f"reward_weights ({len(p.value)} bytes)"
                 continue
             if p.name == "reward_path":
                 if p.type_ != Parameter.Type.STRING:
@@ -289,15 +419,10 @@ class PolicyNode(Node):
                 if p.type_ != Parameter.Type.BYTE_ARRAY:
                     return self._reject(f"actor_weights must be a byte array, got type {p.type_.name}")
                 try:
-                    data = weights_bytes(p.value)
-                    if not data:
-                        raise ValueError("actor_weights is empty")
-                    new_policy = ActorPolicy.from_safetensors_bytes(
-                        data, max_bytes=self.max_weights_bytes, expected_obs_dim=self.obs_dim,
-                        source="actor_weights")
+                    _data, new_policy = self._weights(p)
                 except ValueError as exc:
                     return self._reject(str(exc))
-                source = f"actor_weights ({len(data)} bytes)"
+                source = f"actor_weights ({len(p.value)} bytes)"
             elif p.name == "actor_path":
                 if p.type_ != Parameter.Type.STRING:
                     return self._reject(f"actor_path must be a string, got type {p.type_.name}")
@@ -330,6 +455,75 @@ class PolicyNode(Node):
                                   f"reward network: {reason}")
         return SetParametersResult(successful=False, reason=reason)
 
+    # -- sensor subscriptions (QoS as rosbag2 chooses it) ------------------------------------
+    def _offered(self, topic: str) -> ReliabilityPolicy | None:
+        """Reliability to request on `topic`: what its publishers offer (None: no publisher yet)."""
+        if self.sensor_qos == "reliable":
+            return ReliabilityPolicy.RELIABLE
+        if self.sensor_qos == "best_effort":
+            return ReliabilityPolicy.BEST_EFFORT
+        infos = self.get_publishers_info_by_topic(self.resolve_topic_name(topic))
+        if not infos:
+            return None
+        best_effort = any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos)
+        return ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE
+
+    def _ensure_subscriptions(self) -> None:
+        """Subscribe each sensor topic once it has a publisher, with the offered reliability; turn a
+        reliable subscription best effort when a best-effort publisher appears (a reliable reader
+        does not match it). A best-effort subscription is kept: it receives from both."""
+        for topic, msg_t, callback in self._sensor_topics:
+            have = self._sensor_subs.get(topic)
+            if have is not None and have[1] == ReliabilityPolicy.BEST_EFFORT:
+                continue
+            want = self._offered(topic)
+            if want is None or (have is not None and want == have[1]):
+                continue
+            if have is not None:
+                self.destroy_subscription(have[0])
+                self.get_logger().warning(f"{topic}: a publisher offers best effort; subscribing best effort "
+                                          "(lost samples are then not repaired)")
+            qos = QoSProfile(history=rc.SENSOR_QOS.history, depth=rc.SENSOR_QOS.depth, reliability=want,
+                             durability=rc.SENSOR_QOS.durability)
+            self._sensor_subs[topic] = (self.create_subscription(msg_t, topic, callback, qos, raw=True), want)
+        if len(self._sensor_subs) == len(self._sensor_topics) and self._qos_timer is not None:
+            if self._qos_timer.timer_period_ns < 10 ** 9:
+                # All subscribed: auto mode checks for best-effort publishers once a second.
+                self.destroy_timer(self._qos_timer)
+                self._qos_timer = None
+                if self.sensor_qos == "auto":
+                    steady = Clock(clock_type=ClockType.STEADY_TIME)
+                    self._qos_timer = self.create_timer(1.0, self._ensure_subscriptions, clock=steady)
+        elif (self._qos_timer is not None and not self._warned_no_publisher
+              and time.monotonic() - self._created > 5.0):
+            missing = [t for t, _m, _c in self._sensor_topics if t not in self._sensor_subs]
+            self.get_logger().warning(f"no publisher of {missing} yet: waiting for the simulator or driver")
+            self._warned_no_publisher = True
+
+    def _on_cmd_matched(self, info: Any) -> None:
+        if info.current_count_change > 0:
+            self._cmd_readers_matched += 1
+            if not self._links_ready:
+                self._on_link_timer()
+
+    def _on_restart(self) -> None:
+        """Time went back on a sensor topic: the simulator or driver restarted. Start over."""
+        old, new = self.assembler.last_restart
+        self.prev = None
+        self.prev_norm = None
+        self.prev_stamp = -1
+        self.get_logger().warning(
+            f"time went back from {old / 1e9:.3f} s to {new / 1e9:.3f} s: the simulator or driver restarted; "
+            "starting over", throttle_duration_sec=2.0)
+        if self.lockstep and self._cmd_readers_matched <= self._readers_at_answer:
+            # The restarted simulator waits for one answer per observation; one sent before our
+            # writer matched its new reader would be lost, so hold it until then.
+            self._hold_until = time.monotonic() + RESTART_HOLD_S
+            self._links_ready = False
+            if self._link_timer is None:
+                steady = Clock(clock_type=ClockType.STEADY_TIME)
+                self._link_timer = self.create_timer(0.005, self._on_link_timer, clock=steady)
+
     # -- topics ----------------------------------------------------------------------------
     def _light_callback(self, index: int) -> Callable[[bytes], None]:
         def callback(data: bytes) -> None:
@@ -339,6 +533,9 @@ class PolicyNode(Node):
                 msg = deserialize_message(data, self._light_t)
                 stamp, value = rc.stamp_to_ns(msg.header.stamp), float(msg.illuminance)
             reading = self.assembler.add_light(index, stamp, value)
+            if self.assembler.restarts != self._restarts_seen:
+                self._restarts_seen = self.assembler.restarts
+                self._on_restart()
             if reading is not None:
                 self._on_step(reading)
         return callback
@@ -350,12 +547,13 @@ class PolicyNode(Node):
         except cdr.CdrError:
             msg = deserialize_message(data, self._pose_t)
             stamp, pose = rc.stamp_to_ns(msg.header.stamp), rc.pose_to_array(msg)
-        if not np.all(np.isfinite(pose)):
-            self.get_logger().warning("ignoring a pose with non-finite values", throttle_duration_sec=5.0)
-            return
+        # A bad pose still completes its step (checked in _on_step): the step must be answered.
         self.pose = pose
         if self.assembler.need_pose:
             reading = self.assembler.add_pose(stamp, pose)
+            if self.assembler.restarts != self._restarts_seen:
+                self._restarts_seen = self.assembler.restarts
+                self._on_restart()
             if reading is not None:
                 self._on_step(reading)
 
@@ -376,6 +574,10 @@ class PolicyNode(Node):
                                     f"{self.task!r}; keeping its own goal")
             return
         self.control_period_ns = int(round(desc["control_period"] * 1e9))
+        self.lockstep = desc.get("mode") == "lockstep"
+        arena = desc.get("sim_config", {}).get("arena_size") if isinstance(desc.get("sim_config"), dict) else None
+        if isinstance(arena, (int, float)) and math.isfinite(arena) and arena > 0:
+            self.arena_half = 0.5 * float(arena)
         if self.follow_description:
             self.goal_center = tuple(desc["goal"]["center"])
             self.goal_radius = desc["goal"]["radius"]
@@ -391,6 +593,15 @@ class PolicyNode(Node):
                                           "(set follow_arena_description:=false to use the goal parameter)")
                 self._warned_no_description = True
             return False
+        if self._hold_until:
+            if self._cmd_readers_matched > self._readers_at_answer:
+                self._hold_until = 0.0
+            elif time.monotonic() < self._hold_until:
+                return False
+            else:
+                self.get_logger().warning(f"no new cmd_vel reader matched within {RESTART_HOLD_S} s of the "
+                                          "restart: answering anyway")
+                self._hold_until = 0.0
         if self.cmd_pub.get_subscription_count() < self.cmd_subscribers:
             return False
         return self.reward_pub is None or self.reward_pub.get_subscription_count() >= self.reward_subscribers
@@ -424,6 +635,9 @@ class PolicyNode(Node):
                 self.get_logger().warning("dropping an observation while waiting for matched subscribers")
             self._pending = reading
             return
+        if reading.pose is not None and not self._pose_ok(reading.pose):
+            self._answer_bad_pose(reading)
+            return
         obs, state = self.observation(reading)
         policy = self.policy
         if policy is None:
@@ -435,10 +649,11 @@ class PolicyNode(Node):
             left, right = policy.act_one(obs, deterministic=self.deterministic).tolist()
             v, w = wheels_to_twist_scalar(left, right)
         self._cmd_out(cdr.encode_twist(v, w))     # serialized: no message conversion
+        self._readers_at_answer = self._cmd_readers_matched
         self.steps += 1
         # A reward needs the previous step of the same episode: consecutive stamps. The
         # simulator skips one period at an episode start, and a lost step breaks the chain too.
-        if reading.stamp_ns - self.prev_stamp > 1.5 * self.control_period_ns:
+        if not 0 < reading.stamp_ns - self.prev_stamp <= 1.5 * self.control_period_ns:
             self.prev = None
             self.prev_norm = None
         self.prev_stamp = reading.stamp_ns
@@ -452,6 +667,27 @@ class PolicyNode(Node):
             self.irl_rewards_published += 1
         self.prev = state
         self.prev_norm = norm
+
+    def _pose_ok(self, pose: np.ndarray) -> bool:
+        x, y, yaw = pose.tolist()
+        limit = self.arena_half + ARENA_MARGIN
+        return (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)
+                and abs(x) <= limit and abs(y) <= limit)
+
+    def _answer_bad_pose(self, reading: StepReading) -> None:
+        """A non-finite or out-of-arena pose: answer with a stop command, publish no reward for
+        this step, and start the reward chain again at the next good one."""
+        self._cmd_out(cdr.encode_twist(0.0, 0.0))
+        self._readers_at_answer = self._cmd_readers_matched
+        self.steps += 1
+        self.bad_poses += 1
+        self.prev = None
+        self.prev_norm = None
+        self.prev_stamp = reading.stamp_ns
+        self.get_logger().warning(
+            f"pose {reading.pose.tolist()} at {reading.stamp_ns / 1e9:.3f} s is not finite or outside the "
+            f"arena (|x|, |y| <= {self.arena_half + ARENA_MARGIN} m): stop command, no reward "
+            f"({self.bad_poses} such steps so far)", throttle_duration_sec=5.0)
 
     def irl_pair(self, reading: StepReading, state: np.ndarray) -> np.ndarray:
         """Table 2's normalised pair of one step, as the offline IRL computes it from a bag:

@@ -106,7 +106,7 @@ def _bad_weights() -> dict[str, tuple[bytes, str]]:
         "nan": (st_save(nan, metadata=meta), "non-finite"),
         "mis-shaped": (st_save(shaped, metadata=meta), "shape"),
         "wrong task": (constant_actor(8, *CIRCLE).to_safetensors_bytes(), "needs 2"),
-        "oversized": (st_save(big_tensors, metadata=meta), "exceeds the cap"),
+        "oversized": (st_save(big_tensors, metadata=meta), "exceeds? the cap"),
         "garbage": (random.Random(0).randbytes(3000), "truncated|not a safetensors"),
         "garbage header": (b"\x10\x00\x00\x00\x00\x00\x00\x00" + b"{not json" + bytes(3000), "not a safetensors"),
         "empty": (b"", "empty"),

@@ -78,7 +78,7 @@ def bad_reward_weights(work: Path) -> dict[str, tuple[bytes, str]]:
         "names": (st_save(extra_name, metadata=meta), "tensor names"),
         "dtype": (st_save(doubles, metadata=meta), "dtype float64"),
         "garbage": (random.Random(0).randbytes(3000), "truncated|not a safetensors|not a readable"),
-        "oversized": (bytes(MAX_REWARD_BYTES + 1), "exceeds the cap"),
+        "oversized": (bytes(MAX_REWARD_BYTES + 1), "exceeds? the cap"),
         "empty": (b"", "empty"),
     }
 

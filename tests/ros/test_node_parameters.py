@@ -62,8 +62,10 @@ def test_bad_sim_parameters_are_named(params, message):
     (["-p", "light_encoding:=volts"], "parameter 'light_encoding'"),
     (["-p", "goal:=[1.0, .nan]"], "parameter 'goal'"),
     (["-p", "actor_path:=/nonexistent/actor.safetensors"], "no such actor file"),
-    (["-p", "reward_path:=/nonexistent/reward.safetensors"], "reward weights not found"),
+    (["-p", "task:=searching", "-p", "reward_path:=/nonexistent/reward.safetensors"], "reward weights not found"),
     (["-p", "task:=navigation", "-p", "seed:=notanumber"], "seed"),
+    ([], "parameter 'task' is not set and there is no actor_path"),
+    (["-p", "task:=searching", "-p", "sensor_qos:=sometimes"], "parameter 'sensor_qos'"),
 ])
 def test_bad_policy_parameters_are_named(args, message):
     exe = Path(sys.executable).parent / "policy_node"

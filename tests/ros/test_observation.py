@@ -28,10 +28,28 @@ def test_navigation_needs_the_pose_of_the_same_stamp():
 def test_a_newer_stamp_drops_an_incomplete_step():
     asm = ObservationAssembler(need_pose=False)
     asm.add_light(0, 1, 4095.0)
+    assert asm.add_light(1, 2, 100.0) is None and asm.dropped == 1
+    assert asm.add_light(3, 1, 0.0) is None and asm.stale == 1       # late message of step 1 on ls3
     for i in range(8):
         reading = asm.add_light(i, 2, 100.0)
-    assert reading is not None and reading.stamp_ns == 2 and asm.dropped == 1
-    assert asm.add_light(3, 1, 0.0) is None and asm.stale == 1
+    assert reading is not None and reading.stamp_ns == 2 and asm.restarts == 0
+
+
+def test_time_going_back_on_one_topic_starts_over_at_once():
+    """A restarted simulator stamps from 0 again: its first step is assembled and handed out,
+    not discarded as stale until the old time is passed again."""
+    asm = ObservationAssembler(need_pose=True)
+    for i in range(8):
+        asm.add_light(i, 5_000, 1.0)
+    assert asm.add_pose(5_000, np.zeros(3)) is not None
+    assert asm.add_light(0, 0, 2.0) is None and asm.restarts == 1
+    assert asm.last_restart == (5_000, 0)
+    for i in range(1, 8):
+        assert asm.add_light(i, 0, 2.0) is None
+    reading = asm.add_pose(0, np.ones(3))
+    assert reading is not None and reading.stamp_ns == 0 and asm.restarts == 1
+    assert reading.light.tolist() == [2.0] * 8
+    assert asm.add_light(0, 0, 3.0) is None and asm.restarts == 1       # a duplicate is no restart
 
 
 def test_epuck_raw_encoding_matches_the_simulator_and_clips():

@@ -8,20 +8,26 @@ before its size was even checked. And rclpy's ``set_parameters`` applies each pa
 own, so a request holding a valid actor and bad reward weights swapped the actor while
 reporting failure.
 
-What :class:`ParameterServices` does instead:
+Even taking a large request costs: rmw deserializes all of it into the C message while rclpy
+holds the GIL (measured: 0.63 s for 100 MB at load 12, which stopped every other thread of the
+process). What :class:`ParameterServices` does instead:
 
-* The node's six parameter services are hosted by a hidden helper node (``_<name>_parameters``,
-  same namespace, service names ``<name>/get_parameters`` ... as rclpy names them), spun by its
-  own executor in a background thread. The node itself is created with
-  ``start_parameter_services=False`` and its control callbacks run in the main thread, so they
-  never wait behind a request; Python work of a push only shares the GIL with them (the
-  interpreter switches threads every few milliseconds).
-* ``set_parameters`` and ``set_parameters_atomically`` take their requests through a converter
-  that reads rclpy's C message with ctypes (:func:`read_request`). A byte array is measured
-  first and copied with one memcpy only when it is within its cap; an oversized one is refused
-  without being copied. That reading of the C layout is checked against rclpy's own conversion
-  at start; if they disagree (another rcl_interfaces layout) the services keep rclpy's
-  conversion and the node says so.
+* ``set_parameters`` and ``set_parameters_atomically`` are served by a small child process
+  (``python -m policy_node.param_service``, a hidden node ``_<name>_set_parameters`` in the
+  same namespace, serving ``<name>/set_parameters`` ... as rclpy names them). Large requests
+  are received and taken there, in another process with its own GIL; the child dies with its
+  parent (PR_SET_PDEATHSIG). It takes requests through a converter that reads rclpy's C message
+  with ctypes (:func:`read_request`): a byte array is measured first and copied with one memcpy
+  only when within its cap; an oversized one is refused there, never reaching the node. The
+  rest is forwarded over a socket pair (a JSON header and the raw bytes) to a thread of the
+  node, which applies it and sends back the result. The C layout reading is checked against
+  rclpy's own conversion at start; if they disagree (another rcl_interfaces layout) or the
+  child cannot start, the set services are served in-process instead (rclpy's conversion) and
+  the node says so.
+* The four read services (get, list, describe, get types) are rclpy's own, hosted by a hidden
+  helper node (``_<name>_parameters``) spun by its own executor in a background thread. The
+  node itself is created with ``start_parameter_services=False``; its control callbacks run in
+  the main thread and never wait behind a request.
 * Every request is all or nothing through both services: ``prevalidate`` sees the whole request
   first (the policy node parses weights there), then all parameters are set in one
   ``set_parameters_atomically`` call, or none is and every result carries the reason.
@@ -29,6 +35,13 @@ What :class:`ParameterServices` does instead:
 from __future__ import annotations
 
 import ctypes
+import json
+import os
+import signal
+import socket
+import struct
+import subprocess
+import sys
 import threading
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -278,7 +291,8 @@ class ParameterServices:
 
     def __init__(self, node: Node, byte_cap: Callable[[str], tuple[int, str]],
                  prevalidate: Callable[[list[RawParameter]], str] = lambda raw: "",
-                 done: Callable[[list[RawParameter]], None] = lambda raw: None) -> None:
+                 done: Callable[[list[RawParameter]], None] = lambda raw: None,
+                 byte_array_names: tuple[str, ...] = (), in_process: bool = False) -> None:
         self.node = node
         self.prevalidate = prevalidate
         self.done = done
@@ -288,25 +302,62 @@ class ParameterServices:
         self._facade = _Facade(node, self.host)
         ParameterService(self._facade)         # the four read services, with rclpy's semantics
         base = node.get_name()
-        for srv in list(self.host.services):   # replaced below by the all-or-nothing ones
+        for srv in list(self.host.services):   # the set services are served below
             if srv.srv_name in (f"{base}/set_parameters", f"{base}/set_parameters_atomically"):
                 self.host.destroy_service(srv)
-        self.fast = not (problem := layout_problem())
-        if not self.fast:
+        self._stop = threading.Event()
+        self.child: subprocess.Popen | None = None
+        problem = layout_problem()
+        if problem:
             node.get_logger().warning(f"parameter requests are converted by rclpy (slow for large byte "
                                       f"arrays): the C layout check failed: {problem}")
-        for srv_type, suffix, handler in ((SetParameters, "set_parameters", self._on_set),
-                                          (SetParametersAtomically, "set_parameters_atomically",
-                                           self._on_set_atomically)):
-            srv = self.host.create_service(srv_type, f"{base}/{suffix}", handler,
-                                           qos_profile=qos_profile_parameters)
-            if self.fast:
-                srv.srv_type = _FastType(srv_type, byte_cap)
+        elif not in_process:
+            caps = {n: byte_cap(n) for n in byte_array_names}
+            try:
+                self._start_child(caps)
+            except OSError as exc:
+                node.get_logger().warning(f"could not start the parameter set process ({exc}); serving "
+                                          "set_parameters in-process")
+        if self.child is None:
+            for srv_type, suffix, handler in ((SetParameters, "set_parameters", self._on_set),
+                                              (SetParametersAtomically, "set_parameters_atomically",
+                                               self._on_set_atomically)):
+                srv = self.host.create_service(srv_type, f"{base}/{suffix}", handler,
+                                               qos_profile=qos_profile_parameters)
+                if not problem:
+                    srv.srv_type = _FastType(srv_type, byte_cap)
         self._executor = SingleThreadedExecutor(context=node.context)
         self._executor.add_node(self.host)
-        self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, name="parameter-services", daemon=True)
         self._thread.start()
+
+    def _start_child(self, caps: dict[str, tuple[int, str]]) -> None:
+        ours, theirs = socket.socketpair()
+        self._sock = ours
+        self.child = subprocess.Popen(
+            [sys.executable, "-m", "policy_node.param_service", self.node.get_name(), self.node.get_namespace(),
+             str(theirs.fileno()), json.dumps(caps)], pass_fds=(theirs.fileno(),), close_fds=True)
+        theirs.close()
+        self._forwarder = threading.Thread(target=self._serve_child, name="parameter-set-requests", daemon=True)
+        self._forwarder.start()
+
+    def _serve_child(self) -> None:
+        """Apply the requests the child forwards, one at a time, and send back each result."""
+        try:
+            while not self._stop.is_set():
+                msg = _receive(self._sock)
+                if msg is None:
+                    break
+                header, blobs = msg
+                raw = _decode_params(header["parameters"], blobs)
+                result = self.apply(raw, header.get("error", ""))
+                _send(self._sock, {"successful": bool(result.successful), "reason": result.reason})
+        except OSError:
+            pass
+        if not self._stop.is_set():
+            code = self.child.poll() if self.child is not None else None
+            self.node.get_logger().error(f"the parameter set process ended (exit code {code}): "
+                                         "set_parameters is no longer served")
 
     def _spin(self) -> None:
         while not self._stop.is_set() and self.node.context.ok():
@@ -319,6 +370,13 @@ class ParameterServices:
 
     def close(self) -> None:
         self._stop.set()
+        if self.child is not None:
+            self.child.terminate()
+            try:
+                self.child.wait(timeout=3.0)
+            except subprocess.TimeoutExpired:
+                self.child.kill()
+            self._sock.close()
         self._thread.join(timeout=2.0)
         self._executor.shutdown(timeout_sec=1.0)
         self.host.destroy_node()
@@ -368,3 +426,147 @@ class ParameterServices:
         response.result = self.apply(raw, error)
         return response
 
+
+
+# --------------------------------------------------------------------------- the child process
+
+def _send(sock: socket.socket, header: dict, blobs: list[bytes] = ()) -> None:
+    head = json.dumps(header).encode()
+    sock.sendall(struct.pack("<Q", len(head)) + head)
+    for blob in blobs:
+        sock.sendall(blob)
+
+
+def _recv_exact(sock: socket.socket, n: int) -> bytes | None:
+    buf = bytearray(n)
+    view, got = memoryview(buf), 0
+    while got < n:
+        k = sock.recv_into(view[got:], n - got)
+        if k == 0:
+            return None
+        got += k
+    return bytes(buf)
+
+
+def _receive(sock: socket.socket) -> tuple[dict, list[bytes]] | None:
+    """One message (JSON header, then the byte arrays it announces); None at end of stream."""
+    size = _recv_exact(sock, 8)
+    if size is None:
+        return None
+    head = _recv_exact(sock, struct.unpack("<Q", size)[0])
+    if head is None:
+        return None
+    header = json.loads(head)
+    blobs = []
+    for n in header.get("blobs", []):
+        blob = _recv_exact(sock, n) if n else b""
+        if blob is None:
+            return None
+        blobs.append(blob)
+    return header, blobs
+
+
+def _encode_params(raw: list[RawParameter]) -> tuple[list[dict], list[bytes]]:
+    items, blobs = [], []
+    for p in raw:
+        if isinstance(p.value, Oversized):
+            items.append({"name": p.name, "type": p.type_,
+                          "oversized": [p.value.size, p.value.cap, p.value.cap_name]})
+        elif isinstance(p.value, bytes):
+            items.append({"name": p.name, "type": p.type_, "blob": len(blobs)})
+            blobs.append(p.value)
+        else:
+            items.append({"name": p.name, "type": p.type_, "value": p.value})
+    return items, blobs
+
+
+def _decode_params(items: list[dict], blobs: list[bytes]) -> list[RawParameter]:
+    out = []
+    for it in items:
+        if "oversized" in it:
+            value: Any = Oversized(*it["oversized"])
+        elif "blob" in it:
+            value = blobs[it["blob"]]
+        else:
+            value = it.get("value")
+        out.append(RawParameter(it["name"], int(it["type"]), value))
+    return out
+
+
+def _child_main(name: str, namespace: str, fd: int, caps_json: str) -> int:
+    """Serve <name>/set_parameters(_atomically): take requests, refuse oversized byte arrays,
+    forward the rest to the node over the socket `fd` and answer with its result."""
+    import rclpy
+    try:
+        ctypes.CDLL("libc.so.6").prctl(1, signal.SIGKILL)    # PR_SET_PDEATHSIG: die with the node
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() == 1:
+        return 0
+    signal.signal(signal.SIGINT, signal.SIG_IGN)     # a terminal's Ctrl-C is the node's to handle
+    caps = {k: (int(v[0]), str(v[1])) for k, v in json.loads(caps_json).items()}
+
+    def byte_cap(param: str) -> tuple[int, str]:
+        return caps.get(param, (64 * 1024, "the cap of byte arrays this node does not declare"))
+
+    sock = socket.socket(fileno=fd)
+    rclpy.init(args=[])
+    node = rclpy.create_node(f"_{name}_set_parameters", namespace=namespace, use_global_arguments=False,
+                             start_parameter_services=False, enable_rosout=False)
+    lock = threading.Lock()
+
+    def forward(request: Any) -> SetParametersResult:
+        raw, error = ParameterServices._raw(request)
+        for p in raw:                       # refused here: never sent to the node
+            if isinstance(p.value, Oversized) and not error:
+                error = p.value.reason(p.name)
+        if error:
+            items, blobs = [], []
+        else:
+            items, blobs = _encode_params(raw)
+        with lock:
+            _send(sock, {"parameters": items, "error": error, "blobs": [len(b) for b in blobs]}, blobs)
+            reply = _receive(sock)
+        if reply is None:
+            raise SystemExit(0)
+        return SetParametersResult(successful=reply[0]["successful"], reason=reply[0]["reason"])
+
+    def on_set(request: Any, response: SetParameters.Response) -> SetParameters.Response:
+        result = forward(request)
+        n = len(request.parameters)
+        if not result.successful and n > 1:
+            result.reason = f"nothing of this request was set: {result.reason}"
+        response.results = [SetParametersResult(successful=result.successful, reason=result.reason)
+                            for _ in range(max(1, n))]
+        return response
+
+    def on_set_atomically(request: Any, response: SetParametersAtomically.Response) -> Any:
+        response.result = forward(request)
+        return response
+
+    for srv_type, suffix, handler in ((SetParameters, "set_parameters", on_set),
+                                      (SetParametersAtomically, "set_parameters_atomically", on_set_atomically)):
+        srv = node.create_service(srv_type, f"{name}/{suffix}", handler, qos_profile=qos_profile_parameters)
+        srv.srv_type = _FastType(srv_type, byte_cap)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_a: stop.set())
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not stop.is_set() and os.getppid() != 1:
+            executor.spin_once(timeout_sec=0.2)
+    except SystemExit:
+        pass
+    finally:
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 5:
+        print("usage: python -m policy_node.param_service <node name> <namespace> <socket fd> <caps JSON>",
+              file=sys.stderr)
+        sys.exit(2)
+    sys.exit(_child_main(sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]))

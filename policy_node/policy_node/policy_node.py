@@ -258,7 +258,8 @@ class PolicyNode(Node):
             f"weights={'<none: stop commands>' if self.policy is None else self.weights_source} "
             f"reward_weights={self.reward_source or '<none: no irl_reward>'} sensor_qos={self.sensor_qos}")
         # Last: the parameter services answer only once the node is complete.
-        self.param_services = ParameterServices(self, self._byte_cap, self._prevalidate, self._after_request)
+        self.param_services = ParameterServices(self, self._byte_cap, self._prevalidate, self._after_request,
+                                                byte_array_names=("actor_weights", "reward_weights"))
 
     def destroy_node(self) -> None:
         services = getattr(self, "param_services", None)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Start one policy_node for robot <index>; further arguments are ROS arguments, e.g.
-#   bash scripts/run_policy.sh 3 -p task:=searching -p actor_path:=recordings/experts/searching
+#   bash scripts/run_policy.sh 3 -p actor_path:=recordings/experts/searching   (task from the actor file)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 if [ $# -lt 1 ]; then echo "usage: $0 <robot index> [ROS arguments...]" >&2; exit 2; fi

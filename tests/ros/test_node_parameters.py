@@ -71,3 +71,20 @@ def test_bad_policy_parameters_are_named(args, message):
     exe = Path(sys.executable).parent / "policy_node"
     proc = subprocess.run([str(exe), "--ros-args", *args], capture_output=True, text=True, timeout=120)
     assert proc.returncode != 0 and message in proc.stderr, proc.stderr[-1500:]
+
+
+def test_policy_node_takes_its_task_from_the_actor_file(tmp_path):
+    """The shipped navigation expert carries its task; a hand-built actor without one is known
+    by its observation size."""
+    from policy_node.actor import ActorPolicy
+    from policy_node.policy_node import PolicyNode
+    from policy_node.ppo.networks import Actor
+    bare = ActorPolicy(Actor(8), action_std=0.1, task="").save(tmp_path / "bare.safetensors")
+    repo = Path(__file__).resolve().parents[2]
+    for path, task in ((repo / "recordings" / "experts" / "navigation", "navigation"), (bare, "searching")):
+        node = PolicyNode(parameter_overrides=[Parameter("actor_path", value=str(path))])
+        try:
+            assert node.task == task and node.policy is not None and node.obs_dim == (2 if task == "navigation" else 8)
+            assert node.get_parameter("task").value == ""
+        finally:
+            node.destroy_node()

@@ -1,0 +1,103 @@
+"""Benchmark: large parameter pushes against a driving robot (realtime graph, 1 robot).
+
+For each size (default 1, 10, 50, 100 MB) a separate client process pushes that many bytes as
+``actor_weights`` over SetParameters (tests/ros/push_client.py); meanwhile this process records
+the robot's cmd_vel with their DDS source timestamps (when the policy node published them).
+Printed as JSON per push: the largest gap between consecutive commands from the request's
+sending to its answer (+0.3 s), the client's call time, the result, the policy node's RSS
+(its own process and the set-parameters child) before and after, and the load average.
+
+    python bench/bench_push.py [--sizes 1,10,50,100] [--max-weights-bytes N]
+
+``--max-weights-bytes`` raises the policy node's cap so that big pushes are received and
+parsed instead of being refused by size.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "ros_ws" / "scripts"))
+sys.path.insert(0, str(REPO / "tests" / "ros"))
+os.environ.setdefault("ROS_DOMAIN_ID", str(200 + os.getpid() % 30))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+import numpy as np  # noqa: E402
+from geometry_msgs.msg import Twist  # noqa: E402
+
+from graph_tools import GraphProbe  # noqa: E402
+from launch_graph import Graph, GraphConfig  # noqa: E402
+from ros_graph_helpers import constant_actor, save, wait_until  # noqa: E402
+
+from epuck_sim import ros_contract as rc  # noqa: E402
+
+
+def rss_mb(pid: int) -> float:
+    """Resident set size of `pid` and its children (the set-parameters process), MB."""
+    total = 0.0
+    pids = [pid]
+    try:
+        pids += [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except OSError:
+        pass
+    for p in pids:
+        try:
+            for line in Path(f"/proc/{p}/status").read_text().splitlines():
+                if line.startswith("VmRSS:"):
+                    total += int(line.split()[1]) / 1024
+        except OSError:
+            pass
+    return round(total, 1)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--sizes", default="1,10,50,100", help="push sizes in MB")
+    ap.add_argument("--max-weights-bytes", type=int, default=0, help="policy node cap (0: its default)")
+    args = ap.parse_args()
+    work = Path(tempfile.mkdtemp(prefix="bench_push_"))
+    actor = save(constant_actor(2, 1.5, 0.5), work / "circle.safetensors")
+    policy_params = {"max_weights_bytes": args.max_weights_bytes} if args.max_weights_bytes else {}
+    cfg = GraphConfig(task="navigation", num_robots=1, mode="realtime", actor=actor, log_dir=str(work / "logs"),
+                      policy_params=policy_params)
+    cmds: list[int] = []
+    runs = []
+    with GraphProbe("bench_push") as probe, Graph(cfg) as g:
+        probe.node.create_subscription(Twist, "/epuck_0/cmd_vel",
+                                       lambda _m, info: cmds.append(info["source_timestamp"]),
+                                       rc.topic_qos("/epuck_0/cmd_vel"))
+        g.run(probe)
+        wait_until(lambda: len(cmds) >= 30, 60, probe.spin_for, "commands")
+        pid = g.policies[0].pid
+        for mb in [float(x) for x in args.sizes.split(",")]:
+            probe.spin_for(2.0)
+            before = rss_mb(pid)
+            load0 = os.getloadavg()[0]
+            proc = subprocess.Popen([sys.executable, "-O", str(REPO / "tests" / "ros" / "push_client.py"),
+                                     "--mb", str(mb)], stdout=subprocess.PIPE, text=True)
+            while proc.poll() is None:
+                probe.spin_for(0.05)
+            out = json.loads(proc.stdout.read().strip().splitlines()[-1])
+            probe.spin_for(1.0)
+            lo, hi = int((out["sent_wall"] - 0.2) * 1e9), int((out["answered_wall"] + 0.3) * 1e9)
+            window = [c for c in cmds if lo <= c <= hi]
+            gap = float(np.diff(window).max() / 1e9) if len(window) > 1 else None
+            runs.append({"mb": mb, "successful": out["successful"][0], "reason": out["reasons"][0][:120],
+                         "build_s": round(out["build_s"], 2), "call_s": round(out["call_s"], 3),
+                         "max_cmd_gap_s": None if gap is None else round(gap, 3), "commands": len(window),
+                         "rss_before_mb": before, "rss_after_mb": rss_mb(pid),
+                         "load_avg_1min": [round(load0, 2), round(os.getloadavg()[0], 2)]})
+            print(json.dumps(runs[-1]), file=sys.stderr, flush=True)
+    print(json.dumps({"bench": "push", "cpus": os.cpu_count(), "max_weights_bytes": args.max_weights_bytes or
+                      "default (4 MiB)", "runs": runs}, indent=2))
+
+
+if __name__ == "__main__":
+    main()

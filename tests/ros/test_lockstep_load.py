@@ -15,6 +15,7 @@ import sys
 import time
 from pathlib import Path
 
+import ros_graph_helpers  # noqa: F401  (puts the launcher's folder on sys.path)
 from graph_tools import GraphProbe
 from launch_graph import Graph, GraphConfig
 

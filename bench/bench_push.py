@@ -4,7 +4,8 @@ For each size (default 1, 10, 50, 100 MB) a separate client process pushes that 
 ``actor_weights`` over SetParameters (tests/ros/push_client.py); meanwhile this process records
 the robot's cmd_vel with their DDS source timestamps (when the policy node published them).
 Printed as JSON per push: the largest gap between consecutive commands from the request's
-sending to its answer (+0.3 s), the client's call time, the result, the policy node's RSS
+sending to its answer (+0.3 s) and, for comparison, over the 3 s before it without a push
+(the machine's own jitter at this load), the client's call time, the result, the policy node's RSS
 (its own process and the set-parameters child) before and after, and the load average.
 
     python bench/bench_push.py [--sizes 1,10,50,100] [--max-weights-bytes N]
@@ -77,7 +78,10 @@ def main() -> None:
         wait_until(lambda: len(cmds) >= 30, 60, probe.spin_for, "commands")
         pid = g.policies[0].pid
         for mb in [float(x) for x in args.sizes.split(",")]:
-            probe.spin_for(2.0)
+            quiet_from = time.time()
+            probe.spin_for(3.0)                     # a window without a push: the baseline gap at this load
+            quiet = [c for c in cmds if c >= int(quiet_from * 1e9)]
+            baseline = float(np.diff(quiet).max() / 1e9) if len(quiet) > 1 else None
             before = rss_mb(pid)
             load0 = os.getloadavg()[0]
             proc = subprocess.Popen([sys.executable, "-O", str(REPO / "tests" / "ros" / "push_client.py"),
@@ -92,6 +96,7 @@ def main() -> None:
             runs.append({"mb": mb, "successful": out["successful"][0], "reason": out["reasons"][0][:120],
                          "build_s": round(out["build_s"], 2), "call_s": round(out["call_s"], 3),
                          "max_cmd_gap_s": None if gap is None else round(gap, 3), "commands": len(window),
+                         "baseline_max_gap_s_3s_before": None if baseline is None else round(baseline, 3),
                          "rss_before_mb": before, "rss_after_mb": rss_mb(pid),
                          "load_avg_1min": [round(load0, 2), round(os.getloadavg()[0], 2)]})
             print(json.dumps(runs[-1]), file=sys.stderr, flush=True)

@@ -403,6 +403,9 @@ class ParameterServices:
             reason = self.prevalidate(raw)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
+            undeclared = [p.name for p in raw if not self.node.has_parameter(p.name)]
+            if undeclared:
+                return SetParametersResult(successful=False, reason=f"undeclared parameter(s) {undeclared}")
             try:
                 params = [to_parameter(p) for p in raw]
                 return self.node.set_parameters_atomically(params)
@@ -429,6 +432,14 @@ class ParameterServices:
 
 
 # --------------------------------------------------------------------------- the child process
+
+def trim_heap() -> None:
+    """Return freed heap memory to the system (glibc malloc_trim)."""
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
+
 
 def _send(sock: socket.socket, header: dict, blobs: list[bytes] = ()) -> None:
     head = json.dumps(header).encode()
@@ -527,6 +538,8 @@ def _child_main(name: str, namespace: str, fd: int, caps_json: str) -> int:
         with lock:
             _send(sock, {"parameters": items, "error": error, "blobs": [len(b) for b in blobs]}, blobs)
             reply = _receive(sock)
+        del raw, items, blobs
+        trim_heap()                        # a large request's buffers go back to the system
         if reply is None:
             raise SystemExit(0)
         return SetParametersResult(successful=reply[0]["successful"], reason=reply[0]["reason"])

@@ -50,7 +50,6 @@ the node keeps the old network and keeps driving.
 """
 from __future__ import annotations
 
-import ctypes
 import math
 import sys
 import time
@@ -76,7 +75,7 @@ from epuck_sim.ros_spin import raw_publish, run_node
 
 from .actor import ActorPolicy, load_actor
 from .irl_features import normalise_raw
-from .param_service import ParameterServices, RawParameter
+from .param_service import ParameterServices, RawParameter, trim_heap
 from .observation import (LIGHT_ENCODINGS, ObservationAssembler, StepReading, raw_to_brightness_list,
                           to_brightness)
 from .reward_model import DEFAULT_MAX_BYTES as DEFAULT_MAX_REWARD_BYTES
@@ -98,14 +97,6 @@ def task_of_actor(policy: ActorPolicy) -> str:
     if len(matches) != 1:
         raise ValueError(f"the actor's observation size {policy.obs_dim} matches no task; set task")
     return matches[0]
-
-
-def _trim_memory() -> None:
-    """Return freed heap memory to the system (glibc), so a big push leaves no RSS behind."""
-    try:
-        ctypes.CDLL("libc.so.6").malloc_trim(0)
-    except (OSError, AttributeError):
-        pass
 
 
 def wheels_to_twist_scalar(left: float, right: float) -> tuple[float, float]:
@@ -356,7 +347,8 @@ class PolicyNode(Node):
         are valid (the parsed objects wait in _staged for _on_set_parameters), else the reason."""
         self._staged = {}
         for p in raw:
-            if p.type_ != Parameter.Type.BYTE_ARRAY or p.name not in ("actor_weights", "reward_weights"):
+            # (RawParameter.type_ is rcl_interfaces' integer code; byte arrays arrive as bytes)
+            if not isinstance(p.value, bytes) or p.name not in ("actor_weights", "reward_weights"):
                 continue
             try:
                 self._staged[p.name] = (len(p.value), self._parse_weights(p.name, p.value))
@@ -368,7 +360,7 @@ class PolicyNode(Node):
     def _after_request(self, raw: list[RawParameter]) -> None:
         self._staged = {}
         if sum(len(p.value) for p in raw if isinstance(p.value, bytes)) >= BIG_REQUEST_BYTES:
-            _trim_memory()
+            trim_heap()
 
     def _parse_weights(self, name: str, data: bytes) -> Any:
         if name == "reward_weights":

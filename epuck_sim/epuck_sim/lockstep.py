@@ -7,8 +7,12 @@ answered it with one command. Twist carries no stamp, so answers are matched by 
 policy node publishes exactly one command per complete observation, hence robot i has
 answered observation k once it has sent k commands in total. A late answer to an older
 observation therefore never counts for a newer one. A robot that does not answer within the
-wait timeout is marked absent: it gets a zero command (it stops) and is not waited for until
-it sends a command again, so one dead policy node costs one timeout, not one per step.
+wait timeout is marked absent: it gets a zero command (it stops) and is not waited for, so one
+dead policy node costs one timeout, not one per step. Its commands keep being counted: a
+robot that was only slow answers the observations it owes and is waited for again once it has
+caught up (so its later commands still answer the right observations); a robot whose count
+stays behind while it answers the new observations (a restarted policy node never saw the
+ones it missed) is caught up at its second such command.
 When every robot is absent the simulator keeps stepping them with zero commands (at the
 control period, see sim_node); a robot that answers again is waited for from then on.
 
@@ -46,7 +50,10 @@ class CommandBook:
         self.publish_time = -math.inf
         self.rejected = 0
         self.timeouts = 0
-        self.returned: list[int] = []     # robots back from absence since the last call of returns()
+        self.returned: list[tuple[int, bool]] = []   # (robot, was only late) back since the last returns()
+        self.absent_since = np.zeros(num_robots)      # wall time a robot was marked absent
+        self._deficit = np.zeros(num_robots, dtype=np.int64)
+        self._stuck = np.zeros(num_robots, dtype=np.int64)
 
     # -- events ----------------------------------------------------------------------------
     def on_published(self, now: float) -> None:
@@ -66,14 +73,23 @@ class CommandBook:
             self.latest[robot] = 0.0
             self.rejected += 1
         self.last_time[robot] = now
+        self.answers[robot] += 1
         if self.absent[robot]:
-            # Back after an absence: count this command as the answer to the current observation.
-            self.absent[robot] = False
-            self.answers[robot] = self.published
-            self.returned.append(robot)
-        else:
-            self.answers[robot] += 1
+            deficit = self.published - int(self.answers[robot])
+            if deficit <= 0:                 # it was late, and has answered what it owed
+                self._return(robot, late=True)
+            else:
+                self._stuck[robot] = self._stuck[robot] + 1 if deficit >= self._deficit[robot] else 0
+                self._deficit[robot] = deficit
+                if self._stuck[robot] >= 2:  # answering new observations only: it missed the others
+                    self.answers[robot] = self.published
+                    self._return(robot, late=False)
         return ok
+
+    def _return(self, robot: int, late: bool) -> None:
+        self.absent[robot] = False
+        self._stuck[robot] = 0
+        self.returned.append((robot, late))
 
     # -- lockstep --------------------------------------------------------------------------
     def missing(self) -> np.ndarray:
@@ -84,8 +100,8 @@ class CommandBook:
         """No robot is waited for (every one timed out and has not answered since)."""
         return bool(self.absent.all())
 
-    def returns(self) -> list[int]:
-        """Robots that answered again after an absence since the last call (for a log line)."""
+    def returns(self) -> list[tuple[int, bool]]:
+        """(robot, it was only late) of the robots waited for again since the last call."""
         out, self.returned = self.returned, []
         return out
 
@@ -107,7 +123,9 @@ class CommandBook:
         late = self.missing()
         for i in late:
             self.absent[i] = True
-            self.answers[i] = self.published
+            self.absent_since[i] = now
+            self._deficit[i] = self.published - self.answers[i]
+            self._stuck[i] = 0
             self.latest[i] = 0.0
         self.timeouts += int(late.size)
         return [int(i) for i in late]
@@ -148,6 +166,7 @@ class AdaptiveTimeout:
         self.every = every
         self.latencies: deque[float] = deque(maxlen=window)
         self.timeout = self.floor
+        self.late_floor = 0.0             # twice the longest answer that came after a timeout
         self.logged = self.floor          # the value last reported by changed_a_lot()
         self.max_latency = 0.0
         self._since = 0
@@ -159,8 +178,18 @@ class AdaptiveTimeout:
         self._since += 1
         if self._since >= self.every:
             self._since = 0
-            q = float(np.quantile(np.fromiter(self.latencies, dtype=np.float64), self.quantile))
-            self.timeout = min(self.ceiling, max(self.floor, self.factor * q))
+            self._update()
+
+    def _update(self) -> None:
+        q = float(np.quantile(np.fromiter(self.latencies, dtype=np.float64), self.quantile)) if self.latencies else 0.0
+        self.timeout = min(self.ceiling, max(self.floor, self.factor * q, self.late_floor))
+
+    def late_answer(self, latency: float) -> None:
+        """A robot marked absent answered after all, `latency` s after the observation: the
+        timeout was too short for this machine; it becomes at least twice that from now on."""
+        self.max_latency = max(self.max_latency, latency)
+        self.late_floor = max(self.late_floor, 2.0 * latency)
+        self._update()
 
     def changed_a_lot(self, ratio: float = 1.5) -> bool:
         """True once per change by more than `ratio` since the last report (for a log line)."""

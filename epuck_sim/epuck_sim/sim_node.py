@@ -367,8 +367,12 @@ class SimNode(Node):
                     "clients that do not answer every observation use -p mode:=realtime, or -p "
                     "min_subscribers:=0 to step without waiting for robots")
             return
-        for i in self.book.returns():
-            self.get_logger().info(f"{self.names[i]} answers again: waiting for it from now on")
+        for i, late in self.book.returns():
+            if late:       # only slow: it answered what it owed; the wait was too short
+                self.wait_timeout.late_answer(now - self.book.absent_since[i] + self.wait_timeout.timeout)
+            self.get_logger().info(
+                f"{self.names[i]} answers again ({'it was late' if late else 'from the current observation on'}): "
+                f"waiting for it from now on; wait timeout {self.wait_timeout.timeout:.2f} s")
             self._all_absent_logged = False
         if self.book.all_absent():
             # Nobody to wait for: keep stepping (zero commands) at the control period.

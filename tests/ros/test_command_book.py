@@ -45,9 +45,57 @@ def test_a_silent_robot_is_stopped_after_the_wait_timeout_and_no_longer_waited_f
     assert v.tolist() == [0.1, 0.0] and w.tolist() == [0.0, 0.0]
     book.on_published(2.1)                       # robot 1 is absent: only robot 0 is awaited
     assert book.missing().tolist() == [0]
-    book.on_command(1, 0.25, 0.0, 2.2)           # robot 1 is back: counts for the current step
-    assert not book.absent[1] and book.missing().tolist() == [0]
-    assert book.lockstep_commands()[0].tolist() == [0.1, 0.25]
+
+
+def test_a_late_robot_answers_what_it_owes_and_is_waited_for_again_in_step():
+    """Marked absent while only slow: its late answer must not count for a newer observation."""
+    book = CommandBook(2, cmd_timeout=0.5)
+    book.on_published(0.0)
+    book.on_command(0, 0.1, 0.0, 0.0)
+    assert book.expire(1.0, wait_timeout=1.0) == [1]
+    book.on_published(1.0)                       # observation 2; robot 1 still owes observation 1
+    book.on_command(1, 0.3, 0.0, 1.1)            # its late answer to observation 1
+    assert book.absent[1] and book.returns() == []
+    book.on_command(1, 0.4, 0.0, 1.2)            # its answer to observation 2: caught up
+    assert not book.absent[1] and book.returns() == [(1, True)]
+    book.on_command(0, 0.1, 0.0, 1.2)
+    assert book.complete() and book.lockstep_commands()[0].tolist() == [0.1, 0.4]
+    book.on_published(1.3)                       # and it is waited for on the next observation
+    assert book.missing().tolist() == [0, 1]
+
+
+def test_a_restarted_robot_that_missed_observations_is_caught_up():
+    book = CommandBook(1, cmd_timeout=0.5)
+    book.on_published(0.0)
+    assert book.expire(1.0, wait_timeout=1.0) == [0] and book.all_absent()
+    for k in range(5):                           # stepped with zero commands meanwhile
+        book.on_published(1.0 + k)
+    book.on_command(0, 0.2, 0.0, 6.0)            # answers observation 6 only (it never saw 1..5)
+    assert book.absent[0]
+    book.on_published(6.1)
+    book.on_command(0, 0.2, 0.0, 6.2)            # its count stays behind: caught up now
+    assert not book.absent[0] and book.returns() == [(0, False)] and book.complete()
+    book.on_published(6.3)
+    assert book.missing().tolist() == [0]
+
+
+def test_the_wait_timeout_follows_the_answer_latency():
+    from epuck_sim.lockstep import AdaptiveTimeout
+    t = AdaptiveTimeout(floor=1.0, ceiling=30.0, factor=10.0, quantile=0.99, window=200, every=50)
+    for _ in range(200):
+        t.add(0.005)
+    assert t.timeout == 1.0 and not t.changed_a_lot()           # fast answers: the floor
+    for _ in range(200):
+        t.add(0.3)
+    assert t.timeout == pytest.approx(3.0) and t.changed_a_lot() and not t.changed_a_lot()
+    for _ in range(200):
+        t.add(10.0)
+    assert t.timeout == 30.0                                     # the ceiling
+    t2 = AdaptiveTimeout(floor=1.0, ceiling=30.0)
+    t2.late_answer(1.7)
+    assert t2.timeout == pytest.approx(3.4)                      # a late answer raises it at once
+    with pytest.raises(ValueError, match="floor"):
+        AdaptiveTimeout(floor=2.0, ceiling=1.0)
 
 
 def test_non_finite_commands_stop_the_robot_but_count_as_an_answer():

@@ -6,7 +6,7 @@ the robot's cmd_vel with their DDS source timestamps (when the policy node publi
 Printed as JSON per push: the largest gap between consecutive commands from the request's
 sending to its answer (+0.3 s) and, for comparison, over the 3 s before it without a push
 (the machine's own jitter at this load), the client's call time, the result, the policy node's RSS
-(its own process and the set-parameters child) before and after, and the load average.
+(its own process and, separately, the set-parameters child) before and after, and the load average.
 
     python bench/bench_push.py [--sizes 1,10,50,100] [--max-weights-bytes N]
 
@@ -16,6 +16,7 @@ parsed instead of being refused by size.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import subprocess
@@ -40,22 +41,21 @@ from ros_graph_helpers import constant_actor, save, wait_until  # noqa: E402
 from epuck_sim import ros_contract as rc  # noqa: E402
 
 
-def rss_mb(pid: int) -> float:
-    """Resident set size of `pid` and its children (the set-parameters process), MB."""
-    total = 0.0
-    pids = [pid]
-    try:
-        pids += [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
-    except OSError:
-        pass
-    for p in pids:
+def rss_mb(pid: int) -> dict[str, float]:
+    """Resident set size (MB) of the policy node `pid` and of its child (the set-parameters process)."""
+    def one(p: int) -> float:
         try:
             for line in Path(f"/proc/{p}/status").read_text().splitlines():
                 if line.startswith("VmRSS:"):
-                    total += int(line.split()[1]) / 1024
+                    return round(int(line.split()[1]) / 1024, 1)
         except OSError:
             pass
-    return round(total, 1)
+        return 0.0
+    try:
+        children = [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except OSError:
+        children = []
+    return {"node": one(pid), "set_parameters_process": sum(one(c) for c in children)}
 
 
 def main() -> None:
@@ -74,7 +74,8 @@ def main() -> None:
         probe.node.create_subscription(Twist, "/epuck_0/cmd_vel",
                                        lambda _m, info: cmds.append(info["source_timestamp"]),
                                        rc.topic_qos("/epuck_0/cmd_vel"))
-        g.run(probe)
+        with contextlib.redirect_stdout(sys.stderr):     # stdout is the JSON result
+            g.run(probe)
         wait_until(lambda: len(cmds) >= 30, 60, probe.spin_for, "commands")
         pid = g.policies[0].pid
         for mb in [float(x) for x in args.sizes.split(",")]:

@@ -86,8 +86,10 @@ def new_run(entries: list) -> list:
 @pytest.mark.parametrize("mode", ["realtime", "lockstep"])
 def test_policy_nodes_answer_a_restarted_simulator_within_2_s(tmp_path: Path, mode: str) -> None:
     actor = save(constant_actor(2, *CIRCLE), tmp_path / "circle.safetensors")
+    # In lockstep the policy nodes also run on the simulated clock (use_sim_time), whose /clock
+    # jumps back at the restart.
     cfg = GraphConfig(task="navigation", num_robots=2, mode=mode, seed=1, actor=actor, episode_steps=5000,
-                      log_dir=str(tmp_path / "logs"))
+                      log_dir=str(tmp_path / "logs"), policy_sim_time=mode == "lockstep")
     with GraphProbe(f"restart_{mode}") as probe, Graph(cfg) as g:
         topics = {f"/epuck_{i}/{k}": (PoseStamped if k == "pose" else Twist)
                   for i in range(2) for k in ("pose", "cmd_vel")}

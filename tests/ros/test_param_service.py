@@ -110,3 +110,33 @@ def test_an_oversized_byte_array_is_refused_by_the_child(served) -> None:
 def test_an_undeclared_parameter_is_refused_with_its_name(served) -> None:
     resp = call(served, SetParameters, "set_parameters", SetParameters.Request(parameters=[int_param("nope", 1)]))
     assert not resp.results[0].successful and "nope" in resp.results[0].reason
+
+
+def test_the_in_process_fallback_serves_the_same_semantics(served) -> None:
+    """Without the child (in_process=True) the set services run in the helper thread, with
+    the same refusal before conversion and the same all-or-nothing result."""
+    node = Node("param_fallback_node", start_parameter_services=False)
+    node.declare_parameter("w", Parameter.Type.BYTE_ARRAY)
+    node.declare_parameter("x", 1)
+    node.add_on_set_parameters_callback(
+        lambda ps: SetParametersResult(successful=all(p.name != "x" or p.value >= 0 for p in ps), reason="x < 0"))
+    services = ParameterServices(node, lambda name: (CAP, "w_cap"), in_process=True)
+    try:
+        assert services.child is None
+
+        def set_(params):
+            cl = served["client"].create_client(SetParameters, "/param_fallback_node/set_parameters")
+            assert cl.wait_for_service(timeout_sec=30.0)
+            fut = cl.call_async(SetParameters.Request(parameters=params))
+            rclpy.spin_until_future_complete(served["client"], fut, timeout_sec=30.0)
+            served["client"].destroy_client(cl)
+            return [(r.successful, r.reason) for r in fut.result().results]
+
+        assert set_([byte_param("w", b"ok"), int_param("x", 2)]) == [(True, ""), (True, "")]
+        refused = set_([byte_param("w", b"no"), int_param("x", -2)])
+        assert [ok for ok, _r in refused] == [False, False] and node.get_parameter("x").value == 2
+        big = set_([byte_param("w", bytes(CAP + 5))])
+        assert big == [(False, f"w: {CAP + 5} bytes exceed the cap of {CAP} bytes (w_cap); refused before conversion")]
+    finally:
+        services.close()
+        node.destroy_node()

@@ -196,7 +196,10 @@ class SimNode(Node):
         self.declare_parameter("cmd_timeout", 0.5, describe(
             "realtime: a robot whose last command is older than this (wall s) stops",
             float_range=(0.001, 60.0)))
-        self.declare_parameter("lockstep_timeout", 1.0, describe(
+        # 4 s: a sample a reader missed is repaired only at the writer's next heartbeat (Fast DDS:
+        # every 3 s), and the reader holds the later samples of that topic until then; measured
+        # under load, a healthy robot came back 2 s after a 1 s timeout.
+        self.declare_parameter("lockstep_timeout", 4.0, describe(
             "lockstep: least wall seconds to wait for every robot's command before stepping without it "
             "(the wait follows the measured answer latency above this)",
             float_range=(0.005, 600.0)))

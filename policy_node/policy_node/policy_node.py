@@ -60,7 +60,7 @@ import torch
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -203,8 +203,9 @@ class PolicyNode(Node):
                                 for i, kind in enumerate(rc.LIGHT_KINDS)]
         self._sensor_subs: dict[str, tuple[Any, ReliabilityPolicy]] = {}
         self._qos_timer = None
+        self._recheck_timer = None
         self._ensure_subscriptions()
-        if len(self._sensor_subs) < len(self._sensor_topics) or self.sensor_qos == "auto":
+        if len(self._sensor_subs) < len(self._sensor_topics):
             steady = Clock(clock_type=ClockType.STEADY_TIME)
             self._qos_timer = self.create_timer(0.02, self._ensure_subscriptions, clock=steady)
         self.create_subscription(rc.message_class(rc.GLOBAL_TYPES[rc.DESCRIPTION_TOPIC]),
@@ -464,7 +465,11 @@ class PolicyNode(Node):
     def _ensure_subscriptions(self) -> None:
         """Subscribe each sensor topic once it has a publisher, with the offered reliability; turn a
         reliable subscription best effort when a best-effort publisher appears (a reliable reader
-        does not match it). A best-effort subscription is kept: it receives from both."""
+        does not match it: its incompatible-QoS event brings us here). A best-effort subscription
+        is kept: it receives from both."""
+        if self._recheck_timer is not None:
+            self.destroy_timer(self._recheck_timer)
+            self._recheck_timer = None
         for topic, msg_t, callback in self._sensor_topics:
             have = self._sensor_subs.get(topic)
             if have is not None and have[1] == ReliabilityPolicy.BEST_EFFORT:
@@ -478,20 +483,26 @@ class PolicyNode(Node):
                                           "(lost samples are then not repaired)")
             qos = QoSProfile(history=rc.SENSOR_QOS.history, depth=rc.SENSOR_QOS.depth, reliability=want,
                              durability=rc.SENSOR_QOS.durability)
-            self._sensor_subs[topic] = (self.create_subscription(msg_t, topic, callback, qos, raw=True), want)
+            events = (SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible_qos)
+                      if self.sensor_qos == "auto" and want == ReliabilityPolicy.RELIABLE else None)
+            self._sensor_subs[topic] = (self.create_subscription(msg_t, topic, callback, qos, raw=True,
+                                                                 event_callbacks=events), want)
         if len(self._sensor_subs) == len(self._sensor_topics) and self._qos_timer is not None:
-            if self._qos_timer.timer_period_ns < 10 ** 9:
-                # All subscribed: auto mode checks for best-effort publishers once a second.
-                self.destroy_timer(self._qos_timer)
-                self._qos_timer = None
-                if self.sensor_qos == "auto":
-                    steady = Clock(clock_type=ClockType.STEADY_TIME)
-                    self._qos_timer = self.create_timer(1.0, self._ensure_subscriptions, clock=steady)
+            # All subscribed: no more polling (a best-effort publisher appearing later raises an
+            # incompatible-QoS event on the reliable subscription).
+            self.destroy_timer(self._qos_timer)
+            self._qos_timer = None
         elif (self._qos_timer is not None and not self._warned_no_publisher
               and time.monotonic() - self._created > 5.0):
             missing = [t for t, _m, _c in self._sensor_topics if t not in self._sensor_subs]
             self.get_logger().warning(f"no publisher of {missing} yet: waiting for the simulator or driver")
             self._warned_no_publisher = True
+
+    def _on_incompatible_qos(self, _info: Any) -> None:
+        # Not from inside the subscription's own event: re-check on a timer tick right after.
+        if self._recheck_timer is None:
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self._recheck_timer = self.create_timer(0.01, self._ensure_subscriptions, clock=steady)
 
     def _on_cmd_matched(self, info: Any) -> None:
         if info.current_count_change > 0:

@@ -88,3 +88,38 @@ def test_policy_node_takes_its_task_from_the_actor_file(tmp_path):
             assert node.get_parameter("task").value == ""
         finally:
             node.destroy_node()
+
+
+def test_policy_node_sensor_qos_follows_the_publishers():
+    """auto: reliable while the publishers are reliable; a best-effort publisher appearing
+    later (incompatible with a reliable reader) turns that subscription best effort."""
+    import time
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import ReliabilityPolicy, qos_profile_sensor_data
+    from sensor_msgs.msg import Illuminance
+    from epuck_sim import ros_contract as rc
+    from policy_node.policy_node import PolicyNode
+    pub_node = rclpy.create_node("qos_publisher")
+    reliable = [pub_node.create_publisher(Illuminance, f"/qos_bot/ls{i}", rc.SENSOR_QOS) for i in range(8)]
+    flag = pub_node.create_publisher(rc.message_class(rc.KIND_TYPES["task_flag"]), "/qos_bot/task_flag", rc.SENSOR_QOS)
+    node = PolicyNode(namespace="/qos_bot", parameter_overrides=[Parameter("task", value="searching")])
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    ex.add_node(pub_node)
+
+    def spin_until(cond, timeout=20.0):
+        end = time.monotonic() + timeout
+        while not cond():
+            assert time.monotonic() < end, "timed out"
+            ex.spin_once(timeout_sec=0.05)
+    try:
+        spin_until(lambda: len(node._sensor_subs) == 9)
+        assert {r for _s, r in node._sensor_subs.values()} == {ReliabilityPolicy.RELIABLE}
+        pub_node.create_publisher(Illuminance, "/qos_bot/ls3", qos_profile_sensor_data)
+        spin_until(lambda: node._sensor_subs["ls3"][1] == ReliabilityPolicy.BEST_EFFORT)
+        assert node._sensor_subs["ls0"][1] == ReliabilityPolicy.RELIABLE
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        pub_node.destroy_node()
+    del reliable, flag

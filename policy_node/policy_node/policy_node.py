@@ -21,8 +21,8 @@ new reader (a command sent earlier is lost, and the simulator would wait for it)
 
 Sensor QoS (``sensor_qos``): ``auto`` subscribes each sensor topic as rosbag2 records, with
 the reliability its publishers offer (reliable if all offer reliable, else best effort, which
-receives from both); a best-effort publisher appearing later turns that subscription best
-effort. ``reliable`` and ``best_effort`` fix it.
+receives from both); a best-effort publisher appearing later (the reliable subscription's
+incompatible-QoS event) turns that subscription best effort. ``reliable`` and ``best_effort`` fix it.
 
 A pose that is not finite or lies outside the arena gives a zero command (the step is still
 answered) and no reward for that step, with a rate-limited warning.

@@ -49,7 +49,7 @@ from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, tr
 from .reward_net import (RewardNet, RewardTrainConfig, discriminator_accuracy, init_reward_net,
                          save_reward_net, torch_threads, train_reward_net)
 
-log = logging.getLogger("swarm_irl.loop")
+logger = logging.getLogger("swarm_irl.loop")
 
 HISTORIES = ("all", "last")
 OMEGA0_INITS = ("random", "random_policy")
@@ -161,19 +161,28 @@ class PhaseTimer:
 
         return _Ctx()
 
+    def rounded(self) -> dict[str, float]:
+        """{phase: seconds} rounded to ms (metrics.json's timing_s)."""
+        return {k: round(v, 3) for k, v in self.totals.items()}
+
 
 @dataclass
 class ExpertData:
-    """Expert demonstrations: states from bags, their features and scores."""
+    """Expert demonstrations: trajectories from bags, the arena they describe, their
+    completeness accounts, features and scores."""
 
-    sequences: list[StateSequence]
+    sequences: list[Any]
     bags: list[str]
+    arena: Any = None                          # data.types.Arena of the bags
+    accounts: list[dict[str, Any]] = field(default_factory=list)   # per bag
+    bag_sha256: dict[str, str] = field(default_factory=dict)
     features: np.ndarray = field(init=False)
     continuous: np.ndarray = field(init=False)
     training: np.ndarray = field(init=False)    # rows the reward is trained on (maybe trimmed)
     trimmed_fraction: float = field(init=False, default=0.0)
+    scores: dict[str, Any] = field(init=False, default_factory=dict)
 
-    def prepare(self, mode: str, trim: bool = False) -> "ExpertData":
+    def prepare(self, task: str, mode: str, trim: bool = False) -> "ExpertData":
         self.continuous = features(self.sequences, "continuous")
         self.features = apply_mode(self.continuous, mode)
         if trim:
@@ -182,7 +191,28 @@ class ExpertData:
             self.training = features(trimmed, mode)
         else:
             self.training = self.features
+        radius = self.arena.goal_radius if self.arena is not None else SimConfig().goal_radius
+        self.scores = sequence_scores(task, self.sequences, radius)
         return self
+
+    def summary(self) -> dict[str, Any]:
+        """The metrics.json "expert" entry."""
+        return {"bags": list(self.bags), "bag_sha256": dict(self.bag_sha256),
+                "transitions": int(len(self.features)),
+                "training_transitions": int(len(self.training)),
+                "trimmed_fraction": self.trimmed_fraction, "scores": self.scores,
+                "robot_episodes": len(self.sequences), "accounts": list(self.accounts)}
+
+    def account_lines(self) -> list[str]:
+        """Log lines: what the bags hold and what the loader left out."""
+        lines = [f"expert: {len(self.features)} transitions from {len(self.sequences)} complete "
+                 f"robot-episodes in {len(self.bags)} bag(s) ({len(self.training)} for training, "
+                 f"{100 * self.trimmed_fraction:.0f} % trimmed); {self.scores}"]
+        for acc in self.accounts:
+            lost = {k: v for k, v in acc.items() if k != "bag" and v}
+            if lost:
+                lines.append(f"expert bag {acc['bag']}: {lost}")
+        return lines
 
 
 def expand_bags(paths: list[Path]) -> list[Path]:
@@ -203,18 +233,24 @@ def expand_bags(paths: list[Path]) -> list[Path]:
 
 
 def load_expert(bags: list[Path], task: str, mode: str, trim: bool = False) -> ExpertData:
-    """Read expert bags (or folders of bags) into features; errors name the bad path.
-
-    trim: also prepare `training` rows cut at task completion (training_rows)."""
+    """Read expert bags (or folders of bags) into features, with their arena and accounts;
+    errors name the bad path. trim: also prepare `training` rows cut at task completion."""
+    from .algorithm.rounds import bag_sha256
     if not bags:
         raise ValueError("no expert bags given")
     bags = expand_bags(bags)
-    seqs = adapters.read_states_bags([Path(b) for b in bags], task)
-    data = ExpertData(seqs, [str(b) for b in bags]).prepare(mode, trim)
+    trajectories, arena, accounts = adapters.read_demonstrations([Path(b) for b in bags], task)
+    data = ExpertData(trajectories, [str(b) for b in bags], arena, accounts,
+                      {str(b): bag_sha256(Path(b)) for b in bags}).prepare(task, mode, trim)
     if len(data.features) < 2:
         raise ValueError(f"expert bags {', '.join(map(str, bags))} hold fewer than 2 transitions "
                          f"for task {task!r}")
     return data
+
+
+def arena_overrides(cfg: IRLConfig) -> dict[str, Any]:
+    """The explicit SimConfig overrides of the learner's arena (logged and recorded)."""
+    return dict(getattr(cfg, "arena_overrides", None) or cfg.sim or {})
 
 
 def initial_reward_net(cfg: IRLConfig, expert_rows: np.ndarray,
@@ -281,8 +317,9 @@ class PPOReward:
     potential_weight: float
 
     @classmethod
-    def of(cls, cfg: IRLConfig) -> "PPOReward":
-        num_boxes = int(getattr(sim_config(cfg), "effective_num_boxes", 0) or 0)
+    def of(cls, cfg: IRLConfig, sim_cfg: SimConfig) -> "PPOReward":
+        """The options in effect for the learner's simulator sim_cfg."""
+        num_boxes = int(getattr(sim_cfg, "effective_num_boxes", 0) or 0)
         return cls(effective_reward_form(cfg, num_boxes), effective_reward_baseline(cfg, num_boxes),
                    float(cfg.ppo.get("gamma", cfg.gamma)), absorbs(cfg, num_boxes), num_boxes,
                    float(cfg.potential_weight))
@@ -294,9 +331,14 @@ class PPOReward:
                                baseline=self.baseline, gamma=self.gamma,
                                potential_weight=self.potential_weight)
 
-    def env(self, cfg: IRLConfig, k: int, net: RewardNet, scale: float, offset: float) -> LearnedRewardEnv:
-        """Round k's PPO environment: the batched simulator with this learned reward."""
-        return LearnedRewardEnv(adapters.make_env(sim_config(cfg), cfg.ppo_arenas, cfg.seed + 100 * k),
+    def to_dict(self) -> dict[str, Any]:
+        """The record's ppo_reward entry (beside offset and scale)."""
+        return dataclasses.asdict(self)
+
+    def env(self, cfg: IRLConfig, k: int, sim_cfg: SimConfig, net: RewardNet, scale: float,
+            offset: float) -> LearnedRewardEnv:
+        """Round k's PPO environment: the learner's batched simulator with this learned reward."""
+        return LearnedRewardEnv(adapters.make_env(sim_cfg, cfg.ppo_arenas, cfg.seed + 100 * k),
                                 net, cfg.task, cfg.mode, scale, offset, reward_form=self.form,
                                 absorb_at_completion=self.absorb, num_boxes=self.num_boxes,
                                 reward_baseline=self.baseline, reward_gamma=self.gamma,
@@ -324,7 +366,9 @@ def warm_start_source(cfg: IRLConfig, k: int, expert_rows: np.ndarray,
 
 
 def sim_config(cfg: IRLConfig) -> SimConfig:
-    """The simulator configuration of a run (task, swarm size, episode length, cfg.sim extras)."""
+    """A simulator from the configuration alone (task, swarm size, episode length, cfg.sim):
+    what demonstrations for tests are recorded in. A run's learner uses the expert bags'
+    arena instead (algorithm.collectors.learner_sim_config)."""
     return SimConfig(task=cfg.task, num_robots=cfg.num_robots, episode_steps=cfg.episode_steps,
                      **cfg.sim)
 
@@ -349,36 +393,35 @@ def make_ppo_config(cfg: IRLConfig, round_index: int) -> Any:
 
 
 def run_episodes(task: str, act: Callable[[np.ndarray], np.ndarray], sim_cfg: SimConfig,
-                 episodes: int, seed: int, goal_radius: float):
-    """One complete episode per arena: task score, true return, sequences, arena records."""
+                 episodes: int, seed: int):
+    """One complete episode per arena: scores, trajectories, rollout, arena records."""
     world = adapters.make_world(sim_cfg, num_arenas=episodes, seed=seed)
     rollout, arena_eps = collect_episodes(world, act, seed=seed)
     seqs = adapters.rollout_to_sequences(task, rollout,
                                          int(getattr(sim_cfg, "effective_num_boxes", 0) or 0))
-    scores = sequence_scores(task, seqs, goal_radius)
+    scores = sequence_scores(task, seqs, sim_cfg.goal_radius)
     scores["env_episode_metrics"] = _mean_metrics(rollout.episode_metrics)
     return scores, seqs, rollout, arena_eps
 
 
 def evaluate_policy(task: str, act: Callable[[np.ndarray], np.ndarray], sim_cfg: SimConfig,
-                    episodes: int, seed: int, goal_radius: float) -> tuple[dict, np.ndarray]:
-    """Scores of complete episodes and their continuous feature rows."""
-    scores, seqs, _, _ = run_episodes(task, act, sim_cfg, episodes, seed, goal_radius)
+                    episodes: int, seed: int) -> tuple[dict, np.ndarray]:
+    """Scores of complete episodes in sim_cfg and their continuous feature rows."""
+    scores, seqs, _, _ = run_episodes(task, act, sim_cfg, episodes, seed)
     return scores, features(seqs, "continuous")
 
 
-def sequence_scores(task: str, sequences: list[StateSequence], goal_radius: float) -> dict[str, Any]:
-    """Task metrics of state sequences plus their mean true-reward return ("true_return")."""
+def sequence_scores(task: str, sequences: list[Any], goal_radius: float) -> dict[str, Any]:
+    """Task metrics of trajectories plus their mean true-reward return ("true_return")."""
     scores = task_scores(task, sequences)
     scores["true_return"] = true_returns(task, sequences, goal_radius)
     return scores
 
 
-def random_policy_rows(cfg: IRLConfig) -> tuple[dict[str, Any], np.ndarray]:
+def random_policy_rows(cfg: IRLConfig, sim_cfg: SimConfig) -> tuple[dict[str, Any], np.ndarray]:
     """Scores and continuous feature rows of the uniform-random policy (2 seeded episodes)."""
-    sim_cfg = sim_config(cfg)
     return evaluate_policy(cfg.task, RandomController(cfg.seed), sim_cfg, episodes=2,
-                           seed=cfg.seed + 7, goal_radius=sim_cfg.goal_radius)
+                           seed=cfg.seed + 7)
 
 
 def label0_rows(cfg: IRLConfig, history: list[np.ndarray], random_rows: np.ndarray) -> np.ndarray:
@@ -388,156 +431,37 @@ def label0_rows(cfg: IRLConfig, history: list[np.ndarray], random_rows: np.ndarr
                                  cfg.random_negatives)
 
 
-def train_round_policy(cfg: IRLConfig, k: int, net: RewardNet, offset: float, scale: float,
-                       init_actor: Any, policy_dir: Path, progress: bool = False) -> Any:
-    """pi_k: PPO on the batched simulator with the standardised learned reward, from
-    init_actor's weights (the round warm_start_source picked) or fresh ones (None); saved as
-    policy_dir/actor.safetensors."""
-    env = PPOReward.of(cfg).env(cfg, k, net, scale, offset)
+def train_round_policy(cfg: IRLConfig, k: int, sim_cfg: SimConfig, net: RewardNet, offset: float,
+                       scale: float, init_actor: Any, policy_dir: Path, progress: bool = False) -> Any:
+    """pi_k: PPO on the learner's batched simulator with the standardised learned reward, from
+    init_actor's weights (the round warm_start_source picked) or fresh ones (None); saved
+    (through a rename) as policy_dir/actor.safetensors. PPO seeds itself from
+    make_ppo_config's per-round seed."""
+    env = PPOReward.of(cfg, sim_cfg).env(cfg, k, sim_cfg, net, scale, offset)
     actor = adapters.train_policy(make_ppo_config(cfg, k), env, init_actor, policy_dir, progress)
     actor.task = cfg.task
-    actor.save(policy_dir / "actor.safetensors")
+    tmp = policy_dir / "actor.tmp.safetensors"
+    actor.save(tmp)
+    tmp.replace(policy_dir / "actor.safetensors")
     return actor
 
 
-def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path,
-            progress: bool = True, write_bags: bool = True) -> dict[str, Any]:
-    """Run the loop, write reward_round<k>.safetensors, policy_round<k>/, bags, metrics.json.
+def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: bool = True,
+            write_bags: bool = True, fresh: bool = False,
+            log: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Run (or resume) the offline loop into out_dir; returns the metrics.json dict.
 
-    torch runs single-threaded throughout: every network here is small, and on a shared
-    2-core machine contended intra-op threads made updates many times slower.
+    The rounds are algorithm.rounds.run with the SimCollector (pi_k rolled out in the
+    learner's simulator, written as a bag, read back with the loader). Rerunning into the
+    same out_dir continues after the last finished round; fresh=True starts again.
     """
-    with torch_threads(1):
-        return _run_irl(cfg, expert_bags, out_dir, progress, write_bags)
-
-
-def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: bool,
-             write_bags: bool) -> dict[str, Any]:
-    from tqdm.auto import tqdm
-
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    from .algorithm.collectors import SimCollector
+    from .algorithm.rounds import run
     timer = PhaseTimer()
-    torch.manual_seed(cfg.seed)
-    sim_cfg = sim_config(cfg)
-    goal_radius = sim_cfg.goal_radius
-
-    trim = bool(cfg.trim_at_completion)
-    pr = PPOReward.of(cfg)
-    form, baseline, shaping_gamma = pr.form, pr.baseline, pr.gamma
     with timer.time("bag_io"):
-        expert = load_expert(expert_bags, cfg.task, cfg.mode, trim=trim)
-    expert_scores = sequence_scores(cfg.task, expert.sequences, goal_radius)
-    log.info("expert: %d transitions from %d bag(s) (%d for training, %.0f %% trimmed); %s; "
-             "PPO reward form %s, baseline %s", len(expert.features), len(expert.bags),
-             len(expert.training), 100 * expert.trimmed_fraction, expert_scores, form, baseline)
-
-    with timer.time("collection"):
-        rnd_scores, random_rows = random_policy_rows(cfg)
-
-    norm_rows = apply_mode(random_rows, cfg.mode)       # learner-side rows for the standardisation
-    with timer.time("reward_training"):
-        net, omega0_training = initial_reward_net(cfg, expert.training, norm_rows)   # omega_0
-    if omega0_training is not None:
-        log.info("omega_0 trained on expert vs random-policy states: %s", omega0_training)
-    actor = None
-    learner_history: list[np.ndarray] = []
-    selection_rows: list[np.ndarray] = []              # untrimmed continuous rows of each D_k
-    rounds: list[dict[str, Any]] = []
-    bar = tqdm(range(cfg.rounds), desc=f"IRL {cfg.task}/{cfg.mode}", unit="round",
-               disable=not progress)
-    for k in bar:
-        rec: dict[str, Any] = {"round": k}
-        if k == 0 and omega0_training is not None:
-            rec["omega0_training"] = omega0_training
-        offset, scale = pr.standardisation(net, expert.training, norm_rows, cfg.reward_std)
-        rec["ppo_reward"] = {"offset": offset, "scale": scale, "form": form,
-                             "baseline": baseline, "gamma": shaping_gamma,
-                             "absorb_at_completion": pr.absorb}
-        reward_path = save_reward_net(net, out_dir / f"reward_round{k}.safetensors", cfg.task,
-                                      cfg.mode, {"round": k, **pr.file_metadata(offset, scale)})
-        rec["reward"] = str(reward_path)
-
-        bar.set_postfix_str(f"PPO pi_{k}")
-        log.info("round %d: PPO on R_omega_%d for %d robot-steps", k, k, cfg.robot_steps_per_round)
-        j = rec["warm_start_from"] = warm_start_source(cfg, k, expert.continuous, selection_rows,
-                                                       random_rows)
-        init_actor = None if j is None else adapters.load_actor_policy(rounds[j]["policy"])
-        policy_dir = out_dir / f"policy_round{k}"
-        with timer.time("ppo"):
-            actor = train_round_policy(cfg, k, net, offset, scale, init_actor, policy_dir, progress)
-        rec["policy"] = str(policy_dir / "actor.safetensors")
-
-        bar.set_postfix_str(f"collect pi_{k}")
-        with timer.time("collection"):
-            det = not cfg.stochastic_collection
-            seed_k = cfg.seed + 100 * k + 1
-            _, sim_seqs, rollout, arena_eps = run_episodes(
-                cfg.task, lambda o: actor.act(o, deterministic=det), sim_cfg,
-                cfg.collect_episodes, seed_k, goal_radius)
-        with timer.time("bag_io"):
-            if write_bags:
-                bag = adapters.write_states_bag(out_dir / "bags" / f"round{k}_learner", cfg.task,
-                                                arena_eps, sim_cfg, seed=seed_k)
-                learner_seqs = adapters.read_states_bags([bag], cfg.task)
-                rec["bag"] = str(bag)
-            else:
-                learner_seqs = sim_seqs
-        learner_rows = training_rows(learner_seqs, cfg.mode, trim)
-        learner_history.append(learner_rows)
-        selection_rows.append(features(learner_seqs, "continuous"))
-        rec["learner_rows"] = {"training": int(len(learner_rows)),
-                               "collected": int(len(selection_rows[-1]))}
-
-        bar.set_postfix_str(f"evaluate pi_{k}")
-        with timer.time("evaluation"):
-            scores, eval_rows = evaluate_policy(cfg.task, lambda o: actor.act(o, deterministic=True),
-                                                sim_cfg, cfg.eval_episodes, cfg.seed + 100 * k + 2,
-                                                goal_radius)
-        metric = TASK_METRIC[cfg.task]
-        rec["policy_scores"] = scores
-        rec["expert_scores"] = expert_scores
-        rec["task_metric"] = metric
-        rec["task_metric_ratio"] = M.ratio(scores[metric], expert_scores[metric])
-        rec["true_return_ratio"] = M.ratio(scores["true_return"], expert_scores["true_return"])
-
-        with timer.time("metrics"):
-            rec["reward_recovery"] = reward_recovery(cfg, net, expert.continuous, eval_rows,
-                                                     random_rows, goal_radius)
-            if baseline != "none" or form != "logit":
-                # the same comparison for the reward PPO actually optimised
-                rec["ppo_reward_recovery"] = reward_recovery(
-                    cfg, net, expert.continuous, eval_rows, random_rows, goal_radius,
-                    {"form": form, "baseline": baseline, "gamma": shaping_gamma,
-                     "potential_weight": cfg.potential_weight})
-            rec["discriminator_accuracy"] = discriminator_accuracy(net, expert.training, learner_rows)
-            rec["state_match"] = select_round(expert.continuous, [selection_rows[-1]], "last",
-                                              cfg.selection_flag_weight)["per_round"][0]
-
-        if k < cfg.rounds - 1:
-            bar.set_postfix_str(f"train omega_{k + 1}")
-            with timer.time("reward_training"):
-                training = label0_rows(cfg, learner_history, random_rows)
-                rec["reward_training"] = train_reward_net(net, expert.training, training,
-                                                          cfg.reward_train, seed=cfg.seed + k)
-                norm_rows = training
-            log.info("round %d: omega_%d trained, %s", k, k + 1, rec["reward_training"])
-        log.info("round %d: %s=%.3f (expert %.3f, ratio %s), epic=%.3f", k, metric, scores[metric],
-                 expert_scores[metric], rec["task_metric_ratio"], rec["reward_recovery"]["epic"])
-        rounds.append(rec)
-        selection = select_round(expert.continuous, selection_rows, cfg.select_round,
-                                 cfg.selection_flag_weight)
-        _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer,
-                       selection=selection)
-
-    with timer.time("metrics"):
-        match = state_match(expert.training, learner_history, cfg.reward_train, cfg.seed)
-    selection = select_round(expert.continuous, selection_rows, cfg.select_round,
-                             cfg.selection_flag_weight)
-    log.info("round selection (%s): pi_%d, distances %s", cfg.select_round, selection["selected"],
-             [round(d, 3) for d in selection["distances"]])
-    return _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer, match,
-                          selection)
+        expert = load_expert(expert_bags, cfg.task, cfg.mode, trim=bool(cfg.trim_at_completion))
+    return run(cfg, expert, out_dir, SimCollector(write_bags=write_bags), fresh=fresh,
+               progress=progress, log=log or logger.info)
 
 
 def state_match(expert_rows: np.ndarray, learner_rows: list[np.ndarray],
@@ -608,47 +532,6 @@ def versions() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             out[name] = "unknown"
     return out
-
-
-def _write_metrics(out_dir: Path, cfg: IRLConfig, expert: ExpertData, expert_scores: dict,
-                   random_scores: dict, rounds: list[dict], timer: PhaseTimer,
-                   match: dict[str, Any] | None = None,
-                   selection: dict[str, Any] | None = None) -> dict[str, Any]:
-    selected = selection["selected"] if selection else None
-    result = {"task": cfg.task, "mode": cfg.mode, "config": cfg.to_dict(), "versions": versions(),
-              "expert": {"bags": expert.bags, "transitions": int(len(expert.features)),
-                         "training_transitions": int(len(expert.training)),
-                         "trimmed_fraction": expert.trimmed_fraction,
-                         "scores": expert_scores},
-              "random_policy_scores": random_scores,
-              "rounds": rounds, "final": _final(rounds, selected=selected),
-              "last_round": _final(rounds),
-              "round_selection": selection or {}, "state_match": match or {},
-              "timing_s": {k: round(v, 3) for k, v in timer.totals.items()}}
-    path = out_dir / "metrics.json"
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(jsonable(result), indent=2, sort_keys=False))
-    tmp.replace(path)
-    return result
-
-
-def _final(rounds: list[dict], first: dict | None = None,
-           selected: int | None = None) -> dict[str, Any]:
-    """Summary of the returned round (selected, else the last) and the omega_0 policy's score."""
-    if not rounds:
-        return {}
-    last = rounds[selected] if selected is not None and selected < len(rounds) else rounds[-1]
-    first = first or rounds[0]
-    metric = last["task_metric"]
-    return {"round": last["round"], "policy_path": last["policy"], "task_metric": metric,
-            "policy": last["policy_scores"][metric],
-            "expert": last["expert_scores"][metric],
-            "omega0_policy": first["policy_scores"][metric],
-            "task_metric_ratio": last["task_metric_ratio"],
-            "true_return_ratio": last["true_return_ratio"],
-            **{k: last["reward_recovery"][k] for k in ("pearson", "spearman", "epic")},
-            "discriminator_accuracy": last["discriminator_accuracy"],
-            "last_round_policy": rounds[-1]["policy_scores"][metric]}
 
 
 def _mean_metrics(items: list[dict]) -> dict[str, float]:

@@ -76,8 +76,28 @@ def read_states_bags(paths: list[Path], task: str) -> list[StateSequence]:
     and the recorded goal) goes through phi (Eq. 6), exactly as recorded real data would.
     """
     from irl_trainer.data import load_bags
+    return _to_sequences(load_bags([Path(p) for p in paths], task=task), task)
+
+
+def read_demonstrations(paths: list[Path], task: str) -> tuple[list[StateSequence], Any, list[dict]]:
+    """Expert bags -> (complete robot-episodes, the arena their descriptions describe,
+    per-bag completeness accounts)."""
+    from irl_trainer.data import load_bags
+    reports: list[Any] = []
+    trajectories = load_bags([Path(p) for p in paths], task=task, reports=reports)
+    descs = [ep.description for ep in trajectories if ep.description]
+    if not descs:
+        raise ValueError(f"expert bags {[str(p) for p in paths]}: no /arena/description")
+    arena = _BagArena.from_description(descs[0])
+    accounts = [{"bag": r.bag, "dropped_steps": dict(r.dropped_steps),
+                 "missing_flags": dict(r.missing_flags), "truncated": r.truncated} for r in reports]
+    seqs = [s for s in _to_sequences(trajectories, task) if s.complete and len(s.flags) > 1]
+    return seqs, arena, accounts
+
+
+def _to_sequences(trajectories: Any, task: str) -> list[StateSequence]:
     sequences: list[StateSequence] = []
-    for ep in load_bags([Path(p) for p in paths], task=task):
+    for ep in trajectories:
         states = np.asarray(ep.states, dtype=np.float64)
         pair = states[:, [0, 7]] if task == "searching" else states
         boxes = (ep.description or {}).get("boxes") or []
@@ -85,3 +105,27 @@ def read_states_bags(paths: list[Path], task: str) -> list[StateSequence]:
                                        int(ep.episode), int(ep.robot), bool(ep.complete),
                                        len(boxes)))
     return sequences
+
+
+class _BagArena:
+    """The arena of a description (task, robots, goal, boxes, episode length, period)."""
+
+    def __init__(self, fields: dict[str, Any]) -> None:
+        self.fields = fields
+        self.episode_steps = int(fields["episode_steps"])
+        self.goal_radius = float(fields["goal_radius"])
+
+    @classmethod
+    def from_description(cls, d: dict[str, Any]) -> "_BagArena":
+        return cls({"task": d["task"], "num_robots": len(d["robots"]),
+                    "num_boxes": len(d.get("boxes") or []) or SimConfig().num_boxes,
+                    "goal_center": tuple(float(v) for v in d["goal"]["center"]),
+                    "goal_radius": float(d["goal"]["radius"]),
+                    "episode_steps": int(d["episode_steps"]),
+                    "control_period": float(d["control_period"])})
+
+    def sim_config(self, **overrides: Any) -> SimConfig:
+        return SimConfig(**{**self.fields, **overrides})
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in self.fields.items()}

@@ -1,0 +1,1 @@
+"""The IRL-RL algorithm: the rounds (rounds.py) and how a round collects states (collectors.py)."""

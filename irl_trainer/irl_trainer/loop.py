@@ -45,7 +45,8 @@ from .irl.reward_env import (BASELINES, DEFAULT_POTENTIAL_WEIGHT, REWARD_FORMS, 
                              ppo_reward)
 from .irl.selection import SELECTIONS, select_round, warm_start_round
 from .irl.rollouts import collect_episodes
-from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, true_returns
+from .data.types import Trajectory
+from .irl.sequences import TASK_METRIC, features, task_scores, true_returns
 from .reward_net import (RewardNet, RewardTrainConfig, discriminator_accuracy, init_reward_net,
                          save_reward_net, torch_threads, train_reward_net)
 
@@ -264,7 +265,7 @@ def initial_reward_net(cfg: IRLConfig, expert_rows: np.ndarray,
                                  seed=cfg.seed + 999)
 
 
-def training_rows(sequences: list[StateSequence], mode: str, trim: bool) -> np.ndarray:
+def training_rows(sequences: list[Trajectory], mode: str, trim: bool) -> np.ndarray:
     """Feature rows the reward network trains on: the sequences, cut at task completion
     (all of an arena's boxes found, from flags and the description's box count) when trim."""
     return features(trim_at_completion(sequences) if trim else sequences, mode)

@@ -6,6 +6,7 @@ contract bag, which the loop reads back with the standard loader.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import Any
@@ -13,6 +14,7 @@ from typing import Any
 import pytest
 
 from irl_trainer import live_loop as L
+from irl_trainer.algorithm.collectors import IncompleteRecording
 from irl_trainer.irl import adapters
 from irl_trainer.irl.controllers import expert_controller
 from irl_trainer.irl.rollouts import collect_episodes
@@ -23,11 +25,19 @@ TASK = "navigation"
 
 
 class SimGraph:
-    def __init__(self, cfg: IRLConfig, fail_on_record: int | None = None) -> None:
+    """The live graph's part for the loop, on the embedded simulator.
+
+    incomplete: attempt numbers (0-based, over the whole run) whose recording comes back
+    incomplete: the last episode's last 10 steps are missing from the bag, as when the
+    recorder drops messages, and record() raises IncompleteRecording as trainer_node does."""
+
+    def __init__(self, cfg: IRLConfig, fail_on_record: int | None = None,
+                 incomplete: tuple[int, ...] = ()) -> None:
         self.cfg = cfg
         self.pushes: list[int] = []
         self.records: list[Path] = []
         self.fail_on_record = fail_on_record
+        self.incomplete = set(incomplete)
         self.actor: ActorPolicy | None = None
         self.reward: bytes | None = None
 
@@ -40,15 +50,25 @@ class SimGraph:
         self.pushes.append(k)
 
     def record(self, bag: Path, episodes: int) -> dict[str, Any]:
-        if self.fail_on_record is not None and len(self.records) == self.fail_on_record:
+        attempt = len(self.records)
+        if self.fail_on_record is not None and attempt == self.fail_on_record:
             bag.mkdir(parents=True)                      # a half-written bag, then the "kill"
             (bag / "partial_0.mcap").write_bytes(b"\x89MCAP0\r\n")
             raise KeyboardInterrupt
         sim_cfg = sim_config(self.cfg)
-        world = adapters.make_world(sim_cfg, episodes, seed=len(self.records))
+        world = adapters.make_world(sim_cfg, episodes, seed=attempt)
         _, eps = collect_episodes(world, lambda o: self.actor.act(o, deterministic=True), seed=1)
+        if attempt in self.incomplete:
+            last = eps[-1]
+            short = dataclasses.replace(last, poses=last.poses[:-10], raw_light=last.raw_light[:-10],
+                                        obs=last.obs[:-10], flags=last.flags[:-10],
+                                        actions=last.actions[:-10], twists=last.twists[:-10])
+            eps = eps[:-1] + [short]
         adapters.write_states_bag(bag, self.cfg.task, eps, sim_cfg, seed=1)
         self.records.append(bag)
+        if attempt in self.incomplete:
+            raise IncompleteRecording(f"recorder wrote too few messages into {bag}",
+                                      {"/epuck_1/ls0": (50, 61)})
         return {"episodes": episodes}
 
 
@@ -62,31 +82,84 @@ def expert_bag(tmp_path_factory: pytest.TempPathFactory) -> str:
     return str(adapters.write_states_bag(path, TASK, eps, sim_cfg, seed=3))
 
 
-def tiny(expert_bag: str, rounds: int = 2, task: str = TASK) -> L.LiveConfig:
+def tiny(expert_bag: str, rounds: int = 2, task: str = TASK, retries: int = 2,
+         episodes: int = 1) -> L.LiveConfig:
     irl = IRLConfig(task=task, mode="continuous" if task == "navigation" else "segmented", rounds=rounds,
                     robot_steps_per_round=480,
                     num_robots=2, ppo_arenas=2, episode_steps=60, ppo_epochs=2,
+                    collect_episodes=2, eval_episodes=2, coverage_per_source=200, epic_samples=16,
                     ppo={"robot_steps_per_update": 240})
-    return L.LiveConfig(irl=irl, expert_bags=L.resolve_expert_bags([expert_bag]), episodes_per_round=1)
+    return L.LiveConfig(irl=irl, expert_bags=L.resolve_expert_bags([expert_bag]), episodes_per_round=episodes,
+                        record_retries=retries)
 
 
-def test_rounds_write_their_artefacts_and_the_state(tmp_path: Path, expert_bag: str) -> None:
+def metrics(out: Path) -> dict:
+    return json.loads((out / L.METRICS_FILE).read_text())
+
+
+def test_rounds_write_their_artefacts_and_the_run_state(tmp_path: Path, expert_bag: str) -> None:
     cfg = tiny(expert_bag)
     graph = SimGraph(cfg.irl)
     state = L.run_live(cfg, graph, tmp_path, log=lambda s: None)
     assert graph.pushes == [0, 1] and graph.reward is not None
     assert state["status"] == "finished" and [r["round"] for r in state["rounds"]] == [0, 1]
-    on_disk = json.loads((tmp_path / L.STATE_FILE).read_text())
-    assert on_disk["rounds"][0]["next_reward"].endswith("reward_round1.safetensors")
+    on_disk = metrics(tmp_path)
+    assert on_disk["collector"] == {"kind": "live", "episodes_per_round": 1}
+    assert on_disk["rounds"][0]["next_reward"].endswith("omega1.safetensors")
     for k in (0, 1):
         assert (tmp_path / f"reward_round{k}.safetensors").is_file()
         assert (tmp_path / f"policy_round{k}" / "actor.safetensors").is_file()
         assert (tmp_path / "bags" / f"round{k}_live" / "metadata.yaml").is_file()
+        rec = on_disk["rounds"][k]
+        assert rec["collection"]["decision"] == "complete"
+        assert f"bags/round{k}_live/metadata.yaml" in rec["artefacts"]
     assert "next_reward" not in on_disk["rounds"][1]          # no omega after the last round
     # a finished run is not redone
     again = SimGraph(cfg.irl)
     L.run_live(cfg, again, tmp_path, log=lambda s: None)
     assert again.pushes == []
+
+
+def test_live_and_offline_records_have_the_same_keys(tmp_path: Path, expert_bag: str) -> None:
+    from irl_trainer.loop import run_irl
+    cfg = tiny(expert_bag, rounds=1)
+    live = L.run_live(cfg, SimGraph(cfg.irl), tmp_path / "live", log=lambda s: None)
+    offline = run_irl(cfg.irl, [Path(expert_bag)], tmp_path / "offline", progress=False,
+                      log=lambda s: None)
+    assert set(live) == set(offline)
+    assert set(live["rounds"][0]) == set(offline["rounds"][0])
+    assert set(live["final"]) == set(offline["final"])
+    for key in ("ppo_reward", "reward_recovery", "state_match", "policy_scores", "collected_scores"):
+        assert set(live["rounds"][0][key]) == set(offline["rounds"][0][key]), key
+    # the deterministic evaluation in the learner's simulator is the same for both
+    assert live["rounds"][0]["policy_scores"] == offline["rounds"][0]["policy_scores"]
+    assert offline["collector"]["kind"] == "sim" and live["collector"]["kind"] == "live"
+
+
+def test_an_incomplete_recording_is_recorded_again(tmp_path: Path, expert_bag: str) -> None:
+    cfg = tiny(expert_bag, rounds=1)
+    lines: list[str] = []
+    graph = SimGraph(cfg.irl, incomplete=(0,))
+    state = L.run_live(cfg, graph, tmp_path, log=lines.append)
+    col = state["rounds"][0]["collection"]
+    assert col["decision"] == "re-recorded (1 retries)" and len(col["attempts"]) == 2
+    assert col["attempts"][0]["incomplete"]["short_topics"] == {"/epuck_1/ls0": [50, 61]}
+    assert (tmp_path / "bags" / "aborted" / "round0_live_0" / "metadata.yaml").is_file()
+    assert any("re-recording the round's episodes" in x for x in lines)
+
+
+def test_still_incomplete_after_the_retries_trains_on_the_complete_episodes(tmp_path: Path,
+                                                                          expert_bag: str) -> None:
+    cfg = tiny(expert_bag, rounds=1, retries=1, episodes=2)
+    lines: list[str] = []
+    state = L.run_live(cfg, SimGraph(cfg.irl, incomplete=(0, 1)), tmp_path, log=lines.append)
+    rec = state["rounds"][0]
+    col = rec["collection"]
+    assert col["decision"] == "trained on complete episodes" and len(col["attempts"]) == 2
+    assert col["dropped"]["robot_episodes"] == 2
+    assert [(p["robot"], p["steps"]) for p in col["dropped"]["partial"]] == [(0, 51), (1, 51)]
+    assert rec["learner_rows"]["robot_episodes"] == 2
+    assert any("training on the 2 complete robot-episodes" in x for x in lines)
 
 
 def test_searching_runs_with_trimming_absorbing_states_and_round_selection(tmp_path: Path) -> None:
@@ -99,8 +172,8 @@ def test_searching_runs_with_trimming_absorbing_states_and_round_selection(tmp_p
     state = L.run_live(cfg, SimGraph(cfg.irl), tmp_path / "run", log=lambda s: None)
     assert state["status"] == "finished"
     assert state["rounds"][0]["ppo_reward"]["absorb"] is True
-    assert state["final"]["select_round"] == "state_match"
-    assert state["final"]["round"] == state["selection"]["selected"]
+    assert state["round_selection"]["method"] == "state_match"
+    assert state["final"]["round"] == state["round_selection"]["selected"]
 
 
 def test_a_run_cut_short_resumes_after_its_last_finished_round(tmp_path: Path, expert_bag: str) -> None:
@@ -108,27 +181,38 @@ def test_a_run_cut_short_resumes_after_its_last_finished_round(tmp_path: Path, e
     graph = SimGraph(cfg.irl, fail_on_record=1)
     with pytest.raises(KeyboardInterrupt):
         L.run_live(cfg, graph, tmp_path, log=lambda s: None)
-    state = json.loads((tmp_path / L.STATE_FILE).read_text())
-    assert len(state["rounds"]) == 1 and state["current"]["round"] == 1
-    assert state["status"] == "stopped" and "KeyboardInterrupt" in state["history"][-1]["event"]
+    state = metrics(tmp_path)
+    assert len(state["rounds"]) == 1 and state["status"] == "interrupted after round 0"
+    assert "final" not in state and "KeyboardInterrupt" in state["history"][-1]["event"]
     round0 = (tmp_path / "policy_round0" / "actor.safetensors").stat().st_mtime_ns
-    policy1 = (tmp_path / "policy_round1" / "actor.safetensors").stat().st_mtime_ns
     lines: list[str] = []
     resumed = SimGraph(cfg.irl)
     final = L.run_live(cfg, resumed, tmp_path, log=lines.append)
     assert resumed.pushes == [1]                               # round 0 not redone
     assert (tmp_path / "policy_round0" / "actor.safetensors").stat().st_mtime_ns == round0
-    assert (tmp_path / "policy_round1" / "actor.safetensors").stat().st_mtime_ns == policy1   # PPO reused
     assert (tmp_path / "bags" / "aborted" / "round1_live_0" / "partial_0.mcap").is_file()
     assert any("resuming" in x and "continuing at round 1" in x for x in lines)
     assert [r["round"] for r in final["rounds"]] == [0, 1] and final["status"] == "finished"
 
 
 def test_a_different_configuration_is_refused(tmp_path: Path, expert_bag: str) -> None:
-    L.RunState(tmp_path / L.STATE_FILE, {"format": L.STATE_FORMAT, "config": tiny(expert_bag).fingerprint(),
-                                          "rounds": [], "current": None}).save()
-    with pytest.raises(L.ResumeError, match=r"different configuration \(irl.rounds: 2 in the state file, 3 now"):
-        L.run_live(tiny(expert_bag, rounds=3), SimGraph(tiny(expert_bag).irl), tmp_path, log=lambda s: None)
+    cfg = tiny(expert_bag, rounds=1)
+    L.run_live(cfg, SimGraph(cfg.irl), tmp_path, log=lambda s: None)
+    with pytest.raises(L.ResumeError, match=r"different configuration \(config.rounds: 1 then, 3 now"):
+        L.run_live(tiny(expert_bag, rounds=3), SimGraph(cfg.irl), tmp_path, log=lambda s: None)
+
+
+def test_the_report_renders_a_live_run(tmp_path: Path, expert_bag: str) -> None:
+    from irl_trainer.report import build_report
+    cfg = tiny(expert_bag)
+    L.run_live(cfg, SimGraph(cfg.irl), tmp_path / "live", log=lambda s: None)
+    md = build_report(tmp_path / "live", tmp_path / "report")
+    text = Path(md).read_text()
+    assert "navigation" in text and "round" in text
+    figures = sorted((tmp_path / "report").rglob("*.png"))
+    assert figures, "no figure rendered"
+    for fig in figures:
+        assert fig.name in text or str(fig.relative_to(tmp_path / "report")) in text
 
 
 def test_bad_expert_paths_are_named(tmp_path: Path) -> None:

@@ -10,7 +10,8 @@ from irl_trainer.irl.completion import (completion_step, episode_completion_step
 from irl_trainer.irl.controllers import expert_controller
 from irl_trainer.irl.reward_env import LearnedRewardEnv, ppo_reward, still_rows
 from irl_trainer.irl.selection import select_round, state_match_distance
-from irl_trainer.irl.sequences import StateSequence, features
+from irl_trainer.data.types import Trajectory
+from irl_trainer.irl.sequences import features
 from irl_trainer.loop import (IRLConfig, effective_reward_baseline, effective_reward_form,
                               learner_training_rows,
                               standardisation, training_rows)
@@ -20,7 +21,10 @@ from irl_trainer.reward_net import init_reward_net
 def _seq(flags, episode=0, robot=0, num_boxes=3, value=0.5):
     flags = np.asarray(flags, dtype=bool)
     norm = np.full((len(flags), 2), value) + np.arange(len(flags))[:, None] * 0.01
-    return StateSequence(norm, flags, episode, robot, True, num_boxes)
+    obs = np.zeros((len(flags), 8))
+    obs[:, 0], obs[:, 7] = norm[:, 0], norm[:, 1]            # searching: norm = (b0, b7)
+    return Trajectory.from_observations("searching", obs, flags, robot=robot, episode=episode,
+                                        num_boxes=num_boxes)
 
 
 def test_completion_step_counts_finds_over_robots():

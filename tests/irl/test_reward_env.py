@@ -9,7 +9,7 @@ from irl_trainer.features import features_from_obs
 from irl_trainer.irl.controllers import RandomController, expert_controller
 from irl_trainer.irl.reward_env import LearnedRewardEnv, arrived_observation
 from irl_trainer.irl.rollouts import collect, collect_episodes
-from irl_trainer.irl.sequences import from_observations, task_scores, true_returns
+from irl_trainer.irl.sequences import task_scores, true_returns
 from irl_trainer.reward_net import init_reward_net
 
 
@@ -71,7 +71,8 @@ def test_env_collect_sequences_split_at_episode_boundaries():
     roll = collect(env, RandomController(0), env_steps=10, num_robots=2, seed=2)
     complete = [s for s in roll.sequences if s.complete]
     assert len(complete) == 4 and all(len(s.obs) == 5 for s in complete)
-    assert sorted({(s.robot, s.episode) for s in complete}) == [(0, 0), (0, 1), (1, 0), (1, 1)]
+    assert sorted({(s.robot, s.episode_index) for s in complete}) == [(0, 0), (0, 1), (1, 0), (1, 1)]
+    assert len(roll.actions) == len(roll.true_rewards) == len(roll.sequences)
     assert len(roll.episode_metrics) == 2
 
 
@@ -79,7 +80,7 @@ def test_env_collect_sequences_split_at_episode_boundaries():
 def test_scores_from_states_match_simulator_metrics(task):
     cfg = SimConfig(task=task, episode_steps=200)
     roll, episodes = collect_episodes(SwarmWorld(cfg, 2, 0), expert_controller(task), seed=5)
-    seqs = [from_observations(task, s.obs, s.flags, s.arena, s.robot) for s in roll.sequences]
+    seqs = roll.sequences
     key = {"searching": "boxes_collected", "navigation": "fraction_in_goal_at_end"}[task]
     mine = task_scores(task, seqs)
     assert mine["episodes"] == 2

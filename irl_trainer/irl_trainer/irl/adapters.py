@@ -14,8 +14,7 @@ import numpy as np
 from epuck_sim.config import SimConfig
 
 from .rollouts import Rollout
-from ..features import normalise_raw
-from .sequences import StateSequence, from_observations
+from ..data.types import Trajectory
 
 
 def make_env(sim_cfg: SimConfig, num_arenas: int, seed: int) -> Any:
@@ -52,13 +51,9 @@ def load_actor_policy(path: str | Path) -> Any:
     return load_actor(path)
 
 
-def rollout_to_sequences(task: str, rollout: Rollout, num_boxes: int = 0) -> list[StateSequence]:
-    """Simulated rollout -> StateSequence list (episode key = arena * 100000 + episode).
-
-    num_boxes: boxes in the arenas (SimConfig.effective_num_boxes), kept on each sequence
-    for trimming at task completion."""
-    return [from_observations(task, s.obs, s.flags, s.arena * 100000 + s.episode, s.robot,
-                              s.complete, num_boxes) for s in rollout.sequences]
+def rollout_to_sequences(task: str, rollout: Rollout, num_boxes: int | None = None) -> list[Trajectory]:
+    """The trajectories of a simulated rollout (episode key = arena * 100000 + episode)."""
+    return list(rollout.sequences)
 
 
 def write_states_bag(path: Path, task: str, episodes: list[Any], sim_cfg: SimConfig,
@@ -68,64 +63,34 @@ def write_states_bag(path: Path, task: str, episodes: list[Any], sim_cfg: SimCon
     return Path(write_rollout_bag(path, episodes, sim_cfg, seed=seed))
 
 
-def read_states_bags(paths: list[Path], task: str) -> list[StateSequence]:
-    """Read rosbag2 directories with the data loader -> StateSequence list.
+def read_states_bags(paths: list[Path], task: str) -> list[Trajectory]:
+    """Read rosbag2 directories with the data loader -> Trajectory list (loader order).
 
-    num_boxes of each sequence is the number of boxes its episode's arena description lists.
-    Each RobotEpisode's Table 2 input (raw LS0 / LS7 counts, or D and theta from the poses
-    and the recorded goal) goes through phi (Eq. 6), exactly as recorded real data would.
+    Each trajectory's Table 2 input (raw LS0 / LS7 counts, or D and theta from the poses and
+    the recorded goal) goes through phi (Eq. 6) in Trajectory.norm, exactly as recorded
+    real data would; num_boxes is the box count of its episode's description.
     """
     from irl_trainer.data import load_bags
-    return _to_sequences(load_bags([Path(p) for p in paths], task=task), task)
+    return list(load_bags([Path(p) for p in paths], task=task))
 
 
-def read_demonstrations(paths: list[Path], task: str) -> tuple[list[StateSequence], Any, list[dict]]:
-    """Expert bags -> (complete robot-episodes, the arena their descriptions describe,
-    per-bag completeness accounts)."""
+def read_demonstrations(paths: list[Path], task: str) -> tuple[list[Trajectory], Any, list[dict]]:
+    """Expert bags -> (complete robot-episodes, the Arena their descriptions describe,
+    per-bag completeness accounts). Bags of different arenas are refused, naming two of
+    them and the fields that differ."""
     from irl_trainer.data import load_bags
     reports: list[Any] = []
-    trajectories = load_bags([Path(p) for p in paths], task=task, reports=reports)
-    descs = [ep.description for ep in trajectories if ep.description]
-    if not descs:
+    trajectories = list(load_bags([Path(p) for p in paths], task=task, reports=reports))
+    arenas = [(t.bag, t.arena) for t in trajectories if t.arena is not None]
+    if not arenas:
         raise ValueError(f"expert bags {[str(p) for p in paths]}: no /arena/description")
-    arena = _BagArena.from_description(descs[0])
+    first_bag, arena = arenas[0]
+    for bag, other in arenas[1:]:
+        diff = arena.differences(other)
+        if diff:
+            raise ValueError(f"expert bags describe different arenas: {first_bag} and {bag} "
+                             f"differ in {', '.join(diff)}")
     accounts = [{"bag": r.bag, "dropped_steps": dict(r.dropped_steps),
                  "missing_flags": dict(r.missing_flags), "truncated": r.truncated} for r in reports]
-    seqs = [s for s in _to_sequences(trajectories, task) if s.complete and len(s.flags) > 1]
-    return seqs, arena, accounts
-
-
-def _to_sequences(trajectories: Any, task: str) -> list[StateSequence]:
-    sequences: list[StateSequence] = []
-    for ep in trajectories:
-        states = np.asarray(ep.states, dtype=np.float64)
-        pair = states[:, [0, 7]] if task == "searching" else states
-        boxes = (ep.description or {}).get("boxes") or []
-        sequences.append(StateSequence(normalise_raw(task, pair), np.asarray(ep.flags, dtype=bool),
-                                       int(ep.episode), int(ep.robot), bool(ep.complete),
-                                       len(boxes)))
-    return sequences
-
-
-class _BagArena:
-    """The arena of a description (task, robots, goal, boxes, episode length, period)."""
-
-    def __init__(self, fields: dict[str, Any]) -> None:
-        self.fields = fields
-        self.episode_steps = int(fields["episode_steps"])
-        self.goal_radius = float(fields["goal_radius"])
-
-    @classmethod
-    def from_description(cls, d: dict[str, Any]) -> "_BagArena":
-        return cls({"task": d["task"], "num_robots": len(d["robots"]),
-                    "num_boxes": len(d.get("boxes") or []) or SimConfig().num_boxes,
-                    "goal_center": tuple(float(v) for v in d["goal"]["center"]),
-                    "goal_radius": float(d["goal"]["radius"]),
-                    "episode_steps": int(d["episode_steps"]),
-                    "control_period": float(d["control_period"])})
-
-    def sim_config(self, **overrides: Any) -> SimConfig:
-        return SimConfig(**{**self.fields, **overrides})
-
-    def to_dict(self) -> dict[str, Any]:
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in self.fields.items()}
+    complete = [t for t in trajectories if t.complete and len(t.flags) > 1]
+    return complete, arena, accounts

@@ -12,12 +12,13 @@ discriminator learns.
 """
 from __future__ import annotations
 
+import dataclasses
 from collections import defaultdict
 from typing import Sequence
 
 import numpy as np
 
-from .sequences import StateSequence
+from ..data.types import Trajectory
 
 
 def completion_step(flag_rows: np.ndarray, num_boxes: int) -> int | None:
@@ -34,9 +35,9 @@ def completion_step(flag_rows: np.ndarray, num_boxes: int) -> int | None:
     return int(hits[0]) if len(hits) else None
 
 
-def episode_completion_steps(sequences: Sequence[StateSequence]) -> dict[int, int | None]:
+def episode_completion_steps(sequences: Sequence[Trajectory]) -> dict[int, int | None]:
     """Completion step of each episode key (None: not completed or no boxes)."""
-    groups: dict[int, list[StateSequence]] = defaultdict(list)
+    groups: dict[int, list[Trajectory]] = defaultdict(list)
     for s in sequences:
         groups[s.episode].append(s)
     out: dict[int, int | None] = {}
@@ -50,7 +51,7 @@ def episode_completion_steps(sequences: Sequence[StateSequence]) -> dict[int, in
     return out
 
 
-def trim_at_completion(sequences: Sequence[StateSequence]) -> list[StateSequence]:
+def trim_at_completion(sequences: Sequence[Trajectory]) -> list[Trajectory]:
     """Cut every sequence of a completed episode after the state of its completing step.
 
     The completing step's arriving state (with its flag) is kept, so the last find stays a
@@ -62,16 +63,24 @@ def trim_at_completion(sequences: Sequence[StateSequence]) -> list[StateSequence
     out = []
     for s in sequences:
         t = steps.get(s.episode)
-        if t is None or t + 1 >= len(s.norm):
+        if t is None or t + 1 >= len(s):
             out.append(s)
         else:
-            out.append(StateSequence(s.norm[:t + 1], s.flags[:t + 1], s.episode, s.robot,
-                                     s.complete, s.num_boxes))
+            out.append(head(s, t + 1))
     return out
 
 
-def trimmed_fraction(before: Sequence[StateSequence], after: Sequence[StateSequence]) -> float:
+def trimmed_fraction(before: Sequence[Trajectory], after: Sequence[Trajectory]) -> float:
     """Fraction of transitions removed by trimming."""
-    n0 = sum(max(len(s.norm) - 1, 0) for s in before)
-    n1 = sum(max(len(s.norm) - 1, 0) for s in after)
+    n0 = sum(max(len(s) - 1, 0) for s in before)
+    n1 = sum(max(len(s) - 1, 0) for s in after)
     return float(1.0 - n1 / n0) if n0 else 0.0
+
+
+def head(t: Trajectory, n: int) -> Trajectory:
+    """The first n steps of a trajectory (every per-step array cut alike)."""
+    cut = {name: getattr(t, name)[:n] for name in ("stamps_ns", "raw_light", "poses", "flags")}
+    for name in ("cmd", "obs"):
+        if getattr(t, name) is not None:
+            cut[name] = getattr(t, name)[:n]
+    return dataclasses.replace(t, **cut)

@@ -1,11 +1,12 @@
-"""Run a policy in a BatchedSwarmEnv and keep per-(robot, episode) state sequences.
+"""Run a policy in the simulator and keep each robot's episode as a data.types.Trajectory.
 
-A sequence holds the observations a robot saw in one episode, in order: the reset
+A trajectory holds the observations a robot saw in one episode, in order: the reset
 observation first, then the observation after each step (the terminal one at the episode's
-end). flags[t] and true_rewards[t] belong to the step that arrived at obs[t]
-(flags[0] = False, true_rewards[0] = 0), actions[t] is the command issued at obs[t] (the last
-row is NaN: the episode ended before another command). This is the shape the data loader
-gives for bags, so simulated and recorded data share one feature path.
+end). flags[t] and the true reward of step t belong to the step that arrived at obs[t]
+(flags[0] = False, reward 0); the wheel command issued at obs[t] is Rollout.actions[i][t]
+(the last row NaN: the episode ended before another command). This is the shape the data
+loader gives for bags, so simulated and recorded data share one type and one feature path.
+Episode keys are arena * EPISODE_KEY + episode, unique over a batch of arenas.
 """
 from __future__ import annotations
 
@@ -14,32 +15,32 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..data.types import Trajectory
 from .reward_env import arrived_observation
 
 Policy = Callable[[np.ndarray], np.ndarray]
-
-
-@dataclass
-class RobotSequence:
-    """One robot's states in one episode."""
-
-    arena: int
-    robot: int
-    episode: int
-    obs: np.ndarray            # (T, obs_dim) float32
-    flags: np.ndarray          # (T,) bool
-    actions: np.ndarray        # (T, 2) float32, last row NaN
-    true_rewards: np.ndarray   # (T,) float64, first entry 0
-    complete: bool             # True when the episode ran to its end
+#: episode key = arena * EPISODE_KEY + episode
+EPISODE_KEY = 100_000
 
 
 @dataclass
 class Rollout:
-    """What a policy did in an env: sequences, finished episodes' metrics, robot-steps."""
+    """What a policy did: trajectories, per trajectory its wheel commands and true rewards,
+    finished episodes' metrics, robot-steps."""
 
-    sequences: list[RobotSequence]
+    sequences: list[Trajectory]
+    actions: list[np.ndarray] = field(default_factory=list)        # (T, 2) float32, last row NaN
+    true_rewards: list[np.ndarray] = field(default_factory=list)   # (T,) float64, first entry 0
     episode_metrics: list[dict[str, Any]] = field(default_factory=list)
     robot_steps: int = 0
+
+
+def _trajectory(task: str, arena: int, robot: int, episode: int, obs: np.ndarray,
+                flags: np.ndarray, complete: bool, num_boxes: int, **extra: Any) -> Trajectory:
+    return Trajectory.from_observations(task, obs, flags, robot=robot,
+                                        episode=arena * EPISODE_KEY + episode,
+                                        episode_index=episode, complete=complete,
+                                        num_boxes=num_boxes, **extra)
 
 
 class _Builder:
@@ -53,14 +54,14 @@ class _Builder:
         self.flags.append(bool(flag))
         self.rewards.append(float(reward))
 
-    def build(self, complete: bool) -> RobotSequence:
+    def build(self, task: str, complete: bool, num_boxes: int, out: Rollout) -> None:
         actions = np.full((len(self.obs), 2), np.nan, dtype=np.float32)
         if self.actions:
             actions[:-1] = np.asarray(self.actions, dtype=np.float32)
-        return RobotSequence(*self.key, obs=np.asarray(self.obs, dtype=np.float32),
-                             flags=np.asarray(self.flags, dtype=bool), actions=actions,
-                             true_rewards=np.asarray(self.rewards, dtype=np.float64),
-                             complete=complete)
+        out.sequences.append(_trajectory(task, *self.key, np.asarray(self.obs, dtype=np.float32),
+                                         np.asarray(self.flags, dtype=bool), complete, num_boxes))
+        out.actions.append(actions)
+        out.true_rewards.append(np.asarray(self.rewards, dtype=np.float64))
 
 
 def collect(env: Any, policy: Policy, env_steps: int, num_robots: int,
@@ -78,8 +79,10 @@ def collect(env: Any, policy: Policy, env_steps: int, num_robots: int,
     rows = len(obs)
     episode = np.zeros(rows, dtype=np.int64)
     builders = [_Builder(i // num_robots, i % num_robots, 0, obs[i]) for i in range(rows)]
-    done_seqs: list[RobotSequence] = []
-    metrics: list[dict[str, Any]] = []
+    cfg = getattr(env, "cfg", None)
+    task = str(getattr(cfg, "task", "navigation" if obs.shape[1] == 2 else "searching"))
+    num_boxes = int(getattr(cfg, "effective_num_boxes", 0) or 0)
+    out = Rollout([])
     for _ in range(env_steps):
         actions = np.asarray(policy(obs), dtype=np.float32)
         nxt, rewards, flags, dones, info = env.step(actions)
@@ -88,15 +91,18 @@ def collect(env: Any, policy: Policy, env_steps: int, num_robots: int,
         cur = arrived_observation(nxt, dones, info)
         for i in range(rows):
             builders[i].add(actions[i], cur[i], flags[i], true_r[i])
-        metrics.extend(info.get("episode_metrics", []) or [])
+        out.episode_metrics.extend(info.get("episode_metrics", []) or [])
         for i in np.nonzero(dones)[0]:
-            done_seqs.append(builders[i].build(complete=True))
+            builders[i].build(task, True, num_boxes, out)
             episode[i] += 1
             builders[i] = _Builder(i // num_robots, i % num_robots, int(episode[i]), nxt[i])
         obs = np.asarray(nxt)
     if keep_partial:
-        done_seqs.extend(b.build(complete=False) for b in builders if len(b.obs) > 1)
-    return Rollout(done_seqs, metrics, robot_steps=env_steps * rows)
+        for b in builders:
+            if len(b.obs) > 1:
+                b.build(task, False, num_boxes, out)
+    out.robot_steps = env_steps * rows
+    return out
 
 
 @dataclass
@@ -122,7 +128,8 @@ class ArenaEpisode:
 def collect_episodes(world: Any, policy: Policy, seed: int) -> tuple[Rollout, list[ArenaEpisode]]:
     """Run one complete episode in every arena of a SwarmWorld (no auto-reset in between).
 
-    Returns the per-robot Rollout and per-arena ArenaEpisode records (poses, raw light, ...).
+    Returns the per-robot Rollout (trajectories with poses and (v, omega) commands) and the
+    per-arena ArenaEpisode records a bag is written from (all robots of one arena at once).
     """
     from epuck_sim.kinematics import wheels_to_twist
 
@@ -152,12 +159,18 @@ def collect_episodes(world: Any, policy: Policy, seed: int) -> tuple[Rollout, li
     poses_a, raw_a, obs_a = np.asarray(poses), np.asarray(raw), np.asarray(obs)
     flags_a, rew_a = np.asarray(flags, dtype=bool), np.asarray(rewards)
     flags_a[0] = False          # no step arrived at the reset state
-    episodes, seqs = [], []
+    task = world.cfg.task
+    num_boxes = int(getattr(world.cfg, "effective_num_boxes", 0) or 0)
+    out = Rollout([], episode_metrics=metrics, robot_steps=steps * m * n)
+    episodes = []
     for a in range(m):
         ep = int(metrics[a].get("episode", 0))
         episodes.append(ArenaEpisode(a, ep, seed, boxes[a], poses_a[:, a], raw_a[:, a], obs_a[:, a],
                                      flags_a[:, a], acts_a[:, a], twists_a[:, a], metrics[a]))
         for r in range(n):
-            seqs.append(RobotSequence(a, r, ep, obs_a[:, a, r].astype(np.float32), flags_a[:, a, r],
-                                      acts_a[:, a, r], rew_a[:, a, r].astype(np.float64), True))
-    return Rollout(seqs, metrics, robot_steps=steps * m * n), episodes
+            out.sequences.append(_trajectory(task, a, r, ep, obs_a[:, a, r].astype(np.float32),
+                                             flags_a[:, a, r], True, num_boxes,
+                                             poses=poses_a[:, a, r], cmd=twists_a[:, a, r]))
+            out.actions.append(acts_a[:, a, r])
+            out.true_rewards.append(rew_a[:, a, r].astype(np.float64))
+    return out, episodes

@@ -1,7 +1,8 @@
 """Benchmark: wall time of the offline IRL-RL loop per task, split by phase; prints JSON.
 
     python bench/bench_irl.py                      # paper budget: 3 rounds x 250k robot-steps
-    python bench/bench_irl.py --preset quick       # the reproduce quick preset
+    python bench/bench_irl.py --budget quick       # the reproduce quick budget
+    python bench/bench_irl.py --recipe paper       # the paper's literal loop
     python bench/bench_irl.py --tasks navigation --rounds 1 --robot-steps-per-round 20000
     python bench/bench_irl.py --other-modes        # searching/continuous + navigation/segmented
 
@@ -21,8 +22,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from irl_trainer.cli import DEFAULT_DEMOS, PAPER_SETTINGS, PRESETS, expert_dir
-from irl_trainer.loop import IRLConfig, run_irl
+from irl_trainer.algorithm.config import BUDGETS, RECIPES, IRLConfig
+from irl_trainer.cli import DEFAULT_DEMOS, PAPER_SETTINGS, expert_dir
+from irl_trainer.loop import run_irl
 
 
 def expert_bags(task: str, demos: Path, tmp: Path) -> tuple[Path, str]:
@@ -38,7 +40,8 @@ def expert_bags(task: str, demos: Path, tmp: Path) -> tuple[Path, str]:
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--preset", choices=sorted(PRESETS), default="paper")
+    p.add_argument("--budget", choices=tuple(BUDGETS), default="paper")
+    p.add_argument("--recipe", choices=tuple(RECIPES), default="default")
     p.add_argument("--tasks", nargs="+", default=[t for t, _ in PAPER_SETTINGS])
     p.add_argument("--rounds", type=int, default=None)
     p.add_argument("--robot-steps-per-round", type=int, default=None)
@@ -51,12 +54,13 @@ def main() -> int:
     modes = dict(PAPER_SETTINGS)
     if args.other_modes:
         modes = {t: ("continuous" if m == "segmented" else "segmented") for t, m in modes.items()}
-    overrides = dict(PRESETS[args.preset], seed=args.seed)
+    overrides: dict = {"seed": args.seed}
     if args.rounds is not None:
         overrides["rounds"] = args.rounds
     if args.robot_steps_per_round is not None:
         overrides["robot_steps_per_round"] = args.robot_steps_per_round
-    report = {"benchmark": "bench_irl", "preset": args.preset, "overrides": overrides,
+    report = {"benchmark": "bench_irl", "budget": args.budget, "recipe": args.recipe,
+              "overrides": overrides,
               "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
                           "load_avg_1m_at_start": os.getloadavg()[0]},
               "tasks": {}}
@@ -65,7 +69,8 @@ def main() -> int:
         root = args.out or tmp / "runs"
         for task in args.tasks:
             bags, source = expert_bags(task, args.demos, tmp)
-            cfg = IRLConfig(task=task, mode=modes.get(task, "continuous"), **overrides)
+            cfg = IRLConfig.make(budget=args.budget, recipe=args.recipe, task=task,
+                                 mode=modes.get(task, "continuous"), **overrides)
             t0, load0 = time.perf_counter(), os.getloadavg()[0]
             result = run_irl(cfg, [bags], root / f"{task}_{cfg.mode}", progress=False)
             wall = time.perf_counter() - t0

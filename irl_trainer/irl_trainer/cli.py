@@ -8,7 +8,6 @@ Subcommands:
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import logging
 import sys
@@ -25,101 +24,82 @@ PAPER_SETTINGS = (("searching", "segmented"), ("navigation", "continuous"))
 ALL_SETTINGS = tuple((t, m) for t in TASKS for m in MODES)
 DEFAULT_DEMOS = Path("recordings/demos")
 
-#: budgets of `reproduce`: quick fits the whole job in a few minutes on 2 cores
-PRESETS: dict[str, dict[str, Any]] = {
-    "quick": {"rounds": 3, "robot_steps_per_round": 100_000, "ppo_epochs": 20,
-              "ppo": {"lr_actor": 1e-3}, "collect_episodes": 4, "eval_episodes": 4},
-    "paper": {"rounds": 3, "robot_steps_per_round": 250_000, "ppo_epochs": 80,
-              "collect_episodes": 8, "eval_episodes": 8},
-}
-
-
 def expert_dir(demos: Path, task: str) -> Path:
     """Where the shipped expert demonstrations of a task live."""
     return demos / f"{task}_expert"
 
 
-def _add_loop_args(p: argparse.ArgumentParser, defaults: dict[str, Any] | None = None) -> None:
-    from .loop import IRLConfig
-    base = IRLConfig()
-    g = p.add_argument_group("IRL-RL loop (IRLConfig)")
-    for name in ("rounds", "robot_steps_per_round", "ppo_epochs", "ppo_arenas", "collect_episodes",
-                 "eval_episodes", "num_robots", "episode_steps", "seed"):
-        default = (defaults or {}).get(name, getattr(base, name))
-        g.add_argument("--" + name.replace("_", "-"), dest=name, type=int, default=None,
-                       help=f"default {default}")
-    g.add_argument("--reward-std", type=float, default=None,
-                   help=f"std of the standardised learned reward PPO sees, default {base.reward_std}")
-    g.add_argument("--learner-history", choices=("all", "last"), default=None,
-                   help=f"default {base.learner_history}")
-    g.add_argument("--warm-start", action="store_true",
-                   help="start PPO of round k from pi_{k-1} (default: from the best earlier round "
-                        "by state match if it beats a random policy, else fresh)")
-    g.add_argument("--fresh-start", action="store_true",
-                   help="a fresh policy every round (the paper)")
-    g.add_argument("--omega0", choices=("random", "random_policy"), default=None,
-                   help="omega_0: random weights (paper) or trained on expert vs uniform-random-"
-                        "policy states")
-    g.add_argument("--warm-start-best", action="store_true",
-                   help="start PPO of round k from the best earlier round by state match, if that "
-                        "round is more expert-like than a random policy (else fresh)")
-    g.add_argument("--no-random-negatives", action="store_true",
-                   help="train the reward against learner states only (no random-policy states)")
-    g.add_argument("--no-trim", action="store_true",
-                   help="train the reward on whole episodes (default: cut at task completion, "
-                        "i.e. once all boxes are found; no-op without boxes)")
-    g.add_argument("--no-absorb", action="store_true",
-                   help="PPO keeps the learned reward after task completion (default: reward 0, "
-                        "absorbing; no-op without boxes)")
-    g.add_argument("--reward-form", choices=("auto", "logit", "log_d"), default=None,
-                   help=f"what PPO's reward rescales: the logit R (paper), log D, or auto "
-                        f"(log D iff absorbing); default {base.reward_form}")
-    g.add_argument("--reward-baseline", choices=("auto", "none", "still", "potential"), default=None,
-                   help=f"none (paper): PPO's reward is the learned reward; still: minus the "
-                        f"learned reward of staying at the previous state; potential: the "
-                        f"difference of a learned potential (staying at s) plus the learned "
-                        f"value of the flag; auto: potential iff the arena has boxes; default "
-                        f"{base.reward_baseline}")
-    g.add_argument("--potential-weight", type=float, default=None,
-                   help=f"weight of the shaping part of the potential baseline (0: learned flag "
-                        f"value only); default {base.potential_weight}")
-    g.add_argument("--select-round", choices=("last", "state_match"), default=None,
-                   help=f"returned policy: the last round (paper) or the round whose states best "
-                        f"match the expert's; default {base.select_round}")
-    g.add_argument("--paper-literal", action="store_true",
-                   help="the literal paper loop (IRLConfig.paper(): last-round history, no random "
-                        "negatives, no trimming/absorbing, logit reward, last policy); other "
-                        "flags still override")
-    g.add_argument("--no-bags", action="store_true",
-                   help="keep learner states in memory instead of writing/reading bags")
-    g.add_argument("--quiet", action="store_true", help="no progress bars")
+def flag(name: str) -> str:
+    """The one CLI spelling of an IRLConfig field: --field-name."""
+    return "--" + name.replace("_", "-")
 
 
-def _loop_overrides(args: argparse.Namespace) -> dict[str, Any]:
-    out = {k: getattr(args, k) for k in ("rounds", "robot_steps_per_round", "ppo_epochs",
-                                         "ppo_arenas", "collect_episodes", "eval_episodes",
-                                         "num_robots", "episode_steps", "seed", "reward_std",
-                                         "learner_history", "reward_form", "select_round",
-                                         "reward_baseline", "potential_weight", "omega0")
-           if getattr(args, k) is not None}
-    if args.paper_literal:
-        out = {"learner_history": "last", "random_negatives": False, "trim_at_completion": False,
-               "omega0": "random", "warm_start": False,
-               "absorb_at_completion": False, "reward_form": "logit", "select_round": "last",
-               "reward_baseline": "none",
-               **out}
-    if args.no_trim:
-        out["trim_at_completion"] = False
-    if args.no_absorb:
-        out["absorb_at_completion"] = False
-    if args.warm_start:
-        out["warm_start"] = True
-    if getattr(args, "warm_start_best", False):
-        out["warm_start"] = "best"
-    if getattr(args, "fresh_start", False):
-        out["warm_start"] = False
-    if args.no_random_negatives:
-        out["random_negatives"] = False
+def _assignment_type(f: Any):
+    """argparse type of a mapping option: KEY=VALUE -> (key, typed value)."""
+    from .algorithm.config import parse_assignment
+
+    def parse(text: str) -> tuple[str, Any]:
+        try:
+            return parse_assignment(f, text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    return parse
+
+
+def add_config_arguments(p: argparse.ArgumentParser, budget: str, with_setting: bool) -> None:
+    """--budget, --recipe and one flag per IRLConfig field (generated from the dataclass:
+    types, choices and help from its metadata). Unset flags keep the preset's value.
+    with_setting: also --task and --mode (required)."""
+    from .algorithm.config import BUDGETS, RECIPES, IRLConfig, fields_by_name, help_text, \
+        mapping_keys, option_fields, option_kind
+    if with_setting:
+        for name in ("task", "mode"):
+            f = fields_by_name(IRLConfig)[name]
+            p.add_argument(flag(name), dest=name, choices=f.metadata["choices"], required=True,
+                           help=f.metadata["help"])
+    p.add_argument("--budget", choices=tuple(BUDGETS), default=budget,
+                   help="named budget the flags below start from (default %(default)s)")
+    p.add_argument("--recipe", choices=tuple(RECIPES), default="default",
+                   help="named recipe: default (the measured deviations, docs/irl.md) or paper "
+                        "(the paper's literal loop); the flags below override single fields")
+    groups = {"budget": p.add_argument_group("budget (IRLConfig, [values in the named budgets])"),
+              "recipe": p.add_argument_group("recipe (IRLConfig, [values in the named recipes])")}
+    recipe_fields = set(fields_by_name(type(RECIPES["paper"])))
+    for f in option_fields():
+        g = groups["recipe" if f.name in recipe_fields else "budget"]
+        text = help_text(f).replace("%", "%%")
+        kind = option_kind(f)
+        if kind == "bool":
+            g.add_argument(flag(f.name), dest=f.name, action=argparse.BooleanOptionalAction,
+                           default=None, help=text)
+        elif kind == "choice":
+            g.add_argument(flag(f.name), dest=f.name, choices=f.metadata["choices"], default=None,
+                           help=text)
+        elif kind == "mapping":
+            g.add_argument(flag(f.name), dest=f.name, action="append", type=_assignment_type(f),
+                           metavar="KEY=VALUE", default=None,
+                           help=f"{text}; repeatable; keys: {', '.join(mapping_keys(f))}")
+        else:
+            g.add_argument(flag(f.name), dest=f.name, type={"int": int, "float": float}[kind],
+                           default=None, help=text)
+
+
+def config_from_args(args: argparse.Namespace, task: str | None = None,
+                     mode: str | None = None) -> Any:
+    """The IRLConfig of parsed flags: the named budget and recipe, then each flag given."""
+    from .algorithm.config import IRLConfig
+    return IRLConfig.make(budget=args.budget, recipe=args.recipe, task=task or args.task,
+                          mode=mode or args.mode, **given_options(args))
+
+
+def given_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The IRLConfig fields set by a flag (mapping flags as dicts), for the config and the log."""
+    from .algorithm.config import option_fields
+    out: dict[str, Any] = {}
+    for f in option_fields():
+        value = getattr(args, f.name, None)
+        if value is not None:
+            out[f.name] = dict(value) if isinstance(value, list) else value
     return out
 
 
@@ -130,18 +110,13 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     t = sub.add_parser("train", help="one IRL-RL run on expert bags")
-    t.add_argument("--task", choices=TASKS, required=True)
-    t.add_argument("--mode", choices=MODES, required=True)
     t.add_argument("--expert", type=Path, nargs="+", required=True,
                    help="rosbag2 directories (or folders of them) with expert demonstrations")
     t.add_argument("--out", type=Path, required=True, help="output directory")
-    t.add_argument("--preset", choices=sorted(PRESETS), default=None,
-                   help="start from a reproduce budget (quick / paper); flags override it")
-    _add_loop_args(t)
+    add_config_arguments(t, budget="paper", with_setting=True)
+    _add_run_args(t)
 
     r = sub.add_parser("reproduce", help="the paper's settings on the shipped expert bags")
-    r.add_argument("--preset", choices=sorted(PRESETS), default="quick",
-                   help="quick (default, a few minutes) or paper (250k robot-steps x 3 rounds)")
     r.add_argument("--all-modes", action="store_true",
                    help="all four task x mode combinations instead of the paper's two")
     r.add_argument("--demos", type=Path, default=DEFAULT_DEMOS,
@@ -149,7 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", type=Path, default=Path("results/irl"), help="default %(default)s")
     r.add_argument("--no-report", action="store_true",
                    help="skip the figure report (report/report.md and report.html under --out)")
-    _add_loop_args(r)
+    add_config_arguments(r, budget="quick", with_setting=False)
+    _add_run_args(r)
 
     d = sub.add_parser("demos", help="record demonstration bags from an actor or the scripted expert")
     d.add_argument("--task", choices=TASKS, required=True)
@@ -161,11 +137,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _add_run_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("run")
+    g.add_argument("--no-bags", action="store_true",
+                   help="keep learner states in memory instead of writing/reading bags")
+    g.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     """swarm-irl train."""
-    from .loop import IRLConfig, run_irl
-    base = PRESETS[args.preset] if args.preset else {}
-    cfg = IRLConfig(task=args.task, mode=args.mode, **{**base, **_loop_overrides(args)})
+    from .loop import run_irl
+    cfg = config_from_args(args)
+    log.info("IRL %s/%s: budget %s, recipe %s", cfg.task, cfg.mode, args.budget, cfg.recipe_name())
     result = run_irl(cfg, args.expert, args.out, progress=not args.quiet, write_bags=not args.no_bags)
     print(json.dumps(result["final"], indent=2))
     print(f"metrics: {args.out / 'metrics.json'}")
@@ -174,28 +157,27 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """swarm-irl reproduce: run each setting, write <out>/<task>_<mode>/ and summary.json."""
-    from .loop import IRLConfig, run_irl
+    from .loop import run_irl
     settings = ALL_SETTINGS if args.all_modes else PAPER_SETTINGS
     missing = [expert_dir(args.demos, t) for t in sorted({t for t, _ in settings})
                if not expert_dir(args.demos, t).exists()]
     if missing:
-        print("swarm-irl reproduce: shipped expert bags missing: "
-              + ", ".join(str(p) for p in missing)
-              + " (record them with the live graph, or `swarm-irl demos --task <task> --actor "
-                "recordings/experts/<task>/actor.safetensors --out <path>`)", file=sys.stderr)
-        return 2
-    overrides = {**PRESETS[args.preset], **_loop_overrides(args)}
+        raise UsageError("shipped expert bags missing: " + ", ".join(str(p) for p in missing)
+                         + " (record them with the live graph, or `swarm-irl demos --task <task> "
+                           "--actor recordings/experts/<task>/actor.safetensors --out <path>`)")
+    configs = [config_from_args(args, task, mode) for task, mode in settings]   # all checked first
     rows, t_start = [], time.perf_counter()
-    for task, mode in settings:
-        cfg = IRLConfig(task=task, mode=mode, **overrides)
-        out = args.out / f"{task}_{mode}"
+    for cfg in configs:
+        out = args.out / f"{cfg.task}_{cfg.mode}"
+        log.info("IRL %s/%s: budget %s, recipe %s", cfg.task, cfg.mode, args.budget,
+                 cfg.recipe_name())
         t0 = time.perf_counter()
-        result = run_irl(cfg, [expert_dir(args.demos, task)], out, progress=not args.quiet,
+        result = run_irl(cfg, [expert_dir(args.demos, cfg.task)], out, progress=not args.quiet,
                          write_bags=not args.no_bags)
-        rows.append({"task": task, "mode": mode, "wall_s": round(time.perf_counter() - t0, 1),
+        rows.append({"task": cfg.task, "mode": cfg.mode, "wall_s": round(time.perf_counter() - t0, 1),
                      "metrics": str(out / "metrics.json"), **result["final"]})
-    summary = {"preset": args.preset, "overrides": overrides, "settings": rows,
-               "wall_s": round(time.perf_counter() - t_start, 1)}
+    summary = {"budget": args.budget, "recipe": args.recipe, "options": given_options(args),
+               "settings": rows, "wall_s": round(time.perf_counter() - t_start, 1)}
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(summary_table(rows))
@@ -245,17 +227,89 @@ def cmd_demos(args: argparse.Namespace) -> int:
     return 0
 
 
+class UsageError(Exception):
+    """A problem with the command line or its paths; main() prints it as one line, exit 2."""
+
+
+def user_errors() -> tuple[type[BaseException], ...]:
+    """Exceptions that mean bad input (flags, paths, bags), printed as one line with exit 2.
+    Anything else is a bug and keeps its traceback."""
+    from .bags.schemas import SchemaError
+    from .bags.writer import BagError
+    return (UsageError, ValueError, OSError, BagError, SchemaError)
+
+
+def check_out_dir(out: Path) -> None:
+    """--out must be a directory or creatable as one; checked (and created) before any work."""
+    for parent in [out, *out.parents]:
+        if parent.exists() and not parent.is_dir():
+            where = f"--out {out}" if parent == out else f"--out {out}: {parent}"
+            raise UsageError(f"{where} is a file, not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out {out}: cannot create the directory ({exc.strerror or exc})") from None
+
+
+class _Interrupts:
+    """SIGINT -> KeyboardInterrupt in the main thread, delivered again every second until
+    main() has caught it: a KeyboardInterrupt raised inside a garbage-collection callback
+    (pymunk's, during PPO) is only printed as "Exception ignored" and the run would go on."""
+
+    def __init__(self) -> None:
+        import threading
+        self._caught = threading.Event()
+        self._pending = False
+
+    def __enter__(self) -> "_Interrupts":
+        import signal
+        self._previous = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def __exit__(self, *exc: Any) -> bool:
+        import signal
+        self._caught.set()
+        signal.signal(signal.SIGINT, self._previous)
+        return False
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        if self._caught.is_set():
+            return
+        if not self._pending:
+            import threading
+            self._pending = True
+            threading.Thread(target=self._redeliver, daemon=True, name="sigint-redeliver").start()
+        raise KeyboardInterrupt
+
+    def _redeliver(self) -> None:
+        import _thread
+        while not self._caught.wait(1.0):
+            _thread.interrupt_main()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the swarm-irl console script."""
-    args = build_parser().parse_args(argv)
+    """Entry point of the swarm-irl console script: exit 0 done, 2 bad input (one line
+    `swarm-irl: error: ...`), 130 interrupted by Ctrl-C (one line)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                         format="%(asctime)s %(name)s %(levelname)s: %(message)s")
     handlers = {"train": cmd_train, "reproduce": cmd_reproduce, "demos": cmd_demos}
-    try:
-        return handlers[args.command](args)
-    except (FileNotFoundError, ValueError) as exc:
-        print(f"swarm-irl {args.command}: {exc}", file=sys.stderr)
-        return 2
+    with _Interrupts() as interrupts:
+        try:
+            if args.command in ("train", "reproduce"):
+                check_out_dir(args.out)
+            return handlers[args.command](args)
+        except KeyboardInterrupt:
+            interrupts._caught.set()
+            where = getattr(args, "out", None)
+            print(f"swarm-irl: interrupted" + (f"; the finished rounds are in {where}" if where else ""),
+                  file=sys.stderr)
+            return 130
+        except user_errors() as exc:
+            interrupts._caught.set()
+            print(f"swarm-irl: error: {exc}", file=sys.stderr)
+            return 2
 
 
 if __name__ == "__main__":

@@ -286,8 +286,7 @@ def _run_live(cfg: LiveConfig, graph: LiveGraph, out_dir: Path, log: Log,
                     f"{type(exc).__name__}: {exc}")
         state.save()
         raise
-    selection = select_round(expert.continuous, selection_rows, irl.select_round,
-                             irl.selection_flag_weight)
+    selection = select_round(expert.continuous, selection_rows, irl.select_round)
     chosen = state.rounds[int(selection["selected"])]
     state.data["status"] = "finished"
     state.data["selection"] = selection
@@ -344,7 +343,7 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
     t = time.perf_counter()
     graph.push(k, actor.to_safetensors_bytes(),
                reward_path.read_bytes() if cfg.push_reward else None,
-               deterministic=not irl.stochastic_collection)
+               deterministic=False)    # live episodes sample pi_k, as the offline collection
     timing["push"] = time.perf_counter() - t
 
     bag = out_dir / "bags" / f"round{k}_live"
@@ -375,8 +374,7 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
         "task_metric_ratio": M.ratio(scores[metric], expert_scores[metric]),
         "true_return_ratio": M.ratio(scores["true_return"], expert_scores["true_return"]),
         "discriminator_accuracy": discriminator_accuracy(net, expert.training, rows),
-        "state_match": select_round(expert.continuous, [selection_rows[-1]], "last",
-                                    irl.selection_flag_weight)["per_round"][0]}
+        "state_match": select_round(expert.continuous, [selection_rows[-1]], "last")["per_round"][0]}
     timing["bag_io"] = time.perf_counter() - t
     log(f"round {k}/{n}: live bag read, {len(rows)} transitions from {len(seqs)} robot-episodes; "
         f"{metric}={scores[metric]:.3f} (expert {expert_scores[metric]:.3f})")

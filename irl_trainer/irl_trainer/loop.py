@@ -9,10 +9,9 @@
 
 The paper's final IRL policy is pi_{rounds-1} (select_round="last"); by default the round
 whose collected states best match the expert's is returned instead (irl/selection.py).
-Deviations from the paper are IRLConfig options, documented with their measurements in
-docs/irl.md: learner_history, random_negatives, omega0, warm_start, trim_at_completion,
-absorb_at_completion, reward_form, reward_baseline, potential_weight, select_round;
-IRLConfig.paper() switches them all to the paper. Every step the trainer node also needs is
+Deviations from the paper are the fields of the Recipe (algorithm/config.py), documented
+with their measurements in docs/irl.md; the recipe "paper" (IRLConfig.paper()) switches them
+all to the paper. Every step the trainer node also needs is
 a public function here or in irl/ taking plain arrays / sequences (initial_reward_net,
 training_rows, learner_training_rows, effective_reward_form, effective_reward_baseline,
 absorbs, standardisation, irl.reward_env.ppo_reward, irl.selection.select_round and
@@ -37,110 +36,19 @@ import torch
 from epuck_sim.config import SimConfig
 
 from . import metrics as M
-from .features import apply_mode, check_mode, check_task
+from .algorithm.config import HISTORIES, OMEGA0_INITS, IRLConfig  # noqa: F401 (re-exported)
+from .features import apply_mode
 from .irl import adapters
 from .irl.completion import trim_at_completion, trimmed_fraction
 from .irl.controllers import RandomController
-from .irl.reward_env import (BASELINES, DEFAULT_POTENTIAL_WEIGHT, REWARD_FORMS, LearnedRewardEnv,
-                             ppo_reward)
-from .irl.selection import SELECTIONS, select_round, warm_start_round
+from .irl.reward_env import DEFAULT_POTENTIAL_WEIGHT, LearnedRewardEnv, ppo_reward
+from .irl.selection import select_round, warm_start_round
 from .irl.rollouts import collect_episodes
 from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, true_returns
 from .reward_net import (RewardNet, RewardTrainConfig, discriminator_accuracy, init_reward_net,
                          save_reward_net, torch_threads, train_reward_net)
 
 log = logging.getLogger("swarm_irl.loop")
-
-HISTORIES = ("all", "last")
-OMEGA0_INITS = ("random", "random_policy")
-REWARD_FORM_CHOICES = ("auto", *REWARD_FORMS)
-BASELINE_CHOICES = ("auto", *BASELINES)
-
-
-@dataclass(frozen=True)
-class IRLConfig:
-    """Hyperparameters of one offline IRL-RL run; defaults are the paper's budget."""
-
-    task: str = "searching"
-    mode: str = "segmented"
-    rounds: int = 3                       # PPO trainings (pi_0 .. pi_{rounds-1})
-    robot_steps_per_round: int = 250_000  # PPO budget per round (Table 1, IRL-RL)
-    num_robots: int = 5
-    ppo_arenas: int = 4                   # arenas stepped together during PPO
-    collect_episodes: int = 8             # arena-episodes of pi_k states per round
-    eval_episodes: int = 8                # deterministic arena-episodes per evaluation
-    episode_steps: int = 800
-    ppo_epochs: int = 80                  # PPO K (Table 1)
-    warm_start: bool | str = "best"       # True: pi_k starts from pi_{k-1}'s weights; "best": from
-                                          # the best state-match round so far if it beats random;
-                                          # False: fresh weights each round, as the paper
-    learner_history: str = "all"          # reward trained vs all previous rounds' states or the last
-    omega0: str = "random_policy"         # omega_0: random weights (paper) | random_policy: trained
-                                          # on expert vs uniform-random-policy states
-    random_negatives: bool = True         # random-policy states join the training (label 0) set
-    reward_std: float = 0.1               # PPO sees R_omega standardised to this std (see docs)
-    coverage_per_source: int = 3000       # EPIC coverage rows from expert / learner / random
-    epic_samples: int = 256
-    gamma: float = 0.99
-    stochastic_collection: bool = True    # collect pi_k's states with its exploration noise
-    # deviations for box tasks (no-ops without boxes, i.e. navigation); see docs/irl.md
-    trim_at_completion: bool = True       # cut expert + learner episodes once all boxes are found
-    absorb_at_completion: bool = True     # PPO: reward 0 in an arena after its task is complete
-    reward_form: str = "logit"            # logit (paper) | log_d | auto = log_d iff absorbing
-    reward_baseline: str = "auto"         # none (paper) | still | potential | auto = potential
-                                          # iff the arena has boxes (see reward_env.ppo_reward)
-    potential_weight: float = DEFAULT_POTENTIAL_WEIGHT   # shaping weight of "potential" (0.5)
-    select_round: str = "state_match"     # which pi_k is returned: last (paper) | state_match
-    selection_flag_weight: float = 1.0    # weight of the relative flag-rate gap in state_match
-    seed: int = 0
-    reward_train: RewardTrainConfig = field(default_factory=RewardTrainConfig)
-    ppo: dict[str, Any] = field(default_factory=dict)   # extra PPOConfig fields (e.g. lr_actor)
-    sim: dict[str, Any] = field(default_factory=dict)   # extra SimConfig fields (e.g. goal_radius)
-
-    def __post_init__(self) -> None:
-        check_task(self.task)
-        check_mode(self.mode)
-        for name in ("rounds", "robot_steps_per_round", "num_robots", "ppo_arenas",
-                     "collect_episodes", "eval_episodes", "episode_steps", "ppo_epochs",
-                     "coverage_per_source", "epic_samples"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"IRLConfig.{name} must be >= 1, got {getattr(self, name)}")
-        if self.learner_history not in HISTORIES:
-            raise ValueError(f"IRLConfig.learner_history must be one of {HISTORIES}")
-        if not (math.isfinite(self.reward_std) and self.reward_std > 0):
-            raise ValueError("IRLConfig.reward_std must be finite and > 0")
-        if not 0.0 <= self.gamma <= 1.0:
-            raise ValueError("IRLConfig.gamma must be in [0, 1]")
-        if self.omega0 not in OMEGA0_INITS:
-            raise ValueError(f"IRLConfig.omega0 must be one of {OMEGA0_INITS}")
-        if self.warm_start not in (True, False, "best"):
-            raise ValueError("IRLConfig.warm_start must be True, False or 'best'")
-        if self.reward_form not in REWARD_FORM_CHOICES:
-            raise ValueError(f"IRLConfig.reward_form must be one of {REWARD_FORM_CHOICES}")
-        if self.reward_baseline not in BASELINE_CHOICES:
-            raise ValueError(f"IRLConfig.reward_baseline must be one of {BASELINE_CHOICES}")
-        if self.select_round not in SELECTIONS:
-            raise ValueError(f"IRLConfig.select_round must be one of {SELECTIONS}")
-        if not (math.isfinite(self.potential_weight) and self.potential_weight >= 0):
-            raise ValueError("IRLConfig.potential_weight must be finite and >= 0")
-        if not (math.isfinite(self.selection_flag_weight) and self.selection_flag_weight >= 0):
-            raise ValueError("IRLConfig.selection_flag_weight must be finite and >= 0")
-
-    @classmethod
-    def paper(cls, **kwargs: Any) -> "IRLConfig":
-        """The literal paper loop: last-round history, no random negatives, no trimming, no
-        absorbing states, logit reward, last policy returned (kwargs override)."""
-        base = dict(learner_history="last", random_negatives=False, trim_at_completion=False,
-                    omega0="random", warm_start=False,
-                    absorb_at_completion=False, reward_form="logit", reward_baseline="none",
-                    select_round="last")
-        return cls(**{**base, **kwargs})
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready view."""
-        d = dataclasses.asdict(self)
-        return d
-
 
 class PhaseTimer:
     """Accumulates wall time per named phase."""
@@ -249,19 +157,15 @@ def learner_training_rows(history: list[np.ndarray], random_rows: np.ndarray | N
 
 
 def effective_reward_form(cfg: IRLConfig, num_boxes: int) -> str:
-    """The reward form PPO uses: cfg.reward_form, with "auto" = log_d when absorbing states
-    are in effect (absorb_at_completion and an arena with boxes), else logit."""
-    if cfg.reward_form != "auto":
-        return cfg.reward_form
-    return "log_d" if absorbs(cfg, num_boxes) else "logit"
+    """The reward form PPO uses: the logit R in every recipe (log D was a comparison only,
+    docs/irl.md)."""
+    return "logit"
 
 
 def effective_reward_baseline(cfg: IRLConfig, num_boxes: int) -> str:
-    """The PPO reward baseline: cfg.reward_baseline, with "auto" = potential when the arena
-    has boxes (a find task, where a level reward can be farmed by hovering), else none."""
-    if cfg.reward_baseline != "auto":
-        return cfg.reward_baseline
-    return "potential" if num_boxes > 0 else "none"
+    """The PPO reward baseline: "potential" when cfg.potential_reward and the arena has boxes
+    (a find task, where a level reward can be farmed by hovering), else none."""
+    return "potential" if cfg.potential_reward and num_boxes > 0 else "none"
 
 
 def absorbs(cfg: IRLConfig, num_boxes: int) -> bool:
@@ -284,7 +188,7 @@ class PPOReward:
     def of(cls, cfg: IRLConfig) -> "PPOReward":
         num_boxes = int(getattr(sim_config(cfg), "effective_num_boxes", 0) or 0)
         return cls(effective_reward_form(cfg, num_boxes), effective_reward_baseline(cfg, num_boxes),
-                   float(cfg.ppo.get("gamma", cfg.gamma)), absorbs(cfg, num_boxes), num_boxes,
+                   cfg.gamma, absorbs(cfg, num_boxes), num_boxes,
                    float(cfg.potential_weight))
 
     def standardisation(self, net: RewardNet, expert_rows: np.ndarray, learner_rows: np.ndarray,
@@ -312,21 +216,18 @@ class PPOReward:
 
 def warm_start_source(cfg: IRLConfig, k: int, expert_rows: np.ndarray,
                       selection_rows: list[np.ndarray], random_rows: np.ndarray) -> int | None:
-    """The earlier round whose policy pi_k starts from, or None for fresh weights:
-    k - 1 (warm_start=True), the most expert-like earlier round if it beats the random policy
-    ("best", irl.selection.warm_start_round), never with warm_start=False."""
-    if k == 0 or cfg.warm_start is False:
+    """The earlier round whose policy pi_k starts from, or None for fresh weights: with
+    warm_start, the most expert-like earlier round if it beats the random policy
+    (irl.selection.warm_start_round)."""
+    if k == 0 or not cfg.warm_start:
         return None
-    if cfg.warm_start is True:
-        return k - 1
-    return warm_start_round(expert_rows, selection_rows, random_rows, cfg.selection_flag_weight,
+    return warm_start_round(expert_rows, selection_rows, random_rows,
                             first=1 if cfg.omega0 == "random" else 0)
 
 
 def sim_config(cfg: IRLConfig) -> SimConfig:
-    """The simulator configuration of a run (task, swarm size, episode length, cfg.sim extras)."""
-    return SimConfig(task=cfg.task, num_robots=cfg.num_robots, episode_steps=cfg.episode_steps,
-                     **cfg.sim)
+    """The simulator configuration of a run (task, cfg.arena_overrides)."""
+    return SimConfig(task=cfg.task, **cfg.arena_overrides)
 
 
 def make_ppo_config(cfg: IRLConfig, round_index: int) -> Any:
@@ -341,10 +242,7 @@ def make_ppo_config(cfg: IRLConfig, round_index: int) -> Any:
     for name in ("eval_every", "checkpoint_every"):
         if name in fields:
             kwargs[name] = 0
-    unknown = sorted(set(cfg.ppo) - fields)
-    if unknown:
-        raise ValueError(f"IRLConfig.ppo: unknown PPOConfig field(s) {unknown}")
-    kwargs.update(cfg.ppo)
+    kwargs.update(cfg.ppo)          # keys checked against PPOConfig by IRLConfig
     return PPOConfig(**kwargs)
 
 
@@ -470,7 +368,7 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
 
         bar.set_postfix_str(f"collect pi_{k}")
         with timer.time("collection"):
-            det = not cfg.stochastic_collection
+            det = False                 # pi_k's states with its exploration noise
             seed_k = cfg.seed + 100 * k + 1
             _, sim_seqs, rollout, arena_eps = run_episodes(
                 cfg.task, lambda o: actor.act(o, deterministic=det), sim_cfg,
@@ -511,8 +409,7 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
                     {"form": form, "baseline": baseline, "gamma": shaping_gamma,
                      "potential_weight": cfg.potential_weight})
             rec["discriminator_accuracy"] = discriminator_accuracy(net, expert.training, learner_rows)
-            rec["state_match"] = select_round(expert.continuous, [selection_rows[-1]], "last",
-                                              cfg.selection_flag_weight)["per_round"][0]
+            rec["state_match"] = select_round(expert.continuous, [selection_rows[-1]], "last")["per_round"][0]
 
         if k < cfg.rounds - 1:
             bar.set_postfix_str(f"train omega_{k + 1}")
@@ -525,15 +422,13 @@ def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: b
         log.info("round %d: %s=%.3f (expert %.3f, ratio %s), epic=%.3f", k, metric, scores[metric],
                  expert_scores[metric], rec["task_metric_ratio"], rec["reward_recovery"]["epic"])
         rounds.append(rec)
-        selection = select_round(expert.continuous, selection_rows, cfg.select_round,
-                                 cfg.selection_flag_weight)
+        selection = select_round(expert.continuous, selection_rows, cfg.select_round)
         _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer,
                        selection=selection)
 
     with timer.time("metrics"):
         match = state_match(expert.training, learner_history, cfg.reward_train, cfg.seed)
-    selection = select_round(expert.continuous, selection_rows, cfg.select_round,
-                             cfg.selection_flag_weight)
+    selection = select_round(expert.continuous, selection_rows, cfg.select_round)
     log.info("round selection (%s): pi_%d, distances %s", cfg.select_round, selection["selected"],
              [round(d, 3) for d in selection["distances"]])
     return _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer, match,

@@ -24,7 +24,6 @@ service. The state file always keeps the last finished round.
 from __future__ import annotations
 
 import _thread
-import json
 import signal
 import sys
 import threading
@@ -36,7 +35,8 @@ import rclpy
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import ParameterException, ParameterUninitializedException
+from rclpy.parameter import Parameter
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -48,11 +48,10 @@ from epuck_sim.ros_params import describe, require_choice
 
 from .features import MODES
 from .live_loop import LiveConfig, ResumeError, resolve_expert_bags, run_live
-from .loop import HISTORIES, OMEGA0_INITS, IRLConfig, load_expert
+from .algorithm.config import (BUDGETS, RECIPES, IRLConfig, help_text, option_fields, option_kind,
+                               parse_assignment)
+from .loop import load_expert
 
-#: warm_start parameter -> IRLConfig.warm_start
-WARM_STARTS: dict[str, bool | str] = {"best": "best", "previous": True, "none": False}
-WARM_START_NAMES = {v: k for k, v in WARM_STARTS.items()}
 #: the paper's feature mode of each task (mode:="" picks it)
 PAPER_MODE = {"searching": "segmented", "navigation": "continuous"}
 #: seconds between the recorder's metadata.yaml refreshes while the trainer records
@@ -77,14 +76,10 @@ class TrainerNode(Node):
         self.task: str = require_choice("task", p("task"), TASKS)
         mode = p("mode") or PAPER_MODE[self.task]
         self.mode: str = require_choice("mode", mode, MODES)
-        require_choice("learner_history", p("learner_history"), HISTORIES)
-        require_choice("warm_start", p("warm_start"), tuple(WARM_STARTS))
-        require_choice("omega0", p("omega0"), OMEGA0_INITS)
-        for name in ("reward_form", "reward_baseline", "select_round"):
-            try:
-                IRLConfig(**{name: p(name)})
-            except ValueError as exc:
-                raise ValueError(f"parameter '{name}': {exc}") from exc
+        # every IRLConfig field is checked here, before any wait on the graph (the arena is
+        # added once the graph describes it)
+        self.config_options = self._config_options()
+        self.base_config = self._config(arena_overrides=self.config_options["arena_overrides"])
         self.out_dir = Path(p("out_dir")).expanduser()
         if not p("out_dir"):
             raise ValueError("parameter 'out_dir' is empty: give the directory for the run's files")
@@ -98,17 +93,11 @@ class TrainerNode(Node):
         self.service_timeout: float = p("service_timeout")
         self.description_timeout: float = p("description_timeout")
         self.episode_timeout: float = p("episode_timeout")
-        try:
-            self.ppo_overrides = json.loads(p("ppo_overrides") or "{}")
-        except ValueError as exc:
-            raise ValueError(f"parameter 'ppo_overrides' is not JSON: {exc}") from exc
-        if not isinstance(self.ppo_overrides, dict):
-            raise ValueError("parameter 'ppo_overrides' must be a JSON object, e.g. '{\"lr_actor\": 0.001}'")
         self.expert_bags = resolve_expert_bags(list(p("expert_bags")))
         self.get_logger().info(f"reading {len(self.expert_bags)} expert bag(s)")
         # Unreadable or malformed bags fail here, before any wait on the graph, naming the bag.
         self.expert = load_expert([Path(b) for b in self.expert_bags], self.task, self.mode,
-                                  trim=p("trim_at_completion"))
+                                  trim=self.base_config.trim_at_completion)
 
         self.description: dict[str, Any] | None = None   # the latest /arena/description
         self.arena_info: dict[str, Any] | None = None    # the arena the run trains for
@@ -130,39 +119,10 @@ class TrainerNode(Node):
                                f"({PAPER_MODE})"))
         d("expert_bags", [""], describe("expert rosbag2 directories, or folders of them"))
         d("out_dir", "", describe("directory of the run: rewards, policies, bags, trainer_state.json"))
-        d("rounds", 3, describe("PPO trainings pi_0..pi_{rounds-1}", int_range=(1, 1000)))
-        d("robot_steps_per_round", 250_000, describe("offline PPO budget per round (robot-steps)",
-                                                     int_range=(1, 10 ** 10)))
         d("episodes_per_round", 2, describe("live episodes recorded per round", int_range=(1, 10000)))
-        d("ppo_epochs", 80, describe("PPO K epochs per update", int_range=(1, 10000)))
-        d("ppo_arenas", 4, describe("offline arenas stepped together during PPO", int_range=(1, 1024)))
-        d("ppo_overrides", "", describe("JSON object of extra PPOConfig fields, e.g. "
-                                        "'{\"robot_steps_per_update\": 1600}'"))
-        d("seed", 0, describe("seed of omega_0, PPO and the reward training"))
-        d("reward_std", 0.1, describe("std of the standardised learned reward PPO sees",
-                                      float_range=(1e-6, 1e6)))
-        d("learner_history", "all", describe(f"reward trained vs {HISTORIES} rounds' live states"))
-        d("random_negatives", True, describe("random-policy states join the label-0 set"))
-        base = IRLConfig()
-        d("warm_start", WARM_START_NAMES[base.warm_start], describe(
-            f"weights pi_k starts from: {tuple(WARM_STARTS)} (best: the most expert-like earlier "
-            "round if it beats the random policy; previous: pi_{k-1}; none: fresh)"))
-        d("omega0", base.omega0, describe(f"omega_0: {OMEGA0_INITS} (docs/irl.md)"))
-        d("potential_weight", base.potential_weight, describe(
-            "shaping weight of the potential reward baseline", float_range=(0.0, 100.0)))
-        d("trim_at_completion", base.trim_at_completion, describe(
-            "cut expert and live episodes once all boxes are found (searching; docs/irl.md)"))
-        d("absorb_at_completion", base.absorb_at_completion, describe(
-            "PPO: reward 0 in an arena once its task is complete (searching)"))
-        d("reward_form", base.reward_form, describe("PPO reward form (IRLConfig.reward_form)"))
-        d("reward_baseline", base.reward_baseline, describe(
-            "PPO reward baseline (IRLConfig.reward_baseline)"))
-        d("select_round", base.select_round, describe(
-            "which pi_k the run names as its result (IRLConfig.select_round)"))
-        d("stochastic_collection", True, describe(
-            "live episodes sample from the policy (policy nodes get deterministic:=false)"))
         d("push_reward_weights", True, describe(
             "push omega_k as reward_weights too (policy nodes then publish irl_reward)"))
+        self._declare_config_parameters()
         d("num_robots", 5, describe("robots <prefix>_0..n-1; must match /arena/description",
                                     int_range=(1, 1000)))
         d("robot_prefix", rc.ROBOT_PREFIX, describe("namespace prefix of the robots"))
@@ -181,28 +141,69 @@ class TrainerNode(Node):
     def _param(self, name: str) -> Any:
         return self.get_parameter(name).value
 
+    def _declare_config_parameters(self) -> None:
+        """budget, recipe and one parameter per IRLConfig field, generated from the dataclass
+        (as swarm-irl's flags): defaults from the named budget and recipe, descriptions from
+        the fields' help. Mapping fields are string arrays of KEY=VALUE, merged over the
+        preset's values."""
+        d = self.declare_parameter
+        d("budget", "paper", describe(f"named budget the IRLConfig parameters start from: {tuple(BUDGETS)}"))
+        d("recipe", "default", describe(f"named recipe: {tuple(RECIPES)} (docs/irl.md)"))
+        budget = BUDGETS[require_choice("budget", self._param("budget"), tuple(BUDGETS))]
+        recipe = RECIPES[require_choice("recipe", self._param("recipe"), tuple(RECIPES))]
+        for f in option_fields():
+            text = help_text(f)
+            if option_kind(f) == "mapping":
+                d(f.name, Parameter.Type.STRING_ARRAY, describe(f"{text}; KEY=VALUE strings"))
+            else:
+                preset = recipe if hasattr(recipe, f.name) else budget
+                d(f.name, getattr(preset, f.name), describe(text))
+
+    def _config_options(self) -> dict[str, Any]:
+        """The IRLConfig fields as the parameters give them (mappings parsed to dicts)."""
+        out: dict[str, Any] = {}
+        for f in option_fields():
+            if option_kind(f) != "mapping":
+                out[f.name] = self._param(f.name)
+                continue
+            try:
+                items = [t for t in self.get_parameter(f.name).value if t]
+            except ParameterUninitializedException:
+                items = []
+            parsed = {}
+            for text in items:
+                try:
+                    key, value = parse_assignment(f, text)
+                except ValueError as exc:
+                    raise ValueError(f"parameter '{f.name}': {exc}") from None
+                parsed[key] = value
+            out[f.name] = parsed
+        return out
+
+    def _config(self, arena_overrides: dict[str, Any]) -> IRLConfig:
+        options = {**self.config_options, "arena_overrides": arena_overrides}
+        try:
+            return IRLConfig.make(budget=self._param("budget"), recipe=self._param("recipe"),
+                                  task=self.task, mode=self.mode, **options)
+        except ValueError as exc:
+            raise ValueError(f"parameters: {exc} (each IRLConfig field is the parameter of its "
+                             "name)") from None
+
     def live_config(self) -> LiveConfig:
-        """The run's configuration: parameters plus the arena the live graph describes."""
+        """The run's configuration: parameters plus the arena the live graph describes (the
+        arena_overrides parameter applies over it)."""
         desc = self.arena_info
         assert desc is not None
-        sim: dict[str, Any] = {"control_period": float(desc["control_period"])}
+        arena: dict[str, Any] = {"control_period": float(desc["control_period"]),
+                                 "num_robots": self.num_robots,
+                                 "episode_steps": int(desc["episode_steps"])}
         if self.task == "navigation":
-            sim["goal_center"] = tuple(float(v) for v in desc["goal"]["center"])
-            sim["goal_radius"] = float(desc["goal"]["radius"])
+            arena["goal_center"] = tuple(float(v) for v in desc["goal"]["center"])
+            arena["goal_radius"] = float(desc["goal"]["radius"])
         else:
-            sim["num_boxes"] = len(desc["boxes"])
+            arena["num_boxes"] = len(desc["boxes"])
+        irl = self._config({**arena, **self.config_options["arena_overrides"]})
         p = self._param
-        irl = IRLConfig(task=self.task, mode=self.mode, rounds=p("rounds"),
-                        robot_steps_per_round=p("robot_steps_per_round"), num_robots=self.num_robots,
-                        ppo_arenas=p("ppo_arenas"), episode_steps=int(desc["episode_steps"]),
-                        ppo_epochs=p("ppo_epochs"), warm_start=WARM_STARTS[p("warm_start")],
-                        omega0=p("omega0"), potential_weight=p("potential_weight"),
-                        learner_history=p("learner_history"), random_negatives=p("random_negatives"),
-                        reward_std=p("reward_std"), stochastic_collection=p("stochastic_collection"),
-                        trim_at_completion=p("trim_at_completion"),
-                        absorb_at_completion=p("absorb_at_completion"), reward_form=p("reward_form"),
-                        reward_baseline=p("reward_baseline"), select_round=p("select_round"),
-                        seed=p("seed"), ppo=dict(self.ppo_overrides), sim=sim)
         return LiveConfig(irl=irl, expert_bags=self.expert_bags,
                           episodes_per_round=p("episodes_per_round"),
                           push_reward=p("push_reward_weights"))

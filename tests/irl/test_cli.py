@@ -42,15 +42,19 @@ def test_ppo_config_of_a_round_and_unknown_override():
     ppo = make_ppo_config(cfg, 2)
     assert (ppo.total_robot_steps, ppo.epochs, ppo.lr_actor, ppo.seed) == (50_000, 7, 1e-3, 2004)
     with pytest.raises(ValueError, match="no_such_field"):
-        make_ppo_config(IRLConfig(ppo={"no_such_field": 1}), 0)
+        IRLConfig(ppo={"no_such_field": 1})
 
 
-def test_presets_are_valid_configs():
+def test_budgets_and_recipes_are_valid_configs():
+    from irl_trainer.algorithm.config import BUDGETS, RECIPES
     for task, mode in cli.ALL_SETTINGS:
-        for preset in cli.PRESETS.values():
-            IRLConfig(task=task, mode=mode, **preset)
-    assert cli.PRESETS["paper"]["rounds"] == 3
-    assert cli.PRESETS["paper"]["robot_steps_per_round"] == 250_000
+        for budget in BUDGETS:
+            for recipe in RECIPES:
+                IRLConfig.make(task=task, mode=mode, budget=budget, recipe=recipe)
+    assert (BUDGETS["paper"].rounds, BUDGETS["paper"].robot_steps_per_round) == (3, 250_000)
+    quick = BUDGETS["quick"]
+    assert (quick.rounds, quick.robot_steps_per_round, quick.ppo_epochs, quick.ppo,
+            quick.collect_episodes, quick.eval_episodes) == (3, 100_000, 20, {"lr_actor": 1e-3}, 4, 4)
 
 
 def test_standardisation_gives_target_std():

@@ -54,7 +54,7 @@ class SimGraph:
 
 @pytest.fixture(scope="module")
 def expert_bag(tmp_path_factory: pytest.TempPathFactory) -> str:
-    cfg = IRLConfig(task=TASK, num_robots=2, episode_steps=60)
+    cfg = IRLConfig(task=TASK, arena_overrides={"num_robots": 2, "episode_steps": 60})
     sim_cfg = sim_config(cfg)
     world = adapters.make_world(sim_cfg, 2, seed=3)
     _, eps = collect_episodes(world, expert_controller(TASK, sim_cfg.goal_radius, seed=3), seed=3)
@@ -65,7 +65,7 @@ def expert_bag(tmp_path_factory: pytest.TempPathFactory) -> str:
 def tiny(expert_bag: str, rounds: int = 2, task: str = TASK) -> L.LiveConfig:
     irl = IRLConfig(task=task, mode="continuous" if task == "navigation" else "segmented", rounds=rounds,
                     robot_steps_per_round=480,
-                    num_robots=2, ppo_arenas=2, episode_steps=60, ppo_epochs=2,
+                    arena_overrides={"num_robots": 2, "episode_steps": 60}, ppo_arenas=2, ppo_epochs=2,
                     ppo={"robot_steps_per_update": 240})
     return L.LiveConfig(irl=irl, expert_bags=L.resolve_expert_bags([expert_bag]), episodes_per_round=1)
 
@@ -90,7 +90,7 @@ def test_rounds_write_their_artefacts_and_the_state(tmp_path: Path, expert_bag: 
 
 
 def test_searching_runs_with_trimming_absorbing_states_and_round_selection(tmp_path: Path) -> None:
-    cfg0 = IRLConfig(task="searching", num_robots=2, episode_steps=60)
+    cfg0 = IRLConfig(task="searching", arena_overrides={"num_robots": 2, "episode_steps": 60})
     sim_cfg = sim_config(cfg0)
     world = adapters.make_world(sim_cfg, 2, seed=4)
     _, eps = collect_episodes(world, expert_controller("searching", sim_cfg.goal_radius, seed=4), seed=4)

@@ -27,7 +27,8 @@ def test_small_irl_run_improves_on_omega0_policy(nav_expert_bag, tmp_path):
     # ~100 s on a loaded 2-core machine; the budget is about the least at which PPO learns
     # anything on a learned navigation reward (measured: pi_0 0.0 -> pi_1 0.25 in P).
     cfg = IRLConfig(task="navigation", mode="continuous", rounds=2, robot_steps_per_round=100_000,
-                    ppo_epochs=20, ppo={"lr_actor": 1e-3}, episode_steps=EPISODE_STEPS,
+                    ppo_epochs=20, ppo={"lr_actor": 1e-3},
+                    arena_overrides={"episode_steps": EPISODE_STEPS},
                     collect_episodes=4, eval_episodes=4, coverage_per_source=1000,
                     epic_samples=64, seed=0)
     # Default options (omega_0 trained on expert vs random-policy states). Measured with the

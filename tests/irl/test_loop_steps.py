@@ -95,7 +95,6 @@ def test_reward_forms_and_still_baseline():
 
 def test_effective_reward_form_and_paper_config():
     assert effective_reward_form(IRLConfig(task="searching"), 10) == "logit"
-    assert effective_reward_form(IRLConfig(task="searching", reward_form="auto"), 10) == "log_d"
     assert effective_reward_baseline(IRLConfig(task="searching"), 10) == "potential"
     assert effective_reward_baseline(IRLConfig(task="navigation", mode="continuous"), 0) == "none"
     assert effective_reward_baseline(IRLConfig.paper(task="searching"), 10) == "none"
@@ -104,10 +103,9 @@ def test_effective_reward_form_and_paper_config():
     assert effective_reward_form(paper, 10) == "logit"
     assert (paper.select_round, paper.learner_history, paper.trim_at_completion,
             paper.random_negatives, paper.absorb_at_completion) == ("last", "last", False, False, False)
-    assert (paper.omega0, paper.warm_start) == ("random", False)
-    assert (IRLConfig().omega0, IRLConfig().warm_start) == ("random_policy", "best")
-    with pytest.raises(ValueError):
-        IRLConfig(reward_form="exp")
+    assert (paper.omega0, paper.warm_start, paper.potential_reward) == ("random", False, False)
+    assert (IRLConfig().omega0, IRLConfig().warm_start) == ("random_policy", True)
+    assert effective_reward_baseline(IRLConfig(task="searching", potential_reward=False), 10) == "none"
 
 
 class _ConstNet:
@@ -166,7 +164,7 @@ def test_warm_start_round_only_from_a_round_better_than_random():
     assert warm_start_round(expert, [dead, expert.copy(), dead], randomish) == 1
     assert warm_start_round(expert, [expert.copy(), dead], randomish, first=1) is None
     assert warm_start_round(expert, [dead, dead, expert.copy()], randomish, first=1) == 2
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="warm_start"):
         IRLConfig(warm_start="first")
 
 
@@ -179,11 +177,10 @@ def test_warm_start_source_per_setting():
     dead = np.column_stack([np.zeros((400, 4)), np.zeros(400)])
     rows = [dead, expert.copy(), dead]
     assert warm_start_source(IRLConfig(warm_start=False), 3, expert, rows, randomish) is None
-    assert warm_start_source(IRLConfig(warm_start=True), 3, expert, rows, randomish) == 2
     assert warm_start_source(IRLConfig(warm_start=True), 0, expert, [], randomish) is None
-    assert warm_start_source(IRLConfig(warm_start="best"), 3, expert, rows, randomish) == 1
+    assert warm_start_source(IRLConfig(warm_start=True), 3, expert, rows, randomish) == 1
     # with the paper's random omega_0, pi_0 learned a random reward: never a starting point
-    paper_omega0 = IRLConfig(warm_start="best", omega0="random")
+    paper_omega0 = IRLConfig(warm_start=True, omega0="random")
     assert warm_start_source(paper_omega0, 1, expert, [expert.copy()], randomish) is None
 
 

@@ -21,8 +21,9 @@ def _tiny_run(root: Path, task: str, mode: str) -> Path:
     world = adapters.make_world(sim, 2, 5)
     _, eps = collect_episodes(world, expert_controller(task, sim.goal_radius, seed=5), seed=5)
     bag = adapters.write_states_bag(root / f"{task}_expert", task, eps, sim, seed=5)
-    cfg = IRLConfig(task=task, mode=mode, rounds=2, robot_steps_per_round=180, num_robots=3,
-                    ppo_arenas=1, collect_episodes=2, eval_episodes=2, episode_steps=30,
+    cfg = IRLConfig(task=task, mode=mode, rounds=2, robot_steps_per_round=180,
+                    arena_overrides={"num_robots": 3, "episode_steps": 30},
+                    ppo_arenas=1, collect_episodes=2, eval_episodes=2,
                     ppo_epochs=2, coverage_per_source=150, epic_samples=8)
     out = root / "irl" / f"{task}_{mode}"
     run_irl(cfg, [bag], out, progress=False)

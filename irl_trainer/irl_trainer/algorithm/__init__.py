@@ -1,0 +1,1 @@
+"""The IRL-RL algorithm: its configuration (config.py) and, beside it, the rounds."""

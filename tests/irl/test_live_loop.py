@@ -18,10 +18,16 @@ from irl_trainer.algorithm.collectors import IncompleteRecording
 from irl_trainer.irl import adapters
 from irl_trainer.irl.controllers import expert_controller
 from irl_trainer.irl.rollouts import collect_episodes
-from irl_trainer.loop import IRLConfig, sim_config
+from epuck_sim.config import SimConfig
+from irl_trainer.loop import IRLConfig
 from policy_node.actor import ActorPolicy
 
 TASK = "navigation"
+
+
+def arena(task: str = TASK) -> SimConfig:
+    """The arena of the tests' expert bags and of the stand-in live graph."""
+    return SimConfig(task=task, num_robots=2, episode_steps=60)
 
 
 class SimGraph:
@@ -55,7 +61,7 @@ class SimGraph:
             bag.mkdir(parents=True)                      # a half-written bag, then the "kill"
             (bag / "partial_0.mcap").write_bytes(b"\x89MCAP0\r\n")
             raise KeyboardInterrupt
-        sim_cfg = sim_config(self.cfg)
+        sim_cfg = arena(self.cfg.task)
         world = adapters.make_world(sim_cfg, episodes, seed=attempt)
         _, eps = collect_episodes(world, lambda o: self.actor.act(o, deterministic=True), seed=1)
         if attempt in self.incomplete:
@@ -74,8 +80,7 @@ class SimGraph:
 
 @pytest.fixture(scope="module")
 def expert_bag(tmp_path_factory: pytest.TempPathFactory) -> str:
-    cfg = IRLConfig(task=TASK, num_robots=2, episode_steps=60)
-    sim_cfg = sim_config(cfg)
+    sim_cfg = arena()
     world = adapters.make_world(sim_cfg, 2, seed=3)
     _, eps = collect_episodes(world, expert_controller(TASK, sim_cfg.goal_radius, seed=3), seed=3)
     path = tmp_path_factory.mktemp("expert") / "bag"
@@ -86,7 +91,7 @@ def tiny(expert_bag: str, rounds: int = 2, task: str = TASK, retries: int = 2,
          episodes: int = 1) -> L.LiveConfig:
     irl = IRLConfig(task=task, mode="continuous" if task == "navigation" else "segmented", rounds=rounds,
                     robot_steps_per_round=480,
-                    num_robots=2, ppo_arenas=2, episode_steps=60, ppo_epochs=2,
+                    ppo_arenas=2, ppo_epochs=2,
                     collect_episodes=2, eval_episodes=2, coverage_per_source=200, epic_samples=16,
                     ppo={"robot_steps_per_update": 240})
     return L.LiveConfig(irl=irl, expert_bags=L.resolve_expert_bags([expert_bag]), episodes_per_round=episodes,
@@ -163,8 +168,7 @@ def test_still_incomplete_after_the_retries_trains_on_the_complete_episodes(tmp_
 
 
 def test_searching_runs_with_trimming_absorbing_states_and_round_selection(tmp_path: Path) -> None:
-    cfg0 = IRLConfig(task="searching", num_robots=2, episode_steps=60)
-    sim_cfg = sim_config(cfg0)
+    sim_cfg = arena("searching")
     world = adapters.make_world(sim_cfg, 2, seed=4)
     _, eps = collect_episodes(world, expert_controller("searching", sim_cfg.goal_radius, seed=4), seed=4)
     bag = adapters.write_states_bag(tmp_path / "expert", "searching", eps, sim_cfg, seed=4)
@@ -198,7 +202,7 @@ def test_a_run_cut_short_resumes_after_its_last_finished_round(tmp_path: Path, e
 def test_a_different_configuration_is_refused(tmp_path: Path, expert_bag: str) -> None:
     cfg = tiny(expert_bag, rounds=1)
     L.run_live(cfg, SimGraph(cfg.irl), tmp_path, log=lambda s: None)
-    with pytest.raises(L.ResumeError, match=r"different configuration \(config.rounds: 1 then, 3 now"):
+    with pytest.raises(L.ResumeError, match=r"different configuration \(config.budget.rounds: 1 then, 3 now"):
         L.run_live(tiny(expert_bag, rounds=3), SimGraph(cfg.irl), tmp_path, log=lambda s: None)
 
 

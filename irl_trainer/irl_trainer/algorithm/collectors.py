@@ -74,8 +74,8 @@ def complete_only(trajectories: Sequence[Any]) -> list[Any]:
 class SimCollector:
     """pi_k in the learner's simulator: one complete episode per arena, written as a bag.
 
-    Sampling (cfg.stochastic_collection) restarts the actor's noise generator from the
-    round's collection seed, so a round collects the same states whether pi_k was just
+    pi_k's states are collected with its exploration noise (as the paper's rollouts are);
+    the actor's noise generator restarts from the round's collection seed, so a round collects the same states whether pi_k was just
     trained or read back from its file after a restart.
     """
 
@@ -95,12 +95,10 @@ class SimCollector:
         actor = adapters.load_actor_policy(actor_path)
         seed = collection_seed(cfg.seed, k)
         actor.reseed(seed)
-        det = not cfg.stochastic_collection
         _, trajectories, _, arena_eps = run_episodes(
-            cfg.task, lambda o: actor.act(o, deterministic=det), run.sim_cfg,
+            cfg.task, lambda o: actor.act(o, deterministic=False), run.sim_cfg,
             cfg.collect_episodes, seed)
-        info = {"kind": "sim", "episodes": cfg.collect_episodes, "seed": seed,
-                "deterministic": det}
+        info = {"kind": "sim", "episodes": cfg.collect_episodes, "seed": seed}
         if not self.write_bags:
             return Collected(complete_only(trajectories), None, info)
         bag = run.out_dir / "bags" / f"round{k}_learner"
@@ -158,7 +156,7 @@ class LiveCollector:
         cfg = run.cfg
         actor_bytes = Path(actor_path).read_bytes()
         self.graph.push(k, actor_bytes, Path(reward_path).read_bytes() if self.push_reward else None,
-                        deterministic=not cfg.stochastic_collection)
+                        deterministic=False)    # sampled, as the offline collection
         expected = run.sim_cfg.num_robots * self.episodes_per_round
         bag = run.out_dir / "bags" / f"round{k}_live"
         attempts: list[dict[str, Any]] = []

@@ -161,8 +161,7 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
                 ctx.eval_cfg.goal_radius, {"form": pr.form, "baseline": pr.baseline,
                                            "gamma": pr.gamma, "potential_weight": pr.potential_weight})
         rec["discriminator_accuracy"] = discriminator_accuracy(carry.net, ctx.expert.training, rows)
-        rec["state_match"] = select_round(ctx.expert.continuous, [carry.selection_rows[-1]], "last",
-                                          cfg.selection_flag_weight)["per_round"][0]
+        rec["state_match"] = select_round(ctx.expert.continuous, [carry.selection_rows[-1]], "last")["per_round"][0]
 
     if k < cfg.rounds - 1:
         with timer.time("reward_training"):
@@ -271,8 +270,7 @@ def _run(cfg: Any, expert: Any, out_dir: Path, collector: Collector, fresh: bool
             rec = run_round(k, ctx, carry, collector)
             if k == 0 and carry.omega0_training is not None:
                 rec["omega0_training"] = carry.omega0_training
-            selection = select_round(expert.continuous, carry.selection_rows, cfg.select_round,
-                                     cfg.selection_flag_weight)
+            selection = select_round(expert.continuous, carry.selection_rows, cfg.select_round)
             write_metrics(out_dir, {**state, "rounds": carry.records,
                                     "rounds_finished": len(carry.records),
                                     "round_selection": selection, "timing_s": timer.rounded()})
@@ -289,8 +287,7 @@ def _run(cfg: Any, expert: Any, out_dir: Path, collector: Collector, fresh: bool
                                 "timing_s": timer.rounded()})
         log(f"{out_dir}: {status}; rerun the same command to continue")
         raise
-    selection = select_round(expert.continuous, carry.selection_rows, cfg.select_round,
-                             cfg.selection_flag_weight)
+    selection = select_round(expert.continuous, carry.selection_rows, cfg.select_round)
     log(f"round selection ({cfg.select_round}): pi_{selection['selected']}, distances "
         f"{[round(d, 3) for d in selection['distances']]}")
     events.append(_event("finished"))

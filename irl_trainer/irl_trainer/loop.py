@@ -83,7 +83,7 @@ class ExpertData:
     sequences: list[Any]
     bags: list[str]
     arena: Any = None                          # data.types.Arena of the bags
-    accounts: list[dict[str, Any]] = field(default_factory=list)   # per bag
+    accounts: list[Any] = field(default_factory=list)   # data.loader.BagAccount per bag
     bag_sha256: dict[str, str] = field(default_factory=dict)
     features: np.ndarray = field(init=False)
     continuous: np.ndarray = field(init=False)
@@ -110,17 +110,15 @@ class ExpertData:
                 "transitions": int(len(self.features)),
                 "training_transitions": int(len(self.training)),
                 "trimmed_fraction": self.trimmed_fraction, "scores": self.scores,
-                "robot_episodes": len(self.sequences), "accounts": list(self.accounts)}
+                "robot_episodes": len(self.sequences),
+                "accounts": [a.to_dict() for a in self.accounts]}
 
     def account_lines(self) -> list[str]:
         """Log lines: what the bags hold and what the loader left out."""
         lines = [f"expert: {len(self.features)} transitions from {len(self.sequences)} complete "
                  f"robot-episodes in {len(self.bags)} bag(s) ({len(self.training)} for training, "
                  f"{100 * self.trimmed_fraction:.0f} % trimmed); {self.scores}"]
-        for acc in self.accounts:
-            lost = {k: v for k, v in acc.items() if k != "bag" and v}
-            if lost:
-                lines.append(f"expert bag {acc['bag']}: {lost}")
+        lines += [f"expert {acc.summary()}" for acc in self.accounts]
         return lines
 
 
@@ -141,14 +139,16 @@ def expand_bags(paths: list[Path]) -> list[Path]:
     return out
 
 
-def load_expert(bags: list[Path], task: str, mode: str, trim: bool = False) -> ExpertData:
+def load_expert(bags: list[Path], task: str, mode: str, trim: bool = False,
+                invalid: str = "refuse") -> ExpertData:
     """Read expert bags (or folders of bags) into features, with their arena and accounts;
-    errors name the bad path. trim: also prepare `training` rows cut at task completion."""
+    errors name the bad path. trim: also prepare `training` rows cut at task completion;
+    invalid="drop": steps with invalid values are dropped (and counted) instead of refused."""
     from .algorithm.rounds import bag_sha256
     if not bags:
         raise ValueError("no expert bags given")
     bags = expand_bags(bags)
-    trajectories, arena, accounts = adapters.read_demonstrations([Path(b) for b in bags], task)
+    trajectories, arena, accounts = adapters.read_demonstrations([Path(b) for b in bags], task, invalid)
     data = ExpertData(trajectories, [str(b) for b in bags], arena, accounts,
                       {str(b): bag_sha256(Path(b)) for b in bags}).prepare(task, mode, trim)
     if len(data.features) < 2:
@@ -347,7 +347,7 @@ def train_round_policy(cfg: IRLConfig, k: int, sim_cfg: SimConfig, net: RewardNe
 
 def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: bool = True,
             write_bags: bool = True, fresh: bool = False,
-            log: Callable[[str], None] | None = None) -> dict[str, Any]:
+            log: Callable[[str], None] | None = None, invalid: str = "refuse") -> dict[str, Any]:
     """Run (or resume) the offline loop into out_dir; returns the metrics.json dict.
 
     The rounds are algorithm.rounds.run with the SimCollector (pi_k rolled out in the
@@ -358,7 +358,8 @@ def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: bo
     from .algorithm.rounds import run
     timer = PhaseTimer()
     with timer.time("bag_io"):
-        expert = load_expert(expert_bags, cfg.task, cfg.mode, trim=bool(cfg.trim_at_completion))
+        expert = load_expert(expert_bags, cfg.task, cfg.mode, trim=bool(cfg.trim_at_completion),
+                             invalid=invalid)
     return run(cfg, expert, out_dir, SimCollector(write_bags=write_bags), fresh=fresh,
                progress=progress, log=log or logger.info)
 

@@ -74,23 +74,12 @@ def read_states_bags(paths: list[Path], task: str) -> list[Trajectory]:
     return list(load_bags([Path(p) for p in paths], task=task))
 
 
-def read_demonstrations(paths: list[Path], task: str) -> tuple[list[Trajectory], Any, list[dict]]:
-    """Expert bags -> (complete robot-episodes, the Arena their descriptions describe,
-    per-bag completeness accounts). Bags of different arenas are refused, naming two of
-    them and the fields that differ."""
-    from irl_trainer.data import load_bags
-    reports: list[Any] = []
-    trajectories = list(load_bags([Path(p) for p in paths], task=task, reports=reports))
-    arenas = [(t.bag, t.arena) for t in trajectories if t.arena is not None]
-    if not arenas:
-        raise ValueError(f"expert bags {[str(p) for p in paths]}: no /arena/description")
-    first_bag, arena = arenas[0]
-    for bag, other in arenas[1:]:
-        diff = arena.differences(other)
-        if diff:
-            raise ValueError(f"expert bags describe different arenas: {first_bag} and {bag} "
-                             f"differ in {', '.join(diff)}")
-    accounts = [{"bag": r.bag, "dropped_steps": dict(r.dropped_steps),
-                 "missing_flags": dict(r.missing_flags), "truncated": r.truncated} for r in reports]
-    complete = [t for t in trajectories if t.complete and len(t.flags) > 1]
-    return complete, arena, accounts
+def read_demonstrations(paths: list[Path], task: str,
+                        invalid: str = "refuse") -> tuple[list[Trajectory], Any, list[Any]]:
+    """Expert bags -> (complete robot-episodes, the Arena the bags describe, one BagAccount
+    per bag), through data.loader.load_demonstrations: bags of different arenas, invalid
+    values (unless invalid="drop") and bags without a complete episode are refused."""
+    from irl_trainer.data.loader import load_demonstrations
+    demos = load_demonstrations([Path(p) for p in paths], task, invalid=invalid)
+    complete = [t for t in demos.trajectories if t.complete and len(t.flags) > 1]
+    return complete, demos.arena, list(demos.accounts)

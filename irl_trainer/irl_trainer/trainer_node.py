@@ -14,12 +14,19 @@ and resumed, ``/arena/episode`` counted, paused, ``~/stop``); the bag is read ba
 standard loader and omega_{k+1} is trained on expert vs these states. The simulator stays
 paused while the trainer computes, so the graph does not compete with PPO for the CPU.
 
-``out_dir/trainer_state.json`` records the finished rounds and their artefacts; a restarted
-trainer with the same parameters resumes after the last finished round. Exit codes: 0 done
-(or stopped by SIGINT/SIGTERM), 1 the graph failed (a service missing after its timeout, a
-node rejecting weights, a recording without episodes), 2 bad parameters, unreadable expert
-bags or a state file of another configuration; the message names the parameter, bag or
-service. The state file always keeps the last finished round.
+The rounds are those of the offline loop (algorithm.rounds) with the live collector, so
+``out_dir/metrics.json`` has the same schema as an offline run's and ``python -m
+irl_trainer.report out_dir`` renders it. PPO trains in the learner's simulator, built from
+the expert bags' arena; where the live graph's arena differs (robots, episode length, goal,
+boxes, period) the live values are explicit arena overrides, logged and recorded. A
+recording that comes back incomplete (the recorder wrote fewer messages than the episodes
+hold) is recorded again, up to ``record_retries`` times, then the round trains on its
+complete episodes and records what it dropped. A restarted trainer with the same
+parameters resumes after the last finished round (``fresh:=true`` starts again). Exit
+codes: 0 done (or stopped by SIGINT/SIGTERM: metrics.json says "interrupted after round k"),
+1 the graph failed (a service missing after its timeout, a node rejecting weights, no
+complete episode after the retries), 2 bad parameters, unreadable expert bags or an out_dir
+of another configuration; the message names the parameter, bag or service.
 """
 from __future__ import annotations
 
@@ -47,6 +54,7 @@ from epuck_sim.constants import TASKS
 from epuck_sim.ros_params import describe, require_choice
 
 from .features import MODES
+from .algorithm.collectors import CollectionError, IncompleteRecording
 from .live_loop import LiveConfig, ResumeError, resolve_expert_bags, run_live
 from .algorithm.config import (BUDGETS, RECIPES, IRLConfig, help_text, option_fields, option_kind,
                                parse_assignment)
@@ -62,8 +70,9 @@ class GraphError(RuntimeError):
     """The live graph did not do what a round needs; the message names the node or service."""
 
 
-class Interrupted(Exception):
-    """SIGINT or SIGTERM arrived."""
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived (a KeyboardInterrupt, so no `except Exception` swallows it and
+    the rounds record the run as interrupted)."""
 
 
 class TrainerNode(Node):
@@ -118,8 +127,12 @@ class TrainerNode(Node):
         d("mode", "", describe(f"feature mode, one of {MODES}; empty = the paper's mode of the task "
                                f"({PAPER_MODE})"))
         d("expert_bags", [""], describe("expert rosbag2 directories, or folders of them"))
-        d("out_dir", "", describe("directory of the run: rewards, policies, bags, trainer_state.json"))
+        d("out_dir", "", describe("directory of the run: rewards, policies, bags, metrics.json"))
         d("episodes_per_round", 2, describe("live episodes recorded per round", int_range=(1, 10000)))
+        d("record_retries", 2, describe("re-recordings of a round whose bag is incomplete, before "
+                                        "training on its complete episodes", int_range=(0, 100)))
+        d("fresh", False, describe("start afresh in out_dir (an earlier run there is moved to "
+                                   "out_dir/superseded_<n>/); default: resume it"))
         d("push_reward_weights", True, describe(
             "push omega_k as reward_weights too (policy nodes then publish irl_reward)"))
         self._declare_config_parameters()
@@ -190,23 +203,35 @@ class TrainerNode(Node):
                              "name)") from None
 
     def live_config(self) -> LiveConfig:
-        """The run's configuration: parameters plus the arena the live graph describes (the
-        arena_overrides parameter applies over it)."""
+        """The run's configuration: parameters, plus as arena overrides the fields in which the
+        live graph's arena differs from the expert bags' (the learner trains for the arena its
+        policy drives in), under the arena_overrides parameter."""
         desc = self.arena_info
         assert desc is not None
-        arena: dict[str, Any] = {"control_period": float(desc["control_period"]),
-                                 "num_robots": self.num_robots,
-                                 "episode_steps": int(desc["episode_steps"])}
+        bags = self.expert.arena
+        live: dict[str, Any] = {"control_period": float(desc["control_period"]),
+                                "num_robots": self.num_robots,
+                                "episode_steps": int(desc["episode_steps"])}
         if self.task == "navigation":
-            arena["goal_center"] = tuple(float(v) for v in desc["goal"]["center"])
-            arena["goal_radius"] = float(desc["goal"]["radius"])
+            live["goal_center"] = tuple(float(v) for v in desc["goal"]["center"])
+            live["goal_radius"] = float(desc["goal"]["radius"])
         else:
-            arena["num_boxes"] = len(desc["boxes"])
-        irl = self._config({**arena, **self.config_options["arena_overrides"]})
+            live["num_boxes"] = len(desc["boxes"])
+        in_bags = {"control_period": bags.control_period, "num_robots": bags.num_robots,
+                   "episode_steps": bags.episode_steps, "goal_center": tuple(bags.goal_center),
+                   "goal_radius": bags.goal_radius, "num_boxes": bags.num_boxes}
+        differing = {k: v for k, v in live.items() if v != in_bags[k]}
+        if differing:
+            self.get_logger().warning(
+                "the live graph's arena differs from the expert bags' in "
+                + ", ".join(f"{k} ({in_bags[k]} in the bags, {v} live)" for k, v in differing.items())
+                + ": the learner trains in the live arena (recorded as arena overrides)")
+        irl = self._config({**differing, **self.config_options["arena_overrides"]})
         p = self._param
         return LiveConfig(irl=irl, expert_bags=self.expert_bags,
                           episodes_per_round=p("episodes_per_round"),
-                          push_reward=p("push_reward_weights"))
+                          push_reward=p("push_reward_weights"),
+                          record_retries=p("record_retries"))
 
     # -- topics ----------------------------------------------------------------------------
     def _on_description(self, msg: Any) -> None:
@@ -368,17 +393,24 @@ class TrainerNode(Node):
                 self.get_logger().info(f"live episode {self.episodes_seen[-1]} started "
                                        f"({last_report - seen}/{need} markers)")
         self._pause(True)
-        self._wait_recorded(bag, episodes)
+        short = self._wait_recorded(bag, episodes)
         message = self._trigger(f"{recorder}/stop")
         self._recording = False
         t_end = time.monotonic()
         markers = self.episodes_seen[seen:]
+        if short:
+            shown = ", ".join(f"{t} {have}/{n}" for t, (have, n) in list(short.items())[:4])
+            raise IncompleteRecording(
+                f"{self.recorder_name} wrote too few messages into {bag} within "
+                f"{self.service_timeout:.1f} s of the pause ({len(short)} topics short: {shown})",
+                short)
         self.get_logger().info(f"recorded {episodes} live episode(s) in {t_end - t_start:.1f} s: {message}")
         return {"episodes": markers[:episodes], "wall_s": round(t_end - t_start, 3),
                 "setup_s": round(t_start - t0, 3), "recorder": message}
 
-    def _wait_recorded(self, bag: Path, episodes: int) -> None:
-        """Wait until the bag holds every observation of the recorded episodes.
+    def _wait_recorded(self, bag: Path, episodes: int) -> dict[str, tuple[int, int]]:
+        """Wait until the bag holds every observation of the recorded episodes; returns the
+        topics still short after service_timeout ({topic: (recorded, expected)}, {} if none).
 
         The lockstep simulator does not wait for the recorder, which on a loaded machine lags
         behind; stopping it at once would drop what it has not written yet.
@@ -391,12 +423,12 @@ class TrainerNode(Node):
             counts = _bag_counts(bag)
             return {t: (counts.get(t, 0), n) for t, n in need.items() if counts.get(t, 0) < n}
 
-        def problem() -> str:
-            shown = ", ".join(f"{t} {have}/{n}" for t, (have, n) in list(short().items())[:4])
-            return (f"{self.recorder_name} wrote too few messages into {bag} within "
-                    f"{self.service_timeout:.1f} s of the pause: {shown}")
-
-        self._wait_until(lambda: not short(), self.service_timeout, problem)
+        end = time.monotonic() + self.service_timeout
+        missing = short()
+        while missing and time.monotonic() < end:
+            self.spin_for(0.05)
+            missing = short()
+        return missing
 
     def _recorded_topics(self) -> list[str]:
         """Topics the loader needs, which the recorder must subscribe before the episode starts."""
@@ -444,7 +476,8 @@ class TrainerNode(Node):
         self.get_logger().info(f"graph: {desc['task']}, robots {desc['robots']}, "
                                f"{desc['episode_steps']} steps per episode")
         cfg = self.live_config()
-        run_live(cfg, self, self.out_dir, log=self.get_logger().info, expert=self.expert)
+        run_live(cfg, self, self.out_dir, log=self.get_logger().info, expert=self.expert,
+                 fresh=self._param("fresh"))
         return 0
 
 
@@ -545,9 +578,9 @@ def main(args: list[str] | None = None) -> int:
         code = node.run()
     except Interrupted as exc:
         stop.caught()
-        print(f"trainer_node: stopped by {exc}; the state file keeps the finished rounds",
+        print(f"trainer_node: stopped by {exc}; metrics.json keeps the finished rounds",
               file=sys.stderr)
-    except GraphError as exc:
+    except (GraphError, CollectionError) as exc:
         print(f"trainer_node: {exc}", file=sys.stderr)
         code = 1
     except (ValueError, FileNotFoundError, ResumeError, ParameterException, rc.ContractError) as exc:

@@ -5,8 +5,8 @@ serves every test. The main run is 3 tiny rounds (a few thousand offline PPO rob
 live episode each) on a shipped expert bag; the trainer is SIGKILLed while it records round 1
 and started again with the same parameters: it closes the recording the dead trainer left
 open, moves the half-written bag aside, resumes at round 1 and finishes without redoing
-round 0. The tests then check the artefacts: loadable bags, reward nets and actors, a state
-file, robots that drive with the pushed weights, and irl_reward once reward weights are pushed.
+round 0. The tests then check the artefacts: loadable bags, reward nets and actors, the
+run's metrics.json (which the report renders), robots that drive with the pushed weights, and irl_reward once reward weights are pushed.
 """
 from __future__ import annotations
 
@@ -33,7 +33,8 @@ STEPS = 100
 ROUNDS = 3
 EXPERT = REPO / "recordings" / "demos" / "navigation_expert" / "seed_0"
 TRAIN = {"rounds": ROUNDS, "robot_steps_per_round": 3200, "ppo_epochs": 2, "ppo_arenas": 1,
-         "episodes_per_round": 1, "service_timeout": 30.0}
+         "episodes_per_round": 1, "service_timeout": 30.0, "eval_episodes": 1,
+         "coverage_per_source": 300, "epic_samples": 16}
 
 
 def wait_exit(child, timeout: float) -> int:
@@ -62,9 +63,15 @@ def test_the_launcher_starts_the_graph_with_the_trainer_and_ends_with_it(tmp_pat
     assert proc.returncode == 0, text[-3000:] + (tmp_path / "logs" / "trainer_node.log").read_text()[-3000:]
     assert "started trainer_node" in text and "trainer_node finished (code 0)" in text
     assert "needed SIG" not in text
-    state = json.loads((tmp_path / "out" / "trainer_state.json").read_text())
+    state = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert state["status"] == "finished" and len(state["rounds"]) == 1
-    assert state["rounds"][0]["transitions"] == ROBOTS * 60
+    assert state["rounds"][0]["learner_rows"]["collected"] == ROBOTS * 60
+    # the live arena (2 robots, 60 steps) differs from the bags' (5 robots, 800 steps): the
+    # learner trains in the live one, recorded as explicit overrides beside the bags' arena
+    assert state["arena"]["overrides"] == {"num_robots": ROBOTS, "episode_steps": 60}
+    assert state["arena"]["bags"]["episode_steps"] == 800
+    assert state["arena"]["evaluation_episode_steps"] == 800
+    assert "differs from the expert bags'" in (tmp_path / "logs" / "trainer_node.log").read_text()
 
 
 @pytest.fixture(scope="module")
@@ -92,7 +99,7 @@ def run(graph: dict) -> dict:
     out = work / "out"
     params = {**TRAIN, "expert_bags": [str(EXPERT)], "out_dir": str(out),
               "push_reward_weights": graph["reward_weights"]}
-    state_path = out / "trainer_state.json"
+    state_path = out / "metrics.json"
     first = g.start_trainer(params, name="trainer_first")
     # Kill it while it records round 1 (round 0 finished, its bag directory being written).
     end = time.monotonic() + 120
@@ -107,7 +114,7 @@ def run(graph: dict) -> dict:
     killed_state = json.loads(state_path.read_text())
     mtimes = {p: p.stat().st_mtime_ns for p in (out / "reward_round0.safetensors",
                                                 out / "policy_round0" / "actor.safetensors",
-                                                out / "reward_round1.safetensors")}
+                                                out / "omega1.safetensors")}
     second = g.start_trainer(params, name="trainer_second")
     code = wait_exit(second, 150)
     return {"out": out, "killed_state": killed_state, "mtimes": mtimes, "code": code,
@@ -120,9 +127,9 @@ def test_the_restarted_trainer_resumes_at_round_1(run: dict) -> None:
     assert [r["round"] for r in run["killed_state"]["rounds"]] == [0], "killed too late"
     log = run["log"]
     assert "resuming" in log and "continuing at round 1" in log
-    assert "PPO on R_omega_0" not in log and "round 0/" not in log           # round 0 not redone
+    assert "PPO on R_omega_0" not in log and "round 0:" not in log           # round 0 not redone
     assert "closed a recording left open" in log
-    assert "moved the unfinished bag" in log
+    assert "moved the bag of an earlier attempt" in log
     for path, mtime in run["mtimes"].items():
         assert path.stat().st_mtime_ns == mtime, f"{path} was rewritten"
     aborted = list((run["out"] / "bags" / "aborted").iterdir())
@@ -131,30 +138,41 @@ def test_the_restarted_trainer_resumes_at_round_1(run: dict) -> None:
     state = run["state"]
     assert state["status"] == "finished" and [r["round"] for r in state["rounds"]] == list(range(ROUNDS))
     assert any("resumed at round 1" in e["event"] for e in state["history"])
-    assert "round 0/3 finished" in run["first_log"]
+    assert "round 0: fraction_in_goal=" in run["first_log"]
+    assert run["killed_state"]["status"] == "running"            # SIGKILL: nothing could be written
 
 
 def test_every_round_left_a_loadable_bag_reward_net_and_actor(run: dict) -> None:
     from irl_trainer.data import load_bags
-    from irl_trainer.live_loop import live_sequences
+    from irl_trainer.irl.adapters import read_states_bags
     from irl_trainer.reward_net import load_reward_net
     from policy_node.actor import load_actor
     out, state = run["out"], run["state"]
     for k, rec in enumerate(state["rounds"]):
         assert rec["bag"] == str(out / "bags" / f"round{k}_live")
         assert load_bags([rec["bag"]], task="navigation")            # the standard loader reads it
-        seqs = live_sequences(Path(rec["bag"]), "navigation")
+        seqs = [s for s in read_states_bags([Path(rec["bag"])], "navigation") if s.complete]
         assert len(seqs) == ROBOTS                    # one complete live episode per robot
-        assert all(len(s.norm) == STEPS + 1 for s in seqs)
-        assert rec["complete_robot_episodes"] == ROBOTS
+        assert all(len(s) == STEPS + 1 for s in seqs)
+        assert rec["learner_rows"]["robot_episodes"] == ROBOTS
         load_reward_net(rec["reward"])
         assert load_actor(rec["policy"]).obs_dim == 2
-        assert rec["transitions"] == ROBOTS * STEPS and rec["live"]["episodes"]
-        assert set(rec["timing_s"]) >= {"ppo", "push", "live", "round"}
+        assert rec["learner_rows"]["collected"] == ROBOTS * STEPS
+        assert rec["collection"]["kind"] == "live" and rec["collection"]["attempts"][-1]["live"]["episodes"]
+        assert set(rec["timing_s"]) >= {"ppo", "collection", "round"}
         assert ("next_reward" in rec) == (k < ROUNDS - 1)
     final = state["final"]
-    assert final["policy"] == state["rounds"][final["round"]]["policy"]
-    assert len(state["selection"]["distances"]) == ROUNDS
+    assert final["policy_path"] == state["rounds"][final["round"]]["policy"]
+    assert len(state["round_selection"]["distances"]) == ROUNDS
+
+
+def test_the_report_renders_the_live_run(run: dict, tmp_path: Path) -> None:
+    proc = subprocess.run([sys.executable, "-m", "irl_trainer.report", str(run["out"]),
+                           "--out", str(tmp_path / "report")], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert (tmp_path / "report" / "report.md").is_file()
+    assert list((tmp_path / "report").rglob("*.png"))
 
 
 def test_policy_nodes_drove_with_the_pushed_weights(run: dict) -> None:
@@ -202,8 +220,8 @@ def test_another_configuration_in_the_same_out_dir_is_refused(graph: dict, run: 
     child = graph["graph"].start_trainer(params, name="trainer_other_config")
     assert wait_exit(child, 90) == 2
     text = log_text(graph["work"], "trainer_other_config")
-    assert "different configuration" in text and f"irl.rounds: {ROUNDS} in the state file, {ROUNDS + 1} now" in text
-    assert json.loads((run["out"] / "trainer_state.json").read_text())["status"] == "finished"
+    assert "different configuration" in text and f"config.budget.rounds: {ROUNDS} then, {ROUNDS + 1} now" in text
+    assert json.loads((run["out"] / "metrics.json").read_text())["status"] == "finished"
 
 
 def test_a_missing_service_is_named_after_its_timeout(graph: dict, tmp_path: Path) -> None:
@@ -229,8 +247,9 @@ def test_sigterm_stops_the_trainer_cleanly_during_ppo(graph: dict, tmp_path: Pat
     assert wait_exit(child, 30) == 0
     assert time.monotonic() - t0 < 30
     assert "stopped by SIGTERM" in log.read_text()
-    state = json.loads((tmp_path / "o" / "trainer_state.json").read_text())
-    assert state["rounds"] == [] and state["status"] == "stopped"
+    state = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    assert state["rounds"] == [] and state["status"] == "interrupted before round 0 finished"
+    assert "final" not in state
     assert "Interrupted: SIGTERM" in state["history"][-1]["event"]
 
 

@@ -213,6 +213,7 @@ def test_the_report_renders_a_live_run(tmp_path: Path, expert_bag: str) -> None:
     md = build_report(tmp_path / "live", tmp_path / "report")
     text = Path(md).read_text()
     assert "navigation" in text and "round" in text
+    assert "kind=live, episodes_per_round=1" in text and "| status | finished |" in text
     figures = sorted((tmp_path / "report").rglob("*.png"))
     assert figures, "no figure rendered"
     for fig in figures:

@@ -231,9 +231,8 @@ def _boxes_block(run: Run, out: Path, expert: list[Episode], learner: list[Episo
            f"(thin) and the mean (thick); right, the mean time at which the k-th box was found. "
            f"Times come from the task flags and header stamps in the bags. Boxes per episode: "
            f"expert {doc.fmt(float(mean_e), 2)} ({len(e_times)} episodes), IRL "
-           f"{doc.fmt(float(mean_l), 2)} ({len(l_times)} episodes, recorded "
-           f"{'with' if run.metrics['config'].get('stochastic_collection', True) else 'without'} "
-           f"exploration noise).")
+           f"{doc.fmt(float(mean_l), 2)} ({len(l_times)} episodes, {_collected_where(run)}, "
+           f"with exploration noise).")
     return [doc.Heading(3, f"Fig. {num}: boxes collected over time"),
             _image(out, path, f"Fig. {num}", cap)]
 
@@ -298,10 +297,30 @@ def _num(v: Any) -> float:
     return float("nan") if v is None else float(v)
 
 
+def _collected_where(run: Run) -> str:
+    """Where the learner's states came from: the simulator or the live graph."""
+    kind = (run.metrics.get("collector") or {}).get("kind", "sim")
+    return "recorded on the live graph" if kind == "live" else "simulated"
+
+
 def _config_block(run: Run) -> list[doc.Block]:
     rows = [[k, doc.fmt(v)] for k, v in _flatten(run.metrics["config"])]
+    m = run.metrics
+    run_rows = [["status", str(m.get("status", "-"))],
+                ["collector", ", ".join(f"{k}={v}" for k, v in (m.get("collector") or {}).items()) or "-"]]
+    arena = m.get("arena") or {}
+    for side in ("bags", "learner"):
+        a = arena.get(side) or {}
+        if a:
+            run_rows.append([f"arena ({side})", ", ".join(
+                f"{k}={doc.fmt(a[k])}" for k in ("num_robots", "goal_center", "goal_radius",
+                                                  "num_boxes", "episode_steps") if k in a)])
+    if arena:
+        run_rows.append(["arena overrides", ", ".join(f"{k}={doc.fmt(v)}" for k, v in
+                                                      (arena.get("overrides") or {}).items()) or "none"])
     timing = run.metrics.get("timing_s") or {}
-    blocks: list[doc.Block] = [doc.Heading(3, "Configuration"), doc.Table(["parameter", "value"], rows)]
+    blocks: list[doc.Block] = [doc.Heading(3, "Run"), doc.Table(["", ""], run_rows),
+                               doc.Heading(3, "Configuration"), doc.Table(["parameter", "value"], rows)]
     if timing:
         blocks += [doc.Paragraph("Wall time per phase of the run [s]:"),
                    doc.Table(["phase", "seconds"], [[k, doc.fmt(v, 1)] for k, v in timing.items()])]

@@ -1,27 +1,24 @@
-"""The IRL-RL loop of Section 3.2 (Fig. 3), offline on the batched embedded simulator.
+"""The steps of the IRL-RL loop (Section 3.2, Fig. 3) and the offline entry point run_irl.
 
-    omega_0 random
-    for k = 0 .. rounds-1:
-        pi_k   <- PPO on the learned reward R_omega_k          (LearnedRewardEnv)
-        D_k    <- states of pi_k, written as a bag, read back   (the real-data path)
-        report  metrics of round k (pi_k's task score, omega_k's reward recovery, ...)
-        omega_{k+1} <- BCE training on expert states vs D_k     (not after the last round)
+The rounds themselves are algorithm/rounds.py, once for offline and live runs; this module
+holds the steps a round is made of, each a function on plain arrays or trajectories:
+loading the expert (load_expert: bags -> ExpertData with the arena and the completeness
+accounts), omega_0 (initial_reward_net), the reward-training rows (training_rows,
+label0_rows), how PPO sees R_omega (PPOReward, standardisation), pi_k's PPO
+(train_round_policy), rollouts and scores (run_episodes, evaluate_policy, sequence_scores),
+reward recovery and the after-the-fact state match. run_irl is the offline run: the rounds
+with the SimCollector (pi_k rolled out in the learner's simulator, written as a bag, read
+back with the loader).
 
 The paper's final IRL policy is pi_{rounds-1} (select_round="last"); by default the round
 whose collected states best match the expert's is returned instead (irl/selection.py).
 Deviations from the paper are the fields of the Recipe (algorithm/config.py), documented
 with their measurements in docs/irl.md; the recipe "paper" (IRLConfig.paper()) switches them
-all to the paper. Every step the trainer node also needs is
-a public function here or in irl/ taking plain arrays / sequences (initial_reward_net,
-training_rows, learner_training_rows, effective_reward_form, effective_reward_baseline,
-absorbs, standardisation, irl.reward_env.ppo_reward, irl.selection.select_round and
-warm_start_round, irl.completion.trim_at_completion).
-Every phase is timed (PhaseTimer) for bench_irl.
+all to the paper. Every phase is timed (PhaseTimer) for bench_irl.
 """
 from __future__ import annotations
 
 import dataclasses
-import json
 import logging
 import math
 import time
@@ -31,7 +28,6 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-import torch
 
 from epuck_sim.config import SimConfig
 
@@ -42,12 +38,11 @@ from .irl import adapters
 from .irl.completion import trim_at_completion, trimmed_fraction
 from .irl.controllers import RandomController
 from .irl.reward_env import DEFAULT_POTENTIAL_WEIGHT, LearnedRewardEnv, ppo_reward
-from .irl.selection import select_round, warm_start_round
+from .irl.selection import warm_start_round
 from .irl.rollouts import collect_episodes
 from .data.types import Trajectory
-from .irl.sequences import TASK_METRIC, features, task_scores, true_returns
-from .reward_net import (RewardNet, RewardTrainConfig, discriminator_accuracy, init_reward_net,
-                         save_reward_net, torch_threads, train_reward_net)
+from .irl.sequences import features, task_scores, true_returns
+from .reward_net import RewardNet, RewardTrainConfig, init_reward_net, train_reward_net
 
 logger = logging.getLogger("swarm_irl.loop")
 

@@ -45,7 +45,7 @@ from ..irl.selection import select_round
 from ..irl.sequences import TASK_METRIC, features
 from ..reward_net import (RewardNet, discriminator_accuracy, load_reward_net, save_reward_net,
                           torch_threads, train_reward_net)
-from .collectors import Collected, Collector, evaluation_sim_config, learner_sim_config, set_aside
+from .collectors import Collected, Collector, evaluation_sim_config, learner_sim_config
 
 METRICS_FILE = "metrics.json"
 RUN_FORMAT = "swarm-irl-run/2"

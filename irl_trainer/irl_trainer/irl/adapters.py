@@ -9,8 +9,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from epuck_sim.config import SimConfig
 
 from .rollouts import Rollout

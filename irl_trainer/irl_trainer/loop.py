@@ -356,7 +356,7 @@ def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: bo
         expert = load_expert(expert_bags, cfg.task, cfg.mode, trim=bool(cfg.trim_at_completion),
                              invalid=invalid)
     return run(cfg, expert, out_dir, SimCollector(write_bags=write_bags), fresh=fresh,
-               progress=progress, log=log or logger.info)
+               progress=progress, log=log or logger.info, timer=timer)
 
 
 def state_match(expert_rows: np.ndarray, learner_rows: list[np.ndarray],

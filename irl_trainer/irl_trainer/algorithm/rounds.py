@@ -198,15 +198,16 @@ def reward_seed(seed: int, k: int) -> int:
 # ---------------------------------------------------------------------------- the run
 
 def run(cfg: Any, expert: Any, out_dir: Path, collector: Collector, *, fresh: bool = False,
-        progress: bool = False, log: Log | None = None) -> dict[str, Any]:
+        progress: bool = False, log: Log | None = None, timer: Any = None) -> dict[str, Any]:
     """Run (or resume) all rounds into out_dir; returns the metrics.json dict.
 
-    expert: loop.ExpertData (with arena and completeness accounts). torch runs
+    expert: loop.ExpertData (with arena and completeness accounts); timer: a loop.PhaseTimer
+    that already holds earlier phases of the run (e.g. reading the expert bags). torch runs
     single-threaded throughout: every network here is small, and on a shared 2-core machine
     contended intra-op threads made updates many times slower.
     """
     with torch_threads(1), _sigterm_as_interrupt():
-        return _run(cfg, expert, Path(out_dir), collector, fresh, progress, log or _log)
+        return _run(cfg, expert, Path(out_dir), collector, fresh, progress, log or _log, timer)
 
 
 def _log(text: str) -> None:
@@ -215,10 +216,10 @@ def _log(text: str) -> None:
 
 
 def _run(cfg: Any, expert: Any, out_dir: Path, collector: Collector, fresh: bool, progress: bool,
-         log: Log) -> dict[str, Any]:
+         log: Log, timer: Any) -> dict[str, Any]:
     from .. import loop as L
     out_dir.mkdir(parents=True, exist_ok=True)
-    timer = L.PhaseTimer()
+    timer = timer if timer is not None else L.PhaseTimer()
     overrides = dict(L.arena_overrides(cfg))
     sim_cfg = learner_sim_config(expert.arena, overrides)
     eval_cfg = evaluation_sim_config(sim_cfg, expert.arena.episode_steps)

@@ -33,7 +33,7 @@ from epuck_sim.config import SimConfig
 
 from . import metrics as M
 from .algorithm.config import HISTORIES, OMEGA0_INITS, IRLConfig  # noqa: F401 (re-exported)
-from .features import apply_mode
+from policy_node.irl_features import apply_mode
 from .irl import adapters
 from .irl.completion import trim_at_completion, trimmed_fraction
 from .irl.controllers import RandomController

@@ -53,7 +53,7 @@ from epuck_sim import ros_contract as rc
 from epuck_sim.constants import TASKS
 from epuck_sim.ros_params import describe, require_choice
 
-from .features import MODES
+from policy_node.irl_features import MODES
 from .algorithm.collectors import CollectionError, IncompleteRecording
 from .live_loop import LiveConfig, ResumeError, resolve_expert_bags, run_live
 from .algorithm.config import (BUDGETS, RECIPES, IRLConfig, help_text, option_fields, option_kind,

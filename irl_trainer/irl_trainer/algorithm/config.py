@@ -24,7 +24,7 @@ from typing import Any, Mapping
 from epuck_sim.config import SimConfig
 from policy_node.ppo.config import PPOConfig
 
-from ..features import MODES, TASKS
+from policy_node.irl_features import MODES, TASKS
 from ..irl.selection import SELECTIONS
 from ..reward_net import RewardTrainConfig
 

@@ -305,7 +305,7 @@ def rebuild(ctx: RunContext, records: list[dict[str, Any]]) -> Carry:
     """omega_k, the label-0 rows and the histories after the finished rounds, from their files."""
     from .. import loop as L
     from ..irl import adapters
-    from ..features import apply_mode
+    from policy_node.irl_features import apply_mode
     cfg = ctx.cfg
     if not records:
         norm_rows = apply_mode(ctx.random_rows, cfg.mode)

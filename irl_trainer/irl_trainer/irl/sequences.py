@@ -13,7 +13,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from ..data.types import Trajectory
-from ..features import assemble, check_task
+from policy_node.irl_features import assemble, check_task
 
 #: name of the per-episode task score of each task (higher is better)
 TASK_METRIC = {"searching": "boxes_collected", "navigation": "fraction_in_goal"}

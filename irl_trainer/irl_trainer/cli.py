@@ -144,11 +144,18 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
+def _log_config(cfg: Any, budget: str) -> None:
+    log.info("IRL %s/%s: budget %s, recipe %s", cfg.task, cfg.mode, budget, cfg.recipe_name())
+    if cfg.arena_overrides:
+        log.info("the learner's arena differs from the bags' by the explicit arena_overrides %s",
+                 cfg.arena_overrides)
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     """swarm-irl train."""
     from .loop import run_irl
     cfg = config_from_args(args)
-    log.info("IRL %s/%s: budget %s, recipe %s", cfg.task, cfg.mode, args.budget, cfg.recipe_name())
+    _log_config(cfg, args.budget)
     result = run_irl(cfg, args.expert, args.out, progress=not args.quiet, write_bags=not args.no_bags)
     print(json.dumps(result["final"], indent=2))
     print(f"metrics: {args.out / 'metrics.json'}")
@@ -169,8 +176,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     rows, t_start = [], time.perf_counter()
     for cfg in configs:
         out = args.out / f"{cfg.task}_{cfg.mode}"
-        log.info("IRL %s/%s: budget %s, recipe %s", cfg.task, cfg.mode, args.budget,
-                 cfg.recipe_name())
+        _log_config(cfg, args.budget)
         t0 = time.perf_counter()
         result = run_irl(cfg, [expert_dir(args.demos, cfg.task)], out, progress=not args.quiet,
                          write_bags=not args.no_bags)
@@ -263,14 +269,22 @@ class _Interrupts:
 
     def __enter__(self) -> "_Interrupts":
         import signal
-        self._previous = signal.signal(signal.SIGINT, self._handler)
+        import threading
+        self._previous = None
+        if threading.current_thread() is threading.main_thread():    # signals reach it only
+            self._previous = signal.signal(signal.SIGINT, self._handler)
         return self
 
     def __exit__(self, *exc: Any) -> bool:
         import signal
         self._caught.set()
-        signal.signal(signal.SIGINT, self._previous)
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
         return False
+
+    def caught(self) -> None:
+        """main() has the KeyboardInterrupt: stop delivering it."""
+        self._caught.set()
 
     def _handler(self, signum: int, frame: Any) -> None:
         if self._caught.is_set():
@@ -290,24 +304,24 @@ class _Interrupts:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the swarm-irl console script: exit 0 done, 2 bad input (one line
     `swarm-irl: error: ...`), 130 interrupted by Ctrl-C (one line)."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
-                        format="%(asctime)s %(name)s %(levelname)s: %(message)s")
-    handlers = {"train": cmd_train, "reproduce": cmd_reproduce, "demos": cmd_demos}
     with _Interrupts() as interrupts:
+        args = None
         try:
+            args = build_parser().parse_args(argv)
+            logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
+                                format="%(asctime)s %(name)s %(levelname)s: %(message)s")
+            handlers = {"train": cmd_train, "reproduce": cmd_reproduce, "demos": cmd_demos}
             if args.command in ("train", "reproduce"):
                 check_out_dir(args.out)
             return handlers[args.command](args)
         except KeyboardInterrupt:
-            interrupts._caught.set()
-            where = getattr(args, "out", None)
-            print(f"swarm-irl: interrupted" + (f"; the finished rounds are in {where}" if where else ""),
+            interrupts.caught()
+            where = getattr(args, "out", None) if args is not None and args.command != "demos" else None
+            print("swarm-irl: interrupted" + (f"; the finished rounds are in {where}" if where else ""),
                   file=sys.stderr)
             return 130
         except user_errors() as exc:
-            interrupts._caught.set()
+            interrupts.caught()
             print(f"swarm-irl: error: {exc}", file=sys.stderr)
             return 2
 

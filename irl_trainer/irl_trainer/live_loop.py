@@ -378,7 +378,7 @@ def _round(cfg: LiveConfig, k: int, state: RunState, graph: LiveGraph, out_dir: 
     timing["bag_io"] = time.perf_counter() - t
     log(f"round {k}/{n}: live bag read, {len(rows)} transitions from {len(seqs)} robot-episodes; "
         f"{metric}={scores[metric]:.3f} (expert {expert_scores[metric]:.3f})")
-    expected = irl.num_robots * cfg.episodes_per_round
+    expected = sim_config(irl).num_robots * cfg.episodes_per_round
     if len(seqs) < expected:
         rec["warning"] = (f"only {len(seqs)} of {expected} robot-episodes of {bag} are complete "
                           "(messages lost or logged out of order); trained on those")

@@ -1,4 +1,13 @@
-"""swarm-irl CLI and loop configuration: clear errors, presets, summary table."""
+"""swarm-irl CLI and loop configuration: clear errors (also from the real console script:
+exit 2 with one line, Ctrl-C exit 130 with one line), presets, summary table."""
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import pytest
 
 from irl_trainer import cli
@@ -74,3 +83,77 @@ def test_summary_table_lists_each_setting():
              "discriminator_accuracy": 0.6, "wall_s": 12.0}]
     table = cli.summary_table(rows)
     assert "searching" in table and "0.947" in table and "EPIC" in table
+
+
+# ---------------------------------------------------------------- the real console script
+
+REPO = Path(__file__).resolve().parents[2]
+NAV_BAG = REPO / "recordings" / "demos" / "navigation_expert" / "seed_0"
+LOG_LINE = re.compile(r"^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d+ \S+ (DEBUG|INFO|WARNING): ")
+
+
+def _console_script() -> str:
+    path = Path(sys.executable).parent / "swarm-irl"
+    assert path.exists(), f"the swarm-irl console script is not installed next to {sys.executable}"
+    return str(path)
+
+
+def _train_cmd(expert: Path, out: Path, *extra: str) -> list[str]:
+    return [_console_script(), "train", "--task", "navigation", "--mode", "continuous",
+            "--expert", str(expert), "--out", str(out), "--quiet", *extra]
+
+
+def _messages(stderr: str) -> list[str]:
+    """stderr without the log lines: what the program says to the user."""
+    return [line for line in stderr.splitlines() if line.strip() and not LOG_LINE.match(line)]
+
+
+@pytest.mark.parametrize("where", ["under_a_file", "is_a_file"])
+def test_out_that_cannot_be_a_directory_is_one_line_exit_2(tmp_path, where):
+    blocker = tmp_path / "notes.txt"
+    blocker.write_text("a file\n")
+    out = blocker / "run" if where == "under_a_file" else blocker
+    proc = subprocess.run(_train_cmd(NAV_BAG, out), capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    expected = (f"swarm-irl: error: --out {out}: {blocker} is a file, not a directory"
+                if where == "under_a_file" else f"swarm-irl: error: --out {out} is a file, not a directory")
+    assert _messages(proc.stderr) == [expected]
+    assert blocker.read_text() == "a file\n"
+
+
+def test_unreadable_bag_is_one_line_exit_2(tmp_path):
+    bag = tmp_path / "cut_bag"
+    shutil.copytree(NAV_BAG, bag)
+    mcap = next(bag.glob("*.mcap"))
+    mcap.write_bytes(mcap.read_bytes()[:3000])             # a recording cut short
+    proc = subprocess.run(_train_cmd(bag, tmp_path / "out"), capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    messages = _messages(proc.stderr)
+    assert len(messages) == 1 and messages[0].startswith("swarm-irl: error: "), proc.stderr
+    assert str(bag) in messages[0] and "Traceback" not in proc.stderr
+    assert not (tmp_path / "out" / "policy_round0").exists()
+
+
+def test_ctrl_c_is_one_line_exit_130(tmp_path):
+    out = tmp_path / "run"
+    err_path = tmp_path / "stderr.txt"
+    with open(err_path, "w") as err:
+        child = subprocess.Popen(_train_cmd(NAV_BAG, out, "--budget", "quick", "--rounds", "2"),
+                                 stdout=subprocess.DEVNULL, stderr=err, text=True)
+    try:
+        deadline = time.monotonic() + 300
+        while "PPO on R_omega_0" not in err_path.read_text():     # interrupted during PPO
+            assert child.poll() is None, err_path.read_text()
+            assert time.monotonic() < deadline, "round 0 did not start within 300 s"
+            time.sleep(0.2)
+        time.sleep(1.0)
+        child.send_signal(signal.SIGINT)
+        code = child.wait(timeout=120)
+    finally:
+        if child.poll() is None:
+            child.kill()
+    stderr = err_path.read_text()
+    assert code == 130, stderr
+    assert "Traceback" not in stderr
+    assert _messages(stderr) == [f"swarm-irl: interrupted; the finished rounds are in {out}"]

@@ -127,7 +127,7 @@ def test_a_run_cut_short_resumes_after_its_last_finished_round(tmp_path: Path, e
 def test_a_different_configuration_is_refused(tmp_path: Path, expert_bag: str) -> None:
     L.RunState(tmp_path / L.STATE_FILE, {"format": L.STATE_FORMAT, "config": tiny(expert_bag).fingerprint(),
                                           "rounds": [], "current": None}).save()
-    with pytest.raises(L.ResumeError, match=r"different configuration \(irl.rounds: 2 in the state file, 3 now"):
+    with pytest.raises(L.ResumeError, match=r"different configuration \(irl.budget.rounds: 2 in the state file, 3 now"):
         L.run_live(tiny(expert_bag, rounds=3), SimGraph(tiny(expert_bag).irl), tmp_path, log=lambda s: None)
 
 

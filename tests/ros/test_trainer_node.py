@@ -202,7 +202,7 @@ def test_another_configuration_in_the_same_out_dir_is_refused(graph: dict, run: 
     child = graph["graph"].start_trainer(params, name="trainer_other_config")
     assert wait_exit(child, 90) == 2
     text = log_text(graph["work"], "trainer_other_config")
-    assert "different configuration" in text and f"irl.rounds: {ROUNDS} in the state file, {ROUNDS + 1} now" in text
+    assert "different configuration" in text and f"irl.budget.rounds: {ROUNDS} in the state file, {ROUNDS + 1} now" in text
     assert json.loads((run["out"] / "trainer_state.json").read_text())["status"] == "finished"
 
 

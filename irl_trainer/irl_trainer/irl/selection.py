@@ -61,7 +61,7 @@ def select_round(expert_rows: np.ndarray, rounds_rows: Sequence[np.ndarray], met
 def warm_start_round(expert_rows: np.ndarray, rounds_rows: Sequence[np.ndarray],
                      reference_rows: np.ndarray, flag_weight: float = 1.0,
                      first: int = 0) -> int | None:
-    """The earlier round to warm-start the next PPO from (IRLConfig.warm_start="best").
+    """The earlier round to warm-start the next PPO from (IRLConfig.warm_start).
 
     The round with the smallest state_match distance so far, if it is closer to the expert
     than reference_rows (the uniform-random policy's rows) are; else None (fresh weights).

@@ -144,18 +144,11 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
-def _log_config(cfg: Any, budget: str) -> None:
-    log.info("IRL %s/%s: budget %s, recipe %s", cfg.task, cfg.mode, budget, cfg.recipe_name())
-    if cfg.arena_overrides:
-        log.info("the learner's arena differs from the bags' by the explicit arena_overrides %s",
-                 cfg.arena_overrides)
-
-
 def cmd_train(args: argparse.Namespace) -> int:
     """swarm-irl train."""
     from .loop import run_irl
     cfg = config_from_args(args)
-    _log_config(cfg, args.budget)
+    log.info("IRL %s/%s: budget %s, recipe %s", cfg.task, cfg.mode, args.budget, cfg.recipe_name())
     result = run_irl(cfg, args.expert, args.out, progress=not args.quiet, write_bags=not args.no_bags)
     print(json.dumps(result["final"], indent=2))
     print(f"metrics: {args.out / 'metrics.json'}")
@@ -176,7 +169,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     rows, t_start = [], time.perf_counter()
     for cfg in configs:
         out = args.out / f"{cfg.task}_{cfg.mode}"
-        _log_config(cfg, args.budget)
+        log.info("IRL %s/%s: budget %s, recipe %s", cfg.task, cfg.mode, args.budget,
+                 cfg.recipe_name())
         t0 = time.perf_counter()
         result = run_irl(cfg, [expert_dir(args.demos, cfg.task)], out, progress=not args.quiet,
                          write_bags=not args.no_bags)

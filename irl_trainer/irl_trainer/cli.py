@@ -87,9 +87,14 @@ def add_config_arguments(p: argparse.ArgumentParser, budget: str, with_setting: 
 def config_from_args(args: argparse.Namespace, task: str | None = None,
                      mode: str | None = None) -> Any:
     """The IRLConfig of parsed flags: the named budget and recipe, then each flag given."""
+    import re
     from .algorithm.config import IRLConfig
-    return IRLConfig.make(budget=args.budget, recipe=args.recipe, task=task or args.task,
-                          mode=mode or args.mode, **given_options(args))
+    try:
+        return IRLConfig.make(budget=args.budget, recipe=args.recipe, task=task or args.task,
+                              mode=mode or args.mode, **given_options(args))
+    except ValueError as exc:
+        named = re.match(r"IRLConfig\.(\w+)", str(exc))       # the message names the field
+        raise UsageError(f"{flag(named.group(1))}: {exc}" if named else str(exc)) from None
 
 
 def given_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -148,6 +153,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     """swarm-irl train."""
     from .loop import run_irl
     cfg = config_from_args(args)
+    check_out_dir(args.out)
     log.info("IRL %s/%s: budget %s, recipe %s", cfg.task, cfg.mode, args.budget, cfg.recipe_name())
     result = run_irl(cfg, args.expert, args.out, progress=not args.quiet, write_bags=not args.no_bags)
     print(json.dumps(result["final"], indent=2))
@@ -166,6 +172,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                          + " (record them with the live graph, or `swarm-irl demos --task <task> "
                            "--actor recordings/experts/<task>/actor.safetensors --out <path>`)")
     configs = [config_from_args(args, task, mode) for task, mode in settings]   # all checked first
+    check_out_dir(args.out)
     rows, t_start = [], time.perf_counter()
     for cfg in configs:
         out = args.out / f"{cfg.task}_{cfg.mode}"
@@ -251,8 +258,13 @@ def check_out_dir(out: Path) -> None:
         raise UsageError(f"--out {out}: cannot create the directory ({exc.strerror or exc})") from None
 
 
+#: seconds between deliveries of a Ctrl-C that has not reached main() yet (longer than the
+#: rounds need to record "interrupted after round k" on the way out)
+REDELIVER_S = 3.0
+
+
 class _Interrupts:
-    """SIGINT -> KeyboardInterrupt in the main thread, delivered again every second until
+    """SIGINT -> KeyboardInterrupt in the main thread, delivered again every REDELIVER_S until
     main() has caught it: a KeyboardInterrupt raised inside a garbage-collection callback
     (pymunk's, during PPO) is only printed as "Exception ignored" and the run would go on."""
 
@@ -290,9 +302,11 @@ class _Interrupts:
         raise KeyboardInterrupt
 
     def _redeliver(self) -> None:
-        import _thread
-        while not self._caught.wait(1.0):
-            _thread.interrupt_main()
+        import signal
+        import threading
+        main = threading.main_thread().ident
+        while not self._caught.wait(REDELIVER_S):
+            signal.pthread_kill(main, signal.SIGINT)     # a real signal also ends a blocking call
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -305,8 +319,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                                 format="%(asctime)s %(name)s %(levelname)s: %(message)s")
             handlers = {"train": cmd_train, "reproduce": cmd_reproduce, "demos": cmd_demos}
-            if args.command in ("train", "reproduce"):
-                check_out_dir(args.out)
             return handlers[args.command](args)
         except KeyboardInterrupt:
             interrupts.caught()

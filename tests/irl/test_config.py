@@ -198,10 +198,14 @@ def test_every_field_has_exactly_one_trainer_node_parameter():
     try:
         node = Probe()
         declared = set(node._parameters) - {"use_sim_time", "start_type_description_service"}
+        # the node's own parameters (graph, run), not IRLConfig fields
         graph_only = {"expert_bags", "out_dir", "episodes_per_round", "push_reward_weights",
-                      "num_robots", "robot_prefix", "sim_node", "recorder_node", "policy_node",
-                      "service_timeout", "description_timeout", "episode_timeout", "budget", "recipe"}
+                      "record_retries", "fresh", "num_robots", "robot_prefix", "sim_node",
+                      "recorder_node", "policy_node", "service_timeout", "description_timeout",
+                      "episode_timeout", "budget", "recipe"}
         assert declared - graph_only == set(FIELDS)
+        # no old spelling (num_robots stays: the robots the node drives, checked against the graph)
+        assert not declared & (set(REMOVED_FIELDS) - {"num_robots"} | {"ppo_overrides"})
         node.task, node.mode = "searching", "segmented"
         node.config_options = node._config_options()
         assert node._config({}) == IRLConfig.make(task="searching", mode="segmented")

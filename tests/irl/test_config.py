@@ -60,8 +60,11 @@ def test_the_paper_preset_is_written_once():
 def test_one_gamma_ppos():
     cfg = IRLConfig(ppo={"gamma": 0.95})
     assert cfg.gamma == 0.95
-    from irl_trainer.loop import PPOReward, make_ppo_config
-    assert make_ppo_config(cfg, 0).gamma == 0.95 and PPOReward.of(cfg).gamma == 0.95
+    import inspect
+    from irl_trainer.loop import PPOReward, make_ppo_config, sim_config
+    # PPOReward.of(cfg[, learner's simulator]): the shaping's gamma is PPO's
+    extra = [sim_config(cfg)] if len(inspect.signature(PPOReward.of).parameters) > 1 else []
+    assert make_ppo_config(cfg, 0).gamma == 0.95 and PPOReward.of(cfg, *extra).gamma == 0.95
     assert IRLConfig().gamma == make_ppo_config(IRLConfig(), 0).gamma == 0.99
     with pytest.raises(TypeError):
         IRLConfig(gamma=0.9)          # no second gamma

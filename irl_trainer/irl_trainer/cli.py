@@ -220,6 +220,7 @@ def cmd_demos(args: argparse.Namespace) -> int:
     from .irl import adapters
     from .irl.controllers import expert_controller
     from .irl.rollouts import collect_episodes
+    check_out_dir(args.out, create=False)
     cfg = SimConfig(task=args.task)
     if args.actor is not None:
         actor = adapters.load_actor_policy(args.actor)
@@ -246,12 +247,15 @@ def user_errors() -> tuple[type[BaseException], ...]:
     return (UsageError, ValueError, OSError, BagError, SchemaError)
 
 
-def check_out_dir(out: Path) -> None:
-    """--out must be a directory or creatable as one; checked (and created) before any work."""
-    for parent in [out, *out.parents]:
+def check_out_dir(out: Path, create: bool = True) -> None:
+    """--out must be a directory or creatable as one; checked (and created) before any work.
+    create=False (a bag directory the writer makes): only its parents are checked."""
+    for parent in ([out] if create else []) + list(out.parents):
         if parent.exists() and not parent.is_dir():
             where = f"--out {out}" if parent == out else f"--out {out}: {parent}"
             raise UsageError(f"{where} is a file, not a directory")
+    if not create:
+        return
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -238,3 +238,15 @@ def test_every_field_has_exactly_one_trainer_node_parameter():
         node.destroy_node()
     finally:
         rclpy.shutdown()
+
+
+@pytest.mark.parametrize("changes,match", [
+    ({"lr": -1.0}, r"IRLConfig\.reward_train: RewardTrainConfig\.lr must be > 0"),
+    ({"lr": "fast"}, r"IRLConfig\.reward_train\['lr'\] must be of type float"),
+    ({"epochs": 2.5}, r"IRLConfig\.reward_train\['epochs'\] must be of type int"),
+])
+def test_reward_train_changes_are_checked(changes, match):
+    with pytest.raises(ValueError, match=match):
+        IRLConfig.make(reward_train=changes)
+    with pytest.raises(ValueError, match=match):
+        IRLConfig.from_dict({"recipe": {"reward_train": changes}})

@@ -113,8 +113,9 @@ class Recipe:
         "counterpart of trim_at_completion)"))
     potential_reward: bool = _opt(True, help=(
         "box arenas: PPO optimises gamma Phi(s') - Phi(s) + the learned value of the flag, "
-        "Phi(s) = R of staying at s, instead of R itself (the paper). Its EPIC to the true reward "
-        "is 0.014-0.107 against R's 0.55-0.67; searching ratio 0.97-1.00 vs 0 (docs/irl.md)"))
+        "Phi(s) = R of staying at s, instead of R itself (the paper). Searching, paper budget: "
+        "0 boxes without it, 10.0 and 6.25 with it; its EPIC to the true reward 0.03 against "
+        "R's 0.68-0.70 (docs/irl.md, runs 9-12)"))
     potential_weight: float = _opt(0.5, min=0.0, help=(
         "weight of the shaping part of potential_reward (0: the learned flag value alone); 0.5 "
         "returned 10, 10, 10, 9.75 boxes on seeds 0-3 (docs/irl.md, runs 17-22)"))
@@ -216,9 +217,7 @@ class IRLConfig(Recipe, Budget):
             kwargs.update(section)
         if "reward_train" in kwargs:
             kwargs["reward_train"] = _reward_train(RewardTrainConfig(), kwargs["reward_train"])
-        if "ppo" in kwargs and "hidden" in kwargs["ppo"]:
-            kwargs["ppo"] = {**kwargs["ppo"], "hidden": tuple(kwargs["ppo"]["hidden"])}
-        return cls(**kwargs)
+        return cls(**kwargs)          # JSON lists become tuples in the mapping checks
 
 
 # ---------------------------------------------------------------------------- options
@@ -453,7 +452,12 @@ def _reward_train(base: RewardTrainConfig, changes: Any) -> RewardTrainConfig:
                          f"got {changes!r}")
     allowed = [f.name for f in dataclasses.fields(RewardTrainConfig)]
     _refuse_unknown("IRLConfig.reward_train", changes, allowed)
-    return dataclasses.replace(base, **changes)
+    hints = typing.get_type_hints(RewardTrainConfig)
+    typed = {k: _typed(f"IRLConfig.reward_train[{k!r}]", hints[k], v) for k, v in changes.items()}
+    try:
+        return dataclasses.replace(base, **typed)
+    except ValueError as exc:
+        raise ValueError(f"IRLConfig.reward_train: {exc}") from None
 
 
 def _refuse_unknown(where: str, data: Mapping[str, Any], allowed: Any) -> None:

@@ -87,9 +87,14 @@ def add_config_arguments(p: argparse.ArgumentParser, budget: str, with_setting: 
 def config_from_args(args: argparse.Namespace, task: str | None = None,
                      mode: str | None = None) -> Any:
     """The IRLConfig of parsed flags: the named budget and recipe, then each flag given."""
+    import re
     from .algorithm.config import IRLConfig
-    return IRLConfig.make(budget=args.budget, recipe=args.recipe, task=task or args.task,
-                          mode=mode or args.mode, **given_options(args))
+    try:
+        return IRLConfig.make(budget=args.budget, recipe=args.recipe, task=task or args.task,
+                              mode=mode or args.mode, **given_options(args))
+    except ValueError as exc:
+        named = re.match(r"IRLConfig\.(\w+)", str(exc))       # the message names the field
+        raise UsageError(f"{flag(named.group(1))}: {exc}" if named else str(exc)) from None
 
 
 def given_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -152,6 +157,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     """swarm-irl train."""
     from .loop import run_irl
     cfg = config_from_args(args)
+    check_out_dir(args.out)
     log.info("IRL %s/%s: budget %s, recipe %s", cfg.task, cfg.mode, args.budget, cfg.recipe_name())
     result = run_irl(cfg, args.expert, args.out, progress=not args.quiet, write_bags=not args.no_bags,
                      fresh=args.fresh)
@@ -171,6 +177,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                          + " (record them with the live graph, or `swarm-irl demos --task <task> "
                            "--actor recordings/experts/<task>/actor.safetensors --out <path>`)")
     configs = [config_from_args(args, task, mode) for task, mode in settings]   # all checked first
+    check_out_dir(args.out)
     rows, t_start = [], time.perf_counter()
     for cfg in configs:
         out = args.out / f"{cfg.task}_{cfg.mode}"
@@ -218,6 +225,7 @@ def cmd_demos(args: argparse.Namespace) -> int:
     from .irl import adapters
     from .irl.controllers import expert_controller
     from .irl.rollouts import collect_episodes
+    check_out_dir(args.out, create=False)
     cfg = SimConfig(task=args.task)
     if args.actor is not None:
         actor = adapters.load_actor_policy(args.actor)
@@ -244,20 +252,28 @@ def user_errors() -> tuple[type[BaseException], ...]:
     return (UsageError, ValueError, OSError, BagError, SchemaError)
 
 
-def check_out_dir(out: Path) -> None:
-    """--out must be a directory or creatable as one; checked (and created) before any work."""
-    for parent in [out, *out.parents]:
+def check_out_dir(out: Path, create: bool = True) -> None:
+    """--out must be a directory or creatable as one; checked (and created) before any work.
+    create=False (a bag directory the writer makes): only its parents are checked."""
+    for parent in ([out] if create else []) + list(out.parents):
         if parent.exists() and not parent.is_dir():
             where = f"--out {out}" if parent == out else f"--out {out}: {parent}"
             raise UsageError(f"{where} is a file, not a directory")
+    if not create:
+        return
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"--out {out}: cannot create the directory ({exc.strerror or exc})") from None
 
 
+#: seconds between deliveries of a Ctrl-C that has not reached main() yet (longer than the
+#: rounds need to record "interrupted after round k" on the way out)
+REDELIVER_S = 3.0
+
+
 class _Interrupts:
-    """SIGINT -> KeyboardInterrupt in the main thread, delivered again every second until
+    """SIGINT -> KeyboardInterrupt in the main thread, delivered again every REDELIVER_S until
     main() has caught it: a KeyboardInterrupt raised inside a garbage-collection callback
     (pymunk's, during PPO) is only printed as "Exception ignored" and the run would go on."""
 
@@ -268,14 +284,22 @@ class _Interrupts:
 
     def __enter__(self) -> "_Interrupts":
         import signal
-        self._previous = signal.signal(signal.SIGINT, self._handler)
+        import threading
+        self._previous = None
+        if threading.current_thread() is threading.main_thread():    # signals reach it only
+            self._previous = signal.signal(signal.SIGINT, self._handler)
         return self
 
     def __exit__(self, *exc: Any) -> bool:
         import signal
         self._caught.set()
-        signal.signal(signal.SIGINT, self._previous)
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
         return False
+
+    def caught(self) -> None:
+        """main() has the KeyboardInterrupt: stop delivering it."""
+        self._caught.set()
 
     def _handler(self, signum: int, frame: Any) -> None:
         if self._caught.is_set():
@@ -287,32 +311,32 @@ class _Interrupts:
         raise KeyboardInterrupt
 
     def _redeliver(self) -> None:
-        import _thread
-        while not self._caught.wait(1.0):
-            _thread.interrupt_main()
+        import signal
+        import threading
+        main = threading.main_thread().ident
+        while not self._caught.wait(REDELIVER_S):
+            signal.pthread_kill(main, signal.SIGINT)     # a real signal also ends a blocking call
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the swarm-irl console script: exit 0 done, 2 bad input (one line
     `swarm-irl: error: ...`), 130 interrupted by Ctrl-C (one line)."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
-                        format="%(asctime)s %(name)s %(levelname)s: %(message)s")
-    handlers = {"train": cmd_train, "reproduce": cmd_reproduce, "demos": cmd_demos}
     with _Interrupts() as interrupts:
+        args = None
         try:
-            if args.command in ("train", "reproduce"):
-                check_out_dir(args.out)
+            args = build_parser().parse_args(argv)
+            logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
+                                format="%(asctime)s %(name)s %(levelname)s: %(message)s")
+            handlers = {"train": cmd_train, "reproduce": cmd_reproduce, "demos": cmd_demos}
             return handlers[args.command](args)
         except KeyboardInterrupt:
-            interrupts._caught.set()
-            where = getattr(args, "out", None)
-            print(f"swarm-irl: interrupted" + (f"; the finished rounds are in {where}" if where else ""),
+            interrupts.caught()
+            where = getattr(args, "out", None) if args is not None and args.command != "demos" else None
+            print("swarm-irl: interrupted" + (f"; the finished rounds are in {where}" if where else ""),
                   file=sys.stderr)
             return 130
         except user_errors() as exc:
-            interrupts._caught.set()
+            interrupts.caught()
             print(f"swarm-irl: error: {exc}", file=sys.stderr)
             return 2
 

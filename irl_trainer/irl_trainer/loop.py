@@ -1,28 +1,24 @@
-"""The IRL-RL loop of Section 3.2 (Fig. 3), offline on the batched embedded simulator.
+"""The steps of the IRL-RL loop (Section 3.2, Fig. 3) and the offline entry point run_irl.
 
-    omega_0 random
-    for k = 0 .. rounds-1:
-        pi_k   <- PPO on the learned reward R_omega_k          (LearnedRewardEnv)
-        D_k    <- states of pi_k, written as a bag, read back   (the real-data path)
-        report  metrics of round k (pi_k's task score, omega_k's reward recovery, ...)
-        omega_{k+1} <- BCE training on expert states vs D_k     (not after the last round)
+The rounds themselves are algorithm/rounds.py, once for offline and live runs; this module
+holds the steps a round is made of, each a function on plain arrays or trajectories:
+loading the expert (load_expert: bags -> ExpertData with the arena and the completeness
+accounts), omega_0 (initial_reward_net), the reward-training rows (training_rows,
+label0_rows), how PPO sees R_omega (PPOReward, standardisation), pi_k's PPO
+(train_round_policy), rollouts and scores (run_episodes, evaluate_policy, sequence_scores),
+reward recovery and the after-the-fact state match. run_irl is the offline run: the rounds
+with the SimCollector (pi_k rolled out in the learner's simulator, written as a bag, read
+back with the loader).
 
 The paper's final IRL policy is pi_{rounds-1} (select_round="last"); by default the round
 whose collected states best match the expert's is returned instead (irl/selection.py).
-Deviations from the paper are IRLConfig options, documented with their measurements in
-docs/irl.md: learner_history, random_negatives, omega0, warm_start, trim_at_completion,
-absorb_at_completion, reward_form, reward_baseline, potential_weight, select_round;
-IRLConfig.paper() switches them all to the paper. Every step the trainer node also needs is
-a public function here or in irl/ taking plain arrays / sequences (initial_reward_net,
-training_rows, learner_training_rows, effective_reward_form, effective_reward_baseline,
-absorbs, standardisation, irl.reward_env.ppo_reward, irl.selection.select_round and
-warm_start_round, irl.completion.trim_at_completion).
-Every phase is timed (PhaseTimer) for bench_irl.
+Deviations from the paper are the fields of the Recipe (algorithm/config.py), documented
+with their measurements in docs/irl.md; the recipe "paper" (IRLConfig.paper()) switches them
+all to the paper. Every phase is timed (PhaseTimer) for bench_irl.
 """
 from __future__ import annotations
 
 import dataclasses
-import json
 import logging
 import math
 import time
@@ -32,115 +28,23 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-import torch
 
 from epuck_sim.config import SimConfig
 
 from . import metrics as M
-from policy_node.irl_features import apply_mode, check_mode, check_task
+from .algorithm.config import HISTORIES, OMEGA0_INITS, IRLConfig  # noqa: F401 (re-exported)
+from policy_node.irl_features import apply_mode
 from .irl import adapters
 from .irl.completion import trim_at_completion, trimmed_fraction
 from .irl.controllers import RandomController
-from .irl.reward_env import (BASELINES, DEFAULT_POTENTIAL_WEIGHT, REWARD_FORMS, LearnedRewardEnv,
-                             ppo_reward)
-from .irl.selection import SELECTIONS, select_round, warm_start_round
+from .irl.reward_env import DEFAULT_POTENTIAL_WEIGHT, LearnedRewardEnv, ppo_reward
+from .irl.selection import warm_start_round
 from .irl.rollouts import collect_episodes
-from .irl.sequences import TASK_METRIC, StateSequence, features, task_scores, true_returns
-from .reward_net import (RewardNet, RewardTrainConfig, discriminator_accuracy, init_reward_net,
-                         save_reward_net, torch_threads, train_reward_net)
+from .data.types import Trajectory
+from .irl.sequences import features, task_scores, true_returns
+from .reward_net import RewardNet, RewardTrainConfig, init_reward_net, train_reward_net
 
-log = logging.getLogger("swarm_irl.loop")
-
-HISTORIES = ("all", "last")
-OMEGA0_INITS = ("random", "random_policy")
-REWARD_FORM_CHOICES = ("auto", *REWARD_FORMS)
-BASELINE_CHOICES = ("auto", *BASELINES)
-
-
-@dataclass(frozen=True)
-class IRLConfig:
-    """Hyperparameters of one offline IRL-RL run; defaults are the paper's budget."""
-
-    task: str = "searching"
-    mode: str = "segmented"
-    rounds: int = 3                       # PPO trainings (pi_0 .. pi_{rounds-1})
-    robot_steps_per_round: int = 250_000  # PPO budget per round (Table 1, IRL-RL)
-    num_robots: int = 5
-    ppo_arenas: int = 4                   # arenas stepped together during PPO
-    collect_episodes: int = 8             # arena-episodes of pi_k states per round
-    eval_episodes: int = 8                # deterministic arena-episodes per evaluation
-    episode_steps: int = 800
-    ppo_epochs: int = 80                  # PPO K (Table 1)
-    warm_start: bool | str = "best"       # True: pi_k starts from pi_{k-1}'s weights; "best": from
-                                          # the best state-match round so far if it beats random;
-                                          # False: fresh weights each round, as the paper
-    learner_history: str = "all"          # reward trained vs all previous rounds' states or the last
-    omega0: str = "random_policy"         # omega_0: random weights (paper) | random_policy: trained
-                                          # on expert vs uniform-random-policy states
-    random_negatives: bool = True         # random-policy states join the training (label 0) set
-    reward_std: float = 0.1               # PPO sees R_omega standardised to this std (see docs)
-    coverage_per_source: int = 3000       # EPIC coverage rows from expert / learner / random
-    epic_samples: int = 256
-    gamma: float = 0.99
-    stochastic_collection: bool = True    # collect pi_k's states with its exploration noise
-    # deviations for box tasks (no-ops without boxes, i.e. navigation); see docs/irl.md
-    trim_at_completion: bool = True       # cut expert + learner episodes once all boxes are found
-    absorb_at_completion: bool = True     # PPO: reward 0 in an arena after its task is complete
-    reward_form: str = "logit"            # logit (paper) | log_d | auto = log_d iff absorbing
-    reward_baseline: str = "auto"         # none (paper) | still | potential | auto = potential
-                                          # iff the arena has boxes (see reward_env.ppo_reward)
-    potential_weight: float = DEFAULT_POTENTIAL_WEIGHT   # shaping weight of "potential" (0.5)
-    select_round: str = "state_match"     # which pi_k is returned: last (paper) | state_match
-    selection_flag_weight: float = 1.0    # weight of the relative flag-rate gap in state_match
-    seed: int = 0
-    reward_train: RewardTrainConfig = field(default_factory=RewardTrainConfig)
-    ppo: dict[str, Any] = field(default_factory=dict)   # extra PPOConfig fields (e.g. lr_actor)
-    sim: dict[str, Any] = field(default_factory=dict)   # extra SimConfig fields (e.g. goal_radius)
-
-    def __post_init__(self) -> None:
-        check_task(self.task)
-        check_mode(self.mode)
-        for name in ("rounds", "robot_steps_per_round", "num_robots", "ppo_arenas",
-                     "collect_episodes", "eval_episodes", "episode_steps", "ppo_epochs",
-                     "coverage_per_source", "epic_samples"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"IRLConfig.{name} must be >= 1, got {getattr(self, name)}")
-        if self.learner_history not in HISTORIES:
-            raise ValueError(f"IRLConfig.learner_history must be one of {HISTORIES}")
-        if not (math.isfinite(self.reward_std) and self.reward_std > 0):
-            raise ValueError("IRLConfig.reward_std must be finite and > 0")
-        if not 0.0 <= self.gamma <= 1.0:
-            raise ValueError("IRLConfig.gamma must be in [0, 1]")
-        if self.omega0 not in OMEGA0_INITS:
-            raise ValueError(f"IRLConfig.omega0 must be one of {OMEGA0_INITS}")
-        if self.warm_start not in (True, False, "best"):
-            raise ValueError("IRLConfig.warm_start must be True, False or 'best'")
-        if self.reward_form not in REWARD_FORM_CHOICES:
-            raise ValueError(f"IRLConfig.reward_form must be one of {REWARD_FORM_CHOICES}")
-        if self.reward_baseline not in BASELINE_CHOICES:
-            raise ValueError(f"IRLConfig.reward_baseline must be one of {BASELINE_CHOICES}")
-        if self.select_round not in SELECTIONS:
-            raise ValueError(f"IRLConfig.select_round must be one of {SELECTIONS}")
-        if not (math.isfinite(self.potential_weight) and self.potential_weight >= 0):
-            raise ValueError("IRLConfig.potential_weight must be finite and >= 0")
-        if not (math.isfinite(self.selection_flag_weight) and self.selection_flag_weight >= 0):
-            raise ValueError("IRLConfig.selection_flag_weight must be finite and >= 0")
-
-    @classmethod
-    def paper(cls, **kwargs: Any) -> "IRLConfig":
-        """The literal paper loop: last-round history, no random negatives, no trimming, no
-        absorbing states, logit reward, last policy returned (kwargs override)."""
-        base = dict(learner_history="last", random_negatives=False, trim_at_completion=False,
-                    omega0="random", warm_start=False,
-                    absorb_at_completion=False, reward_form="logit", reward_baseline="none",
-                    select_round="last")
-        return cls(**{**base, **kwargs})
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready view."""
-        d = dataclasses.asdict(self)
-        return d
-
+logger = logging.getLogger("swarm_irl.loop")
 
 class PhaseTimer:
     """Accumulates wall time per named phase."""
@@ -161,19 +65,28 @@ class PhaseTimer:
 
         return _Ctx()
 
+    def rounded(self) -> dict[str, float]:
+        """{phase: seconds} rounded to ms (metrics.json's timing_s)."""
+        return {k: round(v, 3) for k, v in self.totals.items()}
+
 
 @dataclass
 class ExpertData:
-    """Expert demonstrations: states from bags, their features and scores."""
+    """Expert demonstrations: trajectories from bags, the arena they describe, their
+    completeness accounts, features and scores."""
 
-    sequences: list[StateSequence]
+    sequences: list[Any]
     bags: list[str]
+    arena: Any = None                          # data.types.Arena of the bags
+    accounts: list[Any] = field(default_factory=list)   # data.loader.BagAccount per bag
+    bag_sha256: dict[str, str] = field(default_factory=dict)
     features: np.ndarray = field(init=False)
     continuous: np.ndarray = field(init=False)
     training: np.ndarray = field(init=False)    # rows the reward is trained on (maybe trimmed)
     trimmed_fraction: float = field(init=False, default=0.0)
+    scores: dict[str, Any] = field(init=False, default_factory=dict)
 
-    def prepare(self, mode: str, trim: bool = False) -> "ExpertData":
+    def prepare(self, task: str, mode: str, trim: bool = False) -> "ExpertData":
         self.continuous = features(self.sequences, "continuous")
         self.features = apply_mode(self.continuous, mode)
         if trim:
@@ -182,7 +95,26 @@ class ExpertData:
             self.training = features(trimmed, mode)
         else:
             self.training = self.features
+        radius = self.arena.goal_radius if self.arena is not None else SimConfig().goal_radius
+        self.scores = sequence_scores(task, self.sequences, radius)
         return self
+
+    def summary(self) -> dict[str, Any]:
+        """The metrics.json "expert" entry."""
+        return {"bags": list(self.bags), "bag_sha256": dict(self.bag_sha256),
+                "transitions": int(len(self.features)),
+                "training_transitions": int(len(self.training)),
+                "trimmed_fraction": self.trimmed_fraction, "scores": self.scores,
+                "robot_episodes": len(self.sequences),
+                "accounts": [a.to_dict() for a in self.accounts]}
+
+    def account_lines(self) -> list[str]:
+        """Log lines: what the bags hold and what the loader left out."""
+        lines = [f"expert: {len(self.features)} transitions from {len(self.sequences)} complete "
+                 f"robot-episodes in {len(self.bags)} bag(s) ({len(self.training)} for training, "
+                 f"{100 * self.trimmed_fraction:.0f} % trimmed); {self.scores}"]
+        lines += [f"expert {acc.summary()}" for acc in self.accounts]
+        return lines
 
 
 def expand_bags(paths: list[Path]) -> list[Path]:
@@ -202,19 +134,27 @@ def expand_bags(paths: list[Path]) -> list[Path]:
     return out
 
 
-def load_expert(bags: list[Path], task: str, mode: str, trim: bool = False) -> ExpertData:
-    """Read expert bags (or folders of bags) into features; errors name the bad path.
-
-    trim: also prepare `training` rows cut at task completion (training_rows)."""
+def load_expert(bags: list[Path], task: str, mode: str, trim: bool = False,
+                invalid: str = "refuse") -> ExpertData:
+    """Read expert bags (or folders of bags) into features, with their arena and accounts;
+    errors name the bad path. trim: also prepare `training` rows cut at task completion;
+    invalid="drop": steps with invalid values are dropped (and counted) instead of refused."""
+    from .algorithm.rounds import bag_sha256
     if not bags:
         raise ValueError("no expert bags given")
     bags = expand_bags(bags)
-    seqs = adapters.read_states_bags([Path(b) for b in bags], task)
-    data = ExpertData(seqs, [str(b) for b in bags]).prepare(mode, trim)
+    trajectories, arena, accounts = adapters.read_demonstrations([Path(b) for b in bags], task, invalid)
+    data = ExpertData(trajectories, [str(b) for b in bags], arena, accounts,
+                      {str(b): bag_sha256(Path(b)) for b in bags}).prepare(task, mode, trim)
     if len(data.features) < 2:
         raise ValueError(f"expert bags {', '.join(map(str, bags))} hold fewer than 2 transitions "
                          f"for task {task!r}")
     return data
+
+
+def arena_overrides(cfg: IRLConfig) -> dict[str, Any]:
+    """The explicit SimConfig overrides of the learner's arena (logged and recorded)."""
+    return dict(cfg.arena_overrides)
 
 
 def initial_reward_net(cfg: IRLConfig, expert_rows: np.ndarray,
@@ -228,7 +168,7 @@ def initial_reward_net(cfg: IRLConfig, expert_rows: np.ndarray,
                                  seed=cfg.seed + 999)
 
 
-def training_rows(sequences: list[StateSequence], mode: str, trim: bool) -> np.ndarray:
+def training_rows(sequences: list[Trajectory], mode: str, trim: bool) -> np.ndarray:
     """Feature rows the reward network trains on: the sequences, cut at task completion
     (all of an arena's boxes found, from flags and the description's box count) when trim."""
     return features(trim_at_completion(sequences) if trim else sequences, mode)
@@ -249,19 +189,15 @@ def learner_training_rows(history: list[np.ndarray], random_rows: np.ndarray | N
 
 
 def effective_reward_form(cfg: IRLConfig, num_boxes: int) -> str:
-    """The reward form PPO uses: cfg.reward_form, with "auto" = log_d when absorbing states
-    are in effect (absorb_at_completion and an arena with boxes), else logit."""
-    if cfg.reward_form != "auto":
-        return cfg.reward_form
-    return "log_d" if absorbs(cfg, num_boxes) else "logit"
+    """The reward form PPO uses: the logit R in every recipe (log D was a comparison only,
+    docs/irl.md)."""
+    return "logit"
 
 
 def effective_reward_baseline(cfg: IRLConfig, num_boxes: int) -> str:
-    """The PPO reward baseline: cfg.reward_baseline, with "auto" = potential when the arena
-    has boxes (a find task, where a level reward can be farmed by hovering), else none."""
-    if cfg.reward_baseline != "auto":
-        return cfg.reward_baseline
-    return "potential" if num_boxes > 0 else "none"
+    """The PPO reward baseline: "potential" when cfg.potential_reward and the arena has boxes
+    (a find task, where a level reward can be farmed by hovering), else none."""
+    return "potential" if cfg.potential_reward and num_boxes > 0 else "none"
 
 
 def absorbs(cfg: IRLConfig, num_boxes: int) -> bool:
@@ -281,10 +217,11 @@ class PPOReward:
     potential_weight: float
 
     @classmethod
-    def of(cls, cfg: IRLConfig) -> "PPOReward":
-        num_boxes = int(getattr(sim_config(cfg), "effective_num_boxes", 0) or 0)
+    def of(cls, cfg: IRLConfig, sim_cfg: SimConfig) -> "PPOReward":
+        """The options in effect for the learner's simulator sim_cfg."""
+        num_boxes = int(getattr(sim_cfg, "effective_num_boxes", 0) or 0)
         return cls(effective_reward_form(cfg, num_boxes), effective_reward_baseline(cfg, num_boxes),
-                   float(cfg.ppo.get("gamma", cfg.gamma)), absorbs(cfg, num_boxes), num_boxes,
+                   cfg.gamma, absorbs(cfg, num_boxes), num_boxes,
                    float(cfg.potential_weight))
 
     def standardisation(self, net: RewardNet, expert_rows: np.ndarray, learner_rows: np.ndarray,
@@ -294,9 +231,14 @@ class PPOReward:
                                baseline=self.baseline, gamma=self.gamma,
                                potential_weight=self.potential_weight)
 
-    def env(self, cfg: IRLConfig, k: int, net: RewardNet, scale: float, offset: float) -> LearnedRewardEnv:
-        """Round k's PPO environment: the batched simulator with this learned reward."""
-        return LearnedRewardEnv(adapters.make_env(sim_config(cfg), cfg.ppo_arenas, cfg.seed + 100 * k),
+    def to_dict(self) -> dict[str, Any]:
+        """The record's ppo_reward entry (beside offset and scale)."""
+        return dataclasses.asdict(self)
+
+    def env(self, cfg: IRLConfig, k: int, sim_cfg: SimConfig, net: RewardNet, scale: float,
+            offset: float) -> LearnedRewardEnv:
+        """Round k's PPO environment: the learner's batched simulator with this learned reward."""
+        return LearnedRewardEnv(adapters.make_env(sim_cfg, cfg.ppo_arenas, cfg.seed + 100 * k),
                                 net, cfg.task, cfg.mode, scale, offset, reward_form=self.form,
                                 absorb_at_completion=self.absorb, num_boxes=self.num_boxes,
                                 reward_baseline=self.baseline, reward_gamma=self.gamma,
@@ -312,21 +254,20 @@ class PPOReward:
 
 def warm_start_source(cfg: IRLConfig, k: int, expert_rows: np.ndarray,
                       selection_rows: list[np.ndarray], random_rows: np.ndarray) -> int | None:
-    """The earlier round whose policy pi_k starts from, or None for fresh weights:
-    k - 1 (warm_start=True), the most expert-like earlier round if it beats the random policy
-    ("best", irl.selection.warm_start_round), never with warm_start=False."""
-    if k == 0 or cfg.warm_start is False:
+    """The earlier round whose policy pi_k starts from, or None for fresh weights: with
+    warm_start, the most expert-like earlier round if it beats the random policy
+    (irl.selection.warm_start_round)."""
+    if k == 0 or not cfg.warm_start:
         return None
-    if cfg.warm_start is True:
-        return k - 1
-    return warm_start_round(expert_rows, selection_rows, random_rows, cfg.selection_flag_weight,
+    return warm_start_round(expert_rows, selection_rows, random_rows,
                             first=1 if cfg.omega0 == "random" else 0)
 
 
 def sim_config(cfg: IRLConfig) -> SimConfig:
-    """The simulator configuration of a run (task, swarm size, episode length, cfg.sim extras)."""
-    return SimConfig(task=cfg.task, num_robots=cfg.num_robots, episode_steps=cfg.episode_steps,
-                     **cfg.sim)
+    """A simulator from the configuration alone (task, cfg.arena_overrides): what
+    demonstrations for tests are recorded in. A run's learner uses the expert bags' arena
+    with the overrides instead (algorithm.collectors.learner_sim_config)."""
+    return SimConfig(task=cfg.task, **cfg.arena_overrides)
 
 
 def make_ppo_config(cfg: IRLConfig, round_index: int) -> Any:
@@ -341,44 +282,40 @@ def make_ppo_config(cfg: IRLConfig, round_index: int) -> Any:
     for name in ("eval_every", "checkpoint_every"):
         if name in fields:
             kwargs[name] = 0
-    unknown = sorted(set(cfg.ppo) - fields)
-    if unknown:
-        raise ValueError(f"IRLConfig.ppo: unknown PPOConfig field(s) {unknown}")
-    kwargs.update(cfg.ppo)
+    kwargs.update(cfg.ppo)          # keys checked against PPOConfig by IRLConfig
     return PPOConfig(**kwargs)
 
 
 def run_episodes(task: str, act: Callable[[np.ndarray], np.ndarray], sim_cfg: SimConfig,
-                 episodes: int, seed: int, goal_radius: float):
-    """One complete episode per arena: task score, true return, sequences, arena records."""
+                 episodes: int, seed: int):
+    """One complete episode per arena: scores, trajectories, rollout, arena records."""
     world = adapters.make_world(sim_cfg, num_arenas=episodes, seed=seed)
     rollout, arena_eps = collect_episodes(world, act, seed=seed)
     seqs = adapters.rollout_to_sequences(task, rollout,
                                          int(getattr(sim_cfg, "effective_num_boxes", 0) or 0))
-    scores = sequence_scores(task, seqs, goal_radius)
+    scores = sequence_scores(task, seqs, sim_cfg.goal_radius)
     scores["env_episode_metrics"] = _mean_metrics(rollout.episode_metrics)
     return scores, seqs, rollout, arena_eps
 
 
 def evaluate_policy(task: str, act: Callable[[np.ndarray], np.ndarray], sim_cfg: SimConfig,
-                    episodes: int, seed: int, goal_radius: float) -> tuple[dict, np.ndarray]:
-    """Scores of complete episodes and their continuous feature rows."""
-    scores, seqs, _, _ = run_episodes(task, act, sim_cfg, episodes, seed, goal_radius)
+                    episodes: int, seed: int) -> tuple[dict, np.ndarray]:
+    """Scores of complete episodes in sim_cfg and their continuous feature rows."""
+    scores, seqs, _, _ = run_episodes(task, act, sim_cfg, episodes, seed)
     return scores, features(seqs, "continuous")
 
 
-def sequence_scores(task: str, sequences: list[StateSequence], goal_radius: float) -> dict[str, Any]:
-    """Task metrics of state sequences plus their mean true-reward return ("true_return")."""
+def sequence_scores(task: str, sequences: list[Any], goal_radius: float) -> dict[str, Any]:
+    """Task metrics of trajectories plus their mean true-reward return ("true_return")."""
     scores = task_scores(task, sequences)
     scores["true_return"] = true_returns(task, sequences, goal_radius)
     return scores
 
 
-def random_policy_rows(cfg: IRLConfig) -> tuple[dict[str, Any], np.ndarray]:
+def random_policy_rows(cfg: IRLConfig, sim_cfg: SimConfig) -> tuple[dict[str, Any], np.ndarray]:
     """Scores and continuous feature rows of the uniform-random policy (2 seeded episodes)."""
-    sim_cfg = sim_config(cfg)
     return evaluate_policy(cfg.task, RandomController(cfg.seed), sim_cfg, episodes=2,
-                           seed=cfg.seed + 7, goal_radius=sim_cfg.goal_radius)
+                           seed=cfg.seed + 7)
 
 
 def label0_rows(cfg: IRLConfig, history: list[np.ndarray], random_rows: np.ndarray) -> np.ndarray:
@@ -388,156 +325,38 @@ def label0_rows(cfg: IRLConfig, history: list[np.ndarray], random_rows: np.ndarr
                                  cfg.random_negatives)
 
 
-def train_round_policy(cfg: IRLConfig, k: int, net: RewardNet, offset: float, scale: float,
-                       init_actor: Any, policy_dir: Path, progress: bool = False) -> Any:
-    """pi_k: PPO on the batched simulator with the standardised learned reward, from
-    init_actor's weights (the round warm_start_source picked) or fresh ones (None); saved as
-    policy_dir/actor.safetensors."""
-    env = PPOReward.of(cfg).env(cfg, k, net, scale, offset)
+def train_round_policy(cfg: IRLConfig, k: int, sim_cfg: SimConfig, net: RewardNet, offset: float,
+                       scale: float, init_actor: Any, policy_dir: Path, progress: bool = False) -> Any:
+    """pi_k: PPO on the learner's batched simulator with the standardised learned reward, from
+    init_actor's weights (the round warm_start_source picked) or fresh ones (None); saved
+    (through a rename) as policy_dir/actor.safetensors. PPO seeds itself from
+    make_ppo_config's per-round seed."""
+    env = PPOReward.of(cfg, sim_cfg).env(cfg, k, sim_cfg, net, scale, offset)
     actor = adapters.train_policy(make_ppo_config(cfg, k), env, init_actor, policy_dir, progress)
     actor.task = cfg.task
-    actor.save(policy_dir / "actor.safetensors")
+    tmp = policy_dir / "actor.tmp.safetensors"
+    actor.save(tmp)
+    tmp.replace(policy_dir / "actor.safetensors")
     return actor
 
 
-def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path,
-            progress: bool = True, write_bags: bool = True) -> dict[str, Any]:
-    """Run the loop, write reward_round<k>.safetensors, policy_round<k>/, bags, metrics.json.
+def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: bool = True,
+            write_bags: bool = True, fresh: bool = False,
+            log: Callable[[str], None] | None = None, invalid: str = "refuse") -> dict[str, Any]:
+    """Run (or resume) the offline loop into out_dir; returns the metrics.json dict.
 
-    torch runs single-threaded throughout: every network here is small, and on a shared
-    2-core machine contended intra-op threads made updates many times slower.
+    The rounds are algorithm.rounds.run with the SimCollector (pi_k rolled out in the
+    learner's simulator, written as a bag, read back with the loader). Rerunning into the
+    same out_dir continues after the last finished round; fresh=True starts again.
     """
-    with torch_threads(1):
-        return _run_irl(cfg, expert_bags, out_dir, progress, write_bags)
-
-
-def _run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: bool,
-             write_bags: bool) -> dict[str, Any]:
-    from tqdm.auto import tqdm
-
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    from .algorithm.collectors import SimCollector
+    from .algorithm.rounds import run
     timer = PhaseTimer()
-    torch.manual_seed(cfg.seed)
-    sim_cfg = sim_config(cfg)
-    goal_radius = sim_cfg.goal_radius
-
-    trim = bool(cfg.trim_at_completion)
-    pr = PPOReward.of(cfg)
-    form, baseline, shaping_gamma = pr.form, pr.baseline, pr.gamma
     with timer.time("bag_io"):
-        expert = load_expert(expert_bags, cfg.task, cfg.mode, trim=trim)
-    expert_scores = sequence_scores(cfg.task, expert.sequences, goal_radius)
-    log.info("expert: %d transitions from %d bag(s) (%d for training, %.0f %% trimmed); %s; "
-             "PPO reward form %s, baseline %s", len(expert.features), len(expert.bags),
-             len(expert.training), 100 * expert.trimmed_fraction, expert_scores, form, baseline)
-
-    with timer.time("collection"):
-        rnd_scores, random_rows = random_policy_rows(cfg)
-
-    norm_rows = apply_mode(random_rows, cfg.mode)       # learner-side rows for the standardisation
-    with timer.time("reward_training"):
-        net, omega0_training = initial_reward_net(cfg, expert.training, norm_rows)   # omega_0
-    if omega0_training is not None:
-        log.info("omega_0 trained on expert vs random-policy states: %s", omega0_training)
-    actor = None
-    learner_history: list[np.ndarray] = []
-    selection_rows: list[np.ndarray] = []              # untrimmed continuous rows of each D_k
-    rounds: list[dict[str, Any]] = []
-    bar = tqdm(range(cfg.rounds), desc=f"IRL {cfg.task}/{cfg.mode}", unit="round",
-               disable=not progress)
-    for k in bar:
-        rec: dict[str, Any] = {"round": k}
-        if k == 0 and omega0_training is not None:
-            rec["omega0_training"] = omega0_training
-        offset, scale = pr.standardisation(net, expert.training, norm_rows, cfg.reward_std)
-        rec["ppo_reward"] = {"offset": offset, "scale": scale, "form": form,
-                             "baseline": baseline, "gamma": shaping_gamma,
-                             "absorb_at_completion": pr.absorb}
-        reward_path = save_reward_net(net, out_dir / f"reward_round{k}.safetensors", cfg.task,
-                                      cfg.mode, {"round": k, **pr.file_metadata(offset, scale)})
-        rec["reward"] = str(reward_path)
-
-        bar.set_postfix_str(f"PPO pi_{k}")
-        log.info("round %d: PPO on R_omega_%d for %d robot-steps", k, k, cfg.robot_steps_per_round)
-        j = rec["warm_start_from"] = warm_start_source(cfg, k, expert.continuous, selection_rows,
-                                                       random_rows)
-        init_actor = None if j is None else adapters.load_actor_policy(rounds[j]["policy"])
-        policy_dir = out_dir / f"policy_round{k}"
-        with timer.time("ppo"):
-            actor = train_round_policy(cfg, k, net, offset, scale, init_actor, policy_dir, progress)
-        rec["policy"] = str(policy_dir / "actor.safetensors")
-
-        bar.set_postfix_str(f"collect pi_{k}")
-        with timer.time("collection"):
-            det = not cfg.stochastic_collection
-            seed_k = cfg.seed + 100 * k + 1
-            _, sim_seqs, rollout, arena_eps = run_episodes(
-                cfg.task, lambda o: actor.act(o, deterministic=det), sim_cfg,
-                cfg.collect_episodes, seed_k, goal_radius)
-        with timer.time("bag_io"):
-            if write_bags:
-                bag = adapters.write_states_bag(out_dir / "bags" / f"round{k}_learner", cfg.task,
-                                                arena_eps, sim_cfg, seed=seed_k)
-                learner_seqs = adapters.read_states_bags([bag], cfg.task)
-                rec["bag"] = str(bag)
-            else:
-                learner_seqs = sim_seqs
-        learner_rows = training_rows(learner_seqs, cfg.mode, trim)
-        learner_history.append(learner_rows)
-        selection_rows.append(features(learner_seqs, "continuous"))
-        rec["learner_rows"] = {"training": int(len(learner_rows)),
-                               "collected": int(len(selection_rows[-1]))}
-
-        bar.set_postfix_str(f"evaluate pi_{k}")
-        with timer.time("evaluation"):
-            scores, eval_rows = evaluate_policy(cfg.task, lambda o: actor.act(o, deterministic=True),
-                                                sim_cfg, cfg.eval_episodes, cfg.seed + 100 * k + 2,
-                                                goal_radius)
-        metric = TASK_METRIC[cfg.task]
-        rec["policy_scores"] = scores
-        rec["expert_scores"] = expert_scores
-        rec["task_metric"] = metric
-        rec["task_metric_ratio"] = M.ratio(scores[metric], expert_scores[metric])
-        rec["true_return_ratio"] = M.ratio(scores["true_return"], expert_scores["true_return"])
-
-        with timer.time("metrics"):
-            rec["reward_recovery"] = reward_recovery(cfg, net, expert.continuous, eval_rows,
-                                                     random_rows, goal_radius)
-            if baseline != "none" or form != "logit":
-                # the same comparison for the reward PPO actually optimised
-                rec["ppo_reward_recovery"] = reward_recovery(
-                    cfg, net, expert.continuous, eval_rows, random_rows, goal_radius,
-                    {"form": form, "baseline": baseline, "gamma": shaping_gamma,
-                     "potential_weight": cfg.potential_weight})
-            rec["discriminator_accuracy"] = discriminator_accuracy(net, expert.training, learner_rows)
-            rec["state_match"] = select_round(expert.continuous, [selection_rows[-1]], "last",
-                                              cfg.selection_flag_weight)["per_round"][0]
-
-        if k < cfg.rounds - 1:
-            bar.set_postfix_str(f"train omega_{k + 1}")
-            with timer.time("reward_training"):
-                training = label0_rows(cfg, learner_history, random_rows)
-                rec["reward_training"] = train_reward_net(net, expert.training, training,
-                                                          cfg.reward_train, seed=cfg.seed + k)
-                norm_rows = training
-            log.info("round %d: omega_%d trained, %s", k, k + 1, rec["reward_training"])
-        log.info("round %d: %s=%.3f (expert %.3f, ratio %s), epic=%.3f", k, metric, scores[metric],
-                 expert_scores[metric], rec["task_metric_ratio"], rec["reward_recovery"]["epic"])
-        rounds.append(rec)
-        selection = select_round(expert.continuous, selection_rows, cfg.select_round,
-                                 cfg.selection_flag_weight)
-        _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer,
-                       selection=selection)
-
-    with timer.time("metrics"):
-        match = state_match(expert.training, learner_history, cfg.reward_train, cfg.seed)
-    selection = select_round(expert.continuous, selection_rows, cfg.select_round,
-                             cfg.selection_flag_weight)
-    log.info("round selection (%s): pi_%d, distances %s", cfg.select_round, selection["selected"],
-             [round(d, 3) for d in selection["distances"]])
-    return _write_metrics(out_dir, cfg, expert, expert_scores, rnd_scores, rounds, timer, match,
-                          selection)
+        expert = load_expert(expert_bags, cfg.task, cfg.mode, trim=bool(cfg.trim_at_completion),
+                             invalid=invalid)
+    return run(cfg, expert, out_dir, SimCollector(write_bags=write_bags), fresh=fresh,
+               progress=progress, log=log or logger.info, timer=timer)
 
 
 def state_match(expert_rows: np.ndarray, learner_rows: list[np.ndarray],
@@ -608,47 +427,6 @@ def versions() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             out[name] = "unknown"
     return out
-
-
-def _write_metrics(out_dir: Path, cfg: IRLConfig, expert: ExpertData, expert_scores: dict,
-                   random_scores: dict, rounds: list[dict], timer: PhaseTimer,
-                   match: dict[str, Any] | None = None,
-                   selection: dict[str, Any] | None = None) -> dict[str, Any]:
-    selected = selection["selected"] if selection else None
-    result = {"task": cfg.task, "mode": cfg.mode, "config": cfg.to_dict(), "versions": versions(),
-              "expert": {"bags": expert.bags, "transitions": int(len(expert.features)),
-                         "training_transitions": int(len(expert.training)),
-                         "trimmed_fraction": expert.trimmed_fraction,
-                         "scores": expert_scores},
-              "random_policy_scores": random_scores,
-              "rounds": rounds, "final": _final(rounds, selected=selected),
-              "last_round": _final(rounds),
-              "round_selection": selection or {}, "state_match": match or {},
-              "timing_s": {k: round(v, 3) for k, v in timer.totals.items()}}
-    path = out_dir / "metrics.json"
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(jsonable(result), indent=2, sort_keys=False))
-    tmp.replace(path)
-    return result
-
-
-def _final(rounds: list[dict], first: dict | None = None,
-           selected: int | None = None) -> dict[str, Any]:
-    """Summary of the returned round (selected, else the last) and the omega_0 policy's score."""
-    if not rounds:
-        return {}
-    last = rounds[selected] if selected is not None and selected < len(rounds) else rounds[-1]
-    first = first or rounds[0]
-    metric = last["task_metric"]
-    return {"round": last["round"], "policy_path": last["policy"], "task_metric": metric,
-            "policy": last["policy_scores"][metric],
-            "expert": last["expert_scores"][metric],
-            "omega0_policy": first["policy_scores"][metric],
-            "task_metric_ratio": last["task_metric_ratio"],
-            "true_return_ratio": last["true_return_ratio"],
-            **{k: last["reward_recovery"][k] for k in ("pearson", "spearman", "epic")},
-            "discriminator_accuracy": last["discriminator_accuracy"],
-            "last_round_policy": rounds[-1]["policy_scores"][metric]}
 
 
 def _mean_metrics(items: list[dict]) -> dict[str, float]:

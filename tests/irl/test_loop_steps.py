@@ -10,7 +10,8 @@ from irl_trainer.irl.completion import (completion_step, episode_completion_step
 from irl_trainer.irl.controllers import expert_controller
 from irl_trainer.irl.reward_env import LearnedRewardEnv, ppo_reward, still_rows
 from irl_trainer.irl.selection import select_round, state_match_distance
-from irl_trainer.irl.sequences import StateSequence, features
+from irl_trainer.data.types import Trajectory
+from irl_trainer.irl.sequences import features
 from irl_trainer.loop import (IRLConfig, effective_reward_baseline, effective_reward_form,
                               learner_training_rows,
                               standardisation, training_rows)
@@ -20,7 +21,10 @@ from irl_trainer.reward_net import init_reward_net
 def _seq(flags, episode=0, robot=0, num_boxes=3, value=0.5):
     flags = np.asarray(flags, dtype=bool)
     norm = np.full((len(flags), 2), value) + np.arange(len(flags))[:, None] * 0.01
-    return StateSequence(norm, flags, episode, robot, True, num_boxes)
+    obs = np.zeros((len(flags), 8))
+    obs[:, 0], obs[:, 7] = norm[:, 0], norm[:, 1]            # searching: norm = (b0, b7)
+    return Trajectory.from_observations("searching", obs, flags, robot=robot, episode=episode,
+                                        num_boxes=num_boxes)
 
 
 def test_completion_step_counts_finds_over_robots():
@@ -95,7 +99,6 @@ def test_reward_forms_and_still_baseline():
 
 def test_effective_reward_form_and_paper_config():
     assert effective_reward_form(IRLConfig(task="searching"), 10) == "logit"
-    assert effective_reward_form(IRLConfig(task="searching", reward_form="auto"), 10) == "log_d"
     assert effective_reward_baseline(IRLConfig(task="searching"), 10) == "potential"
     assert effective_reward_baseline(IRLConfig(task="navigation", mode="continuous"), 0) == "none"
     assert effective_reward_baseline(IRLConfig.paper(task="searching"), 10) == "none"
@@ -104,10 +107,9 @@ def test_effective_reward_form_and_paper_config():
     assert effective_reward_form(paper, 10) == "logit"
     assert (paper.select_round, paper.learner_history, paper.trim_at_completion,
             paper.random_negatives, paper.absorb_at_completion) == ("last", "last", False, False, False)
-    assert (paper.omega0, paper.warm_start) == ("random", False)
-    assert (IRLConfig().omega0, IRLConfig().warm_start) == ("random_policy", "best")
-    with pytest.raises(ValueError):
-        IRLConfig(reward_form="exp")
+    assert (paper.omega0, paper.warm_start, paper.potential_reward) == ("random", False, False)
+    assert (IRLConfig().omega0, IRLConfig().warm_start) == ("random_policy", True)
+    assert effective_reward_baseline(IRLConfig(task="searching", potential_reward=False), 10) == "none"
 
 
 class _ConstNet:
@@ -166,7 +168,7 @@ def test_warm_start_round_only_from_a_round_better_than_random():
     assert warm_start_round(expert, [dead, expert.copy(), dead], randomish) == 1
     assert warm_start_round(expert, [expert.copy(), dead], randomish, first=1) is None
     assert warm_start_round(expert, [dead, dead, expert.copy()], randomish, first=1) == 2
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="warm_start"):
         IRLConfig(warm_start="first")
 
 
@@ -179,11 +181,10 @@ def test_warm_start_source_per_setting():
     dead = np.column_stack([np.zeros((400, 4)), np.zeros(400)])
     rows = [dead, expert.copy(), dead]
     assert warm_start_source(IRLConfig(warm_start=False), 3, expert, rows, randomish) is None
-    assert warm_start_source(IRLConfig(warm_start=True), 3, expert, rows, randomish) == 2
     assert warm_start_source(IRLConfig(warm_start=True), 0, expert, [], randomish) is None
-    assert warm_start_source(IRLConfig(warm_start="best"), 3, expert, rows, randomish) == 1
+    assert warm_start_source(IRLConfig(warm_start=True), 3, expert, rows, randomish) == 1
     # with the paper's random omega_0, pi_0 learned a random reward: never a starting point
-    paper_omega0 = IRLConfig(warm_start="best", omega0="random")
+    paper_omega0 = IRLConfig(warm_start=True, omega0="random")
     assert warm_start_source(paper_omega0, 1, expert, [expert.copy()], randomish) is None
 
 

@@ -9,13 +9,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from epuck_sim.config import SimConfig
 
 from .rollouts import Rollout
-from policy_node.irl_features import normalise_raw
-from .sequences import StateSequence, from_observations
+from ..data.types import Trajectory
 
 
 def make_env(sim_cfg: SimConfig, num_arenas: int, seed: int) -> Any:
@@ -52,13 +49,9 @@ def load_actor_policy(path: str | Path) -> Any:
     return load_actor(path)
 
 
-def rollout_to_sequences(task: str, rollout: Rollout, num_boxes: int = 0) -> list[StateSequence]:
-    """Simulated rollout -> StateSequence list (episode key = arena * 100000 + episode).
-
-    num_boxes: boxes in the arenas (SimConfig.effective_num_boxes), kept on each sequence
-    for trimming at task completion."""
-    return [from_observations(task, s.obs, s.flags, s.arena * 100000 + s.episode, s.robot,
-                              s.complete, num_boxes) for s in rollout.sequences]
+def rollout_to_sequences(task: str, rollout: Rollout, num_boxes: int | None = None) -> list[Trajectory]:
+    """The trajectories of a simulated rollout (episode key = arena * 100000 + episode)."""
+    return list(rollout.sequences)
 
 
 def write_states_bag(path: Path, task: str, episodes: list[Any], sim_cfg: SimConfig,
@@ -68,20 +61,23 @@ def write_states_bag(path: Path, task: str, episodes: list[Any], sim_cfg: SimCon
     return Path(write_rollout_bag(path, episodes, sim_cfg, seed=seed))
 
 
-def read_states_bags(paths: list[Path], task: str) -> list[StateSequence]:
-    """Read rosbag2 directories with the data loader -> StateSequence list.
+def read_states_bags(paths: list[Path], task: str) -> list[Trajectory]:
+    """Read rosbag2 directories with the data loader -> Trajectory list (loader order).
 
-    num_boxes of each sequence is the number of boxes its episode's arena description lists.
-    Each RobotEpisode's Table 2 input (raw LS0 / LS7 counts, or D and theta from the poses
-    and the recorded goal) goes through phi (Eq. 6), exactly as recorded real data would.
+    Each trajectory's Table 2 input (raw LS0 / LS7 counts, or D and theta from the poses and
+    the recorded goal) goes through phi (Eq. 6) in Trajectory.norm, exactly as recorded
+    real data would; num_boxes is the box count of its episode's description.
     """
     from irl_trainer.data import load_bags
-    sequences: list[StateSequence] = []
-    for ep in load_bags([Path(p) for p in paths], task=task):
-        states = np.asarray(ep.states, dtype=np.float64)
-        pair = states[:, [0, 7]] if task == "searching" else states
-        boxes = (ep.description or {}).get("boxes") or []
-        sequences.append(StateSequence(normalise_raw(task, pair), np.asarray(ep.flags, dtype=bool),
-                                       int(ep.episode), int(ep.robot), bool(ep.complete),
-                                       len(boxes)))
-    return sequences
+    return list(load_bags([Path(p) for p in paths], task=task))
+
+
+def read_demonstrations(paths: list[Path], task: str,
+                        invalid: str = "refuse") -> tuple[list[Trajectory], Any, list[Any]]:
+    """Expert bags -> (complete robot-episodes, the Arena the bags describe, one BagAccount
+    per bag), through data.loader.load_demonstrations: bags of different arenas, invalid
+    values (unless invalid="drop") and bags without a complete episode are refused."""
+    from irl_trainer.data.loader import load_demonstrations
+    demos = load_demonstrations([Path(p) for p in paths], task, invalid=invalid)
+    complete = [t for t in demos.trajectories if t.complete and len(t.flags) > 1]
+    return complete, demos.arena, list(demos.accounts)

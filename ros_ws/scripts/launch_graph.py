@@ -152,6 +152,20 @@ class GraphConfig:
         return list(range(self.num_robots)) if self.policy_robots is None else list(self.policy_robots)
 
 
+SETPRIV = shutil.which("setpriv") if sys.platform.startswith("linux") else None
+"""util-linux setpriv: gives each child a parent-death signal before it execs the node."""
+
+
+def die_with_launcher(cmd: list[str]) -> list[str]:
+    """cmd prefixed so that the node gets SIGTERM when the launcher dies, even by SIGKILL.
+
+    Children run in sessions of their own (so a Ctrl-C reaches only the launcher, which stops
+    them in order); without a parent-death signal a killed launcher would leave the whole
+    swarm running (seen: a graph left driving for 1.5 h after its launcher was killed).
+    """
+    return [SETPRIV, "--pdeathsig", "TERM", "--", *cmd] if SETPRIV else list(cmd)
+
+
 class Child:
     """One node process."""
 
@@ -167,7 +181,8 @@ class Child:
             out = self.log
         env = dict(os.environ)
         env.update(extra_env or {})
-        self.proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT if out else None,
+        self.proc = subprocess.Popen(die_with_launcher(cmd), stdout=out,
+                                     stderr=subprocess.STDOUT if out else None,
                                      start_new_session=True, env=env)
 
     @property
@@ -577,6 +592,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     if graph.actor is None:
         print("[launch_graph] no actor weights: robots will stand still", file=sys.stderr, flush=True)
+    if SETPRIV is None:
+        print("[launch_graph] WARNING: setpriv (util-linux) not found: if this launcher is killed "
+              "(SIGKILL), its nodes keep running; stop them by hand", file=sys.stderr, flush=True)
     code = 0
     probe = GraphProbe("launch_graph")
     try:

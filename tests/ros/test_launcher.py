@@ -156,3 +156,39 @@ def test_incomplete_lockstep_recording_exits_3(tmp_path) -> None:
     assert f"{bag}: no completeness summary" in text, text
     assert "expected 802 messages on every sensor topic" in text and "INCOMPLETE" in text, text
     assert (tmp_path / "bag.1" / "metadata.yaml").is_file()
+
+
+def _running(pid: int) -> bool:
+    """Alive and not a zombie (an orphan's exit is reaped by init only when init reaps)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_killed_launcher_takes_its_nodes_with_it(tmp_path) -> None:
+    """SIGKILL the launcher itself (it cannot clean up): every node it started still gets a
+    parent-death SIGTERM and exits, instead of driving on with nobody to stop it."""
+    proc = _start(["--task", "navigation", "--num-robots", "2", "--mode", "realtime", "--actor", "",
+                   "--log-dir", str(tmp_path / "logs"), "--record", str(tmp_path / "bag")])
+    lines: list[str] = []
+    pids: list[int] = []
+    try:
+        _read_until(proc, lines, r"discovery complete", 90)
+        pids = [int(m.group(1)) for x in lines for m in [re.search(r"started \S+ \(pid (\d+)\)", x)] if m]
+        assert len(pids) == 4 and all(_running(p) for p in pids)   # sim, 2 policies, recorder
+        proc.kill()
+        proc.wait()
+        end = time.monotonic() + 30
+        while any(_running(p) for p in pids) and time.monotonic() < end:
+            time.sleep(0.2)
+        alive = [p for p in pids if _running(p)]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for p in pids:
+            if _running(p):
+                os.kill(p, signal.SIGKILL)
+    assert not alive, f"nodes {alive} outlived their SIGKILLed launcher:\n" + "".join(lines)

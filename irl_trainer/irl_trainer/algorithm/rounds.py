@@ -233,6 +233,9 @@ def _run(cfg: Any, expert: Any, out_dir: Path, collector: Collector, fresh: bool
     log(f"learner's simulator: {sim_cfg.task}, {sim_cfg.num_robots} robots, goal "
         f"{tuple(sim_cfg.goal_center)} r {sim_cfg.goal_radius}, {sim_cfg.episode_steps} steps, "
         f"{sim_cfg.effective_num_boxes} boxes (from the expert bags' /arena/description)")
+    if expert.arena.defaulted:
+        log(f"the expert bags' description does not give {', '.join(expert.arena.defaulted)}: "
+            "the learner uses the simulator's defaults for them (metrics.json arena.bags.defaulted)")
     for line in expert.account_lines():
         log(line)
 

@@ -188,16 +188,10 @@ def learner_training_rows(history: list[np.ndarray], random_rows: np.ndarray | N
     return np.concatenate(parts)
 
 
-def effective_reward_form(cfg: IRLConfig, num_boxes: int) -> str:
-    """The reward form PPO uses: the logit R in every recipe (log D was a comparison only,
-    docs/irl.md)."""
-    return "logit"
-
-
-def effective_reward_baseline(cfg: IRLConfig, num_boxes: int) -> str:
-    """The PPO reward baseline: "potential" when cfg.potential_reward and the arena has boxes
-    (a find task, where a level reward can be farmed by hovering), else none."""
-    return "potential" if cfg.potential_reward and num_boxes > 0 else "none"
+def potential_shaped(cfg: IRLConfig, num_boxes: int) -> bool:
+    """Whether PPO sees the potential-shaped reward: cfg.potential_reward and the arena has
+    boxes (a find task, where a level reward can be farmed by hovering); else R itself."""
+    return bool(cfg.potential_reward and num_boxes > 0)
 
 
 def absorbs(cfg: IRLConfig, num_boxes: int) -> bool:
@@ -209,9 +203,8 @@ def absorbs(cfg: IRLConfig, num_boxes: int) -> bool:
 class PPOReward:
     """How PPO sees R_omega in a run: the effective options of cfg in its arena."""
 
-    form: str
-    baseline: str
-    gamma: float              # PPO's discount, for the "potential" baseline
+    potential: bool           # potential-shaped reward (else R itself)
+    gamma: float              # PPO's discount, for the potential shaping
     absorb: bool
     num_boxes: int
     potential_weight: float
@@ -220,33 +213,41 @@ class PPOReward:
     def of(cls, cfg: IRLConfig, sim_cfg: SimConfig) -> "PPOReward":
         """The options in effect for the learner's simulator sim_cfg."""
         num_boxes = int(getattr(sim_cfg, "effective_num_boxes", 0) or 0)
-        return cls(effective_reward_form(cfg, num_boxes), effective_reward_baseline(cfg, num_boxes),
-                   cfg.gamma, absorbs(cfg, num_boxes), num_boxes,
+        return cls(potential_shaped(cfg, num_boxes), cfg.gamma, absorbs(cfg, num_boxes), num_boxes,
                    float(cfg.potential_weight))
 
     def standardisation(self, net: RewardNet, expert_rows: np.ndarray, learner_rows: np.ndarray,
                         target_std: float) -> tuple[float, float]:
         """standardisation() of the reward PPO will see."""
-        return standardisation(net, expert_rows, learner_rows, target_std, form=self.form,
-                               baseline=self.baseline, gamma=self.gamma,
+        return standardisation(net, expert_rows, learner_rows, target_std,
+                               potential=self.potential, gamma=self.gamma,
                                potential_weight=self.potential_weight)
 
+    @property
+    def baseline(self) -> str:
+        """The name records and reward files keep for the reward's shape: "potential" or
+        "none" (the key predates the removal of the comparison-only variants)."""
+        return "potential" if self.potential else "none"
+
     def to_dict(self) -> dict[str, Any]:
-        """The record's ppo_reward entry (beside offset and scale)."""
-        return dataclasses.asdict(self)
+        """The record's ppo_reward entry (beside offset and scale). "form" is always "logit"
+        and "baseline" names the shape, so runs recorded before and after read alike."""
+        return {"form": "logit", "baseline": self.baseline, "gamma": self.gamma,
+                "absorb": self.absorb, "num_boxes": self.num_boxes,
+                "potential_weight": self.potential_weight}
 
     def env(self, cfg: IRLConfig, k: int, sim_cfg: SimConfig, net: RewardNet, scale: float,
             offset: float) -> LearnedRewardEnv:
         """Round k's PPO environment: the learner's batched simulator with this learned reward."""
         return LearnedRewardEnv(adapters.make_env(sim_cfg, cfg.ppo_arenas, cfg.seed + 100 * k),
-                                net, cfg.task, cfg.mode, scale, offset, reward_form=self.form,
+                                net, cfg.task, cfg.mode, scale, offset,
                                 absorb_at_completion=self.absorb, num_boxes=self.num_boxes,
-                                reward_baseline=self.baseline, reward_gamma=self.gamma,
+                                potential=self.potential, reward_gamma=self.gamma,
                                 potential_weight=self.potential_weight)
 
     def file_metadata(self, offset: float, scale: float) -> dict[str, Any]:
         """The ppo_* entries saved with a reward network (what a robot needs to reproduce it)."""
-        return {"ppo_offset": offset, "ppo_scale": scale, "ppo_form": self.form,
+        return {"ppo_offset": offset, "ppo_scale": scale, "ppo_form": "logit",
                 "ppo_baseline": self.baseline, "ppo_gamma": self.gamma,
                 "ppo_potential_weight": self.potential_weight,
                 "ppo_absorb_at_completion": self.absorb}
@@ -378,41 +379,37 @@ def state_match(expert_rows: np.ndarray, learner_rows: list[np.ndarray],
 
 
 def standardisation(net: RewardNet, expert_rows: np.ndarray, learner_rows: np.ndarray,
-                    target_std: float, form: str = "logit",
-                    baseline: str = "none", gamma: float = 1.0,
+                    target_std: float, potential: bool = False, gamma: float = 1.0,
                     potential_weight: float = DEFAULT_POTENTIAL_WEIGHT) -> tuple[float, float]:
     """(offset, scale) so that scale * (R - offset) has mean 0 and std target_std over an
     equal mix of expert and learner rows (the states the reward was trained to separate).
 
-    form="log_d": the same for log sigmoid(R), but with offset 0, so the reward stays < 0
-    (an absorbing state's 0 is then the best reward there is). baseline="still": the
-    statistics of the still-baseline difference (reward_env.ppo_reward), offset 0 (standing
-    still earns 0)."""
+    potential: the std of the potential-shaped reward (reward_env.ppo_reward), offset 0 (a
+    constant offset would break the shaping's telescoping; standing still earns 0)."""
     n = min(len(expert_rows), len(learner_rows), 20000)
     rng = np.random.default_rng(0)
     mix = np.concatenate([expert_rows[rng.choice(len(expert_rows), n, replace=False)],
                           learner_rows[rng.choice(len(learner_rows), n, replace=False)]])
-    r = ppo_reward(net, mix, form, 1.0, 0.0, baseline, gamma, potential_weight).astype(np.float64)
+    r = ppo_reward(net, mix, 1.0, 0.0, potential, gamma, potential_weight).astype(np.float64)
     std = float(r.std())
-    offset = 0.0 if (form == "log_d" or baseline != "none") else float(r.mean())
+    offset = 0.0 if potential else float(r.mean())
     return offset, float(target_std / max(std, 1e-6))
 
 
 def reward_recovery(cfg: IRLConfig, net: RewardNet, expert_rows: np.ndarray,
                     learner_rows: np.ndarray, random_rows: np.ndarray,
-                    goal_radius: float, ppo_form: dict[str, Any] | None = None) -> dict[str, float]:
+                    goal_radius: float, shaped: "PPOReward | None" = None) -> dict[str, float]:
     """Pearson, Spearman, EPIC of R_omega vs the true reward on the coverage mix.
 
-    ppo_form (keys form, baseline, gamma, potential_weight): score the reward as PPO sees it
-    (reward_env.ppo_reward of the same net, scale 1, offset 0) instead of R_omega itself."""
+    shaped: score the potential-shaped reward PPO sees (reward_env.ppo_reward of the same net
+    with shaped's gamma and potential_weight, scale 1, offset 0) instead of R_omega itself."""
     coverage = M.coverage_mix({"expert": expert_rows, "learner": learner_rows,
                                "random": random_rows}, cfg.coverage_per_source, cfg.seed)
-    if ppo_form is None:
+    if shaped is None:
         learned = lambda f: net.reward(apply_mode(f, cfg.mode))
     else:
-        learned = lambda f: ppo_reward(net, apply_mode(f, cfg.mode), ppo_form["form"], 1.0, 0.0,
-                                       ppo_form["baseline"], ppo_form["gamma"],
-                                       ppo_form.get("potential_weight", DEFAULT_POTENTIAL_WEIGHT))
+        learned = lambda f: ppo_reward(net, apply_mode(f, cfg.mode), 1.0, 0.0, True,
+                                       shaped.gamma, shaped.potential_weight)
     return M.reward_recovery(cfg.task, learned, coverage, cfg.gamma, cfg.epic_samples, cfg.seed,
                              goal_radius)
 

@@ -1,5 +1,5 @@
 """The loop's public steps on plain arrays: trimming at completion, round selection,
-learner rows, PPO reward forms and the absorbing state after completion."""
+learner rows, the PPO reward (R or its potential-shaped form) and the absorbing state after completion."""
 import numpy as np
 import pytest
 
@@ -12,8 +12,7 @@ from irl_trainer.irl.reward_env import LearnedRewardEnv, ppo_reward, still_rows
 from irl_trainer.irl.selection import select_round, state_match_distance
 from irl_trainer.data.types import Trajectory
 from irl_trainer.irl.sequences import features
-from irl_trainer.loop import (IRLConfig, effective_reward_baseline, effective_reward_form,
-                              learner_training_rows,
+from irl_trainer.loop import (IRLConfig, PPOReward, learner_training_rows, potential_shaped,
                               standardisation, training_rows)
 from irl_trainer.reward_net import init_reward_net
 
@@ -77,39 +76,48 @@ def test_learner_training_rows_history_and_random():
     assert len(learner_training_rows(h, rnd, "last", False)) == 2
 
 
-def test_reward_forms_and_still_baseline():
+def test_ppo_reward_is_the_rescaled_logit_and_standardised_on_the_mix():
     net = init_reward_net(0)
     rng = np.random.default_rng(1)
     x = rng.random((64, 5)).astype(np.float32)
-    raw = net.reward(x)
-    np.testing.assert_allclose(ppo_reward(net, x, "logit", 2.0, 0.5), 2.0 * (raw - 0.5), rtol=1e-5)
-    log_d = ppo_reward(net, x, "log_d")
-    assert np.all(log_d < 0)
-    np.testing.assert_allclose(log_d, np.log(1 / (1 + np.exp(-raw))), rtol=1e-4)
+    raw = net.reward(x).astype(np.float64)
+    np.testing.assert_allclose(ppo_reward(net, x, 2.0, 0.5), 2.0 * (raw - 0.5), rtol=1e-5)
     still = still_rows(x)
     np.testing.assert_array_equal(still[:, 1], x[:, 0])
     assert np.all(still[:, 4] == 0)
-    # staying put without a flag earns exactly 0 under the still baseline, whatever the state
-    np.testing.assert_allclose(ppo_reward(net, still, "log_d", 3.0, 0.0, "still"), 0.0, atol=1e-7)
-    off, scale = standardisation(net, x, x[::-1], 0.1, form="log_d", baseline="still")
-    assert off == 0.0 and scale > 0
-    off, scale = standardisation(net, x, x[::-1], 0.1, form="log_d")
-    assert off == 0.0 and np.std(scale * log_d) == pytest.approx(0.1, rel=0.2)
+    # R itself: offset = the mix's mean, scale -> the target std
+    off, scale = standardisation(net, x, x[::-1], 0.1)
+    assert off == pytest.approx(float(raw.mean()), rel=1e-5)
+    assert np.std(ppo_reward(net, x, scale, off)) == pytest.approx(0.1, rel=1e-3)
+    # the shaped reward: offset 0 (a constant would break the telescoping), std -> the target
+    off, scale = standardisation(net, x, x[::-1], 0.1, potential=True, gamma=0.9)
+    shaped = ppo_reward(net, x, scale, off, True, 0.9)
+    assert off == 0.0 and np.std(shaped) == pytest.approx(0.1, rel=1e-3)
+    assert not np.allclose(shaped, ppo_reward(net, x, scale, off))
 
 
-def test_effective_reward_form_and_paper_config():
-    assert effective_reward_form(IRLConfig(task="searching"), 10) == "logit"
-    assert effective_reward_baseline(IRLConfig(task="searching"), 10) == "potential"
-    assert effective_reward_baseline(IRLConfig(task="navigation", mode="continuous"), 0) == "none"
-    assert effective_reward_baseline(IRLConfig.paper(task="searching"), 10) == "none"
-    assert effective_reward_form(IRLConfig(task="navigation", mode="continuous"), 0) == "logit"
+def test_potential_shaping_in_each_recipe_and_paper_config():
+    assert potential_shaped(IRLConfig(task="searching"), 10)
+    assert not potential_shaped(IRLConfig(task="navigation", mode="continuous"), 0)
+    assert not potential_shaped(IRLConfig.paper(task="searching"), 10)
+    assert not potential_shaped(IRLConfig(task="searching", potential_reward=False), 10)
     paper = IRLConfig.paper(task="searching")
-    assert effective_reward_form(paper, 10) == "logit"
     assert (paper.select_round, paper.learner_history, paper.trim_at_completion,
             paper.random_negatives, paper.absorb_at_completion) == ("last", "last", False, False, False)
     assert (paper.omega0, paper.warm_start, paper.potential_reward) == ("random", False, False)
     assert (IRLConfig().omega0, IRLConfig().warm_start) == ("random_policy", True)
-    assert effective_reward_baseline(IRLConfig(task="searching", potential_reward=False), 10) == "none"
+
+
+def test_the_reward_file_and_record_keep_their_ppo_keys():
+    boxes = SimConfig(task="searching", num_robots=2, num_boxes=3)
+    shaped, plain = (PPOReward.of(c, boxes) for c in (IRLConfig(task="searching"),
+                                                        IRLConfig.paper(task="searching")))
+    assert (shaped.potential, plain.potential) == (True, False)
+    meta = shaped.file_metadata(0.0, 2.0)
+    assert (meta["ppo_form"], meta["ppo_baseline"], meta["ppo_scale"]) == ("logit", "potential", 2.0)
+    assert plain.file_metadata(0.3, 1.0)["ppo_baseline"] == "none"
+    assert shaped.to_dict() == {"form": "logit", "baseline": "potential", "gamma": shaped.gamma,
+                                "absorb": True, "num_boxes": 3, "potential_weight": 0.5}
 
 
 class _ConstNet:
@@ -121,7 +129,7 @@ def test_absorbing_after_completion_gives_zero_until_the_episode_ends():
     cfg = SimConfig(task="searching", num_robots=2, num_boxes=1, episode_steps=40)
     env = BatchedSwarmEnv(cfg, num_arenas=2, seed=3)
     wrapped = LearnedRewardEnv(env, _ConstNet(), "searching", "continuous", 1.0, 0.0,
-                               reward_form="logit", absorb_at_completion=True)
+                               absorb_at_completion=True)
     assert wrapped.num_boxes == 1
     obs = wrapped.reset()
     ctrl = expert_controller("searching", cfg.goal_radius, seed=0)
@@ -140,20 +148,19 @@ def test_absorbing_after_completion_gives_zero_until_the_episode_ends():
     assert absorbed > 0            # some arena completed and was absorbed before its end
 
 
-def test_potential_baseline_pays_nothing_for_a_cycle_or_for_staying():
+def test_potential_shaping_pays_nothing_for_a_cycle_or_for_staying():
     net = init_reward_net(3)
     states = np.array([[0.1, 0.1], [0.3, 0.1], [0.5, 0.7], [0.3, 0.9], [0.1, 0.1]], np.float32)
     rows = np.column_stack([states[:-1, 0], states[1:, 0], states[:-1, 1], states[1:, 1],
                             np.zeros(len(states) - 1)]).astype(np.float32)
-    r = ppo_reward(net, rows, "log_d", 2.0, 0.0, "potential")
+    r = ppo_reward(net, rows, 2.0, 0.0, True)
     assert abs(float(r.sum())) < 1e-5                  # back where it started: nothing earned
     assert np.any(np.abs(r) > 1e-4)
-    np.testing.assert_allclose(ppo_reward(net, still_rows(rows), "log_d", 2.0, 0.0, "potential"),
+    np.testing.assert_allclose(ppo_reward(net, still_rows(rows), 2.0, 0.0, True),
                                0.0, atol=1e-7)
     flagged = rows.copy()
     flagged[:, 4] = 1.0
-    bonus = ppo_reward(net, flagged, "logit", 1.0, 0.0, "potential") - \
-        ppo_reward(net, rows, "logit", 1.0, 0.0, "potential")
+    bonus = ppo_reward(net, flagged, 1.0, 0.0, True) - ppo_reward(net, rows, 1.0, 0.0, True)
     np.testing.assert_allclose(bonus, net.reward(flagged) - net.reward(rows), rtol=1e-4, atol=1e-5)
 
 

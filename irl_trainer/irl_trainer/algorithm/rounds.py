@@ -154,12 +154,11 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
     with timer.time("metrics"):
         rec["reward_recovery"] = L.reward_recovery(cfg, carry.net, ctx.expert.continuous, eval_rows,
                                                    ctx.random_rows, ctx.eval_cfg.goal_radius)
-        if pr.baseline != "none" or pr.form != "logit":
+        if pr.potential:
             # the same comparison for the reward PPO actually optimised
             rec["ppo_reward_recovery"] = L.reward_recovery(
                 cfg, carry.net, ctx.expert.continuous, eval_rows, ctx.random_rows,
-                ctx.eval_cfg.goal_radius, {"form": pr.form, "baseline": pr.baseline,
-                                           "gamma": pr.gamma, "potential_weight": pr.potential_weight})
+                ctx.eval_cfg.goal_radius, pr)
         rec["discriminator_accuracy"] = discriminator_accuracy(carry.net, ctx.expert.training, rows)
         rec["state_match"] = select_round(ctx.expert.continuous, [carry.selection_rows[-1]], "last")["per_round"][0]
 

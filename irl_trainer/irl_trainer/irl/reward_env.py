@@ -10,16 +10,14 @@ PPO sees reward_scale * (R_omega - reward_offset): with fixed-length episodes a 
 offset and a positive scale leave the optimal policy unchanged, and they keep value targets
 in a range the critic learns quickly.
 
-Documented deviations, all off by default here (the loop's IRLConfig turns some on for
+Documented deviations, both off by default here (the loop's IRLConfig turns them on for
 box arenas; docs/irl.md):
-* reward_baseline="still" / "potential" (ppo_reward): the step's learned reward minus that
-  of staying put, or a gamma-shaped learned potential plus the learned flag value.
-* reward_form="log_d": PPO sees scale * log sigmoid(R_omega) = scale * log D (always < 0)
-  instead of the logit R_omega; same network, a monotone transform of its output.
+* potential=True (ppo_reward): a gamma-shaped learned potential plus the learned flag value
+  instead of R_omega itself.
 * absorb_at_completion=True: once an arena's finds add up to its box count (task complete,
   from flags and the arena's box count only), every later step of that arena's episode is
-  an absorbing state with reward 0. With log D < 0 elsewhere, finishing the task sooner is
-  worth more, as for an expert whose demonstration ends at completion (trimmed data).
+  an absorbing state with reward 0, as for an expert whose demonstration ends at completion
+  (trimmed data).
 """
 from __future__ import annotations
 
@@ -30,9 +28,7 @@ import numpy as np
 from policy_node.irl_features import features_from_obs
 from ..reward_net import RewardNet
 
-REWARD_FORMS = ("logit", "log_d")
-BASELINES = ("none", "still", "potential")
-#: weight of the shaping part of the "potential" baseline (IRLConfig's default; docs/irl.md)
+#: weight of the shaping part of the potential-shaped reward (IRLConfig's default; docs/irl.md)
 DEFAULT_POTENTIAL_WEIGHT = 0.5
 
 
@@ -64,42 +60,23 @@ def unflagged_rows(feats: np.ndarray) -> np.ndarray:
     return out
 
 
-def reward_transform(raw: np.ndarray, form: str) -> np.ndarray:
-    """R_omega (the discriminator logit) -> the quantity PPO's reward is a rescaling of."""
-    raw = np.asarray(raw, dtype=np.float64)
-    if form == "logit":
-        return raw
-    if form == "log_d":
-        return -np.logaddexp(0.0, -raw)          # log sigmoid(R), stable
-    raise ValueError(f"reward form must be one of {REWARD_FORMS}, got {form!r}")
-
-
-def ppo_reward(net: RewardNet, feats: np.ndarray, form: str = "logit", scale: float = 1.0,
-               offset: float = 0.0, baseline: str = "none", gamma: float = 1.0,
+def ppo_reward(net: RewardNet, feats: np.ndarray, scale: float = 1.0, offset: float = 0.0,
+               potential: bool = False, gamma: float = 1.0,
                potential_weight: float = DEFAULT_POTENTIAL_WEIGHT) -> np.ndarray:
-    """The reward PPO sees for feature rows: scale * (u(feats) - offset), where
-    u = transform(R_omega(feats)) (baseline "none"), or with baseline "still"
-    u = transform(R_omega(feats)) - transform(R_omega(still_rows(feats))): what the step earns
-    over staying where the robot was. Standing still without a flag then earns exactly 0
-    whatever the state, so a reward of state *level* (brightness) cannot be farmed by
-    hovering. With baseline "potential"
-    u = gamma * Phi(s_t) - Phi(s_{t-1}) + [transform(R(feats)) - transform(R(feats with flag 0))],
-    Phi(s) = transform(R(stay at s, no flag)): potential-based shaping (Ng et al. 1999; with
-    PPO's gamma it leaves the optimal policy to the flag term alone, so neither hovering nor
-    cycling can be farmed) plus the learned value of the flag; potential_weight scales the
-    shaping part (0: the learned flag value alone)."""
-    T = lambda rows: reward_transform(net.reward(rows), form)
-    if baseline == "none":
-        u = T(feats)
-    elif baseline == "still":
-        u = T(feats) - T(still_rows(feats))
-    elif baseline == "potential":
-        # potential Phi(s) = u(stay at s, no flag): Phi(s_t) - Phi(s_{t-1}) telescopes along
-        # any path (no cycle earns anything), plus what the flag adds to this transition
-        u = (potential_weight * (gamma * T(arrived_still_rows(feats)) - T(still_rows(feats)))
-             + T(feats) - T(unflagged_rows(feats)))
+    """The reward PPO sees for feature rows: scale * (u(feats) - offset), where u = R_omega
+    (the discriminator logit), or, with potential,
+    u = w * (gamma * Phi(s_t) - Phi(s_{t-1})) + [R(feats) - R(feats with flag 0)],
+    Phi(s) = R(stay at s, no flag): potential-based shaping (Ng et al. 1999; with PPO's gamma
+    it leaves the optimal policy to the flag term alone, so neither hovering nor cycling can
+    be farmed) plus the learned value of the flag; w = potential_weight scales the shaping
+    part (0: the learned flag value alone)."""
+    R = lambda rows: np.asarray(net.reward(rows), dtype=np.float64)
+    if potential:
+        # Phi(s_t) - Phi(s_{t-1}) telescopes along any path (no cycle earns anything)
+        u = (potential_weight * (gamma * R(arrived_still_rows(feats)) - R(still_rows(feats)))
+             + R(feats) - R(unflagged_rows(feats)))
     else:
-        raise ValueError(f"baseline must be one of {BASELINES}, got {baseline!r}")
+        u = R(feats)
     return (scale * (u - offset)).astype(np.float32)
 
 
@@ -108,17 +85,11 @@ class LearnedRewardEnv:
 
     def __init__(self, env: Any, net: RewardNet, task: str, mode: str,
                  reward_scale: float = 1.0, reward_offset: float = 0.0,
-                 reward_form: str = "logit", absorb_at_completion: bool = False,
-                 num_boxes: int | None = None, reward_baseline: str = "none",
-                 reward_gamma: float = 1.0,
+                 absorb_at_completion: bool = False, num_boxes: int | None = None,
+                 potential: bool = False, reward_gamma: float = 1.0,
                  potential_weight: float = DEFAULT_POTENTIAL_WEIGHT) -> None:
-        if reward_form not in REWARD_FORMS:
-            raise ValueError(f"reward_form must be one of {REWARD_FORMS}, got {reward_form!r}")
-        if reward_baseline not in BASELINES:
-            raise ValueError(f"reward_baseline must be one of {BASELINES}, got {reward_baseline!r}")
         self.env = env
-        self.reward_form = reward_form
-        self.reward_baseline = reward_baseline
+        self.potential = bool(potential)
         self.reward_gamma = float(reward_gamma)
         self.potential_weight = float(potential_weight)
         self.absorb_at_completion = bool(absorb_at_completion)
@@ -155,9 +126,8 @@ class LearnedRewardEnv:
         prev = self._last_obs
         cur = arrived_observation(obs, dones, info)
         feats = features_from_obs(self.task, prev, cur, flags, self.mode)
-        rewards = ppo_reward(self.net, feats, self.reward_form, self.reward_scale,
-                             self.reward_offset, self.reward_baseline, self.reward_gamma,
-                             self.potential_weight)
+        rewards = ppo_reward(self.net, feats, self.reward_scale, self.reward_offset,
+                             self.potential, self.reward_gamma, self.potential_weight)
         if self.absorb_at_completion and self.num_boxes > 0:
             rewards = self._absorb(rewards, flags, dones)
         info = dict(info)

@@ -1,4 +1,4 @@
-"""trainer_node: the IRL-RL loop against the live graph (issue 5, item 5).
+"""trainer_node: the IRL-RL loop against the live graph.
 
     trainer_node --ros-args -p task:=navigation -p expert_bags:="[recordings/demos/navigation_expert]" \\
         -p out_dir:=/tmp/live_irl

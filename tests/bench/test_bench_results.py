@@ -19,7 +19,7 @@ SMOKE = {
     "sim_light_table": ["bench_sim.py", "--light-table"],
     "sim_api": ["bench_sim_api.py", "--steps", "10", "--robots", "2", "--frames", "3", "--width", "200"],
     "ppo": ["bench_ppo.py", "--robot-steps", "3200", "--repeats", "1", "--num-arenas", "1"],
-    "irl": ["bench_irl.py", "--preset", "quick", "--tasks", "navigation", "--rounds", "1",
+    "irl": ["bench_irl.py", "--budget", "quick", "--tasks", "navigation", "--rounds", "1",
             "--robot-steps-per-round", "3200"],
     "graph": ["bench_graph.py", "--robots", "2", "--steps", "30"],
     "graph_realtime": ["bench_graph_realtime.py", "--robots", "2", "--duration", "2"],

@@ -1,5 +1,5 @@
-"""Property tests of phi (Eq. 6) and the IRL features (policy_node.irl_features, re-exported by
-irl_trainer.features): ranges, monotonicity, the exact brightness formula, the per-sequence shift
+"""Property tests of phi (Eq. 6) and the IRL features (policy_node.irl_features, imported
+directly by the policy node and the trainer): ranges, monotonicity, the exact brightness formula, the per-sequence shift
 and the five bins."""
 import math
 

@@ -187,7 +187,7 @@ def test_parse_assignment_types_values_as_the_target_dataclass():
 
 
 def test_every_field_has_exactly_one_trainer_node_parameter():
-    rclpy = pytest.importorskip("rclpy")
+    import rclpy
     from rclpy.node import Node
     from irl_trainer.trainer_node import TrainerNode
 

@@ -5,9 +5,7 @@ import json
 import re
 from pathlib import Path
 
-import pytest
-
-pytest.importorskip("irl_trainer.data", reason="the bag loader/rollout writer is needed by run_irl")
+import irl_trainer.data  # noqa: F401  (our own module: a failed import must fail, not skip)
 
 
 def _tiny_run(root: Path, task: str, mode: str) -> Path:

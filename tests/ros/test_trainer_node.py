@@ -87,7 +87,9 @@ def graph(tmp_path_factory: pytest.TempPathFactory):
         g.wait_ready(probe)
         names = probe.call(ListParameters, "/epuck_0/policy_node/list_parameters",
                            ListParameters.Request(), timeout=30.0).result.names
-        yield {"graph": g, "work": work, "reward_weights": "reward_weights" in names}
+        # our policy node always has it: its absence is a regression, not a reason to skip
+        assert "reward_weights" in names, f"policy_node parameters: {names}"
+        yield {"graph": g, "work": work, "reward_weights": True}
     finally:
         g.stop()
         probe.close()
@@ -190,8 +192,6 @@ def test_policy_nodes_drove_with_the_pushed_weights(run: dict) -> None:
 
 
 def test_policy_nodes_publish_irl_reward_once_reward_weights_are_pushed(run: dict) -> None:
-    if not run["reward_weights"]:
-        pytest.skip("this policy_node has no reward_weights parameter")
     from irl_trainer.bags import BagReader
     for rec in run["state"]["rounds"]:
         counts: dict[str, int] = {}

@@ -29,12 +29,6 @@ PUBLISHER = ROOT / "tests" / "bags" / "contract_publisher.py"
 TOPICS_PER_ROBOT = 11
 
 
-def _process_cpu_seconds(pid: int) -> float:
-    """User + system CPU time of a live process (Linux /proc), including start-up."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 def run_once(rate: float, seconds: float, robots: int, executor: str, workdir: Path) -> dict:
     """Record one publisher run at `rate` messages/s; return counts and loss."""
     from irl_trainer.bags import BagReader
@@ -42,10 +36,12 @@ def run_once(rate: float, seconds: float, robots: int, executor: str, workdir: P
     steps_per_s = rate / (robots * TOPICS_PER_ROBOT)
     steps = max(10, int(steps_per_s * seconds))
     bag = workdir / f"bench_{executor}_{int(rate)}"
-    rec = subprocess.Popen([sys.executable, "-m", "irl_trainer.recorder_node", "--ros-args",
-                            "-p", f"output_path:={bag}", "-p", f"num_robots:={robots}",
-                            "-p", "autostart:=true", "-p", f"executor:={executor}"],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    err_path = workdir / f"recorder_{executor}_{int(rate)}.err"
+    with open(err_path, "w") as err_file:
+        rec = subprocess.Popen([sys.executable, "-m", "irl_trainer.recorder_node", "--ros-args",
+                                "-p", f"output_path:={bag}", "-p", f"num_robots:={robots}",
+                                "-p", "autostart:=true", "-p", f"executor:={executor}"],
+                               stdout=subprocess.DEVNULL, stderr=err_file, text=True)
     cpu0 = os.times()
     pub = subprocess.run([sys.executable, str(PUBLISHER), "--robots", str(robots), "--steps",
                           str(steps), "--rate", str(steps_per_s)], capture_output=True, text=True,
@@ -55,18 +51,22 @@ def run_once(rate: float, seconds: float, robots: int, executor: str, workdir: P
     if "elapsed" not in done:
         rec.kill()
         raise RuntimeError(f"publisher failed: {pub.stdout} {pub.stderr}")
-    # Let the recorder drain its queues: wait until metadata.yaml's count stops moving.
-    meta = bag / "metadata.yaml"
-    last, still = -1, 0
-    while still < 4:
-        time.sleep(0.25)
-        text = meta.read_text() if meta.exists() else ""
-        count = text.count("\n")
-        still = still + 1 if count == last else 0
-        last = count
-    rec_cpu = _process_cpu_seconds(rec.pid)
+    # The recorder drains its queues itself on SIGINT (until no message came for its
+    # drain_quiet, at most drain_timeout) before it closes the bag; its CPU time, draining
+    # included, comes from wait4's resource usage of the exited process.
     rec.send_signal(signal.SIGINT)
-    _, err = rec.communicate(timeout=60)
+    deadline = time.monotonic() + 60
+    while True:
+        pid, status, usage = os.wait4(rec.pid, os.WNOHANG)
+        if pid:
+            break
+        if time.monotonic() > deadline:
+            rec.kill()
+            raise RuntimeError(f"recorder did not exit within 60 s of SIGINT: {err_path}")
+        time.sleep(0.05)
+    rec.returncode = os.waitstatus_to_exitcode(status)
+    rec_cpu = usage.ru_utime + usage.ru_stime
+    err = err_path.read_text()
     cpu1 = os.times()
     counts = BagReader(bag).message_counts()
     sensor_counts = [c for t, c in counts.items() if t.rsplit("/", 1)[-1] in

@@ -14,10 +14,8 @@ reward_training, evaluation, metrics (correlations, EPIC, discriminator accuracy
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
-import sys
 import tempfile
 import time
 from pathlib import Path

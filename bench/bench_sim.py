@@ -13,7 +13,6 @@ next to wall time because the machine may be shared: CPU time is the better cost
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import sys
 import time

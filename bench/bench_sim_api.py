@@ -11,9 +11,7 @@ reported next to wall time because the machine may be shared.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
-import sys
 import tempfile
 import time
 from pathlib import Path

@@ -32,7 +32,7 @@ import numpy as np
 from epuck_sim.config import SimConfig
 
 from . import metrics as M
-from .algorithm.config import HISTORIES, OMEGA0_INITS, IRLConfig  # noqa: F401 (re-exported)
+from .algorithm.config import HISTORIES, IRLConfig
 from policy_node.irl_features import apply_mode
 from .irl import adapters
 from .irl.completion import trim_at_completion, trimmed_fraction

@@ -48,6 +48,7 @@ class CommandBook:
         self.absent = np.zeros(num_robots, dtype=bool)
         self.published = 0
         self.publish_time = -math.inf
+        self.expired_since_publish = False   # a robot timed out on the latest observation
         self.rejected = 0
         self.timeouts = 0
         self.returned: list[tuple[int, bool]] = []   # (robot, was only late) back since the last returns()
@@ -60,6 +61,7 @@ class CommandBook:
         """One observation was published to every robot at wall time `now` (s)."""
         self.published += 1
         self.publish_time = now
+        self.expired_since_publish = False
 
     def on_command(self, robot: int, v: float, w: float, now: float) -> bool:
         """Record a command of `robot`; non-finite values count as an answer but stop the robot.
@@ -128,7 +130,21 @@ class CommandBook:
             self._stuck[i] = 0
             self.latest[i] = 0.0
         self.timeouts += int(late.size)
+        if late.size:
+            self.expired_since_publish = True
         return [int(i) for i in late]
+
+    def answer_latency(self, now: float) -> float | None:
+        """Wall s from the latest publish to `now`, if that is an answer latency of this machine.
+
+        None when the step was not completed by answers alone: nothing published yet, the first
+        observation (its answers wait for discovery and the arena description), a robot that
+        timed out on it (the wait then lasted the timeout itself, and feeding that back would
+        raise the timeout after every dead robot), or every robot absent.
+        """
+        if self.published <= 1 or self.expired_since_publish or self.all_absent():
+            return None
+        return now - self.publish_time
 
     def lockstep_commands(self) -> tuple[np.ndarray, np.ndarray]:
         """(v, omega) of every robot for the next lockstep step; absent robots get zero."""

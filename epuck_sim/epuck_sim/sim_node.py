@@ -436,8 +436,9 @@ class SimNode(Node):
     def _try_advance(self) -> None:
         if self.paused or self.done.done() or not self.book.complete():
             return
-        if self.published and not self.book.all_absent():
-            self.wait_timeout.add(time.monotonic() - self.book.publish_time)
+        latency = self.book.answer_latency(time.monotonic())
+        if latency is not None:
+            self.wait_timeout.add(latency)
             if self.wait_timeout.changed_a_lot():
                 self.get_logger().info(
                     f"lockstep wait timeout now {self.wait_timeout.timeout:.2f} s "

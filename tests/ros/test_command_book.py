@@ -121,3 +121,29 @@ def test_realtime_commands_older_than_the_timeout_are_zero():
 def test_bad_construction_is_rejected_with_the_reason(n, timeout):
     with pytest.raises(ValueError, match="num_robots|cmd_timeout"):
         CommandBook(n, timeout)
+
+
+def test_only_steps_completed_by_answers_are_answer_latencies():
+    """A step that ended by a timeout lasted the timeout itself: feeding that into the adaptive
+    timeout would raise it (10 x) after every dead robot, so it is not a latency sample."""
+    book = CommandBook(2, cmd_timeout=0.5)
+    assert book.answer_latency(0.0) is None          # nothing published
+    book.on_published(0.0)
+    book.on_command(0, 0.1, 0.0, 3.0)
+    book.on_command(1, 0.1, 0.0, 3.0)
+    assert book.answer_latency(3.0) is None          # the first observation waits for discovery
+    book.on_published(3.0)
+    book.on_command(0, 0.1, 0.0, 3.02)
+    book.on_command(1, 0.1, 0.0, 3.03)
+    assert book.answer_latency(3.03) == pytest.approx(0.03)
+    book.on_published(4.0)
+    book.on_command(0, 0.1, 0.0, 4.01)
+    assert book.expire(8.0, wait_timeout=4.0) == [1]
+    assert book.complete() and book.answer_latency(8.0) is None
+    book.on_published(8.1)                            # robot 1 absent, robot 0 answers: a real latency
+    book.on_command(0, 0.1, 0.0, 8.15)
+    assert book.answer_latency(8.15) == pytest.approx(0.05)
+    book.expire(20.0, wait_timeout=4.0)
+    book.on_published(20.1)
+    assert book.expire(30.0, wait_timeout=4.0) == [0] and book.all_absent()
+    assert book.answer_latency(30.0) is None          # all absent: stepped at the period, no answers

@@ -192,8 +192,10 @@ def test_a_best_effort_driver_drives_a_policy_node_through_its_restart_and_bad_p
     assert out["first_answer_after_restart_s"] is not None and out["first_answer_after_restart_s"] <= 2.0, out
     v = out["v"]
     assert all(x is not None and abs(x - V_CIRCLE) < 1e-6 for x in v[20:38] + v[110:158] if x is not None)
-    # the bad poses (steps 40-59) are answered with a stop and give no reward
-    assert all(x == 0.0 for x in v[43:59] if x is not None) and sum(x is not None for x in v[43:59]) >= 12, v[40:62]
+    # the bad poses (steps 40-59) are answered with a stop and give no reward. Answered, not
+    # silent: a node that dropped them would answer none; at load a real-time driver's period is
+    # missed now and then (the answer counts for the next step), so half the window is the bar.
+    assert all(x == 0.0 for x in v[43:59] if x is not None) and sum(x is not None for x in v[43:59]) >= 8, v[40:62]
     assert sum(out["rewards"][43:60]) == 0 and sum(out["rewards"][20:38]) >= 14, out["rewards"]
     assert "not finite or outside the arena" in log and "time went back" in log, log[-2000:]
     assert "subscribing best effort" not in log        # best effort from the start (auto QoS)

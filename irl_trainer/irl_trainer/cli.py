@@ -10,11 +10,13 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import signal
 import sys
 import time
 from pathlib import Path
 from typing import Any, Sequence
 
+from epuck_sim.interrupts import Interrupted, StopSignals
 from policy_node.irl_features import MODES, TASKS
 
 log = logging.getLogger("swarm_irl")
@@ -267,61 +269,15 @@ def check_out_dir(out: Path, create: bool = True) -> None:
         raise UsageError(f"--out {out}: cannot create the directory ({exc.strerror or exc})") from None
 
 
-#: seconds between deliveries of a Ctrl-C that has not reached main() yet (longer than the
-#: rounds need to record "interrupted after round k" on the way out)
+#: seconds between deliveries of a Ctrl-C or SIGTERM that has not reached main() yet (longer
+#: than the rounds need to record "interrupted after round k" on the way out)
 REDELIVER_S = 3.0
-
-
-class _Interrupts:
-    """SIGINT -> KeyboardInterrupt in the main thread, delivered again every REDELIVER_S until
-    main() has caught it: a KeyboardInterrupt raised inside a garbage-collection callback
-    (pymunk's, during PPO) is only printed as "Exception ignored" and the run would go on."""
-
-    def __init__(self) -> None:
-        import threading
-        self._caught = threading.Event()
-        self._pending = False
-
-    def __enter__(self) -> "_Interrupts":
-        import signal
-        import threading
-        self._previous = None
-        if threading.current_thread() is threading.main_thread():    # signals reach it only
-            self._previous = signal.signal(signal.SIGINT, self._handler)
-        return self
-
-    def __exit__(self, *exc: Any) -> bool:
-        import signal
-        self._caught.set()
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-        return False
-
-    def caught(self) -> None:
-        """main() has the KeyboardInterrupt: stop delivering it."""
-        self._caught.set()
-
-    def _handler(self, signum: int, frame: Any) -> None:
-        if self._caught.is_set():
-            return
-        if not self._pending:
-            import threading
-            self._pending = True
-            threading.Thread(target=self._redeliver, daemon=True, name="sigint-redeliver").start()
-        raise KeyboardInterrupt
-
-    def _redeliver(self) -> None:
-        import signal
-        import threading
-        main = threading.main_thread().ident
-        while not self._caught.wait(REDELIVER_S):
-            signal.pthread_kill(main, signal.SIGINT)     # a real signal also ends a blocking call
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the swarm-irl console script: exit 0 done, 2 bad input (one line
-    `swarm-irl: error: ...`), 130 interrupted by Ctrl-C (one line)."""
-    with _Interrupts() as interrupts:
+    `swarm-irl: error: ...`), 130 interrupted by Ctrl-C, 143 by SIGTERM (one line)."""
+    with StopSignals(redeliver_s=REDELIVER_S) as interrupts:
         args = None
         try:
             args = build_parser().parse_args(argv)
@@ -329,12 +285,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                                 format="%(asctime)s %(name)s %(levelname)s: %(message)s")
             handlers = {"train": cmd_train, "reproduce": cmd_reproduce, "demos": cmd_demos}
             return handlers[args.command](args)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             interrupts.caught()
             where = getattr(args, "out", None) if args is not None and args.command != "demos" else None
-            print("swarm-irl: interrupted" + (f"; the finished rounds are in {where}" if where else ""),
+            by = f" by {exc.name}" if isinstance(exc, Interrupted) and exc.signum != signal.SIGINT else ""
+            print(f"swarm-irl: interrupted{by}" + (f"; the finished rounds are in {where}" if where else ""),
                   file=sys.stderr)
-            return 130
+            return exc.exit_code if isinstance(exc, Interrupted) else 130
         except user_errors() as exc:
             interrupts.caught()
             print(f"swarm-irl: error: {exc}", file=sys.stderr)

@@ -30,10 +30,7 @@ of another configuration; the message names the parameter, bag or service.
 """
 from __future__ import annotations
 
-import _thread
-import signal
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Any, Callable
@@ -50,6 +47,7 @@ from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import SetBool, Trigger
 
 from epuck_sim import ros_contract as rc
+from epuck_sim.interrupts import Interrupted, StopSignals
 from epuck_sim.constants import TASKS
 from epuck_sim.ros_params import describe, require_choice
 
@@ -68,11 +66,6 @@ METADATA_INTERVAL = 0.2
 
 class GraphError(RuntimeError):
     """The live graph did not do what a round needs; the message names the node or service."""
-
-
-class Interrupted(KeyboardInterrupt):
-    """SIGINT or SIGTERM arrived (a KeyboardInterrupt, so no `except Exception` swallows it and
-    the rounds record the run as interrupted)."""
 
 
 class TrainerNode(Node):
@@ -526,73 +519,38 @@ def _string(name: str, text: str) -> ParameterMsg:
                                                         string_value=text))
 
 
-class SignalStop:
-    """SIGINT / SIGTERM -> Interrupted in the main thread, re-delivered until main() has it.
-
-    A signal handler's exception is raised wherever the main thread happens to be, and some
-    places swallow it: measured once, it landed in a pymunk garbage-collection callback during
-    PPO, where Python only prints "Exception ignored", and the trainer ran on. So after the
-    first signal a daemon thread re-delivers it to the main thread every second until
-    `caught()` is called.
-    """
-
-    def __init__(self) -> None:
-        self._caught = threading.Event()
-        self._signum: int | None = None
-
-    def install(self) -> None:
-        signal.signal(signal.SIGINT, self._handler)
-        signal.signal(signal.SIGTERM, self._handler)
-
-    def caught(self) -> None:
-        self._caught.set()
-
-    def uninstall(self) -> None:
-        self._caught.set()
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-    def _handler(self, signum: int, _frame: Any) -> None:
-        if self._caught.is_set():
-            return
-        if self._signum is None:
-            self._signum = signum
-            threading.Thread(target=self._redeliver, daemon=True, name="signal-redeliver").start()
-        raise Interrupted(signal.Signals(self._signum).name)
-
-    def _redeliver(self) -> None:
-        while not self._caught.wait(1.0):
-            _thread.interrupt_main(self._signum)
-
-
 def main(args: list[str] | None = None) -> int:
-    """Entry point: ``trainer_node --ros-args -p expert_bags:=[...] -p out_dir:=...``."""
+    """Entry point: ``trainer_node --ros-args -p expert_bags:=[...] -p out_dir:=...``.
+
+    Exit 0 done, 1 the graph failed a round, 2 bad parameters or data, 130 / 143 stopped by
+    SIGINT / SIGTERM (metrics.json then says after which round).
+    """
     argv = list(sys.argv if args is None else args)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop = SignalStop()
-    stop.install()
     node: TrainerNode | None = None
     code = 0
-    try:
-        node = TrainerNode()
-        code = node.run()
-    except Interrupted as exc:
-        stop.caught()
-        print(f"trainer_node: stopped by {exc}; metrics.json keeps the finished rounds",
-              file=sys.stderr)
-    except (GraphError, CollectionError) as exc:
-        print(f"trainer_node: {exc}", file=sys.stderr)
-        code = 1
-    except (ValueError, FileNotFoundError, ResumeError, ParameterException, rc.ContractError) as exc:
-        print(f"trainer_node: {exc}", file=sys.stderr)
-        code = 2
-    finally:
-        stop.uninstall()
-        if node is not None:
-            node.abort()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    with StopSignals() as stop:
+        try:
+            node = TrainerNode()
+            code = node.run()
+        except Interrupted as exc:
+            stop.caught()
+            print(f"trainer_node: stopped by {exc.name}; metrics.json keeps the finished rounds",
+                  file=sys.stderr)
+            code = exc.exit_code
+        except (GraphError, CollectionError) as exc:
+            print(f"trainer_node: {exc}", file=sys.stderr)
+            code = 1
+        except (ValueError, FileNotFoundError, ResumeError, ParameterException, rc.ContractError) as exc:
+            print(f"trainer_node: {exc}", file=sys.stderr)
+            code = 2
+        finally:
+            stop.caught()
+            if node is not None:
+                node.abort()
+                node.destroy_node()
+            if rclpy.ok():
+                rclpy.shutdown()
     return code
 
 

@@ -21,6 +21,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from epuck_sim.config import SimConfig
+from epuck_sim.interrupts import Interrupted, StopSignals
 from epuck_sim.vec_env import BatchedSwarmEnv
 
 from .actor import ActorPolicy, load_actor
@@ -165,11 +166,13 @@ def _prepare_output(path: Path | None, flag: str) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    try:
-        return _main(args)
-    except KeyboardInterrupt:
-        print("swarm-eval: interrupted; nothing written", file=sys.stderr)
-        return 130
+    with StopSignals() as stop:
+        try:
+            return _main(args)
+        except KeyboardInterrupt as exc:
+            stop.caught()
+            print("swarm-eval: interrupted; nothing written", file=sys.stderr)
+            return exc.exit_code if isinstance(exc, Interrupted) else 130
 
 
 def _main(args: argparse.Namespace) -> int:

@@ -14,6 +14,7 @@ import csv
 import inspect
 import json
 import math
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -22,6 +23,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 import torch
+
+from epuck_sim.interrupts import Interrupted, StopSignals
 
 from .actor import ActorPolicy
 from .ppo import checkpoint as ckpt
@@ -358,22 +361,26 @@ def _check_out_dir(out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
-def _interrupted_message(out: Path) -> str:
+def _interrupted_message(out: Path, exc: KeyboardInterrupt) -> str:
+    by = f" by {exc.name}" if isinstance(exc, Interrupted) and exc.signum != signal.SIGINT else ""
     saved = ckpt.list_checkpoints(out / "checkpoints")
     if not saved:
-        return f"swarm-train: interrupted; no checkpoint in {out} yet, a rerun starts from update 0"
+        return f"swarm-train: interrupted{by}; no checkpoint in {out} yet, a rerun starts from update 0"
     update = int(saved[-1].stem.split("_")[1])
-    return (f"swarm-train: interrupted; checkpoints in {out / 'checkpoints'} kept (latest: update {update}), "
+    return (f"swarm-train: interrupted{by}; checkpoints in {out / 'checkpoints'} kept (latest: update {update}), "
             "rerun the same command to resume")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """swarm-train: exit 0 done, 2 bad input, 130 / 143 stopped by SIGINT / SIGTERM (checkpoints kept)."""
     args = build_parser().parse_args(argv)
-    try:
-        return _main(args, argv)
-    except KeyboardInterrupt:
-        print(_interrupted_message(args.out), file=sys.stderr)
-        return 130
+    with StopSignals() as stop:
+        try:
+            return _main(args, argv)
+        except KeyboardInterrupt as exc:
+            stop.caught()
+            print(_interrupted_message(args.out, exc), file=sys.stderr)
+            return exc.exit_code if isinstance(exc, Interrupted) else 130
 
 
 def _main(args: argparse.Namespace, argv: Sequence[str] | None) -> int:

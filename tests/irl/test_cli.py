@@ -159,25 +159,6 @@ def test_ctrl_c_is_one_line_exit_130(tmp_path):
     assert _messages(stderr) == [f"swarm-irl: interrupted; the finished rounds are in {out}"]
 
 
-def test_a_swallowed_ctrl_c_is_delivered_again(monkeypatch):
-    """A KeyboardInterrupt that lands where Python only prints "Exception ignored" (a garbage-
-    collection callback) must not let the run go on: it comes again until main() has it."""
-    import os
-    monkeypatch.setattr(cli, "REDELIVER_S", 0.2)
-    with cli._Interrupts() as interrupts:
-        try:
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(5)
-        except KeyboardInterrupt:
-            pass                                   # swallowed, as a callback would
-        t0 = time.monotonic()
-        with pytest.raises(KeyboardInterrupt):
-            time.sleep(30)
-        assert time.monotonic() - t0 < 25
-        interrupts.caught()
-    assert signal.getsignal(signal.SIGINT) is not interrupts._handler
-
-
 def test_a_bad_flag_value_names_the_flag_and_creates_nothing(tmp_path, capsys):
     out = tmp_path / "run"
     code = cli.main(["train", "--task", "navigation", "--mode", "continuous", "--expert", str(NAV_BAG),

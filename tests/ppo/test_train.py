@@ -195,18 +195,20 @@ def test_cli_out_under_a_file_is_one_line_exit_2(tmp_path):
     assert line.startswith("swarm-train: --out") and str(blocker) in line and "not a directory" in line
 
 
-def test_cli_ctrl_c_is_one_line_exit_130_and_resumable(tmp_path):
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_cli_ctrl_c_or_sigterm_is_one_line_exit_130_or_143_and_resumable(tmp_path, signum, code):
     cmd = [*SWARM_TRAIN, *TINY, "--total-robot-steps", "400000", "--out", str(tmp_path)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not list((tmp_path / "checkpoints").glob("ckpt_*.json")):
         assert proc.poll() is None, proc.communicate()
         time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130
+    assert proc.returncode == code, err
     line = one_line(err)
     assert "interrupted" in line and "checkpoints" in line and "resume" in line
+    assert ("by SIGTERM" in line) == (signum == signal.SIGTERM), line
     kept = sorted(p.name for p in (tmp_path / "checkpoints").glob("ckpt_*.json"))
     assert kept and f"update {int(kept[-1][5:11])}" in line
     # the same command with a budget that ends soon resumes from the kept checkpoint

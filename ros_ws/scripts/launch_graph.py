@@ -46,7 +46,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any, Sequence
+from typing import IO, Any, Callable, Sequence
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from graph_tools import Expectation, GraphProbe  # noqa: E402
@@ -562,7 +562,9 @@ def _kv(items: list[str], what: str) -> dict[str, str]:
     return out
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, make_graph: Callable[[GraphConfig], Graph] | None = None) -> int:
+    """The launcher; `make_graph` builds the Graph from the parsed configuration (default
+    Graph; netns_graph.py passes one that runs each node in a network namespace)."""
     a = parse_args(argv)
     cfg = GraphConfig(task=a.task, num_robots=a.num_robots, mode=a.mode, seed=a.seed, episodes=a.episodes,
                       episode_steps=a.episode_steps, actor=a.actor, deterministic=not a.stochastic,
@@ -586,7 +588,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     try:
-        graph = Graph(cfg)
+        graph = (make_graph or Graph)(cfg)
     except ValueError as exc:
         print(f"launch_graph: {exc}", file=sys.stderr, flush=True)
         return 2

@@ -445,9 +445,12 @@ class NetnsRun:
 
 
 def report_counters(counters: dict[str, dict[str, int]]) -> None:
+    """One line per link, then all of them as JSON (what the tests and the benchmark read)."""
     for role, c in counters.items():
         print(f"[netns_graph] link of {role}: sent {c['sent_bytes'] / 1e6:.2f} MB ({c['sent_packets']} packets), "
               f"received {c['received_bytes'] / 1e6:.2f} MB ({c['received_packets']} packets)", flush=True)
+    if counters:
+        print(f"[netns_graph] link counters {json.dumps(counters, sort_keys=True)}", flush=True)
 
 
 def parse_args(argv: Sequence[str]) -> tuple[argparse.Namespace, list[str]]:

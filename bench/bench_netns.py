@@ -285,6 +285,20 @@ def drop_report(data: dict[str, list], per_robot: dict[int, tuple], t_down: floa
             # In lockstep the robot is stepped (with zero) only once the simulator gave up on it.
             still &= mid > t_down + 4.5
         r["robot_max_step_m_while_cut_off"] = round(float(step[still].max()), 5) if still.any() else None
+        r["robot_moved_while_cut_off_m"] = round(float(step[still].sum()), 4)
+        # A stopped robot can still be pushed: steps with motion, and whether another robot
+        # touched it then (centre distance < 2 radii + 5 mm).
+        moving = still & (step > 1e-3)
+        if moving.any():
+            near = []
+            for j in range(1, args.robots):
+                pj = np.asarray(data.get(f"/epuck_{j}/pose", []), dtype=np.float64).reshape(-1, 4)
+                if len(pj):
+                    k = np.clip(np.searchsorted(pj[:, 0], pose[1:, 0][moving]), 0, len(pj) - 1)
+                    near.append(np.hypot(pose[1:, 2][moving] - pj[k, 2], pose[1:, 3][moving] - pj[k, 3]))
+            closest = np.min(np.vstack(near), axis=0) if near else np.full(int(moving.sum()), np.inf)
+            r["robot_moving_steps_while_cut_off"] = int(moving.sum())
+            r["of_them_touched_by_another_robot"] = int((closest < 2 * 0.037 + 0.005).sum())
         r["robot_moved_before_m"] = round(float(step[(mid > t_down - 3) & (mid < t_down)].sum()), 3)
         r["robot_moved_5s_after_up_m"] = round(float(step[(mid > t_up) & (mid < t_up + 5)].sum()), 3)
     # The other robots meanwhile: their commands on the robot host during the drop.

@@ -480,7 +480,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if "--log-dir" in launch_args[:-1]:
         log_dir = launch_args[launch_args.index("--log-dir") + 1]
     stop: dict[str, int | None] = {"signal": None}
-    run = NetnsRun(a.discovery, a.own_host, log_dir)
+    try:
+        run = NetnsRun(a.discovery, a.own_host, log_dir)
+    except ValueError as exc:
+        print(f"netns_graph: {exc}", file=sys.stderr, flush=True)
+        return 2
 
     def on_signal(signum: int, _frame: Any) -> None:
         stop["signal"] = signum
@@ -497,13 +501,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
         if stop["signal"] is not None:
             return 128 + stop["signal"]
-        launcher = run.start_launcher(launch_args)
-        while True:
-            try:
-                code = launcher.wait()
-                break
-            except InterruptedError:       # pragma: no cover (PEP 475 retries)
-                continue
+        try:
+            launcher = run.start_launcher(launch_args)
+        except OSError as exc:
+            print(f"netns_graph: cannot start the launcher: {exc}", file=sys.stderr, flush=True)
+            return 1
+        code = launcher.wait()
     finally:
         run.close()
         report_counters(run.final_counters)

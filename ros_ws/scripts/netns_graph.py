@@ -365,11 +365,14 @@ class NetnsRun:
     every exit path (use as a context manager; `close` is also registered with atexit)."""
 
     def __init__(self, discovery: str = "multicast", own_hosts: Sequence[int] = (),
-                 log_dir: str | None = None) -> None:
+                 log_dir: str | None = None, bridge_multicast: bool | None = None) -> None:
+        """`bridge_multicast`: whether the bridge forwards multicast (default: only with
+        multicast discovery; False with it is the control case: nothing can be discovered)."""
         if discovery not in DISCOVERY:
             raise ValueError(f"discovery must be one of {DISCOVERY} (got {discovery!r})")
         self.discovery = discovery
-        self.topology = Topology(own_hosts=own_hosts, multicast=discovery == "multicast")
+        mcast = discovery == "multicast" if bridge_multicast is None else bridge_multicast
+        self.topology = Topology(own_hosts=own_hosts, multicast=mcast)
         self.log_dir = Path(log_dir) if log_dir else None
         self.server: DiscoveryServer | None = None
         self.launcher: subprocess.Popen | None = None

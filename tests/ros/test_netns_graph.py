@@ -194,6 +194,24 @@ def test_sigkilled_script_takes_its_nodes_and_the_next_run_sweeps_its_hosts(tmp_
     assert not _namespaces_of(proc.pid) and not _bridge_exists(proc.pid)
 
 
+def test_without_the_server_a_bridge_without_multicast_discovers_nothing(tmp_path) -> None:
+    """The control case of the server run: its bridge forwards no multicast, so there the
+    graph is found through the discovery server or not at all."""
+    _require_namespaces()
+    from netns_graph import NetnsRun
+    out = tmp_path / "out.txt"
+    with NetnsRun("multicast", bridge_multicast=False) as run:
+        run.setup()
+        with open(out, "w") as f:
+            launcher = run.start_launcher(["--task", "searching", "--num-robots", "2", "--episodes", "1",
+                                           "--episode-steps", "20", "--discovery-timeout", "20"],
+                                          stdout=f, stderr=subprocess.STDOUT)
+        code = launcher.wait(timeout=300)
+    text = out.read_text()
+    assert code == 1, text
+    assert "discovery incomplete after 20.0 s" in text and "/epuck_0/ls0: 0/1 publishers" in text, text
+
+
 def test_no_namespaces_is_a_clear_error_with_exit_2(tmp_path) -> None:
     """Root without capabilities (as in an unprivileged container): ip is refused, exit 2."""
     proc = subprocess.Popen(["setpriv", "--bounding-set=-all", "--inh-caps=-all", "--", sys.executable, str(SCRIPT),

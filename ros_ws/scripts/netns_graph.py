@@ -392,7 +392,8 @@ class NetnsRun:
             self.server.wait_ready()
         hosts = ", ".join(f"{h.role} {h.netns} {h.address}" for h in self.topology.hosts.values())
         print(f"[netns_graph] hosts: {hosts}; bridge {self.topology.bridge}; discovery {self.discovery}"
-              + (f" at {self.server.locator} (the bridge forwards no multicast)" if self.server else ""), flush=True)
+              + (f" at {self.server.locator} (the bridge forwards no multicast)" if self.server else ""),
+              file=sys.stderr, flush=True)
 
     def env(self) -> dict[str, str]:
         return {**graph_env(self.discovery, self.server),

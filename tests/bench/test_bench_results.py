@@ -23,6 +23,8 @@ SMOKE = {
             "--robot-steps-per-round", "3200"],
     "graph": ["bench_graph.py", "--robots", "2", "--steps", "30"],
     "graph_realtime": ["bench_graph_realtime.py", "--robots", "2", "--duration", "2"],
+    "netns": ["bench_netns.py", "--robots", "2", "--runs", "lockstep_multicast", "drop_realtime", "--steps", "30",
+              "--drop-at", "2", "--drop", "2", "--drop-duration", "6"],
     "recorder": ["bench_recorder.py", "--rates", "200", "--seconds", "0.5", "--robots", "1", "--io-steps", "10"],
 }
 

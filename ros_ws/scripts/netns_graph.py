@@ -340,6 +340,13 @@ def make_netns_graph(spec: dict[str, Any]) -> Any:
             env = ["env", "-u", "ROS_SUPER_CLIENT"] if client else []
             return ["ip", "netns", "exec", hosts[role]["netns"], *env, *cmd]
 
+        def start(self) -> None:
+            unused = sorted(int(r[1:]) for r in hosts if r.startswith("k") and int(r[1:]) not in self.cfg.with_policy())
+            if unused:
+                print(f"[netns_graph] --own-host {unused}: no such robot with a policy node "
+                      f"({self.cfg.num_robots} robots); those hosts stay empty", file=sys.stderr, flush=True)
+            super().start()
+
         def sim_command(self) -> list[str]:
             return self._on("robot", super().sim_command(), client=plain_client)
 

@@ -58,7 +58,7 @@ from _results import BenchRun  # noqa: E402
 from netns_graph import NetnsError, NetnsRun  # noqa: E402
 
 RUNS = ("lockstep_multicast", "realtime_multicast", "lockstep_server", "realtime_server",
-        "drop_realtime", "drop_lockstep")
+        "drop_realtime", "drop_lockstep", "capped_realtime")
 CMD_TIMEOUT = 0.5            # sim_node's default cmd_timeout (realtime)
 
 
@@ -162,11 +162,11 @@ def netem_available() -> dict[str, Any]:
 
 
 # -- one run -------------------------------------------------------------------------------------------
-def run_one(name: str, args: argparse.Namespace, work: Path) -> dict[str, Any]:
+def run_one(name: str, args: argparse.Namespace, work: Path, cap_mbit: float | None = None) -> dict[str, Any]:
     mode = "lockstep" if "lockstep" in name else "realtime"
     discovery = "multicast" if name.endswith("multicast") else "server"
     drop = name.startswith("drop")
-    d = work / name
+    d = work / (name + (f"_{cap_mbit:g}" if cap_mbit else ""))
     d.mkdir()
     bag, logs, stats = d / "bag", d / "logs", d / "stats.json"
     steps = args.drop_lockstep_steps if (drop and mode == "lockstep") else args.steps
@@ -178,6 +178,13 @@ def run_one(name: str, args: argparse.Namespace, work: Path) -> dict[str, Any]:
     out: dict[str, Any] = {"run": name, "mode": mode, "discovery": discovery, "robots": args.robots}
     with NetnsRun(discovery, own_hosts=[0] if drop else [], log_dir=str(logs)) as run:
         run.setup()
+        if cap_mbit:
+            # WiFi-like uplink of the robot host: a token bucket on what it sends (tbf exists
+            # here; netem does not), queueing up to 100 ms before dropping.
+            robot_ns = run.topology.hosts["robot"].netns
+            subprocess.run(["ip", "netns", "exec", robot_ns, "tc", "qdisc", "add", "dev", "eth0", "root", "tbf",
+                            "rate", f"{cap_mbit}mbit", "burst", "32kbit", "latency", "100ms"], check=True)
+            out["uplink_cap_mbit"] = cap_mbit
         listen_out = d / "listener.json"
         env = {**os.environ, **run.env()}
         listener = subprocess.Popen(["ip", "netns", "exec", run.topology.hosts["robot"].netns, sys.executable,
@@ -223,6 +230,13 @@ def run_one(name: str, args: argparse.Namespace, work: Path) -> dict[str, Any]:
         listener.send_signal(signal.SIGINT)
         listener.wait(timeout=60)
         counters = run.topology.counters()
+        if cap_mbit:
+            tc = subprocess.run(["ip", "netns", "exec", run.topology.hosts["robot"].netns, "tc", "-s", "qdisc",
+                                 "show", "dev", "eth0"], capture_output=True, text=True).stdout
+            m = re.search(r"Sent (\d+) bytes (\d+) pkt \(dropped (\d+), overlimits (\d+)", tc)
+            if m:
+                out["uplink_tbf"] = {"sent_bytes": int(m.group(1)), "sent_packets": int(m.group(2)),
+                                     "dropped_packets": int(m.group(3)), "overlimits": int(m.group(4))}
     text = launcher_log.read_text()
     out["policy_restarts"] = len(re.findall(r"restarted it as pid", text))
     out["link_bytes"] = {r: {"sent": c["sent_bytes"], "received": c["received_bytes"]} for r, c in counters.items()}
@@ -337,6 +351,8 @@ def main() -> int:
     p.add_argument("--drop-duration", type=float, default=30.0, help="seconds of the realtime drop run")
     p.add_argument("--drop-lockstep-steps", type=int, default=2000, help="steps of the lockstep drop run")
     p.add_argument("--runs", nargs="+", choices=RUNS, default=list(RUNS))
+    p.add_argument("--cap-mbit", type=float, nargs="+", default=[4.0, 2.0],
+                   help="capped_realtime: the robot host's uplink rate(s), Mbit/s (tc tbf)")
     p.add_argument("--keep", default=None, metavar="DIR", help="keep bags and logs in DIR (default: a temporary folder)")
     args = p.parse_args()
     if args.listen:
@@ -348,10 +364,12 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="bench_netns_") as scratch:
         tmp = args.keep or scratch
         Path(tmp).mkdir(parents=True, exist_ok=True)
-        for name in args.runs:
-            print(f"[bench_netns] {name} ... (load {os.getloadavg()[0]:.1f})", file=sys.stderr, flush=True)
+        todo = [(n, c) for n in args.runs for c in (args.cap_mbit if n == "capped_realtime" else [None])]
+        for name, cap in todo:
+            print(f"[bench_netns] {name}{f' at {cap:g} Mbit/s' if cap else ''} ... (load {os.getloadavg()[0]:.1f})",
+                  file=sys.stderr, flush=True)
             try:
-                r = run_one(name, args, Path(tmp))
+                r = run_one(name, args, Path(tmp), cap)
             except NetnsError as exc:
                 print(f"bench_netns: cannot make the hosts: {exc}", file=sys.stderr)
                 return 2

@@ -19,6 +19,11 @@ Runs (one line of progress each, on stderr):
   meanwhile, the lockstep stall, whether the policy node was restarted (it must not be), and
   what the bag holds (completeness per topic).
 
+* ``capped_realtime`` (discovery server): the realtime run with the robot host's uplink limited
+  by a token bucket (``tc qdisc add dev eth0 root tbf rate <R>mbit burst 32kbit latency 100ms``
+  in its namespace), one run per ``--cap-mbit`` rate: WiFi bandwidth, the one link property
+  this kernel's tc can shape. Also reported: the bucket's sent and dropped packets.
+
 Command latency: a listener process on the robot host (the simulator's namespace) takes every
 robot's ``ls7`` (the last message of each observation) and ``cmd_vel`` with their DDS source
 timestamps; a command's latency is its arrival there minus the source timestamp of the latest
@@ -30,7 +35,7 @@ Delay and random loss are not measured: this kernel has no ``sch_netem`` (``tc q
 says "Specified qdisc kind is unknown") nor tc classifiers/actions for random drops; the bench
 checks and records that.
 
-    python bench/bench_netns.py                     # every run (about 6 minutes)
+    python bench/bench_netns.py                     # every run (about 9 minutes)
     python bench/bench_netns.py --runs drop_realtime --drop 5
 """
 from __future__ import annotations

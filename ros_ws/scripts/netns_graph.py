@@ -264,7 +264,12 @@ class DiscoveryServer:
     def __init__(self, netns: str, address: str, port: int = DS_PORT, log_path: Path | None = None) -> None:
         self.address, self.port = address, port
         cmd, env = discovery_server_command()
-        self.log_path = log_path or Path(tempfile.mkstemp(prefix="swarm_ds_", suffix=".log")[1])
+        self._temp_log = log_path is None
+        if log_path is None:
+            fd, name = tempfile.mkstemp(prefix="swarm_ds_", suffix=".log")
+            os.close(fd)
+            log_path = Path(name)
+        self.log_path = log_path
         self.log = open(self.log_path, "wb")
         self.proc = subprocess.Popen(
             _die_with_parent(["ip", "netns", "exec", netns, *cmd, "-i", "0", "-l", address, "-p", str(port)]),
@@ -296,6 +301,8 @@ class DiscoveryServer:
                 self.proc.kill()
                 self.proc.wait(timeout=5)
         self.log.close()
+        if self._temp_log:
+            self.log_path.unlink(missing_ok=True)
 
 
 SETPRIV = shutil.which("setpriv")
@@ -399,7 +406,8 @@ class NetnsRun:
             self.server.wait_ready()
         hosts = ", ".join(f"{h.role} {h.netns} {h.address}" for h in self.topology.hosts.values())
         print(f"[netns_graph] hosts: {hosts}; bridge {self.topology.bridge}; discovery {self.discovery}"
-              + (f" at {self.server.locator} (the bridge forwards no multicast)" if self.server else ""),
+              + (f" at {self.server.locator}" if self.server else "")
+              + ("" if self.topology.multicast else " (the bridge forwards no multicast)"),
               file=sys.stderr, flush=True)
 
     def env(self) -> dict[str, str]:

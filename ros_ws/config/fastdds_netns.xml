@@ -2,9 +2,9 @@
 <!-- Fast DDS profile for the graph split over network namespaces (ros_ws/scripts/netns_graph.py),
      i.e. for nodes on different hosts. Two things:
      1. UDPv4 only: Fast DDS's built-in shared-memory transport is switched off. Processes in
-        different network namespaces of one machine share /dev/shm and could otherwise exchange
-        samples through it, bypassing the links that stand in for the network; on real hosts
-        it changes nothing for traffic between hosts (shared memory only ever works within one).
+        different network namespaces of one machine share /dev/shm and could in principle
+        exchange samples through it, bypassing the links that stand in for the network; on real
+        hosts it changes nothing for traffic between hosts (shared memory only works within one).
      2. The same writer timing as fastdds_graph.xml: reliable writers send heartbeats every
         100 ms instead of every 3 s, so a sample a loaded reader missed is asked for again
         within about 0.1 s (docs/ros_graph.md, "Recording losses").

@@ -2,8 +2,7 @@
 """Benchmark how hard searching is under a light preset: boxes collected per episode.
 
 Runs 10 seeded episodes (5 robots, 10 boxes, 800 steps by default) of each policy named on
-the command line under one light preset (epuck_sim.config.LIGHT_PRESETS) and prints JSON
-(also written to bench/results/calibration_<preset>.json):
+the command line under one light preset (epuck_sim.config.LIGHT_PRESETS) and prints JSON:
 
 - ``random``: uniform wheel commands in [-1, 1] (the random baseline of DESIGN.md);
 - ``seeker``: the hand-written Braitenberg seeker of irl_trainer's controllers, fed the
@@ -11,6 +10,10 @@ the command line under one light preset (epuck_sim.config.LIGHT_PRESETS) and pri
   long-range light it collects everything, with a short-range one it must stumble on boxes);
 - ``actor:<path>``: a trained PPO actor (run directory, checkpoint or actor.safetensors),
   deterministic (mean action), e.g. the 50k-step policy and the 1M-step expert.
+
+The JSON goes to bench/results/calibration-<UTC date>.json with the run block of
+bench/_results.py (command, commit, dates, CPU count, load at start and end); `--out` also
+writes a copy to a path of your choice.
 
 Also reports the preset's sensor profile: the noise-free brightness of a front sensor facing a
 box at several distances and the additive noise in brightness units, so "seen only nearby"
@@ -20,8 +23,7 @@ point here; counts are deterministic given the seeds).
 from __future__ import annotations
 
 import argparse
-import json
-import os
+import sys
 import time
 from pathlib import Path
 from typing import Any, Callable
@@ -31,8 +33,8 @@ import numpy as np
 from epuck_sim.config import LIGHT_PRESETS, SimConfig
 from epuck_sim.light import LightModel, irradiance_to_brightness
 from epuck_sim.vec_env import BatchedSwarmEnv
+from _results import BenchRun  # bench/_results.py: the results file with command, commit, dates, load
 
-RESULTS = Path(__file__).resolve().parent / "results"
 DISTANCES = (0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.75, 1.0, 1.5)
 
 
@@ -105,14 +107,14 @@ def main() -> None:
     p.add_argument("--num-robots", type=int, default=5)
     p.add_argument("--num-boxes", type=int, default=10)
     p.add_argument("--episode-steps", type=int, default=800)
-    p.add_argument("--out", type=Path, default=None, help="JSON path (default bench/results/calibration_<preset>.json)")
+    p.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     a = p.parse_args()
+    bench_run = BenchRun("calibration")
     cfg = SimConfig(task="searching", num_robots=a.num_robots, num_boxes=a.num_boxes,
                     episode_steps=a.episode_steps, light_preset=a.preset)
     result: dict[str, Any] = {"preset": a.preset, "light": {k: v for k, v in cfg.to_dict().items()
                                                             if k.startswith("light_") or k.startswith("find_")},
-                              "sensor": sensor_profile(cfg), "policies": {},
-                              "load_average_start": list(os.getloadavg())}
+                              "sensor": sensor_profile(cfg), "policies": {}}
     for name in a.policies:
         t0 = time.perf_counter()
         if name == "random":
@@ -126,13 +128,11 @@ def main() -> None:
         res = run(cfg, pol, a.episodes, a.seed)
         res["wall_s"] = round(time.perf_counter() - t0, 1)
         result["policies"][name] = res
-    result["load_average_end"] = list(os.getloadavg())
-    result["command"] = "python bench/bench_calibration.py " + " ".join(os.sys.argv[1:])
-    text = json.dumps(result, indent=2)
-    print(text)
-    out = a.out or RESULTS / f"calibration_{a.preset}.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text + "\n")
+        print(f"[bench] {name}: {res['boxes_mean']} boxes per episode ({res['wall_s']} s)", file=sys.stderr)
+    path = bench_run.finish(result)
+    if a.out is not None:
+        a.out.parent.mkdir(parents=True, exist_ok=True)
+        a.out.write_text(path.read_text())
 
 
 if __name__ == "__main__":

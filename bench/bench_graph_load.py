@@ -4,11 +4,14 @@
 Runs ``bash scripts/run_graph.sh --task searching --num-robots 5 --episodes 2 --record DIR``
 (plus ``--log-dir``, which changes nothing else) ``--runs`` times, one after another, while
 ``--burners`` busy-loop processes keep the 2 cores loaded (4 burners: load about 4 plus the
-graph). Per run it prints one JSON line: exit code, wall time, lockstep steps/s (recorded
-steps over the span of the bag's log times), messages lost per topic (the recorder's
-completeness summary and the exact count the launcher checks: episodes x (steps + 1) per
-sensor topic), and the 1-minute load average at start and end. Then a JSON summary: lost per
-run, runs with no loss, the longest streak of loss-free runs.
+graph). Per run it prints one JSON line on stderr (the progress): exit code, wall time,
+lockstep steps/s (recorded steps over the span of the bag's log times), messages lost per
+topic (the recorder's completeness summary and the exact count the launcher checks: episodes
+x (steps + 1) per sensor topic), and the 1-minute load average at start and end. At the end
+the JSON result, the runs and a summary (lost per run, runs with no loss, the longest streak of
+loss-free runs), goes to stdout and to bench/results/graph_load-<UTC date>.json with the run
+block of bench/_results.py (command, commit, dates, CPU count, load at start and end).
+``--episode-steps`` other than the launcher's 800 is passed on (the smoke test's short runs).
 
 ``--snapshot`` (default on) copies the launcher scripts into a temporary tree first, so that
 editing the working tree during a long benchmark does not change the runs (the packages are
@@ -32,7 +35,10 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "irl_trainer"))
 
+from _results import BenchRun  # noqa: E402  (bench/_results.py: the results file)
+
 LIGHTS = tuple(f"ls{i}" for i in range(8))
+LAUNCHER_EPISODE_STEPS = 800
 
 
 def start_burners(n: int) -> list[subprocess.Popen]:
@@ -92,11 +98,13 @@ def main() -> int:
     ap.add_argument("--task", default="searching")
     ap.add_argument("--num-robots", type=int, default=5)
     ap.add_argument("--episodes", type=int, default=2)
-    ap.add_argument("--episode-steps", type=int, default=800, help="the launcher's default; not passed")
+    ap.add_argument("--episode-steps", type=int, default=LAUNCHER_EPISODE_STEPS,
+                    help="steps per episode (the launcher's default is not passed, so the command is the README's)")
     ap.add_argument("--no-snapshot", action="store_true", help="run the working tree's scripts")
     ap.add_argument("--keep-bags", action="store_true", help="keep every bag (default: only incomplete ones)")
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per run before it is killed")
     a = ap.parse_args()
+    bench_run = BenchRun("graph_load")
     # Started in the background, SIGINT may be ignored: make SIGINT and SIGTERM end the runs
     # through the finally below (burners and the running graph are stopped).
     signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -115,6 +123,8 @@ def main() -> int:
             cmd = ["bash", str(root / "scripts" / "run_graph.sh"), "--task", a.task,
                    "--num-robots", str(a.num_robots), "--episodes", str(a.episodes),
                    "--record", str(bag), "--log-dir", str(run_dir / "logs")]
+            if a.episode_steps != LAUNCHER_EPISODE_STEPS:
+                cmd += ["--episode-steps", str(a.episode_steps)]
             load_start = os.getloadavg()[0]
             t0 = time.monotonic()
             with open(run_dir / "launcher.log", "wb") as log:
@@ -133,7 +143,7 @@ def main() -> int:
                    "load_start": round(load_start, 2), "load_end": round(os.getloadavg()[0], 2)}
             row.update(analyse(bag, a.num_robots, a.episodes, a.episode_steps))
             results.append(row)
-            print(json.dumps(row), flush=True)
+            print(json.dumps(row), file=sys.stderr, flush=True)
             if row.get("lost", 1) == 0 and code == 0 and not a.keep_bags:
                 shutil.rmtree(bag, ignore_errors=True)
     finally:
@@ -149,14 +159,14 @@ def main() -> int:
         streak = streak + 1 if ok else 0
         best = max(best, streak)
     rates = [r["steps_per_s"] for r in results if r.get("steps_per_s")]
-    summary = {"summary": True, "runs": len(results), "burners": a.burners,
+    summary = {"runs": len(results), "burners": a.burners,
                "lost_per_run": lost, "runs_without_loss": sum(1 for x in lost if x == 0),
                "exit_codes": [r["exit_code"] for r in results],
                "longest_loss_free_streak": best,
                "steps_per_s_min_mean_max": [min(rates), round(sum(rates) / len(rates), 1), max(rates)] if rates else None,
                "load_min_max": [min(r["load_start"] for r in results), max(r["load_end"] for r in results)] if results else None,
                "out": str(out)}
-    print(json.dumps(summary), flush=True)
+    bench_run.finish({"bench": "graph_load", "runs": results, "summary": summary})
     return 0
 
 

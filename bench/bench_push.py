@@ -7,6 +7,8 @@ Printed as JSON per push: the largest gap between consecutive commands from the 
 sending to its answer (+0.3 s) and, for comparison, over the 3 s before it without a push
 (the machine's own jitter at this load), the client's call time, the result, the policy node's RSS
 (its own process and, separately, the set-parameters child) before and after, and the load average.
+The JSON also goes to bench/results/push-<UTC date>.json with the run block of bench/_results.py
+(command, commit, dates, CPU count, load at start and end).
 
     python bench/bench_push.py [--sizes 1,10,50,100] [--max-weights-bytes N]
 
@@ -39,6 +41,7 @@ from launch_graph import Graph, GraphConfig  # noqa: E402
 from ros_graph_helpers import constant_actor, save, wait_until  # noqa: E402
 
 from epuck_sim import ros_contract as rc  # noqa: E402
+from _results import BenchRun  # noqa: E402  (bench/_results.py: the results file)
 
 
 def rss_mb(pid: int) -> dict[str, float]:
@@ -63,6 +66,7 @@ def main() -> None:
     ap.add_argument("--sizes", default="1,10,50,100", help="push sizes in MB")
     ap.add_argument("--max-weights-bytes", type=int, default=0, help="policy node cap (0: its default)")
     args = ap.parse_args()
+    bench_run = BenchRun("push")
     work = Path(tempfile.mkdtemp(prefix="bench_push_"))
     actor = save(constant_actor(2, 1.5, 0.5), work / "circle.safetensors")
     policy_params = {"max_weights_bytes": args.max_weights_bytes} if args.max_weights_bytes else {}
@@ -101,8 +105,8 @@ def main() -> None:
                          "rss_before_mb": before, "rss_after_mb": rss_mb(pid),
                          "load_avg_1min": [round(load0, 2), round(os.getloadavg()[0], 2)]})
             print(json.dumps(runs[-1]), file=sys.stderr, flush=True)
-    print(json.dumps({"bench": "push", "cpus": os.cpu_count(), "max_weights_bytes": args.max_weights_bytes or
-                      "default (4 MiB)", "runs": runs}, indent=2))
+    bench_run.finish({"bench": "push", "cpus": os.cpu_count(), "max_weights_bytes": args.max_weights_bytes or
+                      "default (4 MiB)", "runs": runs})
 
 
 if __name__ == "__main__":

@@ -24,7 +24,17 @@ SMOKE = {
     "graph": ["bench_graph.py", "--robots", "2", "--steps", "30"],
     "graph_realtime": ["bench_graph_realtime.py", "--robots", "2", "--duration", "2"],
     "recorder": ["bench_recorder.py", "--rates", "200", "--seconds", "0.5", "--robots", "1", "--io-steps", "10"],
+    "graph_load": ["bench_graph_load.py", "--runs", "1", "--burners", "0", "--num-robots", "2", "--episodes", "1",
+                   "--episode-steps", "20"],
+    "push": ["bench_push.py", "--sizes", "0.01"],
+    "calibration": ["bench_calibration.py", "--episodes", "1", "--episode-steps", "20", "--num-robots", "2",
+                    "--num-boxes", "2", "--policies", "random", "seeker"],
 }
+
+
+def test_every_bench_script_has_a_smoke_test() -> None:
+    scripts = {p.name for p in BENCH.glob("bench_*.py")}
+    assert scripts == {argv[0] for argv in SMOKE.values()}
 
 
 @pytest.mark.parametrize("bench", sorted(SMOKE))

@@ -34,6 +34,7 @@ cell, and fail the test.
 """
 from __future__ import annotations
 
+import functools
 import json
 import math
 import re
@@ -200,7 +201,8 @@ def check(markdown: str, root: Path, tracked: Callable[[str], bool] | None) -> t
         for t_index, table in enumerate(found):
             where_t = f"'## {section}' table {t_index + 1} ({' | '.join(table.header)})"
             task_col = next((table.header.index(c) for c in TASK_COLUMNS if c in table.header), None)
-            for row in table.rows:
+            for r_index, row in enumerate(table.rows):
+                where_r = f"row {r_index + 1} '{row[0]}'"
                 task = row[task_col].split()[0] if task_col is not None and row[task_col] else None
                 sources = citations(table.preamble, task)
                 for cell in row:
@@ -210,7 +212,7 @@ def check(markdown: str, root: Path, tracked: Callable[[str], bool] | None) -> t
                 for src in sources:
                     got = numbers(src)
                     if isinstance(got, str):
-                        problems.append(f"{where_t}, row '{row[0]}': cited file {src} {got}")
+                        problems.append(f"{where_t}, {where_r}: cited file {src} {got}")
                         broken = True     # its figures are not looked up: the file is the problem
                     else:
                         pool += got
@@ -221,23 +223,44 @@ def check(markdown: str, root: Path, tracked: Callable[[str], bool] | None) -> t
                     figs = figures(cell)
                     checked += len(figs)
                     if figs and not sources:
-                        problems.append(f"{where_t}, row '{row[0]}', column '{name}': figures "
+                        problems.append(f"{where_t}, {where_r}, column '{name}': figures "
                                         f"{[f.text for f in figs]} cite no results file")
                         continue
                     for fig in [] if broken else figs:
                         if not matches(fig, pool):
-                            problems.append(f"{where_t}, row '{row[0]}', column '{name}': {fig.text!r} "
+                            problems.append(f"{where_t}, {where_r}, column '{name}': {fig.text!r} "
                                             f"occurs in none of {sources}")
     return problems, checked
 
 
 # ---------------------------------------------------------------------------------- the README
 
+README = (ROOT / "README.md").read_text()
 
-def test_readme_figures_are_all_in_their_cited_results_files() -> None:
-    problems, checked = check((ROOT / "README.md").read_text(), ROOT, git_tracked(ROOT))
-    assert checked >= 20, f"only {checked} figures found: did the tables move?"
-    assert not problems, "README figures without a source:\n" + "\n".join(problems)
+
+@functools.lru_cache(maxsize=1)
+def _readme_problems() -> tuple[tuple[str, ...], int]:
+    problems, checked = check(README, ROOT, git_tracked(ROOT))
+    return tuple(problems), checked
+
+
+def _row_ids() -> list[str]:
+    """One test per table row ("Results 2 row 1: searching / segmented"), so a failure names it."""
+    return [f"{section} {t + 1} row {r + 1}: {row[0][:50]}" for section, found in tables(README).items()
+            for t, table in enumerate(found) for r, row in enumerate(table.rows)]
+
+
+def test_readme_has_the_tables_and_their_figures() -> None:
+    problems, checked = _readme_problems()
+    assert not [p for p in problems if p.startswith("section")], problems
+    assert checked >= 40, f"only {checked} figures found: did the tables move?"
+
+
+@pytest.mark.parametrize("row", _row_ids())
+def test_readme_row_figures_are_in_their_cited_results_files(row: str) -> None:
+    section, t, _, r = row.split(":", 1)[0].split(" ")
+    mine = [p for p in _readme_problems()[0] if p.startswith(f"'## {section}' table {t} (") and f", row {r} '" in p]
+    assert not mine, "figures without a source:\n" + "\n".join(mine)
 
 
 # ------------------------------------------------------------- the checker on synthetic READMEs

@@ -1,20 +1,25 @@
-"""Shared tiny runs: one searching/segmented and one navigation/continuous run directory."""
+"""Shared run root for the report tests: what the real offline IRL loop writes (tinyloop.py).
+
+`runs_root` runs irl_trainer.loop.run_irl at a tiny budget for the paper's two settings, once
+per session; `report_dir` is the report built from it.
+"""
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import pytest
 
-from .tinyrun import make_run
+from .tinyloop import run_tiny_loop
 
 
 @pytest.fixture(scope="session")
 def runs_root(tmp_path_factory) -> Path:
-    """A `reproduce`-style root with two settings (bags, reward nets, metrics.json)."""
-    root = tmp_path_factory.mktemp("irl_runs")
-    make_run(root / "runs" / "searching_segmented", "searching", "segmented", rounds=2, seed=0)
-    make_run(root / "runs" / "navigation_continuous", "navigation", "continuous", rounds=2, seed=1)
-    return root / "runs"
+    """root/runs/searching_segmented and root/runs/navigation_continuous, from run_irl."""
+    t0 = time.perf_counter()
+    runs = run_tiny_loop(tmp_path_factory.mktemp("irl_runs"))
+    print(f"[report tests] tiny IRL runs: {time.perf_counter() - t0:.1f} s")
+    return runs
 
 
 @pytest.fixture(scope="session")

@@ -11,13 +11,14 @@ from irl_trainer.report import series
 from irl_trainer.report.episodes import Episode, RobotTrack, read_episodes
 from irl_trainer.report.runs import ReportError
 
-from .tinyrun import simulate, write_bag
+from .tinyloop import expert_bag, simulate_demos
 
 
 @pytest.fixture(scope="module")
 def searching_bag(tmp_path_factory):
-    eps, cfg = simulate("searching", 2, seed=5, expert=True)
-    path = write_bag(tmp_path_factory.mktemp("bag") / "s", "searching", eps, cfg, seed=5)
+    """The demonstrator's searching bag, as the loop's expert input, and its episodes."""
+    eps, cfg = simulate_demos("searching")
+    path = expert_bag(tmp_path_factory.mktemp("bag") / "s", "searching")
     return path, eps, cfg
 
 

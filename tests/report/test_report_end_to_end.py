@@ -1,4 +1,5 @@
-"""The report from a tiny run root: every figure, the per-round tables, config, versions."""
+"""The report from the tiny real run root (conftest.py): every figure, the per-round tables,
+config, versions, each compared with what run_irl wrote."""
 from __future__ import annotations
 
 import json
@@ -8,6 +9,7 @@ from pathlib import Path
 import imageio.v3 as iio
 import numpy as np
 
+from irl_trainer.report import document as doc
 from irl_trainer.report.__main__ import main
 
 EXPECTED_FIGURES = [
@@ -40,28 +42,36 @@ def test_markdown_links_every_figure_and_only_existing_files(report_dir: Path) -
 def test_metrics_table_has_one_row_per_round_with_the_json_values(runs_root: Path,
                                                                   report_dir: Path) -> None:
     md = (report_dir / "report.md").read_text()
+    ratios = []
     for setting in ("searching_segmented", "navigation_continuous"):
         metrics = json.loads((runs_root / setting / "metrics.json").read_text())
         for rec in metrics["rounds"]:
             metric = rec["task_metric"]
             rr = rec["reward_recovery"]
-            cells = [str(rec["round"]), f"{rec['expert_scores'][metric]:.3f}",
-                     f"{rec['policy_scores'][metric]:.3f}", f"{rec['task_metric_ratio']:.3f}",
-                     f"{rr['pearson']:.3f}", f"{rr['spearman']:.3f}", f"{rr['epic']:.3f}",
-                     f"{rec['discriminator_accuracy']:.3f}"]
+            ratios.append(rec["task_metric_ratio"])
+            cells = [str(rec["round"]), doc.fmt(rec["expert_scores"][metric]),
+                     doc.fmt(rec["policy_scores"][metric]), doc.fmt(rec["task_metric_ratio"]),
+                     doc.fmt(rr["pearson"]), doc.fmt(rr["spearman"]), doc.fmt(rr["epic"]),
+                     doc.fmt(rec["discriminator_accuracy"])]
             row = next((line for line in md.splitlines()
-                        if line.startswith(f"| {rec['round']} | {cells[1]} | {cells[2]} |")), None)
+                        if line.startswith(f"| {rec['round']} | {cells[1]} | {cells[2]} | {cells[3]} |")), None)
             assert row is not None, f"{setting} round {rec['round']} row missing"
-            for c in cells[3:]:
+            for c in cells[4:]:
                 assert f" {c} " in row
+    assert any(r is not None for r in ratios), "the tiny runs' experts scored 0: no ratio was tested"
     assert "round k" in md and "EPIC" in md and "disc. accuracy" in md
 
 
-def test_configuration_and_versions_are_reported(report_dir: Path) -> None:
+def test_configuration_and_versions_are_reported(runs_root: Path, report_dir: Path) -> None:
     md = (report_dir / "report.md").read_text()
     assert "## Software versions" in md
-    assert "| torch | 2.13.0 | 2.13.0 |" in md
-    assert "| reward_train.lr | 0.001 |" in md
+    runs = [json.loads((runs_root / s / "metrics.json").read_text())
+            for s in ("searching_segmented", "navigation_continuous")]
+    for name in ("torch", "epuck_sim"):
+        assert f"| {name} | {runs[0]['versions'][name]} | {runs[1]['versions'][name]} |" in md
+    cfg = runs[0]["config"]
+    assert f"| budget.robot_steps_per_round | {cfg['budget']['robot_steps_per_round']} |" in md
+    assert f"| recipe.reward_train.lr | {doc.fmt(cfg['recipe']['reward_train']['lr'])} |" in md
     assert md.count("### Configuration") == 2
     assert "How to read" in md
 

@@ -73,27 +73,36 @@ def test_expert_bag_of_the_other_task(runs_root: Path, tmp_path: Path) -> None:
         build_report(run, tmp_path / "out")
 
 
+def _selected(run: Path) -> int:
+    """The round the report shows (the loop's round_selection), whose files it reads."""
+    from irl_trainer.report import load_run
+    return load_run(run).final_round
+
+
 def test_missing_learner_bag_names_the_field(runs_root: Path, tmp_path: Path) -> None:
     run = _copy(runs_root, "navigation_continuous", tmp_path)
-    shutil.rmtree(run / "bags" / "round1_learner")
-    with pytest.raises(ReportError, match=r"rounds\[1\]\.bag points to a missing path"):
+    k = _selected(run)
+    shutil.rmtree(run / "bags" / f"round{k}_learner")
+    with pytest.raises(ReportError, match=rf"rounds\[{k}\]\.bag points to a missing path"):
         build_report(run, tmp_path / "out")
 
 
 def test_reward_net_of_another_mode(runs_root: Path, tmp_path: Path) -> None:
     run = _copy(runs_root, "navigation_continuous", tmp_path)
-    save_reward_net(init_reward_net(0), run / "reward_round1.safetensors", "navigation", "segmented")
-    with pytest.raises(ReportError, match=r"reward_round1\.safetensors: reward network mode is 'segmented'"):
+    k = _selected(run)
+    save_reward_net(init_reward_net(0), run / f"reward_round{k}.safetensors", "navigation", "segmented")
+    with pytest.raises(ReportError, match=rf"reward_round{k}\.safetensors: reward network mode is 'segmented'"):
         build_report(run, tmp_path / "out")
 
 
 def test_not_a_bag(runs_root: Path, tmp_path: Path) -> None:
     run = _copy(runs_root, "navigation_continuous", tmp_path)
-    bag = run / "bags" / "round1_learner"
+    k = _selected(run)
+    bag = run / "bags" / f"round{k}_learner"
     for f in bag.iterdir():
         f.unlink()
     (bag / "notes.txt").write_text("nothing here")
-    with pytest.raises(ReportError, match=r"round1_learner: cannot read it"):
+    with pytest.raises(ReportError, match=rf"round{k}_learner: cannot read it"):
         build_report(run, tmp_path / "out")
 
 
@@ -120,6 +129,9 @@ def test_selected_round_is_the_reported_one(runs_root: Path, tmp_path: Path) -> 
     shutil.copytree(src, run_dir)
     path = run_dir / "metrics.json"
     data = json.loads(path.read_text())
+    assert data["round_selection"]["method"] == "state_match"           # what the loop wrote
+    assert load_run(run_dir).final_round == data["round_selection"]["selected"]
+    path.write_text(json.dumps({k: v for k, v in data.items() if k != "round_selection"}))
     assert load_run(run_dir).final_round == len(data["rounds"]) - 1    # no selection: the last
     data["round_selection"] = {"method": "state_match", "selected": 0,
                                "distances": [0.1] + [0.5] * (len(data["rounds"]) - 1)}

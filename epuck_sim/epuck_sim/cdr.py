@@ -24,7 +24,7 @@ __all__ = ["HEADER_LE", "CdrError", "yaw_quaternion", "encode_illuminance", "enc
            "encode_odometry", "encode_bool", "encode_twist", "encode_uint32", "encode_clock",
            "stamp_prefix", "frames_tail", "encode_float32", "encode_string", "decode_illuminance", "decode_illuminance_value",
            "decode_pose_stamped", "decode_twist", "decode_float32", "decode_bool", "decode_uint32",
-           "decode_string", "BOOL_TRUE", "BOOL_FALSE"]
+           "decode_string", "BOOL_TRUE", "BOOL_FALSE", "range_tail", "encode_range", "decode_range"]
 
 _TIME = struct.Struct("<iI")
 _U32 = struct.Struct("<I")
@@ -32,6 +32,9 @@ _F64X2 = struct.Struct("<2d")
 _F64X7 = struct.Struct("<7d")
 _F64X6 = struct.Struct("<6d")
 _F32 = struct.Struct("<f")
+_F32X2 = struct.Struct("<2f")
+_F32X3 = struct.Struct("<3f")
+_F32X5 = struct.Struct("<5f")
 _F64 = struct.Struct("<d")
 _TIME_LEN = struct.Struct("<iII")     # header.stamp and the frame id's length
 _ZERO_COV = bytes(36 * 8)
@@ -131,6 +134,27 @@ def frames_tail(*frames: str) -> bytes:
     return _frames_tail(*frames)
 
 
+@functools.lru_cache(maxsize=4096)
+def range_tail(frame_id: str, radiation_type: int, field_of_view: float, min_range: float,
+               max_range: float) -> bytes:
+    """The constant middle of a sensor_msgs/msg/Range after its stamp: frame id,
+    radiation type, padding, field of view, min and max range; ``range`` and ``variance``
+    (``struct.pack("<2f", ...)``) follow."""
+    body = bytearray(8)                # stand-in for the stamp, so offsets are right
+    _string(body, frame_id)
+    body += bytes([int(radiation_type) & 0xFF])
+    body += bytes(_pad(len(body), 4))
+    body += _F32X3.pack(field_of_view, min_range, max_range)
+    return bytes(body[8:])
+
+
+def encode_range(stamp_ns: int, frame_id: str, radiation_type: int, field_of_view: float,
+                 min_range: float, max_range: float, value: float, variance: float = 0.0) -> bytes:
+    """sensor_msgs/msg/Range (Jazzy: with ``variance``)."""
+    return (stamp_prefix(stamp_ns) + range_tail(frame_id, radiation_type, field_of_view, min_range, max_range)
+            + _F32X2.pack(value, variance))
+
+
 def encode_float32(value: float) -> bytes:
     """std_msgs/msg/Float32."""
     return HEADER_LE + _F32.pack(value)
@@ -202,6 +226,21 @@ def decode_pose_stamped(data: bytes) -> tuple[int, str, float, float, float]:
     x, y, _z, qx, qy, qz, qw = _F64X7.unpack_from(body, off)
     yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
     return stamp, frame, x, y, yaw
+
+
+def decode_range(data: bytes) -> tuple[int, str, int, float, float, float, float, float]:
+    """(stamp_ns, frame_id, radiation_type, field_of_view, min_range, max_range, range,
+    variance) of a sensor_msgs/msg/Range."""
+    body = _check(data, 13, "Range")
+    stamp, frame, off = _read_header(body, "Range")
+    if off + 1 > len(body):
+        raise CdrError("Range: truncated")
+    radiation = body[off]
+    off += 1
+    off += _pad(off, 4)
+    if off + 20 > len(body):
+        raise CdrError("Range: truncated")
+    return (stamp, frame, radiation, *_F32X5.unpack_from(body, off))
 
 
 def decode_twist(data: bytes) -> tuple[float, float]:

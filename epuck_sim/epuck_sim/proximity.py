@@ -89,45 +89,49 @@ def proximity_ranges(poses: np.ndarray, boxes: np.ndarray | None, present: np.nd
     poses (..., N, 3) x, y, yaw in the arena frame; boxes (..., B, 2) square centres and
     present (..., B) bool (collected boxes are gone), or None for none; walls at
     +-arena_size / 2. A sensor whose origin lies inside another body (overlapping robots)
-    reads 0.
+    reads 0. Only bodies within reach of a robot (a centre distance test first) are
+    ray-cast, so the cost grows with the robots that are close, not with N squared.
     """
     poses = np.asarray(poses, dtype=np.float64)
-    o, u = sensor_rays(poses, headings)                                   # (..., N, S, 2)
+    lead, n = poses.shape[:-2], poses.shape[-2]
+    flat = poses.reshape(-1, n, 3)                                        # (M, N, 3)
+    o, u = sensor_rays(flat, headings)                                    # (M, N, S, 2)
     # Zero direction components would divide 0 by 0 on a face; nudge them.
     safe = np.where(np.abs(u) < 1e-12, 1e-12, u)
     inv = 1.0 / safe
     h = 0.5 * float(arena_size)
     # Walls: the inner face the ray is heading for, per axis.
-    t_wall = ((np.sign(safe) * h - o) * inv).min(axis=-1)
-    best = np.minimum(np.maximum(t_wall, 0.0), NO_ECHO_RANGE)
-    # Other robots: first root of |o + t u - c|^2 = R^2 with t >= 0.
-    n = poses.shape[-2]
+    best = np.minimum(np.maximum(((np.sign(safe) * h - o) * inv).min(axis=-1), 0.0), NO_ECHO_RANGE)
+    c = flat[..., :2]
     if n > 1:
-        c = poses[..., :2]
-        rel = o[..., :, :, None, :] - c[..., None, None, :, :]            # (..., N, S, N, 2)
-        b = (rel * u[..., None, :]).sum(axis=-1)
-        cc = (rel * rel).sum(axis=-1) - ROBOT_RADIUS * ROBOT_RADIUS
-        disc = b * b - cc
-        hit = disc >= 0.0
-        t = np.where(cc <= 0.0, 0.0, -b - np.sqrt(np.where(hit, disc, 0.0)))
-        valid = hit & (t >= 0.0)
-        eye = np.eye(n, dtype=bool)[:, None, :]                          # own body excluded
-        valid &= ~eye
-        t = np.where(valid, t, np.inf).min(axis=-1)
-        best = np.minimum(best, t)
-    # Boxes: slab test of the ray against each present axis-aligned square.
+        reach = 2.0 * ROBOT_RADIUS + NO_ECHO_RANGE
+        d2 = ((c[:, :, None, :] - c[:, None, :, :]) ** 2).sum(axis=-1)   # (M, N, N)
+        d2[:, np.arange(n), np.arange(n)] = np.inf                       # own body excluded
+        m, i, j = np.nonzero(d2 < reach * reach)
+        if len(m):
+            # first root of |o + t u - c_j|^2 = R^2 with t >= 0, for the sensors of robot i
+            rel = o[m, i] - c[m, j][:, None, :]                           # (P, S, 2)
+            b = (rel * u[m, i]).sum(axis=-1)
+            cc = (rel * rel).sum(axis=-1) - ROBOT_RADIUS * ROBOT_RADIUS
+            disc = b * b - cc
+            t = np.where(cc <= 0.0, 0.0, -b - np.sqrt(np.maximum(disc, 0.0)))
+            t = np.where((disc >= 0.0) & (t >= 0.0), t, np.inf)
+            np.minimum.at(best, (m, i), t)
     if boxes is not None and np.asarray(boxes).shape[-2] > 0:
-        boxes = np.asarray(boxes, dtype=np.float64)
+        bxy = np.asarray(boxes, dtype=np.float64).reshape(len(flat), -1, 2)   # (M, B, 2)
         half = 0.5 * float(box_size)
-        lo = boxes[..., None, None, :, :] - half - o[..., :, :, None, :]  # (..., N, S, B, 2)
-        hi = lo + 2.0 * half
-        inv_b = inv[..., None, :]
-        t1, t2 = lo * inv_b, hi * inv_b
-        t_near = np.minimum(t1, t2).max(axis=-1)
-        t_far = np.maximum(t1, t2).min(axis=-1)
-        hit = (t_far >= np.maximum(t_near, 0.0))
+        reach = ROBOT_RADIUS + NO_ECHO_RANGE + half * math.sqrt(2.0)
+        d2 = ((c[:, :, None, :] - bxy[:, None, :, :]) ** 2).sum(axis=-1)  # (M, N, B)
         if present is not None:
-            hit &= np.asarray(present, dtype=bool)[..., None, None, :]
-        t = np.where(hit, np.maximum(t_near, 0.0), np.inf).min(axis=-1)
-        best = np.minimum(best, t)
-    return best
+            d2 = np.where(np.asarray(present, dtype=bool).reshape(len(flat), 1, -1), d2, np.inf)
+        m, i, k = np.nonzero(d2 < reach * reach)
+        if len(m):
+            # slab test of the sensors of robot i against square k
+            lo = (bxy[m, k] - half)[:, None, :] - o[m, i]                # (P, S, 2)
+            inv_p = inv[m, i]
+            t1, t2 = lo * inv_p, (lo + 2.0 * half) * inv_p
+            t_near = np.minimum(t1, t2).max(axis=-1)
+            t_far = np.maximum(t1, t2).min(axis=-1)
+            t = np.where(t_far >= np.maximum(t_near, 0.0), np.maximum(t_near, 0.0), np.inf)
+            np.minimum.at(best, (m, i), t)
+    return best.reshape(*lead, n, -1)

@@ -21,8 +21,10 @@ from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Illuminance
+from sensor_msgs.msg import Illuminance, Range
 from std_msgs.msg import Bool, Float32, String, UInt32
+
+from .proximity import PS_FIELD_OF_VIEW, PS_MAX_RANGE, PS_MIN_RANGE
 
 # --------------------------------------------------------------------------- names
 
@@ -43,11 +45,16 @@ LIGHT_KINDS: tuple[str, ...] = tuple(f"ls{i}" for i in range(NUM_LIGHT_SENSORS))
 SENSOR_KINDS: tuple[str, ...] = LIGHT_KINDS + ("odom", "pose", "task_flag")
 COMMAND_KINDS: tuple[str, ...] = ("cmd_vel",)
 REWARD_KINDS: tuple[str, ...] = ("reward", "irl_reward")
-ROBOT_KINDS: tuple[str, ...] = SENSOR_KINDS + COMMAND_KINDS + REWARD_KINDS
+# The infrared proximity sensors, as the real driver publishes them (sensor_msgs/Range). Not
+# part of SENSOR_KINDS: nothing the IRL pipeline needs, so recording them is opt-in.
+NUM_PROXIMITY_SENSORS = 8
+PROXIMITY_KINDS: tuple[str, ...] = tuple(f"ps{i}" for i in range(NUM_PROXIMITY_SENSORS))
+ROBOT_KINDS: tuple[str, ...] = SENSOR_KINDS + PROXIMITY_KINDS + COMMAND_KINDS + REWARD_KINDS
 
 # Message type of each topic kind, as "pkg/msg/Type" (the form rosbag2 metadata uses).
 KIND_TYPES: dict[str, str] = {
     **{k: "sensor_msgs/msg/Illuminance" for k in LIGHT_KINDS},
+    **{k: "sensor_msgs/msg/Range" for k in PROXIMITY_KINDS},
     "odom": "nav_msgs/msg/Odometry",
     "pose": "geometry_msgs/msg/PoseStamped",
     "task_flag": "std_msgs/msg/Bool",
@@ -112,6 +119,12 @@ def light_frame(name: str, index: int) -> str:
     return f"{validate_robot_name(name)}/ls{int(index)}"
 
 
+def proximity_frame(name: str, index: int) -> str:
+    """Frame id of proximity sensor `index` of a robot: ``epuck_3/ps5`` (the real driver's
+    ``ps5`` under the robot's frame prefix, like every frame of this contract)."""
+    return f"{validate_robot_name(name)}/ps{int(index)}"
+
+
 def odom_frame(name: str) -> str:
     """Odometry parent frame of a robot: ``epuck_3/odom``."""
     return f"{validate_robot_name(name)}/odom"
@@ -135,6 +148,7 @@ class RobotTopics:
     cmd_vel: str
     reward: str
     irl_reward: str
+    ps: tuple[str, ...] = ()
 
     def sensors(self) -> tuple[str, ...]:
         """Topics the simulator (or a robot driver) publishes."""
@@ -158,6 +172,7 @@ def robot_topics(name: str) -> RobotTopics:
         cmd_vel=robot_topic(name, "cmd_vel"),
         reward=robot_topic(name, "reward"),
         irl_reward=robot_topic(name, "irl_reward"),
+        ps=tuple(robot_topic(name, k) for k in PROXIMITY_KINDS),
     )
 
 
@@ -179,11 +194,13 @@ def topic_type(topic: str) -> str:
     return KIND_TYPES[parsed[1]]
 
 
-def recorded_topics(robots: Iterable[str], include_clock: bool = False) -> dict[str, str]:
+def recorded_topics(robots: Iterable[str], include_clock: bool = False,
+                    proximity: bool = False) -> dict[str, str]:
     """Default recording set: every robot topic, /arena, the description and the episode index.
 
     Returns {topic: type}. /clock is left out by default: every recorded message already
-    carries simulated time in its header or its log time.
+    carries simulated time in its header or its log time. ``proximity`` adds every robot's
+    ps0..ps7 (opt-in: the IRL pipeline does not read them).
     """
     topics: dict[str, str] = {DESCRIPTION_TOPIC: GLOBAL_TYPES[DESCRIPTION_TOPIC],
                               EPISODE_TOPIC: GLOBAL_TYPES[EPISODE_TOPIC],
@@ -191,7 +208,8 @@ def recorded_topics(robots: Iterable[str], include_clock: bool = False) -> dict[
     if include_clock:
         topics[CLOCK_TOPIC] = GLOBAL_TYPES[CLOCK_TOPIC]
     for name in robots:
-        for t in robot_topics(name).all():
+        rt = robot_topics(name)
+        for t in rt.all() + (rt.ps if proximity else ()):
             topics[t] = topic_type(t)
     return topics
 
@@ -308,6 +326,27 @@ def light_messages(name: str, raw: Sequence[float], stamp: Time | int) -> list[I
         m.header.frame_id = light_frame(name, i)
         m.illuminance = float(v)
         m.variance = 0.0
+        msgs.append(m)
+    return msgs
+
+
+def range_messages(name: str, ranges: Sequence[float], stamp: Time | int) -> list[Range]:
+    """The 8 proximity Range messages of one robot and one step, as the real driver fills
+    them (INFRARED, field of view, min and max range of :mod:`epuck_sim.proximity`)."""
+    values = _finite_vector(ranges, NUM_PROXIMITY_SENSORS, f"proximity ranges of {name}")
+    if np.any(values < 0.0):
+        raise ContractError(f"proximity ranges of {name} must be >= 0, got {values.tolist()}")
+    st = _as_stamp(stamp)
+    msgs = []
+    for i, v in enumerate(values):
+        m = Range()
+        m.header.stamp = st
+        m.header.frame_id = proximity_frame(name, i)
+        m.radiation_type = Range.INFRARED
+        m.field_of_view = float(PS_FIELD_OF_VIEW)
+        m.min_range = float(PS_MIN_RANGE)
+        m.max_range = float(PS_MAX_RANGE)
+        m.range = float(v)
         msgs.append(m)
     return msgs
 

@@ -1,12 +1,14 @@
 """sim_node: the E-puck swarm simulator on the ROS graph (DESIGN.md section 5).
 
 Wraps one arena of :class:`epuck_sim.world.SwarmWorld`. For every robot ``<ns>`` it publishes
-``/<ns>/ls0..ls7`` (raw e-puck counts), ``odom``, ``pose`` and ``task_flag``; globally
+``/<ns>/ls0..ls7`` (raw e-puck counts), ``ps0..ps7`` (sensor_msgs/Range of the infrared
+proximity sensors, as the real driver fills them: :mod:`epuck_sim.proximity`; parameter
+``proximity``), ``odom``, ``pose`` and ``task_flag``; globally
 ``/clock`` (simulated time), ``/arena`` (markers), ``/arena/description`` (JSON, latched) and
 ``/arena/episode``. It subscribes ``/<ns>/cmd_vel``. Services: ``~/reset`` (std_srvs/Trigger:
 end the episode, start a new one) and ``~/pause`` (std_srvs/SetBool: true pauses, false resumes).
 
-Every observation is one publish of, per robot in order, task_flag, pose, odom, ls0..ls7, all
+Every observation is one publish of, per robot in order, task_flag, pose, odom, ps0..ps7, ls0..ls7, all
 stamped with the step's simulated time; /clock is published first. The per-step messages are
 published as pre-serialized standard CDR (:mod:`epuck_sim.cdr`) and cmd_vel is taken raw and
 decoded there: rclpy's Python <-> C message conversion was most of this node's CPU per step. An episode is
@@ -56,6 +58,8 @@ from .arena_markers import arena_markers
 from .config import DEFAULT_LIGHT_PRESET, LIGHT_PRESETS, SimConfig
 from .constants import ROBOT_RADIUS, TASKS
 from .lockstep import AdaptiveTimeout, CommandBook
+from .proximity import (PS_FIELD_OF_VIEW, PS_MAX_RANGE, PS_MIN_RANGE, PS_RADIATION_INFRARED,
+                        proximity_ranges)
 from .ros_params import describe, require_choice, require_xy
 from .ros_spin import raw_publish, run_node
 from .world import SwarmWorld
@@ -68,6 +72,7 @@ WAIT_LOG_PERIOD = 5.0         # wall seconds between "still waiting" log lines
 _F64X2 = struct.Struct("<2d")
 _F64X6 = struct.Struct("<6d")
 _F64X7 = struct.Struct("<7d")
+_F32X2 = struct.Struct("<2f")
 _ZERO_COV = bytes(36 * 8)
 
 
@@ -127,6 +132,7 @@ class SimNode(Node):
         self.history_depth: int = self._p("history_depth")
         self.marker_period: float = self._p("marker_period")
         self.stats_path: str = self._p("stats_path")
+        self.proximity: bool = self._p("proximity")
         self.fixed_boxes = self._fixed_boxes()
 
         self.world = SwarmWorld(self.cfg, num_arenas=1, seed=self.seed)
@@ -227,6 +233,9 @@ class SimNode(Node):
         self.declare_parameter("marker_period", 0.2, describe("wall seconds between /arena marker updates",
                                                               float_range=(0.0, 3600.0)))
         self.declare_parameter("stats_path", "", describe("write timing statistics (JSON) to this file at exit"))
+        self.declare_parameter("proximity", True, describe(
+            "publish every robot's infrared proximity sensors /<ns>/ps0..ps7 (sensor_msgs/Range, as the "
+            "epuck_ros2 driver does); false saves their ray casts and 8 messages per robot-step"))
 
     def _p(self, name: str) -> Any:
         return self.get_parameter(name).value
@@ -275,6 +284,9 @@ class SimNode(Node):
         q = QoSProfile(history=rc.SENSOR_QOS.history, depth=max(rc.SENSOR_QOS.depth, self.history_depth),
                        reliability=rc.SENSOR_QOS.reliability, durability=rc.SENSOR_QOS.durability)
         self.ls_pubs, self.odom_pubs, self.pose_pubs, self.flag_pubs, self.cmd_subs = [], [], [], [], []
+        self.ps_pubs: list[list[Any]] = []
+        range_t = rc.message_class(rc.KIND_TYPES["ps0"])
+        self._ps_tails: list[list[bytes]] = []
         # The constant middle of each serialized message: the frame ids after the stamp.
         self._ls_tails: list[list[bytes]] = []
         self._odom_tails: list[bytes] = []
@@ -291,11 +303,17 @@ class SimNode(Node):
             self._ls_tails.append([cdr.frames_tail(rc.light_frame(name, k))
                                    for k in range(rc.NUM_LIGHT_SENSORS)])
             self._odom_tails.append(cdr.frames_tail(rc.odom_frame(name), rc.base_frame(name)))
+            if self.proximity:
+                self.ps_pubs.append([self.create_publisher(range_t, topic, q) for topic in t.ps])
+                self._ps_tails.append([cdr.range_tail(rc.proximity_frame(name, k), PS_RADIATION_INFRARED,
+                                                      PS_FIELD_OF_VIEW, PS_MIN_RANGE, PS_MAX_RANGE)
+                                       for k in range(rc.NUM_PROXIMITY_SENSORS)])
         # publish functions of the per-step messages (serialized bytes)
         self._ls_out = [[raw_publish(p) for p in pubs] for pubs in self.ls_pubs]
         self._odom_out = [raw_publish(p) for p in self.odom_pubs]
         self._pose_out = [raw_publish(p) for p in self.pose_pubs]
         self._flag_out = [raw_publish(p) for p in self.flag_pubs]
+        self._ps_out = [[raw_publish(p) for p in pubs] for pubs in self.ps_pubs]
         self.clock_pub = self.create_publisher(rc.message_class(rc.GLOBAL_TYPES[rc.CLOCK_TOPIC]),
                                                rc.CLOCK_TOPIC, rc.CLOCK_QOS)
         self.arena_pub = self.create_publisher(rc.message_class(rc.GLOBAL_TYPES[rc.ARENA_TOPIC]),
@@ -525,6 +543,7 @@ class SimNode(Node):
         delta = (poses - self._prev_pose).tolist()
         origins = self._odom_origin.tolist()
         pose_pre = pre + self._pose_tail
+        ranges = self.proximity_ranges().tolist() if self.proximity else None
         for i, (x, y, yaw) in enumerate(poses.tolist()):
             self._flag_out[i](cdr.BOOL_TRUE if flags[i] else cdr.BOOL_FALSE)
             half = 0.5 * yaw
@@ -539,6 +558,9 @@ class SimNode(Node):
                 pre + self._odom_tails[i]
                 + _F64X7.pack(c * dx + s * dy, -s * dx + c * dy, 0.0, 0.0, 0.0, math.sin(ohalf), math.cos(ohalf))
                 + _ZERO_COV + _F64X6.pack(v, 0.0, 0.0, 0.0, 0.0, _wrap_angle(d[2]) / dt) + _ZERO_COV)
+            if ranges is not None:
+                for value, tail, out in zip(ranges[i], self._ps_tails[i], self._ps_out[i]):
+                    out(pre + tail + _F32X2.pack(value, 0.0))
             for value, tail, out in zip(raw[i], self._ls_tails[i], self._ls_out[i]):
                 out(pre + tail + _F64X2.pack(value, 0.0))
         self._prev_pose = poses.copy()
@@ -554,11 +576,17 @@ class SimNode(Node):
             self._last_marker = now
             self.arena_pub.publish(self.markers(rc.ns_to_stamp(t_ns)))
 
+    def proximity_ranges(self) -> np.ndarray:
+        """(N, 8) ranges of every robot's proximity sensors in the current state (m)."""
+        return proximity_ranges(self.world.poses[0], self.world.boxes[0], ~self.world.box_collected[0],
+                                self.cfg.arena_size, self.cfg.box_size)
+
     def publishers(self) -> list[Any]:
         """Every publisher of this node."""
         out = [self.clock_pub, self.arena_pub, self.desc_pub, self.episode_pub]
         for i in range(self.cfg.num_robots):
             out += self.ls_pubs[i] + [self.odom_pubs[i], self.pose_pubs[i], self.flag_pubs[i]]
+            out += self.ps_pubs[i] if self.proximity else []
         return out
 
     def wait_for_acks(self, timeout: float = 10.0) -> bool:

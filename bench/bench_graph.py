@@ -103,7 +103,7 @@ def run_once(args: argparse.Namespace, executor: str, work: Path) -> dict[str, A
     cfg = GraphConfig(task=args.task, num_robots=args.robots, mode="lockstep", seed=args.seed, episodes=1,
                       episode_steps=args.steps, actor=actor, record=str(bag) if bag else None,
                       executor=executor, log_dir=str(work / f"logs_{executor}"),
-                      sim_params={"stats_path": str(stats_path),
+                      sim_params={"stats_path": str(stats_path), "proximity": args.proximity,
                                   **({"history_depth": args.history_depth} if args.history_depth else {})},
                       policy_params={"history_depth": args.history_depth} if args.history_depth else {},
                       recorder_params={"executor": executor})
@@ -126,6 +126,7 @@ def run_once(args: argparse.Namespace, executor: str, work: Path) -> dict[str, A
     rec_cpu = ((cpu1.get("recorder_node") or 0) - (cpu0.get("recorder_node") or 0)) if args.record else 0.0
     out: dict[str, Any] = {
         "executor": executor,
+        "proximity": args.proximity,
         "history_depth": args.history_depth or 1000,
         "steps": steps,
         "wall_s": round(stats["wall_s"], 3),
@@ -155,6 +156,8 @@ def main() -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--executor", choices=("events", "single", "both"), default="events")
     p.add_argument("--no-record", dest="record", action="store_false", help="run without the recorder")
+    p.add_argument("--no-proximity", dest="proximity", action="store_false",
+                   help="run the simulator with -p proximity:=false (no ps0..ps7 ray casts and messages)")
     p.add_argument("--actor", default=None, help="actor weights (default: shipped expert, else random)")
     p.add_argument("--history-depth", type=int, default=0,
                    help="writer history depth of the sim's and policies' per-robot topics (default: the nodes' 1000)")

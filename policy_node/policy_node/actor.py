@@ -5,84 +5,123 @@ This is what leaves training: the ROS policy node, evaluation and IRL load it fr
 makes the file self-describing (format, obs_dim, hidden sizes, noise scheme, std, task), and
 `from_safetensors_bytes` validates size, names, shapes, dtype and finiteness before use.
 
-`act` runs a batch through torch (training, evaluation); `act_one` runs one observation
-through the same weights in numpy, for the policy node's one robot per step, where torch's
-per-call dispatch cost ~10x the arithmetic (measured in the lockstep graph).
+Inference is numpy only (float32 weights, tanh MLP), for a batch (`act`) or one observation
+(`act_one`, the policy node's one robot per step), and this module does not import torch: a
+policy node on a robot loads, validates and runs weights without it (its memory and start-up
+time are measured by bench/bench_policy_node.py). Training hands over its torch ``Actor``
+(``ActorPolicy(actor)`` copies the weights); the ``actor`` property gives a torch module
+back, importing torch only then.
 """
 from __future__ import annotations
 
 import math
 import os
 from pathlib import Path
-import numpy as np
-import torch
-from safetensors.torch import save as _st_save
+from typing import Any, Mapping
 
-from .ppo.networks import ACTION_DIM, Actor, expected_actor_shapes
-from .ppo.tensorfile import DEFAULT_MAX_BYTES, check_tensors, load_tensors, meta_int, meta_int_tuple
+import numpy as np
+from safetensors.numpy import save as _st_save_numpy
+
+from .safe_weights import (ACTION_DIM, DEFAULT_MAX_BYTES, check_arrays, expected_actor_shapes, load_arrays,
+                           meta_int, meta_int_tuple)
 
 ACTOR_FORMAT = "swarm-irl-actor/1"
 CHECKPOINT_FORMAT = "swarm-irl-ppo-checkpoint/1"
 ACTOR_PREFIX = "actor."
 
 
-class ActorPolicy:
-    """A shared actor for B robots at once: obs (B, obs_dim) -> wheel commands (B, 2) in [-1, 1]."""
+class ActorWeights:
+    """The actor MLP's float32 arrays under their state_dict names (``layers.<i>.weight|bias``,
+    optional ``log_std``), with the sizes they imply."""
 
-    def __init__(self, actor: Actor, action_std: float | None = None, task: str = "",
+    def __init__(self, arrays: Mapping[str, np.ndarray], obs_dim: int, hidden: tuple[int, ...]) -> None:
+        self.obs_dim = int(obs_dim)
+        self.hidden = tuple(int(h) for h in hidden)
+        self.arrays = {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in arrays.items()}
+        n = len(self.hidden) + 1
+        self.layers = [(self.arrays[f"layers.{i}.weight"], self.arrays[f"layers.{i}.bias"]) for i in range(n)]
+        self.log_std = self.arrays.get("log_std")
+
+    @classmethod
+    def from_torch(cls, actor: Any) -> "ActorWeights":
+        """Copy a torch ``Actor``'s weights (duck-typed: obs_dim, hidden, state_dict())."""
+        arrays = {k: v.detach().cpu().numpy().copy() for k, v in actor.state_dict().items()}
+        return cls(arrays, actor.obs_dim, actor.hidden)
+
+
+class ActorPolicy:
+    """A shared actor for B robots at once: obs (B, obs_dim) -> wheel commands (B, 2) in [-1, 1].
+
+    ``actor`` is an :class:`ActorWeights` or a torch ``policy_node.ppo.networks.Actor`` (its
+    weights are copied; later training of that module does not change this policy)."""
+
+    def __init__(self, actor: Any, action_std: float | None = None, task: str = "",
                  seed: int | None = None) -> None:
-        self.actor = actor.eval()
+        if isinstance(actor, ActorWeights):
+            self.weights, self._torch_actor = actor, None
+        else:
+            self.weights, self._torch_actor = ActorWeights.from_torch(actor), actor.eval()
         self.action_std = action_std
         self.task = task
         self.reseed(0 if seed is None else seed)
-        # float32 copies of the weights for act_one (the actor is not trained in place here)
-        self._np_layers = [(layer.weight.detach().numpy().copy(), layer.bias.detach().numpy().copy())
-                           for layer in actor.layers]
-        self._np_std = (np.exp(actor.log_std.detach().numpy().astype(np.float64))
-                        if actor.log_std is not None else None)
+        self._std = (np.exp(self.weights.log_std.astype(np.float64))
+                     if self.weights.log_std is not None else None)
 
     def reseed(self, seed: int) -> None:
         """Restart the action-noise generator, so that stochastic runs repeat."""
-        self._gen = torch.Generator().manual_seed(int(seed))
+        self._rng = np.random.default_rng(int(seed))
 
     @property
     def obs_dim(self) -> int:
-        return self.actor.obs_dim
+        return self.weights.obs_dim
 
     @property
     def noise(self) -> str:
-        return "learned" if self.actor.log_std is not None else "decay"
+        return "learned" if self.weights.log_std is not None else "decay"
+
+    @property
+    def actor(self) -> Any:
+        """The weights as a torch ``Actor`` in eval mode (training resumes from it); imports torch."""
+        if self._torch_actor is None:
+            import torch
+            from .ppo.networks import Actor
+            actor = Actor(self.obs_dim, self.weights.hidden, learned_std=self.weights.log_std is not None)
+            actor.load_state_dict({k: torch.from_numpy(v.copy()) for k, v in self.weights.arrays.items()})
+            self._torch_actor = actor.eval()
+        return self._torch_actor
+
+    def _noise_std(self, where: str) -> Any:
+        std = self._std if self._std is not None else self.action_std
+        if std is None:
+            raise ValueError(f"ActorPolicy.{where}: stochastic actions need an action_std")
+        return std
 
     def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
-        """Wheel commands for a batch of observations; sampled from the policy if not deterministic."""
-        obs = np.asarray(obs, dtype=np.float32)
-        if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
-            raise ValueError(f"ActorPolicy.act: obs must have shape (B, {self.obs_dim}), got {obs.shape}")
-        with torch.no_grad():
-            mean = self.actor(torch.from_numpy(obs))
-            if not deterministic:
-                std = torch.exp(self.actor.log_std) if self.actor.log_std is not None else self.action_std
-                if std is None:
-                    raise ValueError("ActorPolicy.act: stochastic actions need an action_std")
-                mean = mean + std * torch.randn(mean.shape, generator=self._gen)
-        return mean.clamp_(-1.0, 1.0).numpy()
+        """Wheel commands (B, 2) for a batch of observations; sampled from the policy if not deterministic."""
+        x = np.asarray(obs, dtype=np.float32)
+        if x.ndim != 2 or x.shape[1] != self.obs_dim:
+            raise ValueError(f"ActorPolicy.act: obs must have shape (B, {self.obs_dim}), got {x.shape}")
+        for w, b in self.weights.layers:
+            x = np.tanh(x @ w.T + b)
+        if not deterministic:
+            std = self._noise_std("act")
+            x = (x + std * self._rng.standard_normal(x.shape)).astype(np.float32)
+        return np.clip(x, -1.0, 1.0)
 
     def act_one(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
-        """Wheel commands (2,) for one observation (obs_dim,), computed in numpy (float32).
+        """Wheel commands (2,) for one observation (obs_dim,).
 
         Equal to ``act(obs[None])[0]`` up to float32 rounding; stochastic actions draw their
-        noise from the same generator as `act`.
+        noise from the same generator as `act`, in the same order.
         """
         x = np.asarray(obs, dtype=np.float32)
         if x.shape != (self.obs_dim,):
             raise ValueError(f"ActorPolicy.act_one: obs must have shape ({self.obs_dim},), got {x.shape}")
-        for w, b in self._np_layers:
+        for w, b in self.weights.layers:
             x = np.tanh(w @ x + b)
         if not deterministic:
-            std = self._np_std if self._np_std is not None else self.action_std
-            if std is None:
-                raise ValueError("ActorPolicy.act_one: stochastic actions need an action_std")
-            x = x + std * torch.randn(x.shape, generator=self._gen).numpy()
+            std = self._noise_std("act_one")
+            x = x + std * self._rng.standard_normal(x.shape)
         return np.minimum(np.maximum(x, -1.0), 1.0)
 
     def metadata(self) -> dict[str, str]:
@@ -91,7 +130,7 @@ class ActorPolicy:
             "format": ACTOR_FORMAT,
             "obs_dim": str(self.obs_dim),
             "action_dim": str(ACTION_DIM),
-            "hidden": ",".join(str(h) for h in self.actor.hidden),
+            "hidden": ",".join(str(h) for h in self.weights.hidden),
             "noise": self.noise,
             "action_std": "" if self.action_std is None else repr(float(self.action_std)),
             "task": self.task,
@@ -99,8 +138,7 @@ class ActorPolicy:
 
     def to_safetensors_bytes(self) -> bytes:
         """The actor as safetensors bytes (what `from_safetensors_bytes` accepts)."""
-        tensors = {k: v.detach().contiguous().clone() for k, v in self.actor.state_dict().items()}
-        return _st_save(tensors, metadata=self.metadata())
+        return _st_save_numpy(dict(self.weights.arrays), metadata=self.metadata())
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write actor.safetensors atomically (temp file + rename)."""
@@ -115,9 +153,9 @@ class ActorPolicy:
     def from_safetensors_bytes(cls, data: bytes, max_bytes: int = DEFAULT_MAX_BYTES,
                                expected_obs_dim: int | None = None, source: str = "actor weights") -> "ActorPolicy":
         """Build a policy from untrusted bytes; ValueError names what is wrong (nothing is changed)."""
-        tensors, meta = load_tensors(data, source, max_bytes)
+        arrays, meta = load_arrays(data, source, max_bytes)
         if meta.get("format") == CHECKPOINT_FORMAT:
-            tensors = {k[len(ACTOR_PREFIX):]: v for k, v in tensors.items() if k.startswith(ACTOR_PREFIX)}
+            arrays = {k[len(ACTOR_PREFIX):]: v for k, v in arrays.items() if k.startswith(ACTOR_PREFIX)}
         elif meta.get("format") != ACTOR_FORMAT:
             raise ValueError(f"{source}: metadata 'format' is {meta.get('format')!r}, expected {ACTOR_FORMAT!r}")
         obs_dim = meta_int(meta, "obs_dim", source)
@@ -129,11 +167,9 @@ class ActorPolicy:
         noise = meta.get("noise", "decay")
         if noise not in ("decay", "learned"):
             raise ValueError(f"{source}: metadata 'noise' is {noise!r}, expected 'decay' or 'learned'")
-        check_tensors(tensors, expected_actor_shapes(obs_dim, hidden, noise == "learned"), source)
+        check_arrays(arrays, expected_actor_shapes(obs_dim, hidden, noise == "learned"), source)
         action_std = _parse_std(meta.get("action_std", ""), source)
-        actor = Actor(obs_dim, hidden, learned_std=noise == "learned")
-        actor.load_state_dict(tensors)
-        return cls(actor, action_std=action_std, task=meta.get("task", ""))
+        return cls(ActorWeights(arrays, obs_dim, hidden), action_std=action_std, task=meta.get("task", ""))
 
 
 def _parse_std(text: str, source: str) -> float | None:

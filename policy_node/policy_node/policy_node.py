@@ -56,7 +56,6 @@ import time
 from typing import Any, Callable
 
 import numpy as np
-import torch
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -723,9 +722,6 @@ def _wait_for_readers(node: PolicyNode, timeout: float = 3.0) -> None:
 
 def main(args: list[str] | None = None) -> int:
     """Entry point: ``policy_node [--executor events|single] --ros-args -r __ns:=/epuck_0 ...``."""
-    # One intra-op thread: a batch-of-one MLP gains nothing from more, and torch's spinning
-    # worker threads made each action cost ~7 ms of CPU instead of ~65 us (measured).
-    torch.set_num_threads(1)
     return run_node("policy_node", PolicyNode, args, on_exit=_wait_for_readers)
 
 

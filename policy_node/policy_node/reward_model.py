@@ -27,7 +27,7 @@ from safetensors.numpy import load as _st_load_numpy
 from safetensors.numpy import save as _st_save_numpy
 
 from .irl_features import MODES, NUM_FEATURES, TASKS, apply_mode, assemble
-from .ppo.tensorfile import capped_bytes, read_header_metadata
+from .safe_weights import capped_bytes, read_header_metadata
 
 FORMAT = "swarm-irl-reward-net/1"
 HIDDEN = 15

@@ -10,7 +10,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-ACTION_DIM = 2
+# The tensor layout is torch-free, so the policy node can validate weights without torch.
+from ..safe_weights import ACTION_DIM, expected_actor_shapes  # noqa: F401
 
 
 def _mlp(sizes: list[int]) -> nn.ModuleList:
@@ -47,15 +48,3 @@ class Critic(nn.Module):
         for layer in self.layers[:-1]:
             x = torch.tanh(layer(x))
         return self.layers[-1](x).squeeze(-1)
-
-
-def expected_actor_shapes(obs_dim: int, hidden: tuple[int, ...], learned_std: bool) -> dict[str, tuple[int, ...]]:
-    """Tensor name -> shape of an Actor's state_dict, for validating outside weights."""
-    sizes = [obs_dim, *hidden, ACTION_DIM]
-    shapes: dict[str, tuple[int, ...]] = {}
-    for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:])):
-        shapes[f"layers.{i}.weight"] = (b, a)
-        shapes[f"layers.{i}.bias"] = (b,)
-    if learned_std:
-        shapes["log_std"] = (ACTION_DIM,)
-    return shapes

@@ -6,43 +6,14 @@ previous state. Nothing is unpickled.
 """
 from __future__ import annotations
 
-import json
-import struct
 from typing import Mapping
 
 import torch
 from safetensors.torch import load as _st_load
 
-DEFAULT_MAX_BYTES = 16 * 1024 * 1024
-
-
-def read_header_metadata(data: bytes, source: str) -> dict[str, str]:
-    """The `__metadata__` string map of a safetensors blob (checks the header is complete)."""
-    if len(data) < 8:
-        raise ValueError(f"{source}: truncated ({len(data)} bytes, no safetensors header)")
-    (header_len,) = struct.unpack("<Q", data[:8])
-    if header_len > len(data) - 8:
-        raise ValueError(f"{source}: truncated (header claims {header_len} bytes, {len(data) - 8} present)")
-    try:
-        header = json.loads(data[8:8 + header_len])
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{source}: not a safetensors file (header is not JSON: {exc})") from None
-    if not isinstance(header, dict):
-        raise ValueError(f"{source}: not a safetensors file (header is not a JSON object)")
-    meta = header.get("__metadata__") or {}
-    if not isinstance(meta, dict):
-        raise ValueError(f"{source}: __metadata__ is not a string map")
-    return {str(k): str(v) for k, v in meta.items()}
-
-
-def capped_bytes(data: object, source: str, max_bytes: int) -> bytes:
-    """data as bytes, or a ValueError naming source if it is not bytes or exceeds max_bytes."""
-    if not isinstance(data, (bytes, bytearray, memoryview)):
-        raise ValueError(f"{source}: expected bytes, got {type(data).__name__}")
-    data = bytes(data)
-    if len(data) > max_bytes:
-        raise ValueError(f"{source}: {len(data)} bytes exceeds the cap of {max_bytes} bytes")
-    return data
+# The torch-free parts live in policy_node.safe_weights (the policy node reads weights without torch).
+from ..safe_weights import (DEFAULT_MAX_BYTES, capped_bytes, meta_int, meta_int_tuple,  # noqa: E402,F401
+                            read_header_metadata)
 
 
 def load_tensors(data: bytes, source: str, max_bytes: int = DEFAULT_MAX_BYTES) -> tuple[dict[str, torch.Tensor], dict[str, str]]:
@@ -73,26 +44,3 @@ def check_tensors(tensors: Mapping[str, torch.Tensor], expected: Mapping[str, tu
             raise ValueError(f"{source}: tensor '{name}' has dtype {t.dtype}, expected {dtype}")
         if not bool(torch.isfinite(t).all()):
             raise ValueError(f"{source}: tensor '{name}' holds non-finite values (NaN or inf)")
-
-
-def meta_int(meta: Mapping[str, str], key: str, source: str) -> int:
-    """An integer metadata field, or a ValueError naming it."""
-    try:
-        return int(meta[key])
-    except KeyError:
-        raise ValueError(f"{source}: metadata field '{key}' is missing") from None
-    except ValueError:
-        raise ValueError(f"{source}: metadata field '{key}' is not an integer: {meta[key]!r}") from None
-
-
-def meta_int_tuple(meta: Mapping[str, str], key: str, source: str) -> tuple[int, ...]:
-    """A comma-separated positive-int metadata field such as hidden sizes."""
-    if key not in meta:
-        raise ValueError(f"{source}: metadata field '{key}' is missing")
-    try:
-        values = tuple(int(p) for p in meta[key].split(","))
-    except ValueError:
-        raise ValueError(f"{source}: metadata field '{key}' is not a list of ints: {meta[key]!r}") from None
-    if not values or any(v <= 0 or v > 4096 for v in values):
-        raise ValueError(f"{source}: metadata field '{key}' has sizes outside 1..4096: {values}")
-    return values

@@ -56,6 +56,10 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 from rclpy.qos import qos_profile_parameters
 
+# rclpy's parameter that starts a node's ~/get_type_description service; the helper nodes here
+# (and the policy node) turn it off: it costs ~14 MB per process (bench/bench_policy_node.py).
+TYPE_DESCRIPTION_PARAM = "start_type_description_service"
+
 MAX_ARRAY_ITEMS = 100_000        # non-byte arrays longer than this are refused unconverted
 DEFAULT_BYTE_CAP = 1024 * 1024   # byte arrays of parameters without a cap of their own
 _CHUNK = 1 << 20                 # bytes turned into rclpy's list form per C call (GIL release points)
@@ -298,7 +302,8 @@ class ParameterServices:
         self.done = done
         self.host = Node(f"_{node.get_name()}_parameters", namespace=node.get_namespace(),
                          context=node.context, use_global_arguments=False,
-                         start_parameter_services=False, enable_rosout=False)
+                         start_parameter_services=False, enable_rosout=False,
+                         parameter_overrides=[Parameter(TYPE_DESCRIPTION_PARAM, value=False)])
         self._facade = _Facade(node, self.host)
         ParameterService(self._facade)         # the four read services, with rclpy's semantics
         base = node.get_name()
@@ -433,6 +438,15 @@ class ParameterServices:
 
 # --------------------------------------------------------------------------- the child process
 
+def limit_malloc_arenas(arenas: int = 2) -> None:
+    """Cap glibc's malloc arenas (mallopt M_ARENA_MAX) before the DDS threads start: each
+    thread that allocates otherwise gets its own arena, and a node has about 20 threads."""
+    try:
+        ctypes.CDLL("libc.so.6").mallopt(-8, int(arenas))     # M_ARENA_MAX
+    except (OSError, AttributeError):
+        pass
+
+
 def trim_heap() -> None:
     """Return freed heap memory to the system (glibc malloc_trim)."""
     try:
@@ -521,9 +535,11 @@ def _child_main(name: str, namespace: str, fd: int, caps_json: str) -> int:
         return caps.get(param, (64 * 1024, "the cap of byte arrays this node does not declare"))
 
     sock = socket.socket(fileno=fd)
+    limit_malloc_arenas()
     rclpy.init(args=[])
     node = rclpy.create_node(f"_{name}_set_parameters", namespace=namespace, use_global_arguments=False,
-                             start_parameter_services=False, enable_rosout=False)
+                             start_parameter_services=False, enable_rosout=False,
+                             parameter_overrides=[Parameter(TYPE_DESCRIPTION_PARAM, value=False)])
     lock = threading.Lock()
 
     def forward(request: Any) -> SetParametersResult:

@@ -50,12 +50,18 @@ the node keeps the old network and keeps driving.
 """
 from __future__ import annotations
 
-import math
-import sys
-import time
-from typing import Any, Callable
+import os
 
-import numpy as np
+# One BLAS thread (a batch-of-one MLP gains nothing from more; each pool thread holds its own
+# buffers): set before numpy is first imported, which it is here when the node runs.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import math  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from typing import Any, Callable  # noqa: E402
+
+import numpy as np  # noqa: E402
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -74,7 +80,7 @@ from epuck_sim.ros_spin import raw_publish, run_node
 
 from .actor import ActorPolicy, load_actor
 from .irl_features import normalise_raw
-from .param_service import ParameterServices, RawParameter, trim_heap
+from .param_service import TYPE_DESCRIPTION_PARAM, ParameterServices, RawParameter, limit_malloc_arenas, trim_heap
 from .observation import (LIGHT_ENCODINGS, ObservationAssembler, StepReading, raw_to_brightness_list,
                           to_brightness)
 from .reward_model import DEFAULT_MAX_BYTES as DEFAULT_MAX_REWARD_BYTES
@@ -126,6 +132,9 @@ class PolicyNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         # The parameter services are served from their own thread (ParameterServices below).
         kwargs.setdefault("start_parameter_services", False)
+        # No ~/get_type_description service (rclpy starts one per node): it loads the type
+        # description machinery, ~14 MB of a robot's memory (bench/bench_policy_node.py).
+        kwargs.setdefault("parameter_overrides", [Parameter(TYPE_DESCRIPTION_PARAM, value=False)])
         super().__init__("policy_node", **kwargs)
         self._declare_parameters()
         path = self._param("actor_path")
@@ -250,7 +259,9 @@ class PolicyNode(Node):
             f"reward_weights={self.reward_source or '<none: no irl_reward>'} sensor_qos={self.sensor_qos}")
         # Last: the parameter services answer only once the node is complete.
         self.param_services = ParameterServices(self, self._byte_cap, self._prevalidate, self._after_request,
-                                                byte_array_names=("actor_weights", "reward_weights"))
+                                                byte_array_names=("actor_weights", "reward_weights"),
+                                                in_process=not self._param("parameter_process"))
+        trim_heap()                        # what the imports and the set-up freed goes back
 
     def destroy_node(self) -> None:
         services = getattr(self, "param_services", None)
@@ -308,6 +319,11 @@ class PolicyNode(Node):
         self.declare_parameter("reward_subscribers", 0, describe(
             "matched reward subscribers (recorders) required before the first answer",
             int_range=(0, 100)))
+        self.declare_parameter("parameter_process", True, describe(
+            "serve set_parameters from a small child process (true: a large request is taken there, "
+            "never holding up this node's control loop) or from this process's parameter thread "
+            "(false: no second process, the robot-sized configuration; rmw still takes a request "
+            "under this process's lock before its size can be checked)"))
         self.declare_parameter("sensor_qos", "auto", describe(
             f"reliability of the sensor subscriptions, one of {SENSOR_QOS_MODES}: auto follows what "
             "the publishers offer (best effort if any offers best effort), as rosbag2 does"))
@@ -722,6 +738,7 @@ def _wait_for_readers(node: PolicyNode, timeout: float = 3.0) -> None:
 
 def main(args: list[str] | None = None) -> int:
     """Entry point: ``policy_node [--executor events|single] --ros-args -r __ns:=/epuck_0 ...``."""
+    limit_malloc_arenas()
     return run_node("policy_node", PolicyNode, args, on_exit=_wait_for_readers)
 
 

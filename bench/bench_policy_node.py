@@ -7,7 +7,8 @@ shipped searching expert, and a probe that plays the simulator: it latches an
 ``/arena/description``, waits until the node subscribes, then publishes observations
 (task_flag and ls0..ls7 with one stamp) one at a time and waits for each ``cmd_vel``.
 
-Start-up: from the process spawn to the node's subscriptions appearing in the graph, and to
+Start-up: from the process spawn to the node's "ready" log line (its constructor done: weights
+loaded, endpoints and parameter services created), to its subscriptions appearing in the graph, and to
 its first answered observation (the probe's own discovery is included: it is what a
 simulator waiting for the robot sees), and the CPU seconds the node had used by then (on a
 loaded machine the wall time mostly measures the wait for a core; the CPU time is what an idle
@@ -27,6 +28,7 @@ import os
 import statistics
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -105,13 +107,24 @@ def run_once(steps: int, timeout: float, params: dict[str, str]) -> dict[str, An
     t0 = time.monotonic()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd="/")
     out: dict[str, Any] = {}
+    ready: list[float] = []
+    log: list[str] = []
+
+    def read_log() -> None:          # the node logs its configuration once its constructor is done
+        for line in proc.stderr:
+            log.append(line)
+            if not ready and "task=" in line:
+                ready.append(time.monotonic())
+
+    threading.Thread(target=read_log, daemon=True).start()
     try:
         end = t0 + timeout
         while node.count_subscribers(topics.ls[7]) < 1 or node.count_publishers(topics.cmd_vel) < 1:
             if time.monotonic() > end or proc.poll() is not None:
-                raise RuntimeError(f"policy node not up within {timeout} s: {proc.stderr.read() if proc.poll() is not None else ''}")
+                raise RuntimeError(f"policy node not up within {timeout} s: {''.join(log[-20:])}")
             probe.spin_for(0.005)
         out["startup_to_subscribed_s"] = round(time.monotonic() - t0, 3)
+        out["startup_to_ready_log_s"] = round(ready[0] - t0, 3) if ready else None
         for k in range(steps):
             want = len(answers) + 1
             while True:
@@ -179,6 +192,7 @@ def summarise(runs: list[dict[str, Any]]) -> dict[str, Any]:
     child = [r for r in runs if r["param_child"]]
     return {"startup_to_first_answer_s_median": med(lambda r: r["startup_to_first_answer_s"]),
             "startup_cpu_s_median": med(lambda r: r["startup_cpu_s"]),
+            "startup_to_ready_log_s_median": med(lambda r: r["startup_to_ready_log_s"] or float("nan")),
             "startup_to_first_answer_s_min": round(min(r["startup_to_first_answer_s"] for r in runs), 3),
             "startup_to_first_answer_s_max": round(max(r["startup_to_first_answer_s"] for r in runs), 3),
             "startup_to_set_parameters_service_s_median": med(lambda r: r["startup_to_set_parameters_service_s"]),

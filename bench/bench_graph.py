@@ -106,7 +106,7 @@ def run_once(args: argparse.Namespace, executor: str, work: Path) -> dict[str, A
                       sim_params={"stats_path": str(stats_path), "proximity": args.proximity,
                                   **({"history_depth": args.history_depth} if args.history_depth else {})},
                       policy_params={"history_depth": args.history_depth} if args.history_depth else {},
-                      recorder_params={"executor": executor})
+                      recorder_params={"executor": executor, "proximity": args.record_proximity})
     load_start = os.getloadavg()
     graph = ProfiledGraph(cfg, Path(args.profile)) if args.profile else Graph(cfg)
     with GraphProbe("bench_graph") as probe, graph:
@@ -127,6 +127,7 @@ def run_once(args: argparse.Namespace, executor: str, work: Path) -> dict[str, A
     out: dict[str, Any] = {
         "executor": executor,
         "proximity": args.proximity,
+        "recorded_proximity": args.record_proximity,
         "history_depth": args.history_depth or 1000,
         "steps": steps,
         "wall_s": round(stats["wall_s"], 3),
@@ -158,6 +159,8 @@ def main() -> int:
     p.add_argument("--no-record", dest="record", action="store_false", help="run without the recorder")
     p.add_argument("--no-proximity", dest="proximity", action="store_false",
                    help="run the simulator with -p proximity:=false (no ps0..ps7 ray casts and messages)")
+    p.add_argument("--record-proximity", action="store_true",
+                   help="the recorder also records every robot's ps0..ps7 (recorder -p proximity:=true)")
     p.add_argument("--actor", default=None, help="actor weights (default: shipped expert, else random)")
     p.add_argument("--history-depth", type=int, default=0,
                    help="writer history depth of the sim's and policies' per-robot topics (default: the nodes' 1000)")

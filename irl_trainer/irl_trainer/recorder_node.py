@@ -113,6 +113,9 @@ class RecorderNode(Node):
         self.declare_parameter("topics", [""], settable(
             "topics to record (default: every robot topic, /arena, /arena/description, "
             "/arena/episode)"))
+        self.declare_parameter("proximity", False, settable(
+            "also record every robot's proximity sensors ps0..ps7 (sensor_msgs/Range; opt-in: the IRL "
+            "pipeline does not read them; ignored when topics is set)"))
         self.declare_parameter("autostart", False, settable(
             "start recording to output_path at launch"))
         self.declare_parameter("flush_interval", 0.5, settable(
@@ -197,7 +200,7 @@ class RecorderNode(Node):
                                     str(self.get_parameter("robot_prefix").value))
         topics = [t for t in self.get_parameter("topics").value if t]
         if not topics:
-            return rc.recorded_topics(robots)
+            return rc.recorded_topics(robots, proximity=bool(self.get_parameter("proximity").value))
         out = {}
         for t in topics:
             out[t] = rc.topic_type(t)   # ContractError names a topic outside the contract

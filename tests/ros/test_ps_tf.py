@@ -143,3 +143,49 @@ def test_proximity_false_publishes_no_ranges(probe: GraphProbe) -> None:
         assert probe.node.count_publishers("/epuck_0/ps0") == 0
     finally:
         _stop(proc)
+
+
+def test_the_recorder_records_ranges_when_asked(tmp_path, probe: GraphProbe) -> None:
+    """-p proximity:=true adds ps0..ps7 to the recorder's default set; an independent reader
+    (rosbags) decodes them as sensor_msgs/Range; without it they stay out of the bag."""
+    import signal
+
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    bags = {"with": tmp_path / "with_ps", "without": tmp_path / "without_ps"}
+    recorders = [subprocess.Popen([sys.executable, "-m", "irl_trainer.recorder_node", "--ros-args",
+                                   "-r", f"__node:=recorder_{name}", "-p", f"output_path:={bag}",
+                                   "-p", f"num_robots:={ROBOTS}", "-p", "autostart:=true",
+                                   "-p", f"proximity:={'true' if name == 'with' else 'false'}"],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                 for name, bag in bags.items()]
+    proc = _sim([])
+    try:
+        end = time.monotonic() + 60.0
+        while time.monotonic() < end and probe.node.count_subscribers("/epuck_0/ps7") < 1:
+            probe.spin_for(0.1)
+        assert probe.node.count_subscribers("/epuck_0/ps7") == 1, "the recorder did not subscribe ps7"
+        probe.spin_for(3.0)                         # a few dozen steps
+    finally:
+        _stop(proc)
+        for r in recorders:
+            r.send_signal(signal.SIGINT)
+        for r in recorders:
+            try:
+                r.communicate(timeout=30)
+            except subprocess.TimeoutExpired:
+                r.kill()
+                r.communicate()
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(bags["with"]) as reader:
+        conns = {c.topic: c for c in reader.connections}
+        assert all(f"/epuck_{i}/ps{k}" in conns for i in range(ROBOTS) for k in range(8))
+        assert conns["/epuck_1/ps3"].msgtype == "sensor_msgs/msg/Range"
+        ranges = [store.deserialize_cdr(data, c.msgtype) for c, _t, data in
+                  reader.messages(connections=[conns["/epuck_1/ps3"]])]
+    assert len(ranges) >= 10
+    assert all(r.header.frame_id == "epuck_1/ps3" and 0.0 <= r.range <= NO_ECHO_RANGE + 1e-6 for r in ranges)
+    with Reader(bags["without"]) as reader:
+        assert not [c for c in reader.connections if "/ps" in c.topic]
+        assert any(c.topic == "/epuck_1/ls3" for c in reader.connections)

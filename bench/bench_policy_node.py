@@ -7,8 +7,8 @@ shipped searching expert, and a probe that plays the simulator: it latches an
 ``/arena/description``, waits until the node subscribes, then publishes observations
 (task_flag and ls0..ls7 with one stamp) one at a time and waits for each ``cmd_vel``.
 
-Start-up: from the process spawn to the node's "ready" log line (its constructor done: weights
-loaded, endpoints and parameter services created), to its subscriptions appearing in the graph, and to
+Start-up: from the process spawn to the node's "ready: ..." log line (its constructor done:
+weights loaded, endpoints and parameter services created; the child, if any, still starting), to its subscriptions appearing in the graph, and to
 its first answered observation (the probe's own discovery is included: it is what a
 simulator waiting for the robot sees), and the CPU seconds the node had used by then (on a
 loaded machine the wall time mostly measures the wait for a core; the CPU time is what an idle
@@ -105,7 +105,8 @@ def run_once(steps: int, timeout: float, params: dict[str, str]) -> dict[str, An
     cmd = [sys.executable, "-m", "policy_node.policy_node", "--ros-args", "-r", "__ns:=/epuck_0",
            "-p", f"actor_path:={ACTOR}", *[a for k, v in params.items() for a in ("-p", f"{k}:={v}")]]
     t0 = time.monotonic()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd="/")
+    env = dict(os.environ, RCUTILS_LOGGING_BUFFERED_STREAM="0")     # the log line when it is written
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd="/", env=env)
     out: dict[str, Any] = {}
     ready: list[float] = []
     log: list[str] = []
@@ -113,7 +114,7 @@ def run_once(steps: int, timeout: float, params: dict[str, str]) -> dict[str, An
     def read_log() -> None:          # the node logs its configuration once its constructor is done
         for line in proc.stderr:
             log.append(line)
-            if not ready and "task=" in line:
+            if not ready and "ready: task=" in line:
                 ready.append(time.monotonic())
 
     threading.Thread(target=read_log, daemon=True).start()
@@ -124,7 +125,6 @@ def run_once(steps: int, timeout: float, params: dict[str, str]) -> dict[str, An
                 raise RuntimeError(f"policy node not up within {timeout} s: {''.join(log[-20:])}")
             probe.spin_for(0.005)
         out["startup_to_subscribed_s"] = round(time.monotonic() - t0, 3)
-        out["startup_to_ready_log_s"] = round(ready[0] - t0, 3) if ready else None
         for k in range(steps):
             want = len(answers) + 1
             while True:
@@ -143,6 +143,7 @@ def run_once(steps: int, timeout: float, params: dict[str, str]) -> dict[str, An
                 # CPU the node spent until then: what an idle single core would need
                 out["startup_cpu_s"] = round(cpu_seconds(proc.pid), 3)
         out["answered"] = len(answers)
+        out["startup_to_ready_log_s"] = round(ready[0] - t0, 3) if ready else None
         # Memory once the parameter services are complete (the set service is served by the
         # child, which may still be starting after the first answer).
         client = node.create_client(SetParameters, "/epuck_0/policy_node/set_parameters")

@@ -253,15 +253,16 @@ class PolicyNode(Node):
         if not self._links_ready:
             steady = Clock(clock_type=ClockType.STEADY_TIME)
             self._link_timer = self.create_timer(0.005, self._on_link_timer, clock=steady)
-        self.get_logger().info(
-            f"task={self.task} light_encoding={self.light_encoding} deterministic={self.deterministic} "
-            f"weights={'<none: stop commands>' if self.policy is None else self.weights_source} "
-            f"reward_weights={self.reward_source or '<none: no irl_reward>'} sensor_qos={self.sensor_qos}")
         # Last: the parameter services answer only once the node is complete.
         self.param_services = ParameterServices(self, self._byte_cap, self._prevalidate, self._after_request,
                                                 byte_array_names=("actor_weights", "reward_weights"),
                                                 in_process=not self._param("parameter_process"))
         trim_heap()                        # what the imports and the set-up freed goes back
+        self.get_logger().info(
+            f"ready: task={self.task} light_encoding={self.light_encoding} deterministic={self.deterministic} "
+            f"weights={'<none: stop commands>' if self.policy is None else self.weights_source} "
+            f"reward_weights={self.reward_source or '<none: no irl_reward>'} sensor_qos={self.sensor_qos} "
+            f"parameter_process={self._param('parameter_process')}")
 
     def destroy_node(self) -> None:
         services = getattr(self, "param_services", None)

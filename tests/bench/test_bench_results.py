@@ -23,6 +23,7 @@ SMOKE = {
             "--robot-steps-per-round", "3200"],
     "graph": ["bench_graph.py", "--robots", "2", "--steps", "30"],
     "graph_realtime": ["bench_graph_realtime.py", "--robots", "2", "--duration", "2"],
+    "policy_node": ["bench_policy_node.py", "--runs", "1", "--steps", "5", "--configs", "robot"],
     "recorder": ["bench_recorder.py", "--rates", "200", "--seconds", "0.5", "--robots", "1", "--io-steps", "10"],
 }
 

@@ -35,7 +35,8 @@ assignment; bad weights are rejected with the reason and the node keeps driving 
 ones. Without weights the node answers every observation with a stop command. The parameter
 services run in their own thread and refuse an oversized byte array before converting it, and
 every request is all or nothing (``policy_node.param_service``), so a push never holds up the
-control callbacks.
+control callbacks. ``parameter_process:=false`` serves them without the child process (the
+robot-sized configuration: one process, no torch; docs/ros_graph.md "A policy node on a robot").
 
 The learned reward: once a reward network is set (``reward_path`` at start or at run time,
 or ``reward_weights``, safetensors bytes as ``irl_trainer.reward_net.save_reward_net`` writes

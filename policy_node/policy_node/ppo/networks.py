@@ -10,8 +10,9 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-# The tensor layout is torch-free, so the policy node can validate weights without torch.
-from ..safe_weights import ACTION_DIM, expected_actor_shapes  # noqa: F401
+# The actor's tensor layout (names, shapes) is torch-free in policy_node.safe_weights, so the
+# policy node validates weights without torch.
+from ..safe_weights import ACTION_DIM
 
 
 def _mlp(sizes: list[int]) -> nn.ModuleList:

@@ -12,8 +12,7 @@ import torch
 from safetensors.torch import load as _st_load
 
 # The torch-free parts live in policy_node.safe_weights (the policy node reads weights without torch).
-from ..safe_weights import (DEFAULT_MAX_BYTES, capped_bytes, meta_int, meta_int_tuple,  # noqa: E402,F401
-                            read_header_metadata)
+from ..safe_weights import DEFAULT_MAX_BYTES, capped_bytes, read_header_metadata
 
 
 def load_tensors(data: bytes, source: str, max_bytes: int = DEFAULT_MAX_BYTES) -> tuple[dict[str, torch.Tensor], dict[str, str]]:

@@ -25,6 +25,7 @@ SMOKE = {
     "graph_realtime": ["bench_graph_realtime.py", "--robots", "2", "--duration", "2"],
     "netns": ["bench_netns.py", "--robots", "2", "--runs", "lockstep_multicast", "drop_realtime", "--steps", "30",
               "--drop-at", "2", "--drop", "2", "--drop-duration", "6"],
+    "policy_node": ["bench_policy_node.py", "--runs", "1", "--steps", "5", "--configs", "robot"],
     "recorder": ["bench_recorder.py", "--rates", "200", "--seconds", "0.5", "--robots", "1", "--io-steps", "10"],
     "graph_load": ["bench_graph_load.py", "--runs", "1", "--burners", "0", "--num-robots", "2", "--episodes", "1",
                    "--episode-steps", "20"],

@@ -10,7 +10,9 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-ACTION_DIM = 2
+# The actor's tensor layout (names, shapes) is torch-free in policy_node.safe_weights, so the
+# policy node validates weights without torch.
+from ..safe_weights import ACTION_DIM
 
 
 def _mlp(sizes: list[int]) -> nn.ModuleList:
@@ -47,15 +49,3 @@ class Critic(nn.Module):
         for layer in self.layers[:-1]:
             x = torch.tanh(layer(x))
         return self.layers[-1](x).squeeze(-1)
-
-
-def expected_actor_shapes(obs_dim: int, hidden: tuple[int, ...], learned_std: bool) -> dict[str, tuple[int, ...]]:
-    """Tensor name -> shape of an Actor's state_dict, for validating outside weights."""
-    sizes = [obs_dim, *hidden, ACTION_DIM]
-    shapes: dict[str, tuple[int, ...]] = {}
-    for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:])):
-        shapes[f"layers.{i}.weight"] = (b, a)
-        shapes[f"layers.{i}.bias"] = (b,)
-    if learned_std:
-        shapes["log_std"] = (ACTION_DIM,)
-    return shapes

@@ -62,17 +62,23 @@ def restart_sim(g: Graph, probe: GraphProbe, name: str) -> Child:
     g.sim.close_log()
     g.sim = Child(name, g.sim_command(), g.cfg.log_dir)
     # The dead simulator's pause service stays in the graph until its lease expires, so a call
-    # can go unanswered until the new one is matched: retry.
-    end = time.monotonic() + 60
-    while True:
-        try:
-            from std_srvs.srv import SetBool
-            if probe.call(SetBool, "/sim_node/pause", SetBool.Request(data=False), timeout=3.0).success:
+    # can go unanswered until the new one is matched: retry, on one client (a new client per try
+    # has to be discovered again each time, which at load can take longer than the try).
+    from std_srvs.srv import SetBool
+    client = probe.node.create_client(SetBool, "/sim_node/pause")
+    try:
+        end = time.monotonic() + 60
+        while True:
+            future = client.call_async(SetBool.Request(data=False))
+            probe.executor.spin_until_future_complete(future, timeout_sec=3.0)
+            if future.done() and future.result().success:
                 return g.sim
-        except TimeoutError:
-            if time.monotonic() > end:
-                raise
-        assert g.sim.poll() is None, f"the restarted simulator exited with {g.sim.poll()}"
+            if not future.done():
+                client.remove_pending_request(future)
+            assert g.sim.poll() is None, f"the restarted simulator exited with {g.sim.poll()}"
+            assert time.monotonic() < end, "the restarted simulator's pause service did not answer within 60 s"
+    finally:
+        probe.node.destroy_client(client)
 
 
 def new_run(entries: list) -> list:

@@ -4,6 +4,8 @@ Subcommands:
   train      one IRL-RL run (task x mode) on expert bags -> rewards, policies, bags, metrics.json
   reproduce  the main job: both paper settings on the shipped expert bags + a summary table
   demos      write expert-like demonstration bags from a trained actor or the scripted controller
+  transfer   retrain PPO on a finished run's learned reward in unseen settings, against
+             true-reward PPO and behaviour cloning -> RUN_DIR/transfer.json
 """
 from __future__ import annotations
 
@@ -139,7 +141,34 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--episodes", type=int, default=4, help="arena-episodes (default %(default)s)")
     d.add_argument("--seed", type=int, default=12345)
     d.add_argument("--out", type=Path, required=True, help="bag directory to create")
+    _add_transfer_parser(sub)
     return parser
+
+
+def _add_transfer_parser(sub: Any) -> None:
+    """swarm-irl transfer RUN_DIR (irl_trainer.algorithm.transfer)."""
+    from .algorithm.transfer import SETTINGS, TARGET_RATIO
+    x = sub.add_parser("transfer", help="the learned reward of a finished run, retrained on in "
+                                        "unseen settings, against true-reward PPO and BC")
+    x.add_argument("run_dir", type=Path, metavar="RUN_DIR",
+                   help="a finished `swarm-irl train` output directory (metrics.json); "
+                        "transfer.json and transfer/ are written into it")
+    x.add_argument("--settings", nargs="+", default=None, metavar="NAME",
+                   help="settings to run (default: every unseen one of the run's task); known: "
+                        + ", ".join(f"{n} ({s.what})" for n, s in SETTINGS.items()))
+    x.add_argument("--robot-steps", type=int, default=None,
+                   help="PPO budget per policy in robot-steps (default: the run's per round)")
+    x.add_argument("--ppo-epochs", type=int, default=None, help="PPO epochs K (default: the run's)")
+    x.add_argument("--seeds", type=int, nargs="+", default=[0],
+                   help="PPO seeds, one policy per seed and reward (default %(default)s)")
+    x.add_argument("--eval-episodes", type=int, default=None,
+                   help="deterministic evaluation episodes per policy and setting (default: the run's)")
+    x.add_argument("--eval-seed", type=int, default=12345,
+                   help="seed of the evaluation layouts (default %(default)s)")
+    x.add_argument("--bc-epochs", type=int, default=None,
+                   help="behaviour-cloning epochs (default: BCConfig's)")
+    x.add_argument("--quiet", action="store_true", help="no PPO progress bars")
+    x.epilog = f"target: learned-reward PPO >= {TARGET_RATIO} x true-reward PPO in every setting"
 
 
 def _add_run_args(p: argparse.ArgumentParser) -> None:
@@ -240,6 +269,25 @@ def cmd_demos(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_transfer(args: argparse.Namespace) -> int:
+    """swarm-irl transfer: write RUN_DIR/transfer.json and print its table."""
+    from .algorithm.transfer import TRANSFER_FILE, TransferConfig, format_table, read_run, \
+        resolve_settings, run_transfer
+    try:
+        tcfg = TransferConfig(settings=tuple(args.settings) if args.settings else None,
+                              robot_steps=args.robot_steps, ppo_epochs=args.ppo_epochs,
+                              seeds=tuple(args.seeds), eval_episodes=args.eval_episodes,
+                              eval_seed=args.eval_seed, bc_epochs=args.bc_epochs)
+        resolve_settings(read_run(args.run_dir).task, tcfg.settings)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    data = run_transfer(args.run_dir, tcfg, log=logging.getLogger("swarm_irl.transfer").info,
+                        progress=not args.quiet)
+    print(format_table(data))
+    print(f"transfer: {args.run_dir / TRANSFER_FILE}")
+    return 0
+
+
 class UsageError(Exception):
     """A problem with the command line or its paths; main() prints it as one line, exit 2."""
 
@@ -327,7 +375,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             args = build_parser().parse_args(argv)
             logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                                 format="%(asctime)s %(name)s %(levelname)s: %(message)s")
-            handlers = {"train": cmd_train, "reproduce": cmd_reproduce, "demos": cmd_demos}
+            handlers = {"train": cmd_train, "reproduce": cmd_reproduce, "demos": cmd_demos,
+                        "transfer": cmd_transfer}
             return handlers[args.command](args)
         except KeyboardInterrupt:
             interrupts.caught()

@@ -725,18 +725,29 @@ def _robot(bag: Path, name: str, lights: list[_Topic], pose: _Topic | None,
             xyz[rows] = pv[idx]
         if len(keys) and pose.keep.sum() < len(keys):
             acc.lost[t.pose] = acc.lost.get(t.pose, 0) + int(len(keys) - pose.keep.sum())
-    # Commands: unstamped, so by log time within the run.
+    # Commands: unstamped. With exactly one per stamp the robot published in a run (a policy
+    # answers every step it observed) the n-th command belongs to the n-th stamp, as for
+    # flags: log times of different topics are not ordered reliably (a recorder under load
+    # logged commands up to 34 ms before their own step's light messages). Otherwise by log
+    # time within the run. Matched before steps are dropped, like the flags.
     cmd = None
     cmd_msgs = by_topic.get(t.cmd_vel, [])
     if cmd_msgs:
-        cmd = np.full((len(keys), 2), np.nan)
+        cmd_all = np.full((len(all_keys), 2), np.nan)
         rows_by_log = _by_log(cmd_msgs)
         cmd_runs = _run_of_log(boundaries, np.array([lg for _, lg, _ in rows_by_log], dtype=np.int64))
-        for (i, lg, d), r in zip(rows_by_log, cmd_runs):
-            rows = np.nonzero(runs == r)[0]
-            k = int(np.searchsorted(first_log[rows], lg, side="right")) - 1
-            if k >= 0:
-                cmd[rows[k]] = _decode(bag, t.cmd_vel, cdr.decode_twist, d, i)
+        for r in np.unique(all_runs):
+            rows = np.nonzero(all_runs == r)[0]
+            mine = [m for m, cr in zip(rows_by_log, cmd_runs) if cr == r]
+            if len(mine) == len(rows):
+                targets = list(rows)
+            else:
+                at = np.searchsorted(all_first[rows], [lg for _, lg, _ in mine], side="right") - 1
+                targets = [rows[k] if k >= 0 else -1 for k in at]
+            for (i, _lg, d), row in zip(mine, targets):
+                if row >= 0:
+                    cmd_all[row] = _decode(bag, t.cmd_vel, cdr.decode_twist, d, i)
+        cmd = cmd_all[complete & valid]          # the kept steps
     return _Robot(name, stamps, runs, raw, first_log, last_log, xyz, flags, cmd)
 
 

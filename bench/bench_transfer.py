@@ -22,7 +22,8 @@ import sys
 import time
 from pathlib import Path
 
-from irl_trainer.algorithm.transfer import TARGET_RATIO, TransferConfig, format_table, run_transfer
+from irl_trainer.algorithm.transfer import SETTINGS, TARGET_RATIO, TransferConfig, format_table, \
+    read_run, run_transfer
 from _results import BenchRun  # bench/_results.py: the results file with command, commit, dates, load
 
 DEFAULT_ROOT = Path("results/irl")
@@ -35,7 +36,8 @@ def main() -> int:
                    help=f"IRL run directories (default: {DEFAULT_ROOT}/<{'|'.join(DEFAULT_RUNS)}>)")
     p.add_argument("--make-runs", action="store_true",
                    help=f"first run the main job (swarm-irl reproduce, quick budget) into {DEFAULT_ROOT}")
-    p.add_argument("--settings", nargs="+", default=None)
+    p.add_argument("--settings", nargs="+", default=None, choices=tuple(SETTINGS),
+                   help="settings to run (default: all unseen ones); each run takes those of its task")
     p.add_argument("--robot-steps", type=int, default=None)
     p.add_argument("--ppo-epochs", type=int, default=None)
     p.add_argument("--seeds", type=int, nargs="+", default=[0])
@@ -59,11 +61,19 @@ def main() -> int:
         print(f"bench_transfer: no IRL run in {', '.join(missing)}; run `bash scripts/main.sh` "
               "first or pass --make-runs", file=sys.stderr)
         return 2
-    tcfg = TransferConfig(settings=tuple(args.settings) if args.settings else None,
-                          robot_steps=args.robot_steps, ppo_epochs=args.ppo_epochs,
-                          seeds=tuple(args.seeds), eval_episodes=args.eval_episodes)
     results, tables = [], []
     for run_dir in runs:
+        task = read_run(run_dir).task
+        # --settings names settings of both tasks: each run takes those of its task
+        chosen = [n for n in args.settings if task in SETTINGS[n].tasks] if args.settings else None
+        if args.settings:
+            skipped = sorted(set(args.settings) - set(chosen))
+            if skipped:
+                print(f"bench_transfer: {run_dir}: {task} has no setting(s) {skipped}, skipped",
+                      file=sys.stderr)
+        tcfg = TransferConfig(settings=tuple(chosen) if chosen else None,
+                              robot_steps=args.robot_steps, ppo_epochs=args.ppo_epochs,
+                              seeds=tuple(args.seeds), eval_episodes=args.eval_episodes)
         t0 = time.perf_counter()
         data = run_transfer(run_dir, tcfg, log=logging.getLogger("bench_transfer").info)
         table = format_table(data)

@@ -180,14 +180,23 @@ def read_run(run_dir: str | Path) -> SourceRun:
     for what, p in (("reward", reward), ("policy", policy)):
         if not p.is_file():
             raise TransferError(f"{p}: the returned round's {what} file is missing")
-    bags = [Path(b) for b in (m.get("expert") or {}).get("bags") or []]
-    if not bags:
+    stored = (m.get("expert") or {}).get("bags") or []
+    if not stored:
         raise TransferError(f"{path}: field 'expert.bags' is empty")
-    missing = [str(b) for b in bags if not b.exists()]
+    bags = [_resolve_bag(d, str(b)) for b in stored]
+    missing = [str(b) for b, found in zip(stored, bags) if found is None]
     if missing:
-        raise TransferError(f"{path}: expert bag(s) not found: {', '.join(missing)} (paths are "
-                            "relative to where the run was started; run the transfer from there)")
+        raise TransferError(f"{path}: field 'expert.bags': not found: {', '.join(missing)} (tried "
+                            "the working directory, the run directory and its ancestors)")
     return SourceRun(d, m, cfg, arena, overrides, k, reward, policy, bags)
+
+
+def _resolve_bag(run_dir: Path, stored: str) -> Path | None:
+    """A stored expert-bag path: as given, else relative to the run directory or one of its
+    ancestors (the run was started elsewhere, e.g. at the repository root)."""
+    p = Path(stored)
+    candidates = [p] if p.is_absolute() else [p, run_dir / p] + [a / p for a in run_dir.resolve().parents]
+    return next((c for c in candidates if c.exists()), None)
 
 
 def learned_reward(run: SourceRun) -> tuple[Any, dict[str, Any]]:

@@ -2,7 +2,8 @@
 
 One section per setting (task x mode): the per-round metrics table, the paper's figures for
 the final round (Fig. 4/7 reward traces, Fig. 5/8 heat maps, Fig. 6 boxes over time for
-searching, Fig. 9 paths for navigation), a rounds-progress figure, configuration and versions.
+searching, Fig. 9 paths for navigation), a rounds-progress figure, the transfer table when the run has a transfer.json
+(report/transfer.py), configuration and versions.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from . import document as doc
 from . import figures, series
 from .episodes import Episode, read_episodes, read_many
 from .runs import ReportError, Run, find_runs
+from .transfer import transfer_blocks
 
 log = logging.getLogger("swarm_irl.report")
 
@@ -146,6 +148,7 @@ def _section(run: Run, out: Path, heat_bins: int, trace_episodes: int,
         blocks += _goal_block(run, out, expert, learner, label, k)
         blocks += _paths_block(run, out, expert, learner, nums["paths"], label, k)
     blocks += _rounds_block(run, out, label)
+    blocks += transfer_blocks(run.directory)      # only when the run has a transfer.json
     blocks += _config_block(run)
     return blocks
 

@@ -53,7 +53,8 @@ def _copy(run_dir: Path, tmp_path: Path) -> Path:
     return dst
 
 
-def test_transfer_writes_every_arm_of_every_setting(run_dir, tmp_path, capsys):
+def test_transfer_writes_every_arm_of_every_setting(run_dir, tmp_path, capsys, caplog):
+    caplog.set_level("INFO", logger="swarm_irl.transfer")
     run = _copy(run_dir, tmp_path)
     rc = main(["transfer", str(run), "--settings", "robots_2", "goal_moved", "--seeds", "0", "1",
                *TINY])
@@ -90,7 +91,9 @@ def test_transfer_writes_every_arm_of_every_setting(run_dir, tmp_path, capsys):
     # the table on stdout: one row per setting
     assert "robots_2 (2 robots)" in out.out and "goal_moved" in out.out
     assert "ratio IRL/true" in out.out
-    assert "transfer robots_2: PPO on the learned reward, seed 1" in out.err
+    # a progress line per trained policy
+    assert "transfer robots_2: PPO on the learned reward, seed 1" in caplog.text
+    assert "transfer goal_moved: true_reward_ppo seed 1" in caplog.text
 
 
 def test_the_learned_arm_trains_on_the_runs_reward_as_ppo_saw_it(run_dir, tmp_path):

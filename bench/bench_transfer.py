@@ -83,6 +83,8 @@ def main() -> int:
             "returned_round": data["run"]["round"], "budget": data["budget"],
             "bc_training": {k: data["bc"][k] for k in ("pairs", "mse_end", "optimiser_steps", "wall_s")},
             "summary": data["summary"], "wall_s": round(time.perf_counter() - t0, 1),
+            "settings_run_now": data["settings_requested"],
+            "settings_kept": data.get("settings_kept", []),
             "settings": [{k: e[k] for k in ("name", "what", "metric", "ratio", "bc_ratio",
                                             "meets_target", "wall_s")}
                          | {arm: {"mean": e[arm]["mean"], **({"per_seed": e[arm]["per_seed"]}

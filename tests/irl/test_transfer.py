@@ -214,3 +214,22 @@ def test_report_renders_the_transfer_section_only_with_transfer_json(run_dir, tm
     from irl_trainer.report.runs import ReportError
     with pytest.raises(ReportError, match=r"transfer.json: field settings\[0\].bc is missing"):
         transfer_blocks(run)
+
+
+def test_a_later_transfer_of_other_settings_adds_to_the_file(run_dir, tmp_path, capsys):
+    run = _copy(run_dir, tmp_path)
+    assert main(["transfer", str(run), "--settings", "arena_5m", *TINY]) == 0
+    first = json.loads((run / "transfer.json").read_text())["settings"][0]
+    assert main(["transfer", str(run), "--settings", "robots_1", *TINY]) == 0
+    data = json.loads((run / "transfer.json").read_text())
+    # kept from the first run, in the catalogue's order, and counted in the summary
+    assert [e["name"] for e in data["settings"]] == ["robots_1", "arena_5m"]
+    assert data["settings"][1] == first and data["settings_kept"] == ["arena_5m"]
+    assert data["summary"]["settings"] == 2
+    # another budget does not mix: the earlier file is moved aside
+    assert main(["transfer", str(run), "--settings", "robots_1", *TINY[:-1], "--seeds", "3",
+                 "--quiet"]) == 0
+    data = json.loads((run / "transfer.json").read_text())
+    assert [e["name"] for e in data["settings"]] == ["robots_1"]
+    aside = json.loads((run / "transfer_superseded_0.json").read_text())
+    assert [e["name"] for e in aside["settings"]] == ["robots_1", "arena_5m"]

@@ -16,8 +16,10 @@ bags' arena plus the run's overrides) with one change. The target is
 irl_reward_ppo >= TARGET_RATIO x true_reward_ppo in every setting.
 
 Output: <run>/transfer.json (rewritten after every setting, so an interrupted transfer
-keeps what it finished), the trained actors under <run>/transfer/. Bad run directories
-raise TransferError (a ValueError) naming the file and the field.
+keeps what it finished), the trained actors under <run>/transfer/. A later transfer of the
+same round with the same budget keeps the earlier file's other settings (a few settings at a
+time add up); one with another budget moves the earlier file to transfer_superseded_<n>.json.
+Bad run directories raise TransferError (a ValueError) naming the file and the field.
 """
 from __future__ import annotations
 
@@ -377,35 +379,75 @@ def run_transfer(run_dir: str | Path, tcfg: TransferConfig = TransferConfig(), *
                    "eval_seed": tcfg.eval_seed},
         "target_ratio": TARGET_RATIO, "settings_requested": [s.name for s in settings],
         "settings": []}
+    earlier = earlier_settings(path, data, [s.name for s in settings], log)
     log(f"transfer of {run.directory} ({run.task}/{run.mode}, returned round {run.round}): "
         f"{len(settings)} setting(s) {[s.name for s in settings]}, {data['budget']['robot_steps']} "
         f"robot-steps per PPO policy, seeds {list(tcfg.seeds)}")
     try:
         with torch_threads(1):
             bc_actor, data["bc"] = train_bc_actor(run, tcfg, log)
-            write_transfer(path, data)
+            write_transfer(path, {**data, "settings": _ordered(earlier)})
             for i, s in enumerate(settings):
                 log(f"transfer: setting {i + 1} of {len(settings)}: {s.name} ({s.what})")
                 data["settings"].append(run_setting(run, s, tcfg, net, spec, bc_actor, irl_actor,
                                                     log, progress))
-                data["summary"] = summarise(data["settings"])
+                data["settings_kept"] = [e["name"] for e in earlier]
+                data["summary"] = summarise(data["settings"] + earlier)
                 data["wall_s"] = round(time.perf_counter() - t0, 1)
-                write_transfer(path, data)
+                write_transfer(path, {**data, "settings": _ordered(data["settings"] + earlier)})
     except BaseException as exc:
         done = len(data["settings"])
         kind = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
         data["status"] = f"{kind} after {done} of {len(settings)} setting(s): {type(exc).__name__}"
         data["wall_s"] = round(time.perf_counter() - t0, 1)
-        write_transfer(path, data)
+        write_transfer(path, {**data, "settings": _ordered(data["settings"] + earlier)})
         log(f"transfer: {data['status']}; {path} keeps the finished settings")
         raise
     data["status"] = "finished"
+    data["settings_kept"] = [e["name"] for e in earlier]
+    data["settings"] = _ordered(data["settings"] + earlier)
     data["summary"] = summarise(data["settings"])
     data["wall_s"] = round(time.perf_counter() - t0, 1)
     write_transfer(path, data)
     log(f"transfer: {data['summary']['met']} of {data['summary']['settings']} setting(s) reach "
         f"the target; written {path}")
     return data
+
+
+def earlier_settings(path: Path, data: Mapping[str, Any], names: Sequence[str],
+                     log: Log) -> list[dict[str, Any]]:
+    """Settings of an earlier finished transfer.json that this one keeps: those not run again,
+    when it transferred the same round with the same budget (so runs of a few settings at a
+    time add up). An incompatible or unreadable earlier file is moved aside, with a log line."""
+    if not path.is_file():
+        return []
+    try:
+        old = json.loads(path.read_text())
+        same = (old.get("format") == TRANSFER_FORMAT and old.get("status") == "finished"
+                and old.get("budget") == json.loads(json.dumps(data["budget"]))
+                and (old.get("run") or {}).get("round") == data["run"]["round"])
+    except (OSError, ValueError, AttributeError):
+        old, same = None, False
+    if not same:
+        n = 0
+        while path.with_name(f"transfer_superseded_{n}.json").exists():
+            n += 1
+        aside = path.with_name(f"transfer_superseded_{n}.json")
+        path.rename(aside)
+        log(f"transfer: the earlier {path.name} is of another budget, round or unfinished: "
+            f"moved to {aside.name}")
+        return []
+    kept = [e for e in old.get("settings", []) if e.get("name") not in set(names)]
+    if kept:
+        log(f"transfer: keeping {len(kept)} setting(s) of the earlier {path.name} (same round "
+            f"and budget): {[e['name'] for e in kept]}")
+    return kept
+
+
+def _ordered(entries: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Entries in the order of SETTINGS (unknown names last)."""
+    order = {n: i for i, n in enumerate(SETTINGS)}
+    return sorted(entries, key=lambda e: order.get(e.get("name"), len(order)))
 
 
 def summarise(entries: Sequence[Mapping[str, Any]]) -> dict[str, Any]:

@@ -10,11 +10,12 @@ from pathlib import Path
 from typing import Any
 
 from . import document as doc
+from ..algorithm.transfer import ARMS
 from .runs import ReportError
 
 TRANSFER_FILE = "transfer.json"
 TRANSFER_FORMAT = "swarm-irl-transfer/1"
-_ENTRY_FIELDS = ("name", "what", "metric", "irl_reward_ppo", "true_reward_ppo", "bc", "irl_policy")
+_ENTRY_FIELDS = ("name", "what", "metric", *ARMS)
 
 
 def read_transfer(run_dir: Path) -> dict[str, Any] | None:
@@ -33,7 +34,7 @@ def read_transfer(run_dir: Path) -> dict[str, Any] | None:
         for key in _ENTRY_FIELDS:
             if not isinstance(e, dict) or key not in e:
                 raise ReportError(f"{path}: field settings[{i}].{key} is missing")
-        for arm in ("irl_reward_ppo", "true_reward_ppo", "bc", "irl_policy"):
+        for arm in ARMS:
             if not isinstance(e[arm], dict) or "mean" not in e[arm]:
                 raise ReportError(f"{path}: field settings[{i}].{arm}.mean is missing")
     for key in ("budget", "run"):

@@ -42,6 +42,7 @@ def main() -> int:
     p.add_argument("--ppo-epochs", type=int, default=None)
     p.add_argument("--seeds", type=int, nargs="+", default=[0])
     p.add_argument("--eval-episodes", type=int, default=None)
+    p.add_argument("--bc-epochs", type=int, default=None)
     args = p.parse_args()
     logging.basicConfig(level=logging.INFO, stream=sys.stderr,
                         format="%(asctime)s %(name)s %(levelname)s: %(message)s")
@@ -73,7 +74,8 @@ def main() -> int:
                       file=sys.stderr)
         tcfg = TransferConfig(settings=tuple(chosen) if chosen else None,
                               robot_steps=args.robot_steps, ppo_epochs=args.ppo_epochs,
-                              seeds=tuple(args.seeds), eval_episodes=args.eval_episodes)
+                              seeds=tuple(args.seeds), eval_episodes=args.eval_episodes,
+                              bc_epochs=args.bc_epochs)
         t0 = time.perf_counter()
         data = run_transfer(run_dir, tcfg, log=logging.getLogger("bench_transfer").info)
         table = format_table(data)

@@ -35,16 +35,20 @@ SMOKE = {
 }
 
 
-#: bench scripts that need the peers' own environment: their smoke tests are in test_peers.py
-PEERS_ENV_SCRIPTS = {"bench_peers.py": "test_bench_peers_smoke", "bench_sb3_ppo.py": "test_bench_sb3_ppo_smoke"}
+#: bench scripts smoke-tested elsewhere: (test file, test) -- the peers' need their own
+#: environment, the transfer bench a finished IRL run
+SMOKED_ELSEWHERE = {"bench_peers.py": ("bench/test_peers.py", "test_bench_peers_smoke"),
+                    "bench_sb3_ppo.py": ("bench/test_peers.py", "test_bench_sb3_ppo_smoke"),
+                    "bench_transfer.py": ("irl/test_transfer.py", "test_bench_transfer_smoke")}
 
 
 def test_every_bench_script_has_a_smoke_test() -> None:
     scripts = {p.name for p in BENCH.glob("bench_*.py")}
-    assert scripts == {argv[0] for argv in SMOKE.values()} | set(PEERS_ENV_SCRIPTS)
-    peers_tests = (Path(__file__).parent / "test_peers.py").read_text()
-    assert all(f"def {test}(" in peers_tests and f"bench/{script}" in peers_tests
-               for script, test in PEERS_ENV_SCRIPTS.items())
+    assert scripts == {argv[0] for argv in SMOKE.values()} | set(SMOKED_ELSEWHERE)
+    tests = Path(__file__).resolve().parents[1]
+    for script, (file, test) in SMOKED_ELSEWHERE.items():
+        text = (tests / file).read_text()
+        assert f"def {test}(" in text and script in text, (script, file, test)
 
 
 @pytest.mark.parametrize("bench", sorted(SMOKE))

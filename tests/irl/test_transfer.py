@@ -6,7 +6,10 @@ that every arm ran in the setting it names, not that PPO learns (the budget is f
 small for that; bench/bench_transfer.py measures it).
 """
 import json
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -233,3 +236,21 @@ def test_a_later_transfer_of_other_settings_adds_to_the_file(run_dir, tmp_path, 
     assert [e["name"] for e in data["settings"]] == ["robots_1"]
     aside = json.loads((run / "transfer_superseded_0.json").read_text())
     assert [e["name"] for e in aside["settings"]] == ["robots_1", "arena_5m"]
+
+
+def test_bench_transfer_smoke(run_dir, tmp_path):
+    """bench/bench_transfer.py on the tiny run: its table and results file (the bench smoke test
+    lives here because it needs a finished IRL run)."""
+    run = _copy(run_dir, tmp_path)
+    root = Path(__file__).resolve().parents[2]
+    args = ["--runs", str(run), "--settings", "robots_1", *TINY[:-1]]
+    proc = subprocess.run([sys.executable, str(root / "bench" / "bench_transfer.py"), *args], cwd=root,
+                          capture_output=True, text=True, timeout=900,
+                          env={**os.environ, "SWARM_BENCH_RESULTS_DIR": str(tmp_path / "results")})
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    (path,) = (tmp_path / "results").glob("transfer-*.json")
+    saved = json.loads(path.read_text())
+    assert json.loads(proc.stdout) == saved and saved["run"]["bench"] == "transfer"
+    (result,) = saved["runs"]
+    assert [e["name"] for e in result["settings"]] == ["robots_1"] and result["budget"]["robot_steps"] == 960
+    assert saved["settings"] == 1 and (run / "transfer.json").is_file()

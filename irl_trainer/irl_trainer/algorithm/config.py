@@ -126,6 +126,20 @@ class Recipe:
         "the returned policy: state_match = the round whose states best match the expert's, or "
         "last (the paper). state_match returned the best round in all 20 runs of docs/irl.md's "
         "searching table"))
+    grad_penalty: float = _opt(0.0, min=0.0, help=(
+        "R1 gradient penalty (Mescheder et al. 2018) on the discriminator of the rounds, "
+        "omega_1 .. : loss + grad_penalty / 2 * E_expert |d R / d x|^2 (0: off). Keeps R smooth "
+        "at the expert's states, so a learner that matches the expert cannot be separated from "
+        "it by a steep reward (docs/irl.md, 'Rounds that do not turn')"))
+    disc_max_accuracy: float = _opt(1.0, min=0.5, max=1.0, help=(
+        "skip a discriminator update (omega_1 ..) when its balanced accuracy on the batch is above "
+        "this (1.0: never skip): the discriminator stops sharpening once it separates expert "
+        "from learner this well (docs/irl.md, 'Rounds that do not turn')"))
+    reward_average: int = _opt(1, min=1, help=(
+        "PPO of round k (and the round's reward file) sees the parameter average of the last "
+        "reward_average discriminators omega_{k-n+1} .. omega_k (1: omega_k alone, the paper), "
+        "so one round's discriminator cannot turn the reward alone (docs/irl.md, 'Rounds "
+        "that do not turn')"))
     reward_train: RewardTrainConfig = _opt(factory=RewardTrainConfig, keys_of=RewardTrainConfig, help=(
         "reward-network training (RewardTrainConfig) fields as KEY=VALUE, e.g. max_steps=4000"))
 
@@ -375,6 +389,9 @@ def _check_number(cfg: Any, f: dataclasses.Field) -> None:
             raise ValueError(f"{name} must be > {low}, got {value!r}")
         if value < low:
             raise ValueError(f"{name} must be >= {low}, got {value!r}")
+    high = f.metadata.get("max")
+    if high is not None and value > high:
+        raise ValueError(f"{name} must be <= {high}, got {value!r}")
 
 
 def _check_mapping(cfg: Any, f: dataclasses.Field) -> dict[str, Any]:

@@ -43,8 +43,8 @@ import numpy as np
 from .. import metrics as M
 from ..irl.selection import select_round
 from ..irl.sequences import TASK_METRIC, features
-from ..reward_net import (RewardNet, discriminator_accuracy, load_reward_net, save_reward_net,
-                          torch_threads, train_reward_net)
+from ..reward_net import (RewardNet, average_reward_nets, discriminator_accuracy, load_reward_net,
+                          save_reward_net, torch_threads, train_reward_net)
 from .collectors import Collected, Collector, evaluation_sim_config, learner_sim_config
 
 METRICS_FILE = "metrics.json"
@@ -78,8 +78,9 @@ class RunContext:
 class Carry:
     """What round k takes from the rounds before it (rebuilt from their files on resume)."""
 
-    net: RewardNet                # omega_k
+    net: RewardNet                # omega_k, the discriminator (trained on in place)
     norm_rows: np.ndarray         # the label-0 rows omega_k was trained on (standardisation)
+    omegas: list[RewardNet] = field(default_factory=list)   # copies of omega_0 .. omega_{k-1}
     history: list[np.ndarray] = field(default_factory=list)          # D_j training rows
     selection_rows: list[np.ndarray] = field(default_factory=list)   # D_j continuous rows
     records: list[dict[str, Any]] = field(default_factory=list)
@@ -95,12 +96,20 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
     pr = ctx.ppo_reward
     t_round = time.perf_counter()
     rec: dict[str, Any] = {"round": k}
+    net = round_reward_net(carry, cfg.reward_average)      # what PPO sees: omega_k or an average
     with timer.time("reward_training"):
-        offset, scale = pr.standardisation(carry.net, ctx.expert.training, carry.norm_rows,
+        offset, scale = pr.standardisation(net, ctx.expert.training, carry.norm_rows,
                                            cfg.reward_std)
     rec["ppo_reward"] = {"offset": offset, "scale": scale, **pr.to_dict()}
-    reward_path = save_reward_atomic(carry.net, out / f"reward_round{k}.safetensors", cfg.task,
-                                     cfg.mode, {"round": k, **pr.file_metadata(offset, scale)})
+    averaged = list(range(max(0, k - cfg.reward_average + 1), k + 1))
+    if len(averaged) > 1:
+        rec["ppo_reward"]["averaged_omegas"] = averaged
+        ctx.log(f"round {k}: PPO's reward is the parameter average of omega_{averaged}")
+    meta = {"round": k, **pr.file_metadata(offset, scale)}
+    if len(averaged) > 1:
+        meta["averaged_omegas"] = averaged
+    reward_path = save_reward_atomic(net, out / f"reward_round{k}.safetensors", cfg.task,
+                                     cfg.mode, meta)
     rec["reward"] = str(reward_path)
 
     j = rec["warm_start_from"] = L.warm_start_source(cfg, k, ctx.expert.continuous,
@@ -114,7 +123,7 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
     policy_dir = out / f"policy_round{k}"
     t = time.perf_counter()
     with timer.time("ppo"):
-        L.train_round_policy(cfg, k, ctx.sim_cfg, carry.net, offset, scale, init_actor,
+        L.train_round_policy(cfg, k, ctx.sim_cfg, net, offset, scale, init_actor,
                              policy_dir, ctx.progress)
     ppo_s = time.perf_counter() - t
     policy_path = policy_dir / "actor.safetensors"
@@ -152,12 +161,12 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
                 "collected_task_metric_ratio": M.ratio(collected[metric], expert_scores[metric])})
 
     with timer.time("metrics"):
-        rec["reward_recovery"] = L.reward_recovery(cfg, carry.net, ctx.expert.continuous, eval_rows,
+        rec["reward_recovery"] = L.reward_recovery(cfg, net, ctx.expert.continuous, eval_rows,
                                                    ctx.random_rows, ctx.eval_cfg.goal_radius)
         if pr.potential:
             # the same comparison for the reward PPO actually optimised
             rec["ppo_reward_recovery"] = L.reward_recovery(
-                cfg, carry.net, ctx.expert.continuous, eval_rows, ctx.random_rows,
+                cfg, net, ctx.expert.continuous, eval_rows, ctx.random_rows,
                 ctx.eval_cfg.goal_radius, pr)
         rec["discriminator_accuracy"] = discriminator_accuracy(carry.net, ctx.expert.training, rows)
         rec["state_match"] = select_round(ctx.expert.continuous, [carry.selection_rows[-1]], "last")["per_round"][0]
@@ -165,8 +174,11 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
     if k < cfg.rounds - 1:
         with timer.time("reward_training"):
             training = L.label0_rows(cfg, carry.history, ctx.random_rows)
+            carry.omegas.append(_copy_net(carry.net))
             rec["reward_training"] = train_reward_net(carry.net, ctx.expert.training, training,
-                                                      cfg.reward_train, seed=reward_seed(cfg.seed, k))
+                                                      cfg.reward_train, seed=reward_seed(cfg.seed, k),
+                                                      grad_penalty=cfg.grad_penalty,
+                                                      max_accuracy=cfg.disc_max_accuracy)
             carry.norm_rows = training
         nxt = save_reward_atomic(carry.net, out / f"omega{k + 1}.safetensors", cfg.task, cfg.mode,
                                  {"round": k + 1, "trained_after_round": k})
@@ -182,6 +194,20 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
             f"epic={rec['reward_recovery']['epic']:.3f}")
     carry.records.append(rec)
     return rec
+
+
+def round_reward_net(carry: Carry, average: int) -> RewardNet:
+    """The reward of round k: omega_k itself (average 1), else the parameter average of
+    omega_{k-average+1} .. omega_k (reward_net.average_reward_nets)."""
+    if average <= 1:
+        return carry.net
+    return average_reward_nets([*carry.omegas[-(average - 1):], carry.net])
+
+
+def _copy_net(net: RewardNet) -> RewardNet:
+    out = RewardNet()
+    out.load_state_dict({k: v.detach().clone() for k, v in net.state_dict().items()})
+    return out
 
 
 def evaluation_seed(seed: int, k: int) -> int:
@@ -325,9 +351,13 @@ def rebuild(ctx: RunContext, records: list[dict[str, Any]]) -> Carry:
                         if t.complete and len(t.flags) > 1]
         history.append(L.training_rows(trajectories, cfg.mode, cfg.trim_at_completion))
         selection_rows.append(features(trajectories, "continuous"))
+    # the discriminators omega_0 .. omega_{k-1}: omega_0 is round 0's reward (an average of one),
+    # omega_j (j >= 1) the file round j-1 trained
+    omegas = [load_reward_net(records[0]["reward"])[0]]
+    omegas += [load_reward_net(rec["next_reward"])[0] for rec in records[:-1]]
     net, _ = load_reward_net(records[-1]["next_reward"])
-    return Carry(net, L.label0_rows(cfg, history, ctx.random_rows), history, selection_rows,
-                 list(records))
+    return Carry(net, L.label0_rows(cfg, history, ctx.random_rows), omegas, history,
+                 selection_rows, list(records))
 
 
 # ---------------------------------------------------------------------------- resume checks

@@ -35,15 +35,18 @@ class SimGraph:
 
     incomplete: attempt numbers (0-based, over the whole run) whose recording comes back
     incomplete: the last episode's last 10 steps are missing from the bag, as when the
-    recorder drops messages, and record() raises IncompleteRecording as trainer_node does."""
+    recorder drops messages, and record() raises IncompleteRecording as trainer_node does.
+    unloadable: attempt numbers whose bag is closed (metadata.yaml written, record() returns
+    normally) but its data file is truncated, so the loader refuses it."""
 
     def __init__(self, cfg: IRLConfig, fail_on_record: int | None = None,
-                 incomplete: tuple[int, ...] = ()) -> None:
+                 incomplete: tuple[int, ...] = (), unloadable: tuple[int, ...] = ()) -> None:
         self.cfg = cfg
         self.pushes: list[int] = []
         self.records: list[Path] = []
         self.fail_on_record = fail_on_record
         self.incomplete = set(incomplete)
+        self.unloadable = set(unloadable)
         self.actor: ActorPolicy | None = None
         self.reward: bytes | None = None
 
@@ -72,6 +75,9 @@ class SimGraph:
             eps = eps[:-1] + [short]
         adapters.write_states_bag(bag, self.cfg.task, eps, sim_cfg, seed=1)
         self.records.append(bag)
+        if attempt in self.unloadable:           # a closed bag whose data file is cut short
+            for f in bag.glob("*.mcap"):
+                f.write_bytes(f.read_bytes()[:200])
         if attempt in self.incomplete:
             raise IncompleteRecording(f"recorder wrote too few messages into {bag}",
                                       {"/epuck_1/ls0": (50, 61)})
@@ -151,6 +157,34 @@ def test_an_incomplete_recording_is_recorded_again(tmp_path: Path, expert_bag: s
     assert col["attempts"][0]["incomplete"]["short_topics"] == {"/epuck_1/ls0": [50, 61]}
     assert (tmp_path / "bags" / "aborted" / "round0_live_0" / "metadata.yaml").is_file()
     assert any("re-recording the round's episodes" in x for x in lines)
+
+
+def test_a_bag_the_loader_refuses_is_recorded_again(tmp_path: Path, expert_bag: str) -> None:
+    cfg = tiny(expert_bag, rounds=1, retries=2)
+    lines: list[str] = []
+    graph = SimGraph(cfg.irl, unloadable=(0, 1))
+    state = L.run_live(cfg, graph, tmp_path, log=lines.append)
+    col = state["rounds"][0]["collection"]
+    assert col["decision"] == "re-recorded (2 retries)" and len(col["attempts"]) == 3
+    for attempt in col["attempts"][:2]:
+        assert attempt["complete_robot_episodes"] == 0
+        assert "round0_live" in attempt["incomplete"]["unreadable"]
+    assert "incomplete" not in col["attempts"][2]
+    for n in (0, 1):
+        assert (tmp_path / "bags" / "aborted" / f"round0_live_{n}" / "metadata.yaml").is_file()
+    assert sum("WARNING the live bag" in x and "cannot be loaded" in x for x in lines) == 2
+    assert sum("re-recording the round's episodes" in x for x in lines) == 2
+    assert state["status"] == "finished"
+
+
+def test_a_bag_the_loader_refuses_every_time_stops_the_round_naming_it(tmp_path: Path,
+                                                                      expert_bag: str) -> None:
+    from irl_trainer.algorithm.collectors import CollectionError
+    cfg = tiny(expert_bag, rounds=1, retries=1)
+    with pytest.raises(CollectionError, match=r"round0_live: no complete episode after 2 "
+                                               r"recording\(s\); last problem: bag cannot be loaded"):
+        L.run_live(cfg, SimGraph(cfg.irl, unloadable=(0, 1)), tmp_path, log=lambda s: None)
+    assert metrics(tmp_path)["status"].startswith("failed")
 
 
 def test_still_incomplete_after_the_retries_trains_on_the_complete_episodes(tmp_path: Path,

@@ -12,10 +12,11 @@ loader, so learner states always take the path real-robot data takes:
 Both return a Collected: the complete robot-episodes, the bag and an info dict (what was
 asked, what came, what was dropped) that the round stores under record["collection"].
 
-A live recording can come back incomplete (the recorder lost messages under load). The
-LiveCollector then re-records the round's episodes, up to `retries` times, each failed bag
-moved to bags/aborted/; if the last attempt is still incomplete it trains on the complete
-robot-episodes of that bag and records what was dropped. Either way the log and the record
+A live recording can come back incomplete (the recorder lost messages under load, or the
+bag it wrote cannot be loaded: a data.loader.LoaderError). The LiveCollector then re-records
+the round's episodes, up to `retries` times, each failed bag moved to bags/aborted/; if the
+last attempt is still incomplete it trains on the complete robot-episodes of that bag and
+records what was dropped. Either way the log and the record
 say which happened. A bag without a single complete episode is never trained on.
 """
 from __future__ import annotations
@@ -152,7 +153,6 @@ class LiveCollector:
         self.graph.prepare()
 
     def collect(self, k: int, run: Any, actor_path: Path, reward_path: Path) -> Collected:
-        from ..irl import adapters
         cfg = run.cfg
         actor_bytes = Path(actor_path).read_bytes()
         self.graph.push(k, actor_bytes, Path(reward_path).read_bytes() if self.push_reward else None,
@@ -173,7 +173,11 @@ class LiveCollector:
                 live = self.graph.record(bag, self.episodes_per_round) or {}
             except IncompleteRecording as exc:
                 problem = {"message": str(exc), "short_topics": {t: list(c) for t, c in exc.counts.items()}}
-            loaded = adapters.read_states_bags([bag], cfg.task) if (bag / "metadata.yaml").exists() else []
+            loaded, unreadable = read_round_bag(bag, cfg.task)
+            if unreadable is not None:
+                run.log(f"round {k}: WARNING the live bag {bag} cannot be loaded: {unreadable}")
+                problem = {**(problem or {}), "unreadable": unreadable}
+                problem.setdefault("message", f"bag cannot be loaded: {unreadable}")
             complete = complete_only(loaded)
             account = {"attempt": attempt + 1, "bag": str(bag), "live": live,
                        "complete_robot_episodes": len(complete), "expected_robot_episodes": expected}
@@ -200,6 +204,21 @@ class LiveCollector:
                 f"dropped {dropped['robot_episodes']} ({dropped['detail']})")
         return Collected(complete, bag, {"kind": "live", "decision": "trained on complete episodes",
                                          "attempts": attempts, "dropped": dropped})
+
+
+def read_round_bag(bag: Path, task: str) -> tuple[list[Any], str | None]:
+    """A round's recorded bag read with the loader: (robot-episodes, None), or ([], why) when
+    the bag cannot be loaded (data.loader.LoaderError: a truncated or malformed file, a
+    description the loader refuses). A bag the recorder never closed (no metadata.yaml) holds
+    no episodes. An unloadable bag is an incomplete recording, never the end of the round."""
+    from ..data.loader import LoaderError
+    from ..irl import adapters
+    if not (Path(bag) / "metadata.yaml").exists():
+        return [], None
+    try:
+        return adapters.read_states_bags([bag], task), None
+    except LoaderError as exc:
+        return [], str(exc)
 
 
 def dropped_account(loaded: Sequence[Any], complete: Sequence[Any], expected: int) -> dict[str, Any]:

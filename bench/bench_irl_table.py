@@ -11,7 +11,9 @@ EPIC to the true reward, the EPIC of the reward PPO optimised (box arenas: the p
 shaped form), the discriminator's accuracy and its training account; per run the returned
 round, wall time and load; per setting the issue's targets: the returned round's ratio
 (>= 0.9), whether a round after a round >= 0.9 fell below 0.8 ("turned"), and the EPIC of
-the returned round's reward. One line of progress per finished run goes to stderr.
+the returned round's reward. One line of progress per finished run goes to stderr. wall_s is
+this invocation's; with --out, runs (and rounds) finished by an earlier invocation are read
+back (rounds_read_back), and phases_sum_s is the compute of all their rounds.
 `--set FIELD=VALUE` changes single Recipe / Budget fields (e.g. the round methods
 grad_penalty, disc_max_accuracy, reward_average) for every run of the invocation.
 """
@@ -99,6 +101,14 @@ def summarise(runs: list[dict[str, Any]]) -> dict[str, Any]:
             "per_round_ppo_form_epic": [[x["ppo_form_epic"] for x in r["rounds"]] for r in runs]}
 
 
+def _finished_rounds(out: Path) -> int:
+    """Rounds an earlier invocation finished in out (read back, not rerun; 0 if none)."""
+    try:
+        return len(json.loads((out / "metrics.json").read_text()).get("rounds") or [])
+    except (OSError, ValueError):
+        return 0
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--budget", choices=tuple(BUDGETS), default="quick")
@@ -110,7 +120,10 @@ def main() -> int:
     p.add_argument("--set", dest="sets", action="append", type=parse_set, default=[],
                    metavar="FIELD=VALUE", help="an IRLConfig field for every run (repeatable)")
     p.add_argument("--label", default="", help="names this variant in the results file")
-    p.add_argument("--out", type=Path, default=None, help="keep the runs here (default: temp)")
+    p.add_argument("--out", type=Path, default=None, help=(
+        "keep the runs here (default: temp); a rerun with the same --out continues each run "
+        "after its last finished round (the loop's resume), a finished run is read back"))
+    p.add_argument("--fresh", action="store_true", help="start every run again (--out kept aside)")
     args = p.parse_args()
     bench = BenchRun("irl_table" + (f"_{args.label}" if args.label else ""))
     overrides = dict(args.sets)
@@ -127,9 +140,10 @@ def main() -> int:
             for seed in args.seeds:
                 cfg = IRLConfig.make(budget=args.budget, recipe=args.recipe, task=task, mode=mode,
                                      **{**overrides, "seed": seed})
+                out = root / f"{name}_{mode}_s{seed}"
+                before = _finished_rounds(out)
                 t0, load0 = time.perf_counter(), os.getloadavg()[0]
-                result = run_irl(cfg, [REPO / bags], root / f"{name}_{mode}_s{seed}",
-                                 progress=False, fresh=True)
+                result = run_irl(cfg, [REPO / bags], out, progress=False, fresh=args.fresh)
                 wall = time.perf_counter() - t0
                 rows = [round_row(rec) for rec in result["rounds"]]
                 sel = result["round_selection"]["selected"]
@@ -138,6 +152,8 @@ def main() -> int:
                        "expert": result["rounds"][0]["expert_scores"][result["rounds"][0]["task_metric"]],
                        "light_preset": result["arena"]["learner"].get("light_preset"),
                        "wall_s": round(wall, 1), "phases_s": result["timing_s"],
+                       "rounds_read_back": 0 if args.fresh else before,
+                       "phases_sum_s": round(sum(result["timing_s"].values()), 1),
                        "load_avg_1m": [round(load0, 2), round(os.getloadavg()[0], 2)]}
                 runs.append(run)
                 print(f"[bench_irl_table] {name} {mode} seed {seed}: ratios "

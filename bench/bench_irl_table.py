@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from irl_trainer.algorithm.config import BUDGETS, RECIPES, IRLConfig, fields_by_name
+from irl_trainer.irl.sequences import TASK_METRIC
 from irl_trainer.loop import run_irl
 from _results import REPO, BenchRun  # bench/_results.py: command, commit, dates, load
 
@@ -85,17 +86,18 @@ def round_row(rec: dict[str, Any]) -> dict[str, Any]:
 
 
 def summarise(runs: list[dict[str, Any]]) -> dict[str, Any]:
-    returned = [r["returned"]["ratio"] for r in runs]
-    best = [max(x["ratio"] for x in r["rounds"]) for r in runs]
-    return {"seeds": [r["seed"] for r in runs],
+    """The targets over the finished runs (an interrupted run counts in the per-round lists)."""
+    done = [r for r in runs if r["status"] == "finished"]
+    returned = [r["returned"]["ratio"] for r in done]
+    return {"seeds": [r["seed"] for r in runs], "finished_seeds": [r["seed"] for r in done],
             "returned_ratio": returned,
-            "returned_ratio_mean": sum(returned) / len(returned),
-            "returned_ratio_min": min(returned),
+            "returned_ratio_mean": sum(returned) / len(returned) if returned else None,
+            "returned_ratio_min": min(returned) if returned else None,
             "runs_returned_ge_0.9": sum(x >= GOOD for x in returned),
-            "best_round_ratio": best,
+            "best_round_ratio": [max((x["ratio"] for x in r["rounds"]), default=None) for r in runs],
             "runs_turned": sum(r["turned"] for r in runs),
-            "returned_epic": [r["returned"]["epic"] for r in runs],
-            "returned_ppo_form_epic": [r["returned"]["ppo_form_epic"] for r in runs],
+            "returned_epic": [r["returned"]["epic"] for r in done],
+            "returned_ppo_form_epic": [r["returned"]["ppo_form_epic"] for r in done],
             "per_round_ratio": [[x["ratio"] for x in r["rounds"]] for r in runs],
             "per_round_epic": [[x["epic"] for x in r["rounds"]] for r in runs],
             "per_round_ppo_form_epic": [[x["ppo_form_epic"] for x in r["rounds"]] for r in runs]}
@@ -107,6 +109,15 @@ def _finished_rounds(out: Path) -> int:
         return len(json.loads((out / "metrics.json").read_text()).get("rounds") or [])
     except (OSError, ValueError):
         return 0
+
+
+def _interrupted_state(out: Path) -> dict[str, Any]:
+    """metrics.json of an interrupted run, or (stopped before the loop wrote it) an empty one."""
+    try:
+        return json.loads((out / "metrics.json").read_text())
+    except (OSError, ValueError):
+        return {"status": "interrupted before round 0", "rounds": [], "timing_s": {},
+                "expert": {"scores": {}}, "arena": {"learner": {}}}
 
 
 def main() -> int:
@@ -131,6 +142,7 @@ def main() -> int:
                               "recipe": args.recipe, "overrides": overrides, "label": args.label,
                               "targets": {"returned_ratio_ge": GOOD, "no_round_after_good_below": FLOOR},
                               "settings": {}}
+    interrupted = False
     with tempfile.TemporaryDirectory() as tmpdir:
         root = args.out or Path(tmpdir)
         for name in args.settings:
@@ -143,13 +155,18 @@ def main() -> int:
                 out = root / f"{name}_{mode}_s{seed}"
                 before = _finished_rounds(out)
                 t0, load0 = time.perf_counter(), os.getloadavg()[0]
-                result = run_irl(cfg, [REPO / bags], out, progress=False, fresh=args.fresh)
+                try:
+                    result = run_irl(cfg, [REPO / bags], out, progress=False, fresh=args.fresh)
+                except KeyboardInterrupt:       # Ctrl-C / SIGTERM: keep the rounds finished so far
+                    result = _interrupted_state(out)
+                    interrupted = True
                 wall = time.perf_counter() - t0
                 rows = [round_row(rec) for rec in result["rounds"]]
-                sel = result["round_selection"]["selected"]
-                run = {"seed": seed, "mode": mode, "rounds": rows, "returned_round": sel,
-                       "returned": rows[sel], "turned": turned([x["ratio"] for x in rows]),
-                       "expert": result["rounds"][0]["expert_scores"][result["rounds"][0]["task_metric"]],
+                sel = (result.get("round_selection") or {}).get("selected")
+                run = {"seed": seed, "mode": mode, "status": result["status"], "rounds": rows,
+                       "returned_round": sel, "returned": rows[sel] if sel is not None else None,
+                       "turned": turned([x["ratio"] for x in rows]),
+                       "expert": result["expert"]["scores"].get(TASK_METRIC[task]),
                        "light_preset": result["arena"]["learner"].get("light_preset"),
                        "wall_s": round(wall, 1), "phases_s": result["timing_s"],
                        "rounds_read_back": 0 if args.fresh else before,
@@ -160,12 +177,18 @@ def main() -> int:
                       f"{[round(x['ratio'], 3) for x in rows]} returned pi_{sel} "
                       f"epic {[round(x['epic'], 3) for x in rows]} ppo-form "
                       f"{[None if x['ppo_form_epic'] is None else round(x['ppo_form_epic'], 3) for x in rows]} "
-                      f"{wall:.0f} s, load {load0:.1f}->{os.getloadavg()[0]:.1f}",
+                      f"{result['status']}, {wall:.0f} s, load {load0:.1f}->{os.getloadavg()[0]:.1f}",
                       file=sys.stderr, flush=True)
+                if interrupted:
+                    break
             report["settings"][f"{name}_{mode}"] = {"task": task, "mode": mode, "expert_bags": bags,
                                                     "runs": runs, "summary": summarise(runs)}
+            if interrupted:
+                report["interrupted"] = (f"stopped during {name} seed {seed} ({result['status']}); "
+                                         "the settings and seeds after it were not run")
+                break
     bench.finish(report)
-    return 0
+    return 130 if interrupted else 0
 
 
 if __name__ == "__main__":

@@ -78,7 +78,7 @@ def replay(run_dir: Path, changes: dict[str, Any], coverage: int) -> list[dict[s
             row["ppo_form_epic"] = L.reward_recovery(cfg, seen, expert.continuous, collected,
                                                      random_rows, eval_cfg.goal_radius, pr)["epic"]
         history.append(rows)
-        if k < len(records) - 1:
+        if k < cfg.rounds - 1:
             nxt = load_reward_net(records[0]["reward"])[0]
             nxt.load_state_dict(omegas[-1].state_dict())
             row["training"] = train_reward_net(nxt, expert.training, L.label0_rows(cfg, history, random_rows),
@@ -86,10 +86,21 @@ def replay(run_dir: Path, changes: dict[str, Any], coverage: int) -> list[dict[s
                                                grad_penalty=cfg.grad_penalty,
                                                max_accuracy=cfg.disc_max_accuracy)
             omegas.append(nxt)
-            if not changes:        # the run's own fields: the replay must give the run's omega_{k+1}
+            if not changes and "next_reward" in rec:   # the run's own fields: its omega_{k+1} again
                 own = load_reward_net(rec["next_reward"])[0].state_dict()
                 row["replay_max_abs_diff_to_run"] = max(
                     float((v - own[n]).abs().max()) for n, v in nxt.state_dict().items())
+        out.append(row)
+    if len(omegas) > len(records):
+        # an unfinished run: the discriminator its next round would have used, scored on the
+        # last round's collected states (no policy of that round exists yet)
+        seen = average_reward_nets(omegas[-cfg.reward_average:]) if cfg.reward_average > 1 else omegas[-1]
+        row = {"round": len(records), "run_ratio": None,
+               "epic": L.reward_recovery(cfg, seen, expert.continuous, collected, random_rows,
+                                         eval_cfg.goal_radius)["epic"]}
+        if pr.potential:
+            row["ppo_form_epic"] = L.reward_recovery(cfg, seen, expert.continuous, collected,
+                                                     random_rows, eval_cfg.goal_radius, pr)["epic"]
         out.append(row)
     return out
 
@@ -114,7 +125,7 @@ def main() -> int:
                 t0 = time.perf_counter()
                 per[label] = replay(run_dir, changes, args.coverage_per_source)
                 print(f"[bench_irl_rounds] {run_dir.name} {label}: ratios "
-                      f"{[round(r['run_ratio'], 3) for r in per[label]]} epic "
+                      f"{[None if r['run_ratio'] is None else round(r['run_ratio'], 3) for r in per[label]]} epic "
                       f"{[round(r['epic'], 3) for r in per[label]]} ppo-form "
                       f"{[round(r.get('ppo_form_epic', float('nan')), 3) for r in per[label]]} "
                       f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)

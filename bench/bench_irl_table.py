@@ -2,7 +2,7 @@
 
     python bench/bench_irl_table.py --budget quick                       # every setting, seeds 0-4
     python bench/bench_irl_table.py --budget paper --settings searching_hard --seeds 0
-    python bench/bench_irl_table.py --settings searching_hard --set grad_penalty=10 --label r1
+    python bench/bench_irl_table.py --settings searching_paper --set reward_average=2 --label avg2
 
 A setting is a task, a feature mode and the expert bags (SETTINGS; the bags' description
 names the light preset, so searching_hard trains and evaluates on the epuck_ambient preset).
@@ -15,7 +15,7 @@ the returned round's reward. One line of progress per finished run goes to stder
 this invocation's; with --out, runs (and rounds) finished by an earlier invocation are read
 back (rounds_read_back), and phases_sum_s is the compute of all their rounds.
 `--set FIELD=VALUE` changes single Recipe / Budget fields (e.g. the round methods
-grad_penalty, disc_max_accuracy, reward_average) for every run of the invocation.
+disc_max_accuracy, reward_average) for every run of the invocation.
 """
 from __future__ import annotations
 
@@ -81,7 +81,7 @@ def round_row(rec: dict[str, Any]) -> dict[str, Any]:
             "discriminator_accuracy": rec["discriminator_accuracy"],
             "warm_start_from": rec.get("warm_start_from"),
             "next_reward_training": {k: training.get(k) for k in
-                                     ("holdout_accuracy", "skipped_steps", "r1_penalty")
+                                     ("holdout_accuracy", "skipped_steps")
                                      if k in training}}
 
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 import tempfile
 import time
@@ -111,6 +112,10 @@ def _finished_rounds(out: Path) -> int:
         return 0
 
 
+def _interrupt(signum: int, _frame: Any) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
 def _interrupted_state(out: Path) -> dict[str, Any]:
     """metrics.json of an interrupted run, or (stopped before the loop wrote it) an empty one."""
     try:
@@ -135,7 +140,11 @@ def main() -> int:
         "keep the runs here (default: temp); a rerun with the same --out continues each run "
         "after its last finished round (the loop's resume), a finished run is read back"))
     p.add_argument("--fresh", action="store_true", help="start every run again (--out kept aside)")
+    p.add_argument("--read-finished", action="store_true", help=(
+        "a finished run in --out is read from its metrics.json as it is, without the loop's "
+        "resume check (e.g. one made before a since-removed option; its config is reported)"))
     args = p.parse_args()
+    signal.signal(signal.SIGTERM, _interrupt)     # at any moment, also between runs
     bench = BenchRun("irl_table" + (f"_{args.label}" if args.label else ""))
     overrides = dict(args.sets)
     report: dict[str, Any] = {"benchmark": "bench_irl_table", "budget": args.budget,
@@ -156,7 +165,13 @@ def main() -> int:
                 before = _finished_rounds(out)
                 t0, load0 = time.perf_counter(), os.getloadavg()[0]
                 try:
-                    result = run_irl(cfg, [REPO / bags], out, progress=False, fresh=args.fresh)
+                    old = _interrupted_state(out) if args.read_finished else {}
+                    if old.get("status") == "finished":
+                        result = old
+                        print(f"[bench_irl_table] {out}: read back as it is (config "
+                              f"{json.dumps(old['config']['recipe'])})", file=sys.stderr)
+                    else:
+                        result = run_irl(cfg, [REPO / bags], out, progress=False, fresh=args.fresh)
                 except KeyboardInterrupt:       # Ctrl-C / SIGTERM: keep the rounds finished so far
                     result = _interrupted_state(out)
                     interrupted = True
@@ -171,7 +186,8 @@ def main() -> int:
                        "wall_s": round(wall, 1), "phases_s": result["timing_s"],
                        "rounds_read_back": 0 if args.fresh else before,
                        "phases_sum_s": round(sum(result["timing_s"].values()), 1),
-                       "load_avg_1m": [round(load0, 2), round(os.getloadavg()[0], 2)]}
+                       "load_avg_1m": [round(load0, 2), round(os.getloadavg()[0], 2)],
+                       "config": result.get("config")}
                 runs.append(run)
                 print(f"[bench_irl_table] {name} {mode} seed {seed}: ratios "
                       f"{[round(x['ratio'], 3) for x in rows]} returned pi_{sel} "

@@ -130,13 +130,13 @@ class Recipe:
         "searching table"))
     disc_max_accuracy: float = _opt(1.0, min=0.5, max=1.0, help=(
         "skip a discriminator update (omega_1 ..) when its balanced accuracy on the batch is above "
-        "this (1.0: never skip): the discriminator stops sharpening once it separates expert "
-        "from learner this well (docs/irl.md, 'Rounds that do not turn')"))
+        "this (1.0: never skip). Never acts in searching (discriminators at 0.39-0.62); mixed in "
+        "navigation replays (docs/irl.md, 'Rounds that do not turn')"))
     reward_average: int = _opt(1, min=1, help=(
         "PPO of round k (and the round's reward file) sees the parameter average of the last "
-        "reward_average discriminators omega_{k-n+1} .. omega_k (1: omega_k alone, the paper), "
-        "so one round's discriminator cannot turn the reward alone (docs/irl.md, 'Rounds "
-        "that do not turn')"))
+        "reward_average discriminators omega_{k-n+1} .. omega_k (1: omega_k alone, the paper). "
+        "2 kept the one turned searching run from turning (10.0, 10.0, 9.88 boxes instead of "
+        "10.0, 9.75, 0; docs/irl.md, 'Rounds that do not turn')"))
     reward_train: RewardTrainConfig = _opt(factory=RewardTrainConfig, keys_of=RewardTrainConfig, help=(
         "reward-network training (RewardTrainConfig) fields as KEY=VALUE, e.g. max_steps=4000"))
 

@@ -93,6 +93,29 @@ def test_train_rejects_bad_features():
     assert acc == pytest.approx(0.5)
 
 
+def _input_grad_norm(net, x: np.ndarray) -> float:
+    t = torch.from_numpy(x).requires_grad_(True)
+    (g,) = torch.autograd.grad(net(t).sum(), t)
+    return float(g.pow(2).sum(dim=1).mean())
+
+
+def test_r1_penalty_flattens_the_reward_at_expert_rows():
+    from irl_trainer.reward_net import r1_penalty
+    expert, training = _two_clouds(500, 500)
+    cfg = RewardTrainConfig(epochs=20)
+    plain, penalised = init_reward_net(1), init_reward_net(1)
+    a = train_reward_net(plain, expert, training, cfg, seed=0)
+    b = train_reward_net(penalised, expert, training, cfg, seed=0, grad_penalty=10.0)
+    assert "r1_penalty" not in a and b["r1_penalty"] >= 0.0
+    assert _input_grad_norm(penalised, expert) < 0.5 * _input_grad_norm(plain, expert)
+    # the penalty is the squared input-gradient norm, differentiable in the weights
+    x = torch.from_numpy(expert[:16])
+    pen = r1_penalty(plain, x)
+    assert pen.item() == pytest.approx(_input_grad_norm(plain, expert[:16]), rel=1e-5)
+    pen.backward()
+    assert plain.fc1.weight.grad is not None and plain.fc1.weight.grad.abs().sum() > 0
+
+
 def test_a_discriminator_past_max_accuracy_skips_its_updates():
     expert, training = _two_clouds(500, 500)
     cfg = RewardTrainConfig(epochs=40, batch_size=32)
@@ -116,13 +139,16 @@ def test_the_round_methods_off_leave_training_bit_identical():
     expert, training = _two_clouds(300, 300)
     a, b = init_reward_net(4), init_reward_net(4)
     train_reward_net(a, expert, training, RewardTrainConfig(epochs=3), seed=2)
-    train_reward_net(b, expert, training, RewardTrainConfig(epochs=3), seed=2, max_accuracy=1.0)
+    train_reward_net(b, expert, training, RewardTrainConfig(epochs=3), seed=2, grad_penalty=0.0,
+                     max_accuracy=1.0)
     for pa, pb in zip(a.parameters(), b.parameters()):
         assert torch.equal(pa, pb)
 
 
 def test_round_method_arguments_are_checked():
     expert, training = _two_clouds(50, 50)
+    with pytest.raises(ValueError, match="grad_penalty must be finite and >= 0"):
+        train_reward_net(init_reward_net(0), expert, training, RewardTrainConfig(), 0, grad_penalty=-1.0)
     with pytest.raises(ValueError, match=r"max_accuracy must be in \[0.5, 1\]"):
         train_reward_net(init_reward_net(0), expert, training, RewardTrainConfig(), 0, max_accuracy=0.3)
 

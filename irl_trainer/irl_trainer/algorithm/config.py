@@ -43,8 +43,6 @@ REMOVED_FIELDS = {
     "reward_baseline": "replaced by potential_reward (the 'still' baseline was a comparison)",
     "selection_flag_weight": "removed: fixed at 1.0 (irl/selection.py)",
     "stochastic_collection": "removed: pi_k's states are always collected with its noise",
-    "grad_penalty": "removed: the R1 penalty turned a good reward (docs/irl.md, 'Rounds that "
-                    "do not turn')",
 }
 
 
@@ -128,6 +126,11 @@ class Recipe:
         "the returned policy: state_match = the round whose states best match the expert's, or "
         "last (the paper). state_match returned the best round in all 20 runs of docs/irl.md's "
         "searching table"))
+    grad_penalty: float = _opt(0.0, min=0.0, help=(
+        "R1 gradient penalty (Mescheder et al. 2018) on the discriminator of the rounds, "
+        "omega_1 .. : loss + grad_penalty / 2 * E_expert |d R / d x|^2 (0: off). Replayed: "
+        "navigation omega_2's EPIC 0.24-0.28 -> 0.04-0.20, but in searching it turned a good "
+        "reward in one run (docs/irl.md, 'Rounds that do not turn'); off in both recipes"))
     disc_max_accuracy: float = _opt(1.0, min=0.5, max=1.0, help=(
         "skip a discriminator update (omega_1 ..) when its balanced accuracy on the batch is above "
         "this (1.0: never skip). Never acts in searching (discriminators at 0.39-0.62); mixed in "

@@ -1,12 +1,13 @@
 """Benchmark: the discriminator methods of the rounds replayed on finished runs; writes JSON.
 
     python bench/bench_irl_rounds.py RUN_DIR [RUN_DIR ...] \\
-        --variant r1=grad_penalty=10 --variant cap=disc_max_accuracy=0.8 --variant avg2=reward_average=2
+        --variant r1=grad_penalty=1 --variant avg2=reward_average=2
 
 No PPO: for each finished run (a `swarm-irl train` / bench_irl_table output with its bags),
 the chain omega_1, omega_2, ... is trained again from the run's omega_0 on the same expert rows
 and the same learner bags (the run's policies' collected states, label-0 sets and seeds), once
-per variant, with the variant's Recipe fields (grad_penalty, disc_max_accuracy, reward_average).
+per variant, with the variant's Recipe fields (grad_penalty, reward_average; the accuracy cap
+disc_max_accuracy was measured with it and removed, docs/irl.md).
 Each round's reward, the one PPO would see, is scored like the run's own: R_omega's EPIC and
 the PPO-form EPIC (box arenas) to the true reward, over a coverage mix of expert rows, the
 round's collected states (the run scores its deterministic evaluation states instead, which
@@ -83,8 +84,7 @@ def replay(run_dir: Path, changes: dict[str, Any], coverage: int) -> list[dict[s
             nxt.load_state_dict(omegas[-1].state_dict())
             row["training"] = train_reward_net(nxt, expert.training, L.label0_rows(cfg, history, random_rows),
                                                cfg.reward_train, seed=reward_seed(cfg.seed, k),
-                                               grad_penalty=cfg.grad_penalty,
-                                               max_accuracy=cfg.disc_max_accuracy)
+                                               grad_penalty=cfg.grad_penalty)
             omegas.append(nxt)
             if not changes and "next_reward" in rec:   # the run's own fields: its omega_{k+1} again
                 own = load_reward_net(rec["next_reward"])[0].state_dict()

@@ -15,7 +15,7 @@ the returned round's reward. One line of progress per finished run goes to stder
 this invocation's; with --out, runs (and rounds) finished by an earlier invocation are read
 back (rounds_read_back), and phases_sum_s is the compute of all their rounds.
 `--set FIELD=VALUE` changes single Recipe / Budget fields (e.g. the round methods
-grad_penalty, disc_max_accuracy, reward_average) for every run of the invocation.
+grad_penalty, reward_average) for every run of the invocation.
 """
 from __future__ import annotations
 
@@ -82,7 +82,7 @@ def round_row(rec: dict[str, Any]) -> dict[str, Any]:
             "discriminator_accuracy": rec["discriminator_accuracy"],
             "warm_start_from": rec.get("warm_start_from"),
             "next_reward_training": {k: training.get(k) for k in
-                                     ("holdout_accuracy", "skipped_steps", "r1_penalty")
+                                     ("holdout_accuracy", "r1_penalty")
                                      if k in training}}
 
 

@@ -111,33 +111,24 @@ def r1_penalty(net: RewardNet, x_expert: torch.Tensor) -> torch.Tensor:
     return grad.pow(2).sum(dim=1).mean()
 
 
-def batch_accuracy(r_expert: torch.Tensor, r_training: torch.Tensor) -> float:
-    """Balanced accuracy of one batch's logits (expert > 0, training <= 0)."""
-    return 0.5 * (float((r_expert > 0).float().mean()) + float((r_training <= 0).float().mean()))
-
-
 def train_reward_net(net: RewardNet, expert: np.ndarray, training: np.ndarray,
-                     cfg: RewardTrainConfig, seed: int, *, grad_penalty: float = 0.0,
-                     max_accuracy: float = 1.0) -> dict[str, float]:
+                     cfg: RewardTrainConfig, seed: int, *,
+                     grad_penalty: float = 0.0) -> dict[str, float]:
     """Train net in place to tell expert rows (label 1) from training rows (label 0).
 
-    grad_penalty: weight of the R1 penalty on expert rows (0: plain BCE). max_accuracy: a
-    batch on which the discriminator is already more accurate than this makes no update
-    (counted as skipped_steps; 1.0: never). Returns loss, steps, skipped steps and balanced
-    accuracies on the training split and the held-out split.
+    grad_penalty: weight of the R1 penalty on expert rows (0: plain BCE). Returns loss, steps
+    and balanced accuracies on the training split and the held-out split.
     """
     if not grad_penalty >= 0.0 or not math.isfinite(grad_penalty):
         raise ValueError(f"grad_penalty must be finite and >= 0, got {grad_penalty!r}")
-    if not 0.5 <= max_accuracy <= 1.0:
-        raise ValueError(f"max_accuracy must be in [0.5, 1], got {max_accuracy!r}")
     with torch_threads(1):
         return _train(net, _check_features(expert, "expert features"),
                       _check_features(training, "training features"), cfg, seed,
-                      float(grad_penalty), float(max_accuracy))
+                      float(grad_penalty))
 
 
 def _train(net: RewardNet, expert: np.ndarray, training: np.ndarray, cfg: RewardTrainConfig,
-           seed: int, grad_penalty: float = 0.0, max_accuracy: float = 1.0) -> dict[str, float]:
+           seed: int, grad_penalty: float = 0.0) -> dict[str, float]:
     rng = np.random.default_rng(seed)
     e_fit, e_val = _split(expert, cfg.holdout, rng)
     t_fit, t_val = _split(training, cfg.holdout, rng)
@@ -146,16 +137,13 @@ def _train(net: RewardNet, expert: np.ndarray, training: np.ndarray, cfg: Reward
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     steps_per_epoch = max(1, max(len(xe), len(xt)) // cfg.batch_size)
     steps = min(cfg.max_steps, cfg.epochs * steps_per_epoch)
-    loss_value, penalty_value, skipped = float("nan"), 0.0, 0
+    loss_value, penalty_value = float("nan"), 0.0
     for _ in range(steps):
         ie = torch.from_numpy(rng.integers(0, len(xe), cfg.batch_size))
         it = torch.from_numpy(rng.integers(0, len(xt), cfg.batch_size))
         r_e, r_t = net(xe[ie]), net(xt[it])
         loss = bce_loss(r_e, r_t)
         loss_value = float(loss.detach())
-        if max_accuracy < 1.0 and batch_accuracy(r_e.detach(), r_t.detach()) > max_accuracy:
-            skipped += 1           # separates this batch well enough already: no sharpening
-            continue
         if grad_penalty > 0.0:
             penalty = r1_penalty(net, xe[ie])
             penalty_value = float(penalty.detach())
@@ -169,8 +157,6 @@ def _train(net: RewardNet, expert: np.ndarray, training: np.ndarray, cfg: Reward
             "holdout_accuracy": discriminator_accuracy(net, e_val, t_val)}
     if grad_penalty > 0.0:
         info["r1_penalty"] = penalty_value
-    if max_accuracy < 1.0:
-        info["skipped_steps"] = float(skipped)
     return info
 
 

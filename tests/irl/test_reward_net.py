@@ -116,31 +116,11 @@ def test_r1_penalty_flattens_the_reward_at_expert_rows():
     assert plain.fc1.weight.grad is not None and plain.fc1.weight.grad.abs().sum() > 0
 
 
-def test_a_discriminator_past_max_accuracy_skips_its_updates():
-    expert, training = _two_clouds(500, 500)
-    cfg = RewardTrainConfig(epochs=40, batch_size=32)
-    capped = init_reward_net(1)
-    out = train_reward_net(capped, expert, training, cfg, seed=0, max_accuracy=0.8)
-    assert out["skipped_steps"] > 0.5 * out["steps"]       # separable: most batches skipped
-    # it stops sharpening: the logits stay far smaller than an uncapped discriminator's
-    free = init_reward_net(1)
-    train_reward_net(free, expert, training, cfg, seed=0)
-    gap = lambda n: float(n.reward(expert).mean() - n.reward(training).mean())
-    assert gap(capped) < 0.5 * gap(free)
-    # identical distributions never exceed 0.8 on a batch: nothing is skipped
-    rng = np.random.default_rng(3)
-    x = rng.uniform(size=(2000, 5)).astype(np.float32)
-    same = train_reward_net(init_reward_net(0), x[:1000], x[1000:], RewardTrainConfig(epochs=5),
-                            seed=0, max_accuracy=0.8)
-    assert same["skipped_steps"] == 0.0
-
-
 def test_the_round_methods_off_leave_training_bit_identical():
     expert, training = _two_clouds(300, 300)
     a, b = init_reward_net(4), init_reward_net(4)
     train_reward_net(a, expert, training, RewardTrainConfig(epochs=3), seed=2)
-    train_reward_net(b, expert, training, RewardTrainConfig(epochs=3), seed=2, grad_penalty=0.0,
-                     max_accuracy=1.0)
+    train_reward_net(b, expert, training, RewardTrainConfig(epochs=3), seed=2, grad_penalty=0.0)
     for pa, pb in zip(a.parameters(), b.parameters()):
         assert torch.equal(pa, pb)
 
@@ -149,8 +129,6 @@ def test_round_method_arguments_are_checked():
     expert, training = _two_clouds(50, 50)
     with pytest.raises(ValueError, match="grad_penalty must be finite and >= 0"):
         train_reward_net(init_reward_net(0), expert, training, RewardTrainConfig(), 0, grad_penalty=-1.0)
-    with pytest.raises(ValueError, match=r"max_accuracy must be in \[0.5, 1\]"):
-        train_reward_net(init_reward_net(0), expert, training, RewardTrainConfig(), 0, max_accuracy=0.3)
 
 
 def test_average_reward_nets_is_the_parameter_mean():

@@ -1,4 +1,4 @@
-"""The round methods of the Recipe (grad_penalty, disc_max_accuracy, reward_average) in a run:
+"""The round methods of the Recipe (grad_penalty, reward_average) in a run:
 validated as config fields, generated as flags, applied to omega_1 .. only, the averaged reward
 is what PPO sees and what the round's reward file holds, and a resumed run rebuilds it."""
 from __future__ import annotations
@@ -21,8 +21,6 @@ from irl_trainer.reward_net import load_reward_net
 
 @pytest.mark.parametrize("kwargs,match", [
     ({"grad_penalty": -1.0}, r"IRLConfig\.grad_penalty must be >= 0"),
-    ({"disc_max_accuracy": 1.5}, r"IRLConfig\.disc_max_accuracy must be <= 1.0"),
-    ({"disc_max_accuracy": 0.3}, r"IRLConfig\.disc_max_accuracy must be >= 0.5"),
     ({"reward_average": 0}, r"IRLConfig\.reward_average must be >= 1"),
     ({"reward_average": 1.5}, r"IRLConfig\.reward_average must be an integer"),
 ])
@@ -31,17 +29,21 @@ def test_the_round_methods_are_validated_config_fields(kwargs, match):
         IRLConfig(**kwargs)
 
 
+def test_the_removed_accuracy_cap_is_refused_naming_where_it_went():
+    with pytest.raises(ValueError, match=r"disc_max_accuracy: removed: the discriminator accuracy cap"):
+        IRLConfig.from_dict({"recipe": {"disc_max_accuracy": 0.8}})
+
+
 def test_the_round_methods_are_off_in_both_recipes_and_have_flags():
     from irl_trainer import cli
     for name in ("default", "paper"):
         cfg = IRLConfig.make(recipe=name)
-        assert (cfg.grad_penalty, cfg.disc_max_accuracy, cfg.reward_average) == (0.0, 1.0, 1)
+        assert (cfg.grad_penalty, cfg.reward_average) == (0.0, 1)
     args = cli.build_parser().parse_args(
         ["train", "--task", "searching", "--mode", "segmented", "--expert", "x", "--out", "y",
-         "--grad-penalty", "10",
-         "--disc-max-accuracy", "0.8", "--reward-average", "2"])
+         "--grad-penalty", "10", "--reward-average", "2"])
     cfg = cli.config_from_args(args)
-    assert (cfg.grad_penalty, cfg.disc_max_accuracy, cfg.reward_average) == (10.0, 0.8, 2)
+    assert (cfg.grad_penalty, cfg.reward_average) == (10.0, 2)
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +81,7 @@ def params(path: str | Path) -> dict[str, torch.Tensor]:
 
 
 def test_reward_average_is_what_ppo_sees_and_survives_a_resume(expert_bag: Path, tmp_path: Path):
-    cfg = tiny(reward_average=2, grad_penalty=1.0, disc_max_accuracy=0.9)
+    cfg = tiny(reward_average=2, grad_penalty=1.0)
     expert = load_expert([expert_bag], cfg.task, cfg.mode)
     whole = run(cfg, expert, tmp_path / "whole", SimCollector(), log=lambda s: None)
     recs = whole["rounds"]
@@ -94,7 +96,7 @@ def test_reward_average_is_what_ppo_sees_and_survives_a_resume(expert_bag: Path,
         assert not torch.allclose(got["fc1.weight"], omega[k]["fc1.weight"])
     # the discriminator methods ran on omega_1 and omega_2 (not on omega_0)
     for rec in recs[:2]:
-        assert "r1_penalty" in rec["reward_training"] and "skipped_steps" in rec["reward_training"]
+        assert "r1_penalty" in rec["reward_training"]
     assert "r1_penalty" not in (recs[0].get("omega0_training") or {})
 
     # interrupted in round 2, resumed: omega_1 is rebuilt from its file, round 2 ends the same

@@ -43,6 +43,8 @@ REMOVED_FIELDS = {
     "reward_baseline": "replaced by potential_reward (the 'still' baseline was a comparison)",
     "selection_flag_weight": "removed: fixed at 1.0 (irl/selection.py)",
     "stochastic_collection": "removed: pi_k's states are always collected with its noise",
+    "disc_max_accuracy": "removed: the discriminator accuracy cap never acted in searching and was "
+                         "mixed in navigation (docs/irl.md, 'Rounds that do not turn')",
 }
 
 
@@ -131,10 +133,6 @@ class Recipe:
         "omega_1 .. : loss + grad_penalty / 2 * E_expert |d R / d x|^2 (0: off). Replayed: "
         "navigation omega_2's EPIC 0.24-0.28 -> 0.04-0.20, but in searching it turned a good "
         "reward in one run (docs/irl.md, 'Rounds that do not turn'); off in both recipes"))
-    disc_max_accuracy: float = _opt(1.0, min=0.5, max=1.0, help=(
-        "skip a discriminator update (omega_1 ..) when its balanced accuracy on the batch is above "
-        "this (1.0: never skip). Never acts in searching (discriminators at 0.39-0.62); mixed in "
-        "navigation replays (docs/irl.md, 'Rounds that do not turn')"))
     reward_average: int = _opt(1, min=1, help=(
         "PPO of round k (and the round's reward file) sees the parameter average of the last "
         "reward_average discriminators omega_{k-n+1} .. omega_k (1: omega_k alone, the paper). "
@@ -389,9 +387,6 @@ def _check_number(cfg: Any, f: dataclasses.Field) -> None:
             raise ValueError(f"{name} must be > {low}, got {value!r}")
         if value < low:
             raise ValueError(f"{name} must be >= {low}, got {value!r}")
-    high = f.metadata.get("max")
-    if high is not None and value > high:
-        raise ValueError(f"{name} must be <= {high}, got {value!r}")
 
 
 def _check_mapping(cfg: Any, f: dataclasses.Field) -> dict[str, Any]:

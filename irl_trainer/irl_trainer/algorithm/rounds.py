@@ -177,8 +177,7 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
             carry.omegas.append(_copy_net(carry.net))
             rec["reward_training"] = train_reward_net(carry.net, ctx.expert.training, training,
                                                       cfg.reward_train, seed=reward_seed(cfg.seed, k),
-                                                      grad_penalty=cfg.grad_penalty,
-                                                      max_accuracy=cfg.disc_max_accuracy)
+                                                      grad_penalty=cfg.grad_penalty)
             carry.norm_rows = training
         nxt = save_reward_atomic(carry.net, out / f"omega{k + 1}.safetensors", cfg.task, cfg.mode,
                                  {"round": k + 1, "trained_after_round": k})

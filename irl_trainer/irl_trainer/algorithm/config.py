@@ -43,6 +43,8 @@ REMOVED_FIELDS = {
     "reward_baseline": "replaced by potential_reward (the 'still' baseline was a comparison)",
     "selection_flag_weight": "removed: fixed at 1.0 (irl/selection.py)",
     "stochastic_collection": "removed: pi_k's states are always collected with its noise",
+    "disc_max_accuracy": "removed: the discriminator accuracy cap never acted in searching and was "
+                         "mixed in navigation (docs/irl.md, 'Rounds that do not turn')",
 }
 
 
@@ -126,6 +128,16 @@ class Recipe:
         "the returned policy: state_match = the round whose states best match the expert's, or "
         "last (the paper). state_match returned the best round in all 20 runs of docs/irl.md's "
         "searching table"))
+    grad_penalty: float = _opt(0.0, min=0.0, help=(
+        "R1 gradient penalty (Mescheder et al. 2018) on the discriminator of the rounds, "
+        "omega_1 .. : loss + grad_penalty / 2 * E_expert |d R / d x|^2 (0: off). Replayed: "
+        "navigation omega_2's EPIC 0.24-0.28 -> 0.04-0.20, but in searching it turned a good "
+        "reward in one run (docs/irl.md, 'Rounds that do not turn'); off in both recipes"))
+    reward_average: int = _opt(1, min=1, help=(
+        "PPO of round k (and the round's reward file) sees the parameter average of the last "
+        "reward_average discriminators omega_{k-n+1} .. omega_k (1: omega_k alone, the paper). "
+        "2 kept the one turned searching run from turning (10.0, 10.0, 9.88 boxes instead of "
+        "10.0, 9.75, 0; docs/irl.md, 'Rounds that do not turn')"))
     reward_train: RewardTrainConfig = _opt(factory=RewardTrainConfig, keys_of=RewardTrainConfig, help=(
         "reward-network training (RewardTrainConfig) fields as KEY=VALUE, e.g. max_steps=4000"))
 

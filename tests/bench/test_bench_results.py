@@ -36,10 +36,12 @@ SMOKE = {
 
 
 #: bench scripts smoke-tested elsewhere: (test file, test) -- the peers' need their own
-#: environment, the transfer bench a finished IRL run
+#: environment, the transfer and round-replay benches a finished IRL run
 SMOKED_ELSEWHERE = {"bench_peers.py": ("bench/test_peers.py", "test_bench_peers_smoke"),
                     "bench_sb3_ppo.py": ("bench/test_peers.py", "test_bench_sb3_ppo_smoke"),
-                    "bench_transfer.py": ("irl/test_transfer.py", "test_bench_transfer_smoke")}
+                    "bench_transfer.py": ("irl/test_transfer.py", "test_bench_transfer_smoke"),
+                    "bench_irl_table.py": ("bench/test_bench_irl_table.py", "test_bench_irl_table_smoke"),
+                    "bench_irl_rounds.py": ("bench/test_bench_irl_table.py", "test_bench_irl_rounds_smoke")}
 
 
 def test_every_bench_script_has_a_smoke_test() -> None:

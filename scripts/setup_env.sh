@@ -16,16 +16,22 @@ _swarm_irl_install() (
     venv="$root/.venv"
     py="${PYTHON:-python3}"
     stamp="$(cat "$root/requirements.txt" "$root"/*/setup.py "$root"/*/package.xml | sha256sum | cut -d' ' -f1)"
-    if [ -f "$venv/.swarm_irl_stamp" ] && [ "$(cat "$venv/.swarm_irl_stamp")" = "$stamp" ]; then
-        exit 0
+    if ! { [ -f "$venv/.swarm_irl_stamp" ] && [ "$(cat "$venv/.swarm_irl_stamp")" = "$stamp" ]; }; then
+        echo "[setup] creating/updating $venv" >&2
+        [ -x "$venv/bin/python" ] || "$py" -m venv "$venv"
+        "$venv/bin/python" -m pip install --quiet --upgrade pip >&2
+        "$venv/bin/python" -m pip install --quiet -r "$root/requirements.txt" >&2
+        "$venv/bin/python" -m pip install --quiet --no-deps \
+            -e "$root/epuck_sim" -e "$root/policy_node" -e "$root/irl_trainer" >&2
+        echo "$stamp" > "$venv/.swarm_irl_stamp"
     fi
-    echo "[setup] creating/updating $venv" >&2
-    [ -x "$venv/bin/python" ] || "$py" -m venv "$venv"
-    "$venv/bin/python" -m pip install --quiet --upgrade pip >&2
-    "$venv/bin/python" -m pip install --quiet -r "$root/requirements.txt" >&2
-    "$venv/bin/python" -m pip install --quiet --no-deps \
-        -e "$root/epuck_sim" -e "$root/policy_node" -e "$root/irl_trainer" >&2
-    echo "$stamp" > "$venv/.swarm_irl_stamp"
+    # tf2_msgs has no wheel: generate and compile it (about 2 s; skipped while its stamp, the
+    # script's hash, matches). Without it the simulator cannot publish /tf: warn, do not fail.
+    tf_stamp="$(sha256sum "$root/scripts/build_tf2_msgs.py" | cut -d' ' -f1)"
+    if [ "$(cat "$venv/share/tf2_msgs/.swarm_irl_build_stamp" 2>/dev/null)" != "$tf_stamp" ]; then
+        "$venv/bin/python" "$root/scripts/build_tf2_msgs.py" --venv "$venv" >&2 \
+            || echo "[setup] WARNING: tf2_msgs could not be built (above); /tf and /tf_static stay unpublished" >&2
+    fi
 )
 
 if [ "${BASH_SOURCE[0]}" = "$0" ]; then

@@ -24,7 +24,8 @@ __all__ = ["HEADER_LE", "CdrError", "yaw_quaternion", "encode_illuminance", "enc
            "encode_odometry", "encode_bool", "encode_twist", "encode_uint32", "encode_clock",
            "stamp_prefix", "frames_tail", "encode_float32", "encode_string", "decode_illuminance", "decode_illuminance_value",
            "decode_pose_stamped", "decode_twist", "decode_float32", "decode_bool", "decode_uint32",
-           "decode_string", "BOOL_TRUE", "BOOL_FALSE", "range_tail", "encode_range", "decode_range"]
+           "decode_string", "BOOL_TRUE", "BOOL_FALSE", "range_tail", "encode_range", "decode_range",
+           "Transform", "encode_tf_message", "decode_tf_message"]
 
 _TIME = struct.Struct("<iI")
 _U32 = struct.Struct("<I")
@@ -155,6 +156,32 @@ def encode_range(stamp_ns: int, frame_id: str, radiation_type: int, field_of_vie
             + _F32X2.pack(value, variance))
 
 
+Transform = tuple[int, str, str, tuple[float, float, float, float, float, float, float]]
+"""A geometry_msgs/msg/TransformStamped as (stamp_ns, frame_id, child_frame_id,
+(x, y, z, qx, qy, qz, qw))."""
+
+
+@functools.lru_cache(maxsize=4096)
+def _transform_frames(phase: int, frame_id: str, child_frame_id: str) -> bytes:
+    """The two frame strings of a TransformStamped after its stamp, padded so that float64s
+    follow, for a stamp that ends at body offset ``phase`` (mod 8)."""
+    body = bytearray(phase)
+    _string(body, frame_id)
+    _string(body, child_frame_id)
+    _align8(body)
+    return bytes(body[phase:])
+
+
+def encode_tf_message(transforms: "list[Transform] | tuple[Transform, ...]") -> bytes:
+    """tf2_msgs/msg/TFMessage: a sequence of geometry_msgs/msg/TransformStamped."""
+    body = bytearray(_U32.pack(len(transforms)))
+    for stamp_ns, frame_id, child, xyzq in transforms:
+        body += _TIME.pack(*divmod(int(stamp_ns), 1_000_000_000))
+        body += _transform_frames(len(body) % 8, frame_id, child)
+        body += _F64X7.pack(*xyzq)
+    return _finish(body)
+
+
 def encode_float32(value: float) -> bytes:
     """std_msgs/msg/Float32."""
     return HEADER_LE + _F32.pack(value)
@@ -241,6 +268,28 @@ def decode_range(data: bytes) -> tuple[int, str, int, float, float, float, float
     if off + 20 > len(body):
         raise CdrError("Range: truncated")
     return (stamp, frame, radiation, *_F32X5.unpack_from(body, off))
+
+
+def decode_tf_message(data: bytes) -> list[Transform]:
+    """The transforms of a tf2_msgs/msg/TFMessage."""
+    body = _check(data, 4, "TFMessage")
+    (count,) = _U32.unpack_from(body, 0)
+    if count > len(body) // 72:                  # a transform takes at least 72 bytes
+        raise CdrError(f"TFMessage: {count} transforms cannot fit in {len(body)} bytes")
+    out: list[Transform] = []
+    off = 4
+    for _ in range(count):
+        if off + 8 > len(body):
+            raise CdrError("TFMessage: truncated stamp")
+        sec, nsec = _TIME.unpack_from(body, off)
+        frame, off = _read_string(body, off + 8, "TFMessage")
+        child, off = _read_string(body, off, "TFMessage")
+        off += _pad(off, 8)
+        if off + 56 > len(body):
+            raise CdrError("TFMessage: truncated transform")
+        out.append((sec * 1_000_000_000 + nsec, frame, child, _F64X7.unpack_from(body, off)))
+        off += 56
+    return out
 
 
 def decode_twist(data: bytes) -> tuple[float, float]:

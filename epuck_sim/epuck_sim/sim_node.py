@@ -4,12 +4,15 @@ Wraps one arena of :class:`epuck_sim.world.SwarmWorld`. For every robot ``<ns>``
 ``/<ns>/ls0..ls7`` (raw e-puck counts), ``ps0..ps7`` (sensor_msgs/Range of the infrared
 proximity sensors, as the real driver fills them: :mod:`epuck_sim.proximity`; parameter
 ``proximity``), ``odom``, ``pose`` and ``task_flag``; globally
+``/tf`` (every robot's ``<ns>/odom -> <ns>/base_link``, one tf2_msgs/TFMessage per step, as the
+driver broadcasts its odometry) and the latched ``/tf_static`` (``<ns>/base_link -> <ns>/ps<i>``
+and ``<ns>/ls<i>``; parameter ``tf``; the type is built by scripts/build_tf2_msgs.py),
 ``/clock`` (simulated time), ``/arena`` (markers), ``/arena/description`` (JSON, latched) and
 ``/arena/episode``. It subscribes ``/<ns>/cmd_vel``. Services: ``~/reset`` (std_srvs/Trigger:
 end the episode, start a new one) and ``~/pause`` (std_srvs/SetBool: true pauses, false resumes).
 
 Every observation is one publish of, per robot in order, task_flag, pose, odom, ps0..ps7, ls0..ls7, all
-stamped with the step's simulated time; /clock is published first. The per-step messages are
+stamped with the step's simulated time; /clock is published first, /tf last. The per-step messages are
 published as pre-serialized standard CDR (:mod:`epuck_sim.cdr`) and cmd_vel is taken raw and
 decoded there: rclpy's Python <-> C message conversion was most of this node's CPU per step. An episode is
 ``episode_steps + 1`` observations (the start and one per step); its first observation is
@@ -47,7 +50,7 @@ from rclpy.duration import Duration
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from std_srvs.srv import SetBool, Trigger
@@ -56,10 +59,10 @@ from . import cdr
 from . import ros_contract as rc
 from .arena_markers import arena_markers
 from .config import DEFAULT_LIGHT_PRESET, LIGHT_PRESETS, SimConfig
-from .constants import ROBOT_RADIUS, TASKS
+from .constants import ROBOT_RADIUS, SENSOR_HEADINGS, SENSOR_RADIUS, TASKS
 from .lockstep import AdaptiveTimeout, CommandBook
-from .proximity import (PS_FIELD_OF_VIEW, PS_MAX_RANGE, PS_MIN_RANGE, PS_RADIATION_INFRARED,
-                        proximity_ranges)
+from .proximity import (PS_FIELD_OF_VIEW, PS_FRAME_RADIUS, PS_MAX_RANGE, PS_MIN_RANGE,
+                        PS_RADIATION_INFRARED, proximity_ranges)
 from .ros_params import describe, require_choice, require_xy
 from .ros_spin import raw_publish, run_node
 from .world import SwarmWorld
@@ -67,6 +70,30 @@ from .world import SwarmWorld
 MODES = ("lockstep", "realtime")
 FIRST_ANSWER_TIMEOUT = 15.0   # lockstep: wall seconds granted for the answers to the first observation
 WAIT_LOG_PERIOD = 5.0         # wall seconds between "still waiting" log lines
+
+
+TF_TOPIC = "/tf"
+TF_STATIC_TOPIC = "/tf_static"
+TF_TYPE = "tf2_msgs/msg/TFMessage"
+# tf2_ros's broadcaster profiles: /tf reliable, volatile, depth 100; /tf_static latched, depth 1
+# (one message holds every static frame).
+TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)
+TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def sensor_frames(name: str, stamp_ns: int = 0) -> list[cdr.Transform]:
+    """The static transforms of robot `name`: base_link -> ps<i> on the shell and base_link ->
+    ls<i> at the light sensors' radius, both at SENSOR_HEADINGS, x axis pointing out."""
+    out: list[cdr.Transform] = []
+    base = rc.base_frame(name)
+    for frame, radius in ((rc.proximity_frame, PS_FRAME_RADIUS), (rc.light_frame, SENSOR_RADIUS)):
+        for k, heading in enumerate(SENSOR_HEADINGS.tolist()):
+            half = 0.5 * heading
+            out.append((stamp_ns, base, frame(name, k), (radius * math.cos(heading), radius * math.sin(heading),
+                                                         0.0, 0.0, 0.0, math.sin(half), math.cos(half))))
+    return out
 
 
 _F64X2 = struct.Struct("<2d")
@@ -133,6 +160,7 @@ class SimNode(Node):
         self.marker_period: float = self._p("marker_period")
         self.stats_path: str = self._p("stats_path")
         self.proximity: bool = self._p("proximity")
+        self.tf: bool = self._p("tf")
         self.fixed_boxes = self._fixed_boxes()
 
         self.world = SwarmWorld(self.cfg, num_arenas=1, seed=self.seed)
@@ -236,6 +264,9 @@ class SimNode(Node):
         self.declare_parameter("proximity", True, describe(
             "publish every robot's infrared proximity sensors /<ns>/ps0..ps7 (sensor_msgs/Range, as the "
             "epuck_ros2 driver does); false saves their ray casts and 8 messages per robot-step"))
+        self.declare_parameter("tf", True, describe(
+            "publish /tf (every robot's <ns>/odom -> <ns>/base_link, one message per step) and the latched "
+            "/tf_static (<ns>/base_link -> <ns>/ps<i>, <ns>/ls<i>) as tf2_msgs/TFMessage, like the driver"))
 
     def _p(self, name: str) -> Any:
         return self.get_parameter(name).value
@@ -323,8 +354,30 @@ class SimNode(Node):
         self.episode_pub = self.create_publisher(rc.message_class(rc.GLOBAL_TYPES[rc.EPISODE_TOPIC]),
                                                  rc.EPISODE_TOPIC, rc.EPISODE_QOS)
         self._clock_out = raw_publish(self.clock_pub)
+        self._make_tf()
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
+
+    def _make_tf(self) -> None:
+        """The /tf and /tf_static publishers; /tf_static is published (latched) at once."""
+        self.tf_pub: Any = None
+        self.tf_static_pub: Any = None
+        if not self.tf:
+            return
+        try:
+            tf_t = rc.message_class(TF_TYPE)
+        except rc.ContractError as exc:
+            self.get_logger().warning(
+                f"parameter tf is true but {TF_TYPE} is not installed ({exc}); /tf and /tf_static are NOT "
+                f"published: build it with `python scripts/build_tf2_msgs.py` (scripts/setup_env.sh runs it)")
+            self.tf = False
+            return
+        self.tf_pub = self.create_publisher(tf_t, TF_TOPIC, TF_QOS)
+        self.tf_static_pub = self.create_publisher(tf_t, TF_STATIC_TOPIC, TF_STATIC_QOS)
+        self._tf_out = raw_publish(self.tf_pub)
+        raw_publish(self.tf_static_pub)(cdr.encode_tf_message(
+            [t for name in self.names for t in sensor_frames(name)]))
+        self._tf_frames = [(rc.odom_frame(name), rc.base_frame(name)) for name in self.names]
 
     def unmatched(self) -> list[str]:
         """This node's endpoints that lack the matched peers the first step needs."""
@@ -545,6 +598,7 @@ class SimNode(Node):
         origins = self._odom_origin.tolist()
         pose_pre = pre + self._pose_tail
         ranges = self.proximity_ranges().tolist() if self.proximity else None
+        tf: list[cdr.Transform] = []
         for i, (x, y, yaw) in enumerate(poses.tolist()):
             self._flag_out[i](cdr.BOOL_TRUE if flags[i] else cdr.BOOL_FALSE)
             half = 0.5 * yaw
@@ -555,15 +609,20 @@ class SimNode(Node):
             ohalf = 0.5 * _wrap_angle(yaw - oa)
             d = delta[i]
             v = (d[0] * math.cos(yaw) + d[1] * math.sin(yaw)) / dt
+            odom_pose = (c * dx + s * dy, -s * dx + c * dy, 0.0, 0.0, 0.0, math.sin(ohalf), math.cos(ohalf))
+            if self.tf:
+                tf.append((t_ns, *self._tf_frames[i], odom_pose))
             self._odom_out[i](
                 pre + self._odom_tails[i]
-                + _F64X7.pack(c * dx + s * dy, -s * dx + c * dy, 0.0, 0.0, 0.0, math.sin(ohalf), math.cos(ohalf))
+                + _F64X7.pack(*odom_pose)
                 + _ZERO_COV + _F64X6.pack(v, 0.0, 0.0, 0.0, 0.0, _wrap_angle(d[2]) / dt) + _ZERO_COV)
             if ranges is not None:
                 for value, tail, out in zip(ranges[i], self._ps_tails[i], self._ps_out[i]):
                     out(pre + tail + _F32X2.pack(value, 0.0))
             for value, tail, out in zip(raw[i], self._ls_tails[i], self._ls_out[i]):
                 out(pre + tail + _F64X2.pack(value, 0.0))
+        if self.tf:
+            self._tf_out(cdr.encode_tf_message(tf))
         self._prev_pose = poses.copy()
         self.published += 1
         now = time.monotonic()
@@ -585,6 +644,7 @@ class SimNode(Node):
     def publishers(self) -> list[Any]:
         """Every publisher of this node."""
         out = [self.clock_pub, self.arena_pub, self.desc_pub, self.episode_pub]
+        out += [self.tf_pub, self.tf_static_pub] if self.tf else []
         for i in range(self.cfg.num_robots):
             out += self.ls_pubs[i] + [self.odom_pubs[i], self.pose_pubs[i], self.flag_pubs[i]]
             out += self.ps_pubs[i] if self.proximity else []

@@ -1,9 +1,12 @@
-"""The simulator's proximity topics /<ns>/ps0..ps7 (sensor_msgs/Range) on the live graph.
+"""The simulator's proximity topics /<ns>/ps0..ps7 (sensor_msgs/Range) and its /tf, /tf_static
+(tf2_msgs/TFMessage) on the live graph.
 
 The wire bytes are checked against rclpy's own serializer; a real sim_node process is driven
 into the walls and every Range it publishes is compared with epuck_sim.proximity evaluated on
 the poses it published for the same stamp (the geometry itself is checked against pymunk in
-tests/sim/test_proximity.py).
+tests/sim/test_proximity.py); its /tf is compared with its odom and its arena poses, its
+/tf_static frames with the rays the ranges are measured along. tf2_msgs comes from
+scripts/build_tf2_msgs.py (no wheel exists): without it the tf tests fail.
 """
 from __future__ import annotations
 
@@ -24,7 +27,10 @@ from graph_tools import GraphProbe
 
 from epuck_sim import cdr
 from epuck_sim import ros_contract as rc
-from epuck_sim.proximity import NO_ECHO_RANGE, PS_FIELD_OF_VIEW, PS_MAX_RANGE, PS_MIN_RANGE, proximity_ranges
+from epuck_sim.constants import SENSOR_RADIUS
+from epuck_sim.proximity import (NO_ECHO_RANGE, PS_FIELD_OF_VIEW, PS_MAX_RANGE, PS_MIN_RANGE, proximity_ranges,
+                                 sensor_rays)
+from epuck_sim.sim_node import TF_QOS, TF_STATIC_QOS
 
 ROBOTS = 4
 
@@ -131,9 +137,10 @@ def test_ranges_on_the_wire_follow_the_published_poses(probe: GraphProbe) -> Non
 
 
 def test_proximity_false_publishes_no_ranges(probe: GraphProbe) -> None:
+    """proximity:=false and tf:=false: no ps topics, no /tf, /tf_static publishers."""
     seen: list[PoseStamped] = []
     probe.node.create_subscription(PoseStamped, "/epuck_0/pose", seen.append, rc.SENSOR_QOS)
-    proc = _sim(["-p", "proximity:=false"])
+    proc = _sim(["-p", "proximity:=false", "-p", "tf:=false"])
     try:
         end = time.monotonic() + 60.0
         while time.monotonic() < end and len(seen) < 5:
@@ -141,6 +148,7 @@ def test_proximity_false_publishes_no_ranges(probe: GraphProbe) -> None:
         assert len(seen) >= 5, "no poses from the simulator within 60 s"
         assert probe.node.count_publishers("/epuck_0/pose") == 1
         assert probe.node.count_publishers("/epuck_0/ps0") == 0
+        assert probe.node.count_publishers("/tf") == 0 and probe.node.count_publishers("/tf_static") == 0
     finally:
         _stop(proc)
 
@@ -189,3 +197,131 @@ def test_the_recorder_records_ranges_when_asked(tmp_path, probe: GraphProbe) -> 
     with Reader(bags["without"]) as reader:
         assert not [c for c in reader.connections if "/ps" in c.topic]
         assert any(c.topic == "/epuck_1/ls3" for c in reader.connections)
+
+
+# ------------------------------------------------------------------------------------ tf
+
+def _transform_stamped(stamp: int, parent: str, child: str, xyzq: tuple[float, ...]):
+    from geometry_msgs.msg import TransformStamped
+
+    m = TransformStamped(child_frame_id=child)
+    m.header.frame_id = parent
+    m.header.stamp = rc.ns_to_stamp(stamp)
+    tr, r = m.transform.translation, m.transform.rotation
+    tr.x, tr.y, tr.z, r.x, r.y, r.z, r.w = xyzq
+    return m
+
+
+def _xyyaw(t) -> np.ndarray:
+    tr, r = t.transform.translation, t.transform.rotation
+    return np.array([tr.x, tr.y, rc.quaternion_to_yaw(r.x, r.y, r.z, r.w)])
+
+
+def test_tf_bytes_equal_rclpy_serialization_and_rosbags() -> None:
+    """encode_tf_message writes rclpy's layout (frame strings of several lengths, so every
+    padding case): the same bytes but for padding (ours zeros, rclpy's whatever was in its
+    buffer), both decoders agree, and rosbags reads ours as tf2_msgs/msg/TFMessage."""
+    from rosbags.typesys import Stores, get_typestore
+    from tf2_msgs.msg import TFMessage
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    rng = np.random.default_rng(3)
+    for n in (0, 1, 2, 5):
+        tfs = [(int(rng.integers(0, 10 ** 12)), f"epuck_{i}/odom" + "x" * i, f"epuck_{i}/base_link" + "y" * (n - i),
+                tuple(float(v) for v in rng.normal(size=7))) for i in range(n)]
+        ours = cdr.encode_tf_message(tfs)
+        theirs = serialize_message(TFMessage(transforms=[_transform_stamped(*t) for t in tfs]))
+        assert len(ours) == len(theirs), n
+        differ = [k for k in range(len(ours)) if ours[k] != theirs[k]]
+        assert all(ours[k] == 0 for k in differ), (n, differ)       # only padding may differ
+        assert deserialize_message(ours, TFMessage) == deserialize_message(theirs, TFMessage)
+        assert cdr.decode_tf_message(theirs) == tfs == cdr.decode_tf_message(ours)
+        back = store.deserialize_cdr(ours, "tf2_msgs/msg/TFMessage")
+        assert [(t.header.frame_id, t.child_frame_id, t.transform.translation.x) for t in back.transforms] == \
+            [(t[1], t[2], t[3][0]) for t in tfs]
+    with pytest.raises(cdr.CdrError):
+        cdr.decode_tf_message(ours[:-8])
+    with pytest.raises(cdr.CdrError):
+        cdr.decode_tf_message(cdr.HEADER_LE + b"\xff\xff\x00\x00")
+
+
+def test_tf_follows_odom_and_the_published_poses(probe: GraphProbe) -> None:
+    """/tf holds every robot's odom -> base_link at each step's stamp, equal to its odom pose,
+    and moves as the arena pose does (odom is the episode start's frame); a late subscriber
+    gets /tf_static: base_link -> ps<i> at the rays' origins, -> ls<i> at the light sensors'."""
+    from nav_msgs.msg import Odometry
+    from tf2_msgs.msg import TFMessage
+
+    tf: dict[int, dict[int, object]] = defaultdict(dict)
+    odom: dict[int, dict[int, Odometry]] = defaultdict(dict)
+    poses: dict[int, dict[int, np.ndarray]] = defaultdict(dict)
+    node = probe.node
+    q = rc.SENSOR_QOS
+    names = [rc.robot_name(i) for i in range(ROBOTS)]
+
+    def on_tf(m) -> None:
+        for t in m.transforms:
+            i = names.index(t.header.frame_id.split("/")[0])
+            assert (t.header.frame_id, t.child_frame_id) == (rc.odom_frame(names[i]), rc.base_frame(names[i]))
+            tf[rc.stamp_to_ns(t.header.stamp)][i] = t
+
+    node.create_subscription(TFMessage, "/tf", on_tf, TF_QOS)
+    for i, name in enumerate(names):
+        t = rc.robot_topics(name)
+        node.create_subscription(Odometry, t.odom, lambda m, i=i: odom[rc.stamp_to_ns(m.header.stamp)]
+                                 .__setitem__(i, m), q)
+        node.create_subscription(PoseStamped, t.pose, lambda m, i=i: poses[rc.stamp_to_ns(m.header.stamp)]
+                                 .__setitem__(i, rc.pose_to_array(m)), q)
+    cmd = [node.create_publisher(Twist, rc.robot_topics(n).cmd_vel, rc.COMMAND_QOS) for n in names]
+    proc = _sim([])
+    try:
+        end = time.monotonic() + 90.0
+        while time.monotonic() < end and len(tf) < 40:
+            for k, pub in enumerate(cmd):
+                pub.publish(rc.twist_message(0.08, 0.5 * (k - 1.5)))      # turning arcs, different per robot
+            probe.spin_for(0.1)
+            assert proc.poll() is None, f"sim_node exited: {proc.stderr.read()}"
+        complete = sorted(s for s in tf if len(tf[s]) == ROBOTS and len(odom.get(s, {})) == ROBOTS
+                          and len(poses.get(s, {})) == ROBOTS)
+        assert len(complete) >= 20, f"only {len(complete)} complete steps of /tf, odom and pose received"
+        first = complete[0]
+        moved = 0.0
+        for s in complete:
+            for i in range(ROBOTS):
+                t, o = tf[s][i], odom[s][i].pose.pose
+                assert (t.transform.translation.x, t.transform.translation.y, t.transform.rotation.z,
+                        t.transform.rotation.w) == (o.position.x, o.position.y, o.orientation.z, o.orientation.w)
+                # the motion since `first`, in the odom frame and in the arena frame, is one motion
+                a0, a1 = _xyyaw(tf[first][i]), _xyyaw(t)
+                p0, p1 = poses[first][i], poses[s][i]
+                assert np.linalg.norm(a1[:2] - a0[:2]) == pytest.approx(np.linalg.norm(p1[:2] - p0[:2]), abs=1e-9)
+                dyaw_odom, dyaw_arena = a1[2] - a0[2], p1[2] - p0[2]
+                assert math.cos(dyaw_odom - dyaw_arena) == pytest.approx(1.0, abs=1e-9)
+                moved = max(moved, float(np.linalg.norm(p1[:2] - p0[:2])))
+        assert moved > 0.02, f"the robots hardly moved ({moved:.3f} m): the comparison proved nothing"
+
+        static: list = []
+        late = probe.node.create_subscription(TFMessage, "/tf_static", static.append, TF_STATIC_QOS)
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end and not static:
+            probe.spin_for(0.1)
+        assert static, "no latched /tf_static within 30 s of subscribing"
+        probe.node.destroy_subscription(late)
+        frames = {t.child_frame_id: t for t in static[0].transforms}
+        assert len(frames) == len(static[0].transforms) == 16 * ROBOTS
+        xy = np.array([poses[first][i] for i in range(ROBOTS)])
+        for radius, frame in ((None, rc.proximity_frame), (SENSOR_RADIUS, rc.light_frame)):
+            origins, dirs = sensor_rays(xy) if radius is None else sensor_rays(xy, radius=radius)
+            for i, name in enumerate(names):
+                for k in range(8):
+                    t = frames[frame(name, k)]
+                    assert t.header.frame_id == rc.base_frame(name)
+                    sx, sy, syaw = _xyyaw(t)
+                    x, y, yaw = xy[i]
+                    c, s_ = math.cos(yaw), math.sin(yaw)
+                    # base_link pose (arena) composed with the static transform = the ray's origin and heading
+                    np.testing.assert_allclose([x + c * sx - s_ * sy, y + s_ * sx + c * sy], origins[i, k], atol=1e-12)
+                    np.testing.assert_allclose([math.cos(yaw + syaw), math.sin(yaw + syaw)], dirs[i, k], atol=1e-12)
+    finally:
+        err = _stop(proc)
+    assert "Traceback" not in err, err

@@ -138,13 +138,28 @@ def _assemble_python(gen: pathlib.Path, build: pathlib.Path) -> None:
         shutil.copy2(py, pkg_dir / "msg" / py.name)
 
 
+def _replace(src: pathlib.Path, dst: pathlib.Path) -> None:
+    """Copy src to dst through a rename: a running process that has the old library mapped
+    keeps its file (overwriting it in place would crash that process)."""
+    tmp = dst.with_name(f".{dst.name}.new")
+    shutil.copy2(src, tmp)
+    os.replace(tmp, dst)
+
+
+def _site_packages(venv: pathlib.Path) -> pathlib.Path:
+    return pathlib.Path(sysconfig.get_paths(vars={"base": str(venv), "platbase": str(venv)})["purelib"])
+
+
 def _install(venv: pathlib.Path, src: pathlib.Path, gen: pathlib.Path, build: pathlib.Path, stamp: str) -> None:
-    site = pathlib.Path(sysconfig.get_paths(vars={"base": str(venv), "platbase": str(venv)})["purelib"])
+    site = _site_packages(venv)
     for so in (build / "lib").glob("*.so"):
-        shutil.copy2(so, venv / "lib" / so.name)
+        _replace(so, venv / "lib" / so.name)
     target = site / PACKAGE
-    shutil.rmtree(target, ignore_errors=True)
-    shutil.copytree(build / "py" / PACKAGE, target)
+    staged = site / f".{PACKAGE}.new"
+    shutil.rmtree(staged, ignore_errors=True)
+    shutil.copytree(build / "py" / PACKAGE, staged)
+    shutil.rmtree(target, ignore_errors=True)       # unlinks: a loaded extension stays mapped
+    os.replace(staged, target)
     (target / OWNER_MARK).write_text("generated and compiled by scripts/build_tf2_msgs.py\n")
     share = venv / "share" / PACKAGE
     (share / "msg").mkdir(parents=True, exist_ok=True)
@@ -182,7 +197,7 @@ def build(venv: pathlib.Path, force: bool) -> str:
     """Build and install; returns what was done."""
     stamp = hashlib.sha256(pathlib.Path(__file__).read_bytes()).hexdigest()
     share = venv / "share" / PACKAGE
-    site = pathlib.Path(sysconfig.get_paths(vars={"base": str(venv), "platbase": str(venv)})["purelib"])
+    site = _site_packages(venv)
     ours = (site / PACKAGE / OWNER_MARK).is_file()
     if (site / PACKAGE).exists() and not ours:
         return f"{site / PACKAGE} exists and was not built by this script: left as it is"

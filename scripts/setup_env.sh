@@ -27,9 +27,10 @@ _swarm_irl_install() (
     fi
     # tf2_msgs has no wheel: generate and compile it (about 2 s; skipped while its stamp, the
     # script's hash, matches). Without it the simulator cannot publish /tf: warn, do not fail.
-    tf_stamp="$(sha256sum "$root/scripts/build_tf2_msgs.py" | cut -d' ' -f1)"
-    if [ "$(cat "$venv/share/tf2_msgs/.swarm_irl_build_stamp" 2>/dev/null)" != "$tf_stamp" ]; then
-        "$venv/bin/python" "$root/scripts/build_tf2_msgs.py" --venv "$venv" >&2 \
+    tf_script="$root/scripts/build_tf2_msgs.py"
+    tf_stamp="$( [ -f "$tf_script" ] && sha256sum "$tf_script" | cut -d' ' -f1 || true)"
+    if [ -n "$tf_stamp" ] && [ "$(cat "$venv/share/tf2_msgs/.swarm_irl_build_stamp" 2>/dev/null)" != "$tf_stamp" ]; then
+        "$venv/bin/python" "$tf_script" --venv "$venv" >&2 \
             || echo "[setup] WARNING: tf2_msgs could not be built (above); /tf and /tf_static stay unpublished" >&2
     fi
 )

@@ -18,12 +18,14 @@ _swarm_irl_install() (
     stamp="$(cat "$root/requirements.txt" "$root"/*/setup.py "$root"/*/package.xml | sha256sum | cut -d' ' -f1)"
     if ! { [ -f "$venv/.swarm_irl_stamp" ] && [ "$(cat "$venv/.swarm_irl_stamp")" = "$stamp" ]; }; then
         echo "[setup] creating/updating $venv" >&2
-        [ -x "$venv/bin/python" ] || "$py" -m venv "$venv"
-        "$venv/bin/python" -m pip install --quiet --upgrade pip >&2
-        "$venv/bin/python" -m pip install --quiet -r "$root/requirements.txt" >&2
-        "$venv/bin/python" -m pip install --quiet --no-deps \
-            -e "$root/epuck_sim" -e "$root/policy_node" -e "$root/irl_trainer" >&2
-        echo "$stamp" > "$venv/.swarm_irl_stamp"
+        # Chained: errexit does not apply when the caller tests this function (sourced mode).
+        { [ -x "$venv/bin/python" ] || "$py" -m venv "$venv"; } \
+            && "$venv/bin/python" -m pip install --quiet --upgrade pip >&2 \
+            && "$venv/bin/python" -m pip install --quiet -r "$root/requirements.txt" >&2 \
+            && "$venv/bin/python" -m pip install --quiet --no-deps \
+                -e "$root/epuck_sim" -e "$root/policy_node" -e "$root/irl_trainer" >&2 \
+            && echo "$stamp" > "$venv/.swarm_irl_stamp" \
+            || exit 1
     fi
     # tf2_msgs has no wheel: generate and compile it (about 2 s; skipped while its stamp, the
     # script's hash, matches). Without it the simulator cannot publish /tf: warn, do not fail.

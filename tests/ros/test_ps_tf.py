@@ -266,6 +266,8 @@ def test_tf_follows_odom_and_the_published_poses(probe: GraphProbe) -> None:
             tf[rc.stamp_to_ns(t.header.stamp)][i] = t
 
     node.create_subscription(TFMessage, "/tf", on_tf, TF_QOS)
+    wire: list[bytes] = []                       # the same messages as received bytes
+    node.create_subscription(TFMessage, "/tf", wire.append, TF_QOS, raw=True)
     for i, name in enumerate(names):
         t = rc.robot_topics(name)
         node.create_subscription(Odometry, t.odom, lambda m, i=i: odom[rc.stamp_to_ns(m.header.stamp)]
@@ -299,6 +301,21 @@ def test_tf_follows_odom_and_the_published_poses(probe: GraphProbe) -> None:
                 assert math.cos(dyaw_odom - dyaw_arena) == pytest.approx(1.0, abs=1e-9)
                 moved = max(moved, float(np.linalg.norm(p1[:2] - p0[:2])))
         assert moved > 0.02, f"the robots hardly moved ({moved:.3f} m): the comparison proved nothing"
+        from rosbags.typesys import Stores, get_typestore
+
+        store = get_typestore(Stores.ROS2_JAZZY)
+        # what a bag of /tf would hold, read by rosbags (messages the typed subscription also got)
+        checked = [d for d in wire if cdr.decode_tf_message(d)[0][0] in complete][-5:]
+        assert len(checked) == 5, f"only {len(checked)} of {len(wire)} raw /tf messages match complete steps"
+        for data in checked:
+            ours = cdr.decode_tf_message(data)
+            theirs = store.deserialize_cdr(data, "tf2_msgs/msg/TFMessage").transforms
+            assert len(ours) == len(theirs) == ROBOTS
+            for (stamp, parent, child, xyzq), t in zip(ours, theirs):
+                assert (stamp, parent, child) == (t.header.stamp.sec * 10 ** 9 + t.header.stamp.nanosec,
+                                                  t.header.frame_id, t.child_frame_id)
+                assert xyzq[0] == t.transform.translation.x and xyzq[6] == t.transform.rotation.w
+                assert tf[stamp][names.index(parent.split("/")[0])].child_frame_id == child
 
         static: list = []
         late = probe.node.create_subscription(TFMessage, "/tf_static", static.append, TF_STATIC_QOS)

@@ -141,7 +141,7 @@ def _assemble_python(gen: pathlib.Path, build: pathlib.Path) -> None:
 def _replace(src: pathlib.Path, dst: pathlib.Path) -> None:
     """Copy src to dst through a rename: a running process that has the old library mapped
     keeps its file (overwriting it in place would crash that process)."""
-    tmp = dst.with_name(f".{dst.name}.new")
+    tmp = dst.with_name(f".{dst.name}.{os.getpid()}.new")
     shutil.copy2(src, tmp)
     os.replace(tmp, dst)
 
@@ -155,8 +155,7 @@ def _install(venv: pathlib.Path, src: pathlib.Path, gen: pathlib.Path, build: pa
     for so in (build / "lib").glob("*.so"):
         _replace(so, venv / "lib" / so.name)
     target = site / PACKAGE
-    staged = site / f".{PACKAGE}.new"
-    shutil.rmtree(staged, ignore_errors=True)
+    staged = site / f".{PACKAGE}.{os.getpid()}.new"
     shutil.copytree(build / "py" / PACKAGE, staged)
     shutil.rmtree(target, ignore_errors=True)       # unlinks: a loaded extension stays mapped
     os.replace(staged, target)

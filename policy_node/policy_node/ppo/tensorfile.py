@@ -12,7 +12,7 @@ import torch
 from safetensors.torch import load as _st_load
 
 # The torch-free parts live in policy_node.safe_weights (the policy node reads weights without torch).
-from ..safe_weights import DEFAULT_MAX_BYTES, capped_bytes, read_header_metadata
+from ..safe_weights import DEFAULT_MAX_BYTES, capped_bytes, check_arrays, read_header_metadata
 
 
 def load_tensors(data: bytes, source: str, max_bytes: int = DEFAULT_MAX_BYTES) -> tuple[dict[str, torch.Tensor], dict[str, str]]:
@@ -26,20 +26,13 @@ def load_tensors(data: bytes, source: str, max_bytes: int = DEFAULT_MAX_BYTES) -
     return tensors, meta
 
 
-def check_tensors(tensors: Mapping[str, torch.Tensor], expected: Mapping[str, tuple[int, ...]], source: str,
-                  dtype: torch.dtype = torch.float32) -> None:
-    """Require exactly the expected names, each with its shape and dtype and only finite values."""
-    missing = sorted(set(expected) - set(tensors))
-    extra = sorted(set(tensors) - set(expected))
-    if missing:
-        raise ValueError(f"{source}: missing tensor(s) {missing}")
-    if extra:
-        raise ValueError(f"{source}: unexpected tensor(s) {extra}")
-    for name, shape in expected.items():
-        t = tensors[name]
-        if tuple(t.shape) != tuple(shape):
-            raise ValueError(f"{source}: tensor '{name}' has shape {tuple(t.shape)}, expected {tuple(shape)}")
-        if t.dtype != dtype:
-            raise ValueError(f"{source}: tensor '{name}' has dtype {t.dtype}, expected {dtype}")
-        if not bool(torch.isfinite(t).all()):
-            raise ValueError(f"{source}: tensor '{name}' holds non-finite values (NaN or inf)")
+def check_tensors(tensors: Mapping[str, torch.Tensor], expected: Mapping[str, tuple[int, ...]], source: str) -> None:
+    """Require exactly the expected names, each with its shape, dtype float32 and only finite
+    values: `safe_weights.check_arrays` on the tensors' numpy views (no copy for CPU tensors)."""
+    arrays = {}
+    for name, t in tensors.items():
+        try:
+            arrays[name] = t.detach().cpu().numpy()
+        except TypeError:                # a dtype numpy has no view of (e.g. bfloat16): not float32
+            raise ValueError(f"{source}: tensor '{name}' has dtype {t.dtype}, expected float32") from None
+    check_arrays(arrays, expected, source)

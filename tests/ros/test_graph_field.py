@@ -81,10 +81,15 @@ def restart_sim(g: Graph, probe: GraphProbe, name: str) -> Child:
         probe.node.destroy_client(client)
 
 
+def restarts(entries: list) -> list[int]:
+    """Indices of the entries whose stamp went back (a simulator that started again)."""
+    stamps = [s for _t, s, _m in entries]
+    return [k for k in range(1, len(stamps)) if stamps[k] < stamps[k - 1]]
+
+
 def new_run(entries: list) -> list:
     """The entries of the restarted simulator: from the first stamp that went back on."""
-    stamps = [s for _t, s, _m in entries]
-    back = [k for k in range(1, len(stamps)) if stamps[k] < stamps[k - 1]]
+    back = restarts(entries)
     assert len(back) == 1, f"expected one restart in the stamps, found {len(back)}"
     return entries[back[0]:]
 
@@ -105,8 +110,13 @@ def test_policy_nodes_answer_a_restarted_simulator_within_2_s(tmp_path: Path, mo
                    probe.spin_for, "commands before the restart")
         killed = time.monotonic()
         restart_sim(g, probe, "sim_node_restarted")
-        wait_until(lambda: all(len(seen.since(f"/epuck_{i}/cmd_vel", killed)) >= 10 for i in range(2)), 60,
-                   probe.spin_for, "commands answering the restarted simulator")
+        # The policy nodes' commands can reach the probe before its own subscriptions have matched
+        # the new simulator's publishers (a new participant): wait for both.
+        wait_until(lambda: all(len(seen.since(f"/epuck_{i}/cmd_vel", killed)) >= 10
+                               and restarts(seen.got[f"/epuck_{i}/pose"]) and
+                               len(seen.got[f"/epuck_{i}/pose"]) - restarts(seen.got[f"/epuck_{i}/pose"])[0] >= 10
+                               for i in range(2)), 60,
+                   probe.spin_for, "commands answering the restarted simulator, and its poses")
         for i in range(2):
             poses = new_run(seen.got[f"/epuck_{i}/pose"])
             first_obs = poses[0][0]

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import struct
-from typing import Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 from safetensors.numpy import load as _st_load_numpy
@@ -51,16 +51,23 @@ def capped_bytes(data: object, source: str, max_bytes: int) -> bytes:
     return data
 
 
-def load_arrays(data: bytes, source: str, max_bytes: int = DEFAULT_MAX_BYTES
-                ) -> tuple[dict[str, np.ndarray], dict[str, str]]:
-    """Parse a safetensors blob into (numpy arrays, metadata), rejecting oversize or damaged data."""
+def parse_safetensors(data: bytes, source: str, max_bytes: int, loader: Callable[[bytes], dict[str, Any]]
+                      ) -> tuple[dict[str, Any], dict[str, str]]:
+    """Cap, read the header's metadata, then `loader(data)` (safetensors' numpy or torch load);
+    every failure is a ValueError naming `source`."""
     data = capped_bytes(data, source, max_bytes)
     meta = read_header_metadata(data, source)
     try:
-        arrays = _st_load_numpy(data)
+        values = loader(data)
     except Exception as exc:  # safetensors raises its own error type for damaged data
         raise ValueError(f"{source}: truncated or corrupt safetensors data ({exc})") from None
-    return arrays, meta
+    return values, meta
+
+
+def load_arrays(data: bytes, source: str, max_bytes: int = DEFAULT_MAX_BYTES
+                ) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Parse a safetensors blob into (numpy arrays, metadata), rejecting oversize or damaged data."""
+    return parse_safetensors(data, source, max_bytes, _st_load_numpy)
 
 
 def check_arrays(arrays: Mapping[str, np.ndarray], expected: Mapping[str, tuple[int, ...]], source: str) -> None:

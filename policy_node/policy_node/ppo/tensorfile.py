@@ -12,18 +12,12 @@ import torch
 from safetensors.torch import load as _st_load
 
 # The torch-free parts live in policy_node.safe_weights (the policy node reads weights without torch).
-from ..safe_weights import DEFAULT_MAX_BYTES, capped_bytes, check_arrays, read_header_metadata
+from ..safe_weights import DEFAULT_MAX_BYTES, check_arrays, parse_safetensors
 
 
 def load_tensors(data: bytes, source: str, max_bytes: int = DEFAULT_MAX_BYTES) -> tuple[dict[str, torch.Tensor], dict[str, str]]:
     """Parse a safetensors blob into (tensors, metadata), rejecting oversize or damaged data."""
-    data = capped_bytes(data, source, max_bytes)
-    meta = read_header_metadata(data, source)
-    try:
-        tensors = _st_load(data)
-    except Exception as exc:  # safetensors raises its own error type for damaged data
-        raise ValueError(f"{source}: truncated or corrupt safetensors data ({exc})") from None
-    return tensors, meta
+    return parse_safetensors(data, source, max_bytes, _st_load)
 
 
 def check_tensors(tensors: Mapping[str, torch.Tensor], expected: Mapping[str, tuple[int, ...]], source: str) -> None:

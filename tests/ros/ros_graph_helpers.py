@@ -5,6 +5,7 @@ behaviour is known by construction, so a test can tell what a robot must do with
 """
 from __future__ import annotations
 
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -91,3 +92,14 @@ class Listener:
 
     def since(self, topic: str, t: float) -> list[Any]:
         return [m for (tm, m) in self.received[topic] if tm >= t]
+
+
+def stop_process(proc: subprocess.Popen) -> str:
+    """SIGTERM a node started with pipes, SIGKILL after 20 s; its stderr."""
+    proc.terminate()
+    try:
+        _, err = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        _, err = proc.communicate()
+    return err

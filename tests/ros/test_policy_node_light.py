@@ -20,7 +20,7 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from safetensors.torch import save as torch_save
 
-import ros_graph_helpers  # noqa: F401  (puts the launcher's folder on sys.path)
+from ros_graph_helpers import stop_process  # also puts the launcher's folder on sys.path
 from graph_tools import GraphProbe
 
 from policy_node.actor import ActorPolicy, ActorWeights
@@ -106,10 +106,5 @@ def test_a_running_node_maps_no_torch_and_takes_pushes_in_process(tmp_path: Path
         assert not bad.successful and "actor_weights" in bad.reason
     finally:
         probe.close()
-        proc.terminate()
-        try:
-            _, err = proc.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            _, err = proc.communicate()
+        err = stop_process(proc)
     assert "Traceback" not in err, err

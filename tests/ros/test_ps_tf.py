@@ -22,7 +22,7 @@ from geometry_msgs.msg import PoseStamped, Twist
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import Range
 
-import ros_graph_helpers  # noqa: F401  (puts the launcher's folder on sys.path)
+from ros_graph_helpers import stop_process  # also puts the launcher's folder on sys.path
 from graph_tools import GraphProbe
 
 from epuck_sim import cdr
@@ -78,16 +78,6 @@ def probe():
     p.close()
 
 
-def _stop(proc: subprocess.Popen) -> str:
-    proc.terminate()
-    try:
-        _, err = proc.communicate(timeout=20)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        _, err = proc.communicate()
-    return err
-
-
 def test_ranges_on_the_wire_follow_the_published_poses(probe: GraphProbe) -> None:
     ranges: dict[int, dict[tuple[int, int], Range]] = defaultdict(dict)
     poses: dict[int, dict[int, np.ndarray]] = defaultdict(dict)
@@ -132,7 +122,7 @@ def test_ranges_on_the_wire_follow_the_published_poses(probe: GraphProbe) -> Non
                 assert m.field_of_view == pytest.approx(math.radians(15.0))
         assert hits >= ROBOTS
     finally:
-        err = _stop(proc)
+        err = stop_process(proc)
     assert "Traceback" not in err, err
 
 
@@ -150,7 +140,7 @@ def test_proximity_false_publishes_no_ranges(probe: GraphProbe) -> None:
         assert probe.node.count_publishers("/epuck_0/ps0") == 0
         assert probe.node.count_publishers("/tf") == 0 and probe.node.count_publishers("/tf_static") == 0
     finally:
-        _stop(proc)
+        stop_process(proc)
 
 
 def test_the_recorder_records_ranges_when_asked(tmp_path, probe: GraphProbe) -> None:
@@ -176,7 +166,7 @@ def test_the_recorder_records_ranges_when_asked(tmp_path, probe: GraphProbe) -> 
         assert probe.node.count_subscribers("/epuck_0/ps7") == 1, "the recorder did not subscribe ps7"
         probe.spin_for(3.0)                         # a few dozen steps
     finally:
-        _stop(proc)
+        stop_process(proc)
         for r in recorders:
             r.send_signal(signal.SIGINT)
         for r in recorders:
@@ -340,5 +330,5 @@ def test_tf_follows_odom_and_the_published_poses(probe: GraphProbe) -> None:
                     np.testing.assert_allclose([x + c * sx - s_ * sy, y + s_ * sx + c * sy], origins[i, k], atol=1e-12)
                     np.testing.assert_allclose([math.cos(yaw + syaw), math.sin(yaw + syaw)], dirs[i, k], atol=1e-12)
     finally:
-        err = _stop(proc)
+        err = stop_process(proc)
     assert "Traceback" not in err, err

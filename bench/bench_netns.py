@@ -143,10 +143,9 @@ def bag_summary(bag: Path) -> dict[str, Any]:
     out["lost"] = {t: v["expected"] - v["received"] for t, v in s["topics"].items() if v["expected"] != v["received"]}
     out["counts"] = {t: v["received"] for t, v in s["topics"].items()
                      if t.endswith(("/cmd_vel", "/reward", "/ls7", "/pose"))}
-    # Observations a robot's policy never answered (Twist has no stamp, so the completeness
-    # summary cannot count lost commands: they are its expected and received alike).
+    # Steps without a command (lost, or not answered): the summary's commands section.
     out["unanswered_observations"] = {
-        t[1:-4]: n - out["counts"].get(t[:-4] + "/cmd_vel", 0) for t, n in out["counts"].items() if t.endswith("/ls7")}
+        t[1:-8]: v["steps"] - v["received"] for t, v in (s.get("commands") or {}).items()}
     return out
 
 

@@ -272,10 +272,13 @@ class RecorderNode(Node):
             text += "; " + cm.describe_loss(summary)
             if summary["restarts"]:
                 text += f"; {len(summary['restarts'])} restart(s) of the stamps"
+            unanswered = cm.describe_commands(summary)
+            if unanswered:
+                text += "; " + unanswered
             self.last_summary = summary
             self._publish_completeness(summary, str(writer.path), writer.message_count, final=True)
         if self.context.ok():
-            (self.get_logger().info if summary is None or summary["complete"]
+            (self.get_logger().info if summary is None or (summary["complete"] and not unanswered)
              else self.get_logger().warning)(text)
         return True, text
 

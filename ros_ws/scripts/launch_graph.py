@@ -477,8 +477,10 @@ def recording_report(graph: Graph, sim_finished: bool) -> tuple[bool, list[str]]
             continue
         if not summary["complete"]:
             complete = False
+        unanswered = cm.describe_commands(summary)
         lines.append(f"{path}: {info.message_count} messages, {cm.describe_loss(summary)}"
-                     + (f", {len(summary['restarts'])} restart(s)" if summary["restarts"] else ""))
+                     + (f", {len(summary['restarts'])} restart(s)" if summary["restarts"] else "")
+                     + (f"; {unanswered}" if unanswered else ""))
     if c.mode == "lockstep" and c.episodes and sim_finished and graph.record_paths:
         want = c.episodes * (c.episode_steps + 1)
         short = []

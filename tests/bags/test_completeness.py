@@ -126,11 +126,41 @@ def test_restart_is_recorded_once_and_counting_goes_on():
     assert len(tr2.restarts) == 1
 
 
+def test_steps_without_a_command_are_counted_but_do_not_make_the_recording_incomplete():
+    """A cmd_vel per answered step; a shortfall (lost, or not answered) is reported apart."""
+    tr = _tracker()
+    for k in range(30):
+        for name in ("epuck_0", "epuck_1"):
+            _step(tr, name, k)
+        tr.on_message("/epuck_0/cmd_vel", k)
+        if not 10 <= k < 20:                 # robot 1's policy was away for 10 steps
+            tr.on_message("/epuck_1/cmd_vel", k)
+    s = tr.summary()
+    assert s["complete"]
+    assert s["commands"] == {"/epuck_0/cmd_vel": {"received": 30, "steps": 30},
+                             "/epuck_1/cmd_vel": {"received": 20, "steps": 30}}
+    assert cm.unanswered_steps(s) == {"/epuck_1/cmd_vel": 10}
+    text = cm.describe_commands(s)
+    assert text is not None and text.startswith("10 steps have no cmd_vel in the recording: "
+                                                "/epuck_1/cmd_vel 10 of 30")
+    assert "commands" not in tr.summary(final=False)
+    assert cm.loads(cm.dumps(s)) == s
+    # the last step's command may come after the recording stopped: one short is no report
+    s["commands"]["/epuck_1/cmd_vel"]["received"] = 29
+    assert cm.describe_commands(s) is None and cm.unanswered_steps(s) == {}
+    # a summary written before the section existed reads as before
+    del s["commands"]
+    assert cm.loads(cm.dumps(s)) == s and cm.describe_commands(s) is None
+
+
 def test_loads_names_bad_summaries():
     with pytest.raises(ValueError, match="format"):
         cm.loads(json.dumps({"format": "other"}))
     with pytest.raises(ValueError, match="restarts"):
         cm.loads(json.dumps({"format": cm.FORMAT, "topics": {}, "restarts": 3, "complete": True}))
+    with pytest.raises(ValueError, match="commands"):
+        cm.loads(json.dumps({"format": cm.FORMAT, "topics": {}, "restarts": [], "complete": True,
+                             "commands": {"/epuck_0/cmd_vel": {"received": "3"}}}))
 
 
 def test_compaction_keeps_the_counts_and_bounds_memory():

@@ -3,12 +3,15 @@ are one line (exit 2), a SIGKILLed policy node is restarted while the other robo
 command rate, and an incomplete lockstep recording (a SIGKILLed recorder) gives exit code 3."""
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
 import subprocess
 import sys
 import time
+
+import yaml
 
 from ros_graph_helpers import REPO, Listener
 
@@ -81,12 +84,14 @@ def test_bad_arguments_are_one_line() -> None:
 
 def test_killed_policy_node_is_restarted_while_the_others_keep_driving(tmp_path) -> None:
     """Realtime mode, 3 robots: SIGKILL robot 1's policy node. The launcher logs the restart,
-    robot 1 answers again, and robots 0 and 2 keep their cmd_vel rate meanwhile."""
+    robot 1 answers again, and robots 0 and 2 keep their cmd_vel rate meanwhile. The steps
+    robot 1 did not answer are in the bag's completeness summary and the launcher's report."""
     import rclpy  # noqa: F401 (the probe needs the venv's rclpy)
     from geometry_msgs.msg import Twist
     from graph_tools import GraphProbe
+    bag = tmp_path / "bag"
     proc = _start(["--task", "navigation", "--num-robots", "3", "--mode", "realtime", "--actor", "",
-                   "--log-dir", str(tmp_path / "logs")])
+                   "--log-dir", str(tmp_path / "logs"), "--record", str(bag)])
     lines: list[str] = []
     probe = GraphProbe("launcher_test_probe")
     try:
@@ -131,6 +136,12 @@ def test_killed_policy_node_is_restarted_while_the_others_keep_driving(tmp_path)
             proc.kill()
             proc.wait()
     assert proc.returncode == 130, "".join(lines) + out
+    # robot 1 was without a policy for > 1 s at 64 ms per step: those steps have no command
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    commands = json.loads(meta["custom_data"]["completeness"])["commands"]
+    robot1 = commands["/epuck_1/cmd_vel"]
+    assert robot1["steps"] - robot1["received"] >= 10, commands
+    assert "steps have no cmd_vel in the recording" in out and "/epuck_1/cmd_vel" in out, out
 
 
 def test_incomplete_lockstep_recording_exits_3(tmp_path) -> None:

@@ -110,6 +110,7 @@ def test_graph_across_hosts_records_a_complete_bag_and_trains_from_it(tmp_path, 
     for i in range(ROBOTS):
         for kind in [f"ls{k}" for k in range(8)] + ["pose", "odom", "task_flag", "cmd_vel"]:
             assert counts[f"/epuck_{i}/{kind}"] == want, (kind, counts)
+        assert summary["commands"][f"/epuck_{i}/cmd_vel"] == {"received": want, "steps": want}
 
     # The data crossed the links: the robot host sent at least the sensor messages (>= 40 bytes
     # of CDR each plus headers), the workstation received the recorded ones, and the policy

@@ -18,6 +18,13 @@ expected counts are inferred from what did arrive:
   description is known its ``expected`` is the robot's step count too.
 * The other stamp-less topics (``cmd_vel``, ``reward``, ``irl_reward``, ``/arena/episode``,
   the description, ``/arena``) have no reference: ``expected`` = ``received``.
+* **Commands.** A policy answers each step with one ``cmd_vel``, but a step without a command
+  is either a lost message or a policy that did not answer (absent, restarting, too slow), and
+  a Twist has no stamp to tell which. So commands do not make a recording incomplete; the
+  summary's ``commands`` section gives, per ``cmd_vel`` topic of a robot with steps, the
+  commands received against the robot's steps, and :func:`describe_commands` names the robots
+  that are short by more than one per segment (the last step's command can arrive after the
+  recording stopped).
 
 **Restarts.** A stamp that goes back on a topic (or an episode start stamp that goes back in
 the description) means the simulator or driver restarted. It is recorded once in
@@ -77,6 +84,7 @@ class _Stream:
     stamps: set[int] = field(default_factory=set)
     received: int = 0
     flag: bool = False
+    command: bool = False
     final_lost: int = 0          # losses among the steps already compacted away
 
 
@@ -113,6 +121,7 @@ class CompletenessTracker:
             s.robot = parsed[0]
             s.stamped = parsed[1] in STAMPED_KINDS
             s.flag = parsed[1] == "task_flag"
+            s.command = parsed[1] in rc.COMMAND_KINDS
         self._streams[topic] = s
 
     def is_stamped(self, topic: str) -> bool:
@@ -257,6 +266,11 @@ class CompletenessTracker:
         self._cutoff = cutoff
         return dropped
 
+    def _step_count(self, s: _Stream, steps: Mapping[str | None, set[int]]) -> int:
+        """Steps of the robot of stamp-less stream `s` (its group's, compacted ones included)."""
+        group = self._group(s)
+        return self._final_steps.get(group, 0) + len(steps.get(group, ()))
+
     def topic_counts(self, final: bool = True) -> dict[str, dict[str, int]]:
         """{topic: {"received": n, "expected": m}} (m >= n).
 
@@ -280,10 +294,20 @@ class CompletenessTracker:
                         expected_steps = {k for k in expected_steps if k <= newest}
                 lost = s.final_lost + len(expected_steps) - len(s.stamps & expected_steps)
             elif s.flag and flag_steps and final:
-                group = self._group(s)
-                total = self._final_steps.get(group, 0) + len(steps.get(group, ()))
-                lost = max(0, total - s.received)
+                lost = max(0, self._step_count(s, steps) - s.received)
             out[topic] = {"received": s.received, "expected": s.received + lost}
+        return out
+
+    def command_counts(self) -> dict[str, dict[str, int]]:
+        """{cmd_vel topic: {"received": n, "steps": m}} for the robots with steps (see the
+        module doc: a shortfall is a lost command or a step the policy did not answer)."""
+        steps = self._expected_steps()
+        out = {}
+        for topic, s in self._streams.items():
+            if s.command and s.robot is not None:
+                n_steps = self._step_count(s, steps)
+                if n_steps:
+                    out[topic] = {"received": s.received, "steps": n_steps}
         return out
 
     def summary(self, final: bool = True) -> dict[str, Any]:
@@ -292,8 +316,11 @@ class CompletenessTracker:
         topics = self.topic_counts(final)
         complete = all(c["received"] >= c["expected"] for t, c in topics.items()
                        if t not in SUPERSEDED_TOPICS)
-        return {"format": FORMAT, "topics": topics,
-                "restarts": [r.to_dict() for r in self.restarts], "complete": complete}
+        doc = {"format": FORMAT, "topics": topics,
+               "restarts": [r.to_dict() for r in self.restarts], "complete": complete}
+        if final:
+            doc["commands"] = self.command_counts()
+        return doc
 
 
 def lost_by_topic(summary: Mapping[str, Any], include_superseded: bool = False) -> dict[str, int]:
@@ -322,6 +349,31 @@ def describe_loss(summary: Mapping[str, Any], limit: int = 8) -> str:
     return f"{total} messages lost{who}: {shown}{more}"
 
 
+def unanswered_steps(summary: Mapping[str, Any]) -> dict[str, int]:
+    """{cmd_vel topic: steps without a command} where that is more than one per segment of
+    the recording (restarts + 1); a summary written before the section existed gives {}."""
+    slack = 1 + len(summary.get("restarts", ()))
+    out = {}
+    for topic, c in (summary.get("commands") or {}).items():
+        short = int(c["steps"]) - int(c["received"])
+        if short > slack:
+            out[topic] = short
+    return out
+
+
+def describe_commands(summary: Mapping[str, Any], limit: int = 8) -> str | None:
+    """One line naming the robots with steps that have no command in the bag, or None."""
+    short = unanswered_steps(summary)
+    if not short:
+        return None
+    commands = summary["commands"]
+    worst = sorted(short.items(), key=lambda kv: (-kv[1], kv[0]))
+    shown = ", ".join(f"{t} {n} of {commands[t]['steps']}" for t, n in worst[:limit])
+    more = f", ... ({len(short)} topics)" if len(short) > limit else ""
+    return (f"{sum(short.values())} steps have no cmd_vel in the recording: {shown}{more} (lost "
+            "on the way, or the policy did not answer; a Twist has no stamp to tell which)")
+
+
 def dumps(summary: Mapping[str, Any]) -> str:
     """The custom_data text of a summary."""
     return json.dumps(summary, sort_keys=True, separators=(",", ":"))
@@ -338,4 +390,10 @@ def loads(text: str, source: str = "custom_data completeness") -> dict[str, Any]
     for key, kind in (("topics", dict), ("restarts", list), ("complete", bool)):
         if not isinstance(doc.get(key), kind):
             raise ValueError(f"{source}: field {key!r} must be a {kind.__name__}")
+    commands = doc.get("commands", {})      # optional: summaries before it lack the section
+    if not isinstance(commands, dict) or not all(
+            isinstance(c, dict) and all(isinstance(c.get(k), int) for k in ("received", "steps"))
+            for c in commands.values()):
+        raise ValueError(f"{source}: field 'commands' must map topics to "
+                         "{'received': int, 'steps': int}")
     return doc

@@ -48,3 +48,27 @@ def test_bench_irl_rounds_smoke(table, tmp_path):
     (per_run,) = saved["runs"].values()
     assert set(per_run) == {"run", "avg2"} and [r["round"] for r in per_run["avg2"]] == [0, 1]
     assert all(0.0 <= r["epic"] <= 1.0 for r in per_run["avg2"])
+
+
+def test_irl_table_rows_prints_the_files_numbers(table, tmp_path):
+    """irl_table_rows.py: one markdown row per run (and per setting with --summary), the
+    numbers as the results file holds them."""
+    saved, _ = table
+    path = tmp_path / "table.json"
+    path.write_text(json.dumps(saved))
+    run = saved["settings"]["navigation_continuous"]["runs"][0]
+    out = subprocess.run([sys.executable, str(ROOT / "bench" / "irl_table_rows.py"), str(path)],
+                         capture_output=True, text=True, check=True).stdout.splitlines()
+    assert len(out) == 1 and out[0].startswith("| paper / navigation continuous | 0 | ")
+    cells = [c.strip() for c in out[0].strip("|").split("|")]
+    assert cells[4] == ", ".join(f"{r['ratio']:.2f}" for r in run["rounds"])
+    assert cells[5] == f"pi_{run['returned_round']}: **{run['returned']['ratio']:.2f}**"
+    summary = subprocess.run([sys.executable, str(ROOT / "bench" / "irl_table_rows.py"), "--summary",
+                              str(path)], capture_output=True, text=True, check=True).stdout
+    assert summary.startswith("| paper / navigation continuous | quick | collect_episodes=1, ")
+    assert "rounds=2 | 0 |" in summary
+    bad = tmp_path / "other.json"
+    bad.write_text(json.dumps({"benchmark": "bench_sim"}))
+    refused = subprocess.run([sys.executable, str(ROOT / "bench" / "irl_table_rows.py"), str(bad)],
+                             capture_output=True, text=True)
+    assert refused.returncode != 0 and "not a bench_irl_table results file" in refused.stderr

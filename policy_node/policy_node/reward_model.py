@@ -27,7 +27,7 @@ from safetensors.numpy import load as _st_load_numpy
 from safetensors.numpy import save as _st_save_numpy
 
 from .irl_features import MODES, NUM_FEATURES, TASKS, apply_mode, assemble
-from .safe_weights import capped_bytes, read_header_metadata
+from .safe_weights import check_arrays, parse_safetensors
 
 FORMAT = "swarm-irl-reward-net/1"
 HIDDEN = 15
@@ -46,26 +46,12 @@ def parse_reward_weights(data: bytes, source: str = "reward weights", max_bytes:
     ``format`` metadata, the tensor names, each tensor's shape, dtype (float32) and finite
     values, then ``task`` (one of the tasks, equal to ``expected_task`` if given) and ``mode``.
     """
-    data = capped_bytes(data, source, max_bytes)
-    if not data:
+    if isinstance(data, (bytes, bytearray, memoryview)) and not len(data):
         raise ValueError(f"{source}: empty")
-    meta = read_header_metadata(data, source)
-    try:
-        tensors = _st_load_numpy(data)
-    except Exception as exc:  # safetensors raises its own error type for damaged data
-        raise ValueError(f"{source}: not a readable safetensors file ({exc})") from None
+    tensors, meta = parse_safetensors(data, source, max_bytes, _st_load_numpy)
     if meta.get("format") != FORMAT:
         raise ValueError(f"{source}: metadata format is {meta.get('format')!r}, expected {FORMAT!r}")
-    if set(tensors) != set(EXPECTED_SHAPES):
-        raise ValueError(f"{source}: tensor names {sorted(tensors)} != {sorted(EXPECTED_SHAPES)}")
-    for name, shape in EXPECTED_SHAPES.items():
-        t = tensors[name]
-        if tuple(t.shape) != shape:
-            raise ValueError(f"{source}: tensor {name} has shape {tuple(t.shape)}, expected {shape}")
-        if t.dtype != np.float32:
-            raise ValueError(f"{source}: tensor {name} has dtype {t.dtype}, expected float32")
-        if not np.all(np.isfinite(t)):
-            raise ValueError(f"{source}: tensor {name} contains NaN or inf")
+    check_arrays(tensors, EXPECTED_SHAPES, source)
     task = meta.get("task")
     if task not in TASKS:
         raise ValueError(f"{source}: metadata task is {task!r}, expected one of {TASKS}")
@@ -88,9 +74,8 @@ def reward_weights_bytes(tensors: Mapping[str, np.ndarray], task: str, mode: str
         raise ValueError(f"reward weights: task must be one of {TASKS}, got {task!r}")
     if mode not in MODES:
         raise ValueError(f"reward weights: mode must be one of {MODES}, got {mode!r}")
-    if set(tensors) != set(EXPECTED_SHAPES):
-        raise ValueError(f"reward weights: tensor names {sorted(tensors)} != {sorted(EXPECTED_SHAPES)}")
     arrays = {k: np.ascontiguousarray(np.asarray(v), dtype=np.float32) for k, v in tensors.items()}
+    check_arrays(arrays, EXPECTED_SHAPES, "reward weights")
     try:
         extra_text = json.dumps(dict(extra or {}), sort_keys=True, allow_nan=False)
     except (TypeError, ValueError) as exc:

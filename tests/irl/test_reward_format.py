@@ -25,9 +25,9 @@ def test_written_bytes_parse_back_with_metadata():
 
 
 @pytest.mark.parametrize("change,match", [
-    (lambda a: a.update({"fc2.bias": np.array([np.nan], np.float32)}), r"fc2\.bias contains NaN"),
-    (lambda a: a.update({"fc1.weight": np.zeros((15, 4), np.float32)}), r"fc1\.weight has shape"),
-    (lambda a: a.pop("fc1.bias"), r"tensor names"),
+    (lambda a: a.update({"fc2.bias": np.array([np.nan], np.float32)}), r"'fc2\.bias' holds non-finite"),
+    (lambda a: a.update({"fc1.weight": np.zeros((15, 4), np.float32)}), r"'fc1\.weight' has shape"),
+    (lambda a: a.pop("fc1.bias"), r"missing tensor\(s\) \['fc1\.bias'\]"),
 ])
 def test_writer_refuses_what_readers_refuse(change, match):
     arrays = _arrays()

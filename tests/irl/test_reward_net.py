@@ -73,7 +73,7 @@ def test_load_rejects_bad_files(tmp_path):
     bad["fc1.weight"][0, 0] = float("nan")
     nan_path = tmp_path / "nan.safetensors"
     save_file(bad, str(nan_path), metadata={"format": "swarm-irl-reward-net/1"})
-    with pytest.raises(ValueError, match="fc1.weight contains NaN"):
+    with pytest.raises(ValueError, match="'fc1.weight' holds non-finite"):
         load_reward_net(nan_path)
     wrong = {"fc1.weight": torch.zeros(3, 5), "fc1.bias": torch.zeros(15),
              "fc2.weight": torch.zeros(1, 15), "fc2.bias": torch.zeros(1)}

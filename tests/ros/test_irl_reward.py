@@ -70,13 +70,13 @@ def bad_reward_weights(work: Path) -> dict[str, tuple[bytes, str]]:
     doubles = {k: v.double() for k, v in tensors.items()}
     extra_name = dict(tensors, **{"fc3.weight": torch.zeros(1)})
     return {
-        "nan": (st_save(nan, metadata=meta), r"fc2\.weight contains NaN"),
-        "mis-shaped": (st_save(shaped, metadata=meta), r"fc1\.weight has shape \(15, 4\)"),
+        "nan": (st_save(nan, metadata=meta), r"'fc2\.weight' holds non-finite"),
+        "mis-shaped": (st_save(shaped, metadata=meta), r"'fc1\.weight' has shape \(15, 4\)"),
         "wrong task": (reward_file(work, "nav", 1, "continuous", "navigation").read_bytes(),
                        "task 'navigation', this robot runs 'searching'"),
         "wrong mode": (st_save(tensors, metadata=dict(meta, mode="binned")), "mode is 'binned'"),
         "wrong format": (st_save(tensors, metadata=dict(meta, format="other/1")), "format"),
-        "names": (st_save(extra_name, metadata=meta), "tensor names"),
+        "names": (st_save(extra_name, metadata=meta), r"unexpected tensor\(s\) \['fc3\.weight'\]"),
         "dtype": (st_save(doubles, metadata=meta), "dtype float64"),
         "garbage": (random.Random(0).randbytes(3000), "truncated|not a safetensors|not a readable"),
         "oversized": (bytes(MAX_REWARD_BYTES + 1), "exceeds? the cap"),

@@ -3,7 +3,7 @@
     python bench/irl_table_rows.py bench/results/irl_table_paper_default_hard-*.json
     python bench/irl_table_rows.py --summary bench/results/irl_table_paper_*.json
 
-Per run (default): calibration / task, seed, task score per round, expert, ratio per round,
+Per run (default): calibration / task (variant), seed, task score per round, expert, ratio per round,
 the returned round, turned, R_omega's own EPIC per round, the PPO-form EPIC per round, wall
 time and load. With --summary, one row per file and setting: returned ratio per seed, seeds
 >= 0.9, seeds turned, the ranges of the returned rounds' EPICs, and the variant (--set
@@ -58,7 +58,7 @@ def run_rows(doc: dict[str, Any]) -> list[str]:
     rows = []
     for setting in doc["settings"].values():
         runs = setting["runs"]
-        name = _setting_name(setting, runs)
+        name = f"{_setting_name(setting, runs)} ({_variant(doc)})"
         box = setting["task"] == "searching"
         for run in runs:
             rounds = run["rounds"]

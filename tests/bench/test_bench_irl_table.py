@@ -59,7 +59,8 @@ def test_irl_table_rows_prints_the_files_numbers(table, tmp_path):
     run = saved["settings"]["navigation_continuous"]["runs"][0]
     out = subprocess.run([sys.executable, str(ROOT / "bench" / "irl_table_rows.py"), str(path)],
                          capture_output=True, text=True, check=True).stdout.splitlines()
-    assert len(out) == 1 and out[0].startswith("| paper / navigation continuous | 0 | ")
+    assert len(out) == 1 and out[0].startswith("| paper / navigation continuous (collect_episodes=1, ")
+    assert "rounds=2) | 0 | " in out[0]
     cells = [c.strip() for c in out[0].strip("|").split("|")]
     assert cells[4] == ", ".join(f"{r['ratio']:.2f}" for r in run["rounds"])
     assert cells[5] == f"pi_{run['returned_round']}: **{run['returned']['ratio']:.2f}**"

@@ -271,15 +271,17 @@ class CompletenessTracker:
         group = self._group(s)
         return self._final_steps.get(group, 0) + len(steps.get(group, ()))
 
-    def topic_counts(self, final: bool = True) -> dict[str, dict[str, int]]:
-        """{topic: {"received": n, "expected": m}} (m >= n).
+    def topic_counts(self, final: bool = True, steps: Mapping[str | None, set[int]] | None = None
+                     ) -> dict[str, dict[str, int]]:
+        """{topic: {"received": n, "expected": m}} (m >= n); `steps` is
+        :meth:`_expected_steps` when the caller has it already.
 
         `final` = False gives a lower bound while recording: a topic is only blamed for the
         steps before its own newest stamp (a reliable subscription delivers each writer's
         samples in order, so a step it has passed will not come any more), since topics run
         up to seconds apart while DDS repairs a sample; task_flag is then not judged.
         """
-        steps = self._expected_steps()
+        steps = self._expected_steps() if steps is None else steps
         flag_steps = self.period_ns is not None     # a description of this simulator is known
         out = {}
         for topic, s in self._streams.items():
@@ -298,10 +300,11 @@ class CompletenessTracker:
             out[topic] = {"received": s.received, "expected": s.received + lost}
         return out
 
-    def command_counts(self) -> dict[str, dict[str, int]]:
+    def command_counts(self, steps: Mapping[str | None, set[int]] | None = None
+                       ) -> dict[str, dict[str, int]]:
         """{cmd_vel topic: {"received": n, "steps": m}} for the robots with steps (see the
         module doc: a shortfall is a lost command or a step the policy did not answer)."""
-        steps = self._expected_steps()
+        steps = self._expected_steps() if steps is None else steps
         out = {}
         for topic, s in self._streams.items():
             if s.command and s.robot is not None:
@@ -313,13 +316,14 @@ class CompletenessTracker:
     def summary(self, final: bool = True) -> dict[str, Any]:
         """The completeness summary (format swarm-irl-completeness/1); `final` as in
         :meth:`topic_counts` (the bag gets the final one)."""
-        topics = self.topic_counts(final)
+        steps = self._expected_steps()      # the costly part: once for both counts
+        topics = self.topic_counts(final, steps)
         complete = all(c["received"] >= c["expected"] for t, c in topics.items()
                        if t not in SUPERSEDED_TOPICS)
         doc = {"format": FORMAT, "topics": topics,
                "restarts": [r.to_dict() for r in self.restarts], "complete": complete}
         if final:
-            doc["commands"] = self.command_counts()
+            doc["commands"] = self.command_counts(steps)
         return doc
 
 

@@ -17,12 +17,13 @@ from __future__ import annotations
 import functools
 import math
 import struct
+from typing import Any, Sequence
 
 HEADER_LE = b"\x00\x01\x00\x00"      # CDR little endian, no options
 
 __all__ = ["HEADER_LE", "CdrError", "yaw_quaternion", "encode_illuminance", "encode_pose_stamped",
            "encode_odometry", "encode_bool", "encode_twist", "encode_uint32", "encode_clock",
-           "stamp_prefix", "frames_tail", "encode_float32", "encode_string", "decode_illuminance", "decode_illuminance_value",
+           "stamp_prefix", "frames_tail", "encode_float32", "encode_string", "decode_illuminance", "decode_illuminance_value", "decode_illuminance_values",
            "decode_pose_stamped", "decode_twist", "decode_float32", "decode_bool", "decode_uint32",
            "decode_string", "BOOL_TRUE", "BOOL_FALSE", "range_tail", "encode_range", "decode_range",
            "Transform", "encode_tf_message", "decode_tf_message"]
@@ -241,6 +242,48 @@ def decode_illuminance_value(data: bytes) -> tuple[int, float]:
     if n < 1 or off + 16 > len(data):
         raise CdrError(f"Illuminance: bad string length {n} or truncated")
     return sec * 1_000_000_000 + nsec, _F64.unpack_from(data, off)[0]
+
+
+def decode_illuminance_values(messages: Sequence[bytes]) -> tuple["np.ndarray", "np.ndarray"]:
+    """decode_illuminance_value of many messages at once: (stamps_ns int64, values float64).
+
+    Messages of one length and one frame-id length share their layout, so each such group is
+    read with a few numpy views instead of one struct call per message (a bag's light topics
+    are about 90 % of its messages). A message that does not fit its group's layout (not
+    little-endian, a bad string length, too short) goes through decode_illuminance_value,
+    which raises the precise CdrError."""
+    import numpy as np
+    count = len(messages)
+    stamps = np.empty(count, dtype=np.int64)
+    values = np.empty(count, dtype=np.float64)
+    lengths = np.fromiter(map(len, messages), dtype=np.int64, count=count)
+    for length in np.unique(lengths):
+        idx = np.nonzero(lengths == length)[0]
+        if length < 4 + 13 + 16:
+            _decode_each(messages, idx, stamps, values)
+            continue
+        buf = np.frombuffer(b"".join([messages[i] for i in idx]), dtype=np.uint8).reshape(len(idx), length)
+        little = (buf[:, 0] == 0) & (buf[:, 1] == 1)
+        name_len = np.ascontiguousarray(buf[:, 12:16]).view("<u4")[:, 0]
+        _decode_each(messages, idx[~little], stamps, values)
+        for n in np.unique(name_len[little]):
+            rows = np.nonzero(little & (name_len == n))[0]
+            off = 16 + int(n)
+            off += (-(off - 4)) % 8
+            if n < 1 or off + 16 > length:
+                _decode_each(messages, idx[rows], stamps, values)
+                continue
+            block = buf[rows]
+            sec = np.ascontiguousarray(block[:, 4:8]).view("<i4")[:, 0].astype(np.int64)
+            nsec = np.ascontiguousarray(block[:, 8:12]).view("<u4")[:, 0].astype(np.int64)
+            stamps[idx[rows]] = sec * 1_000_000_000 + nsec
+            values[idx[rows]] = np.ascontiguousarray(block[:, off:off + 8]).view("<f8")[:, 0]
+    return stamps, values
+
+
+def _decode_each(messages: Sequence[bytes], idx: Any, stamps: Any, values: Any) -> None:
+    for i in idx:
+        stamps[i], values[i] = decode_illuminance_value(messages[i])
 
 
 def decode_pose_stamped(data: bytes) -> tuple[int, str, float, float, float]:

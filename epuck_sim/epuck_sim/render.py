@@ -536,7 +536,7 @@ def iter_rendered(frames: Sequence[ArenaFrame], every: int = 1, show_sensors: bo
     if progress:
         from tqdm import tqdm
 
-        iterator = tqdm(indices, desc="rendering", unit="frame")
+        iterator = tqdm(indices, desc="rendering", unit="frame", disable=None)   # terminal only
     try:
         for i in iterator:
             frame = frames[i] if trail_index is None else replace(frames[i], trails=trail_index.trail(i))

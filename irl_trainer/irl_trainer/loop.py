@@ -403,15 +403,24 @@ def reward_recovery(cfg: IRLConfig, net: RewardNet, expert_rows: np.ndarray,
 
     shaped: score the potential-shaped reward PPO sees (reward_env.ppo_reward of the same net
     with shaped's gamma and potential_weight, scale 1, offset 0) instead of R_omega itself."""
+    key = "ppo" if shaped is not None else "reward"
+    return reward_recoveries(cfg, net, expert_rows, learner_rows, random_rows, goal_radius,
+                             shaped)[key]
+
+
+def reward_recoveries(cfg: IRLConfig, net: RewardNet, expert_rows: np.ndarray,
+                      learner_rows: np.ndarray, random_rows: np.ndarray, goal_radius: float,
+                      shaped: "PPOReward | None" = None) -> dict[str, dict[str, float]]:
+    """reward_recovery of R_omega ("reward") and, with shaped, of the potential-shaped reward
+    PPO sees ("ppo"), on one coverage mix: the true reward is canonicalised once for both."""
+    from .irl.learned_reward import LearnedReward
     coverage = M.coverage_mix({"expert": expert_rows, "learner": learner_rows,
                                "random": random_rows}, cfg.coverage_per_source, cfg.seed)
-    if shaped is None:
-        learned = lambda f: net.reward(apply_mode(f, cfg.mode))
-    else:
-        learned = lambda f: ppo_reward(net, apply_mode(f, cfg.mode), 1.0, 0.0, True,
-                                       shaped.gamma, shaped.potential_weight)
-    return M.reward_recovery(cfg.task, learned, coverage, cfg.gamma, cfg.epic_samples, cfg.seed,
-                             goal_radius)
+    learned = {"reward": LearnedReward(net, cfg.mode)}
+    if shaped is not None:
+        learned["ppo"] = LearnedReward(net, cfg.mode, (shaped.gamma, shaped.potential_weight))
+    return M.reward_recoveries(cfg.task, learned, coverage, cfg.gamma, cfg.epic_samples, cfg.seed,
+                               goal_radius)
 
 
 def versions() -> dict[str, str]:

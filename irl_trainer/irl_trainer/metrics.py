@@ -85,38 +85,111 @@ def canonicalise(reward: RewardFn, transitions: np.ndarray, samples: np.ndarray,
     samples: (m, 3) states (x1, x2, flag) drawn from D_S; the same ones for every row.
     """
     x = _check_rows(transitions, "transitions")
-    n, m = len(x), len(samples)
-    s = np.stack([x[:, 0], x[:, 2], np.zeros(n)], axis=1)        # from-state (flag unused)
-    s_next = np.stack([x[:, 1], x[:, 3], x[:, 4]], axis=1)       # arriving state
+    samples = np.asarray(samples, dtype=np.float64)
     base = np.asarray(reward(x), dtype=np.float64)
-
-    def mean_from(states: np.ndarray) -> np.ndarray:
-        """E_{S'}[R(state_i, S')] for each row state_i."""
-        rep_from = np.repeat(states, m, axis=0)
-        rep_to = np.tile(samples, (len(states), 1))
-        r = np.asarray(reward(transition_rows(rep_from, rep_to)), dtype=np.float64)
-        return r.reshape(len(states), m).mean(axis=1)
-
-    e_next = mean_from(s_next)
-    e_from = mean_from(s)
-    e_all = float(mean_from(samples).mean())
+    e_next, e_from = _expected_next(reward, x, samples)
+    e_all = float(sample_means(reward, samples[:, :2], samples).mean())
     return base + gamma * e_next - e_from - gamma * e_all
+
+
+def _expected_next(reward: RewardFn, x: np.ndarray, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(E_S'[R(s'_i, S')], E_S'[R(s_i, S')]) for the arriving and the from-state of each row."""
+    n = len(x)
+    both = np.concatenate([np.stack([x[:, 1], x[:, 3]], axis=1), np.stack([x[:, 0], x[:, 2]], axis=1)])
+    means = sample_means(reward, both, samples)
+    return means[:n], means[n:]
+
+
+#: reward rows evaluated per block of a sample grid (about 4 MB of float64 rows): big enough
+#: that numpy's per-call overhead vanishes, small enough to stay in cache and bound memory
+GRID_BLOCK_ROWS = 1 << 17
+
+
+def sample_means(reward: RewardFn, states: np.ndarray, samples: np.ndarray) -> np.ndarray:
+    """E_j[R(states_i -> samples_j)] for each state (x1, x2): the mean over the m samples of
+    the reward of the transition from state i to sample j, shape (len(states),).
+
+    A reward that knows a faster way (reward_net's learned reward: its first layer splits
+    into a from-part and a to-part, and segmented states repeat) provides
+    `sample_means(states, samples)`; any other is evaluated on the rows, block by block."""
+    states = np.asarray(states, dtype=np.float64)[:, :2]
+    samples = np.asarray(samples, dtype=np.float64)
+    fast = getattr(reward, "sample_means", None)
+    if fast is not None:
+        return np.asarray(fast(states, samples), dtype=np.float64)
+    n, m = len(states), len(samples)
+    out = np.empty(n, dtype=np.float64)
+    per_block = max(1, GRID_BLOCK_ROWS // max(m, 1))
+    rep_to = np.tile(samples, (per_block, 1))
+    for start in range(0, n, per_block):
+        block = states[start:start + per_block]
+        rows = transition_rows(np.repeat(block, m, axis=0), rep_to[:len(block) * m])
+        r = np.asarray(reward(rows), dtype=np.float64)
+        out[start:start + len(block)] = r.reshape(len(block), m).mean(axis=1)
+    return out
+
+
+#: groups the EPIC samples are split into for the jackknife of their share of the error
+EPIC_SAMPLE_GROUPS = 4
+#: bootstrap resamples of the coverage rows for their share of the error
+EPIC_BOOTSTRAP = 200
 
 
 def epic_distance(reward_a: RewardFn, reward_b: RewardFn, transitions: np.ndarray,
                   gamma: float = 0.99, num_samples: int = 256, seed: int = 0) -> float:
     """EPIC pseudometric between two rewards over the given coverage transitions."""
+    return epic_estimate(reward_a, reward_b, transitions, gamma, num_samples, seed)["epic"]
+
+
+def epic_estimate(reward_a: RewardFn, reward_b: RewardFn, transitions: np.ndarray,
+                  gamma: float = 0.99, num_samples: int = 256, seed: int = 0,
+                  canonical_b: np.ndarray | None = None) -> dict[str, float]:
+    """EPIC distance with its standard error.
+
+    The error has two sources, both reported: the m states the expectations are averaged
+    over (a jackknife over EPIC_SAMPLE_GROUPS groups of them: the distance recomputed without
+    each group) and the n coverage rows the correlation is taken over (a bootstrap of the
+    rows); epic_se combines them. canonical_b: C(reward_b) of these transitions and samples
+    when the caller has it already (canonical_parts of an earlier call with the same seed)."""
+    parts_a = canonical_parts(reward_a, transitions, gamma, num_samples, seed)
+    parts_b = canonical_b if canonical_b is not None else \
+        canonical_parts(reward_b, transitions, gamma, num_samples, seed)
+    ca, cb = parts_a.mean(axis=0), parts_b.mean(axis=0)
+    d = pearson_distance(ca, cb)
+    g = len(parts_a)
+    if g > 1:
+        loo = [pearson_distance((ca * g - parts_a[i]) / (g - 1), (cb * g - parts_b[i]) / (g - 1))
+               for i in range(g)]
+        se_samples = float(np.sqrt((g - 1) / g * np.sum((np.asarray(loo) - np.mean(loo)) ** 2)))
+    else:
+        se_samples = float("nan")
+    rng = np.random.default_rng(seed + 1)
+    boot = [pearson_distance(ca[idx], cb[idx])
+            for idx in rng.integers(0, len(ca), size=(EPIC_BOOTSTRAP, len(ca)))]
+    se_rows = float(np.std(boot, ddof=1))
+    se = float(np.hypot(se_rows, se_samples)) if math.isfinite(se_samples) else se_rows
+    return {"epic": d, "epic_se": se, "epic_se_samples": se_samples, "epic_se_coverage": se_rows,
+            "epic_samples": int(num_samples)}
+
+
+def canonical_parts(reward: RewardFn, transitions: np.ndarray, gamma: float, num_samples: int,
+                    seed: int) -> np.ndarray:
+    """C(reward) of each transition with the seed's m samples split into EPIC_SAMPLE_GROUPS
+    equal groups, shape (groups, n): the mean over groups is C(reward) with all m samples
+    (the same rows and samples for every reward of one seed: common random numbers)."""
     x = _check_rows(transitions, "transitions")
     if len(x) < 2:
         raise ValueError("epic_distance needs at least 2 transitions")
     if not 0.0 <= gamma <= 1.0:
         raise ValueError(f"gamma must be in [0, 1], got {gamma}")
+    if num_samples < 1:
+        raise ValueError(f"num_samples must be >= 1, got {num_samples}")
     rng = np.random.default_rng(seed)
     pool = np.stack([x[:, 1], x[:, 3], x[:, 4]], axis=1)
     samples = pool[rng.integers(0, len(pool), num_samples)]
-    ca = canonicalise(reward_a, x, samples, gamma)
-    cb = canonicalise(reward_b, x, samples, gamma)
-    return pearson_distance(ca, cb)
+    groups = EPIC_SAMPLE_GROUPS if num_samples % EPIC_SAMPLE_GROUPS == 0 else 1
+    return np.stack([canonicalise(reward, x, part, gamma)
+                     for part in np.split(samples, groups)])
 
 
 def coverage_mix(sets: dict[str, np.ndarray], per_set: int, seed: int) -> np.ndarray:
@@ -135,13 +208,28 @@ def coverage_mix(sets: dict[str, np.ndarray], per_set: int, seed: int) -> np.nda
 def reward_recovery(task: str, learned: RewardFn, transitions: np.ndarray,
                     gamma: float = 0.99, num_samples: int = 256, seed: int = 0,
                     goal_radius: float = 0.25) -> dict[str, float]:
-    """Pearson, Spearman and EPIC distance of learned vs true reward on coverage transitions."""
+    """Pearson, Spearman and EPIC distance (with its standard error) of learned vs true
+    reward on coverage transitions."""
+    return reward_recoveries(task, {"learned": learned}, transitions, gamma, num_samples, seed,
+                             goal_radius)["learned"]
+
+
+def reward_recoveries(task: str, learned: dict[str, RewardFn], transitions: np.ndarray,
+                      gamma: float = 0.99, num_samples: int = 256, seed: int = 0,
+                      goal_radius: float = 0.25) -> dict[str, dict[str, float]]:
+    """reward_recovery of several learned rewards on the same transitions and EPIC samples:
+    the true reward is canonicalised once for all of them."""
     truth: RewardFn = lambda f: true_reward(task, f, goal_radius)
-    r_true = truth(transitions)
-    r_learned = np.asarray(learned(transitions), dtype=np.float64)
-    return {"pearson": pearson(r_learned, r_true), "spearman": spearman(r_learned, r_true),
-            "epic": epic_distance(learned, truth, transitions, gamma, num_samples, seed),
-            "coverage_transitions": int(len(transitions))}
+    x = _check_rows(transitions, "transitions")
+    r_true = truth(x)
+    c_true = canonical_parts(truth, x, gamma, num_samples, seed)
+    out = {}
+    for name, fn in learned.items():
+        r_learned = np.asarray(fn(x), dtype=np.float64)
+        out[name] = {"pearson": pearson(r_learned, r_true), "spearman": spearman(r_learned, r_true),
+                     **epic_estimate(fn, truth, x, gamma, num_samples, seed, canonical_b=c_true),
+                     "coverage_transitions": int(len(x))}
+    return out
 
 
 def ratio(value: float, reference: float) -> float | None:

@@ -132,25 +132,12 @@ def _train(net: RewardNet, expert: np.ndarray, training: np.ndarray, cfg: Reward
     rng = np.random.default_rng(seed)
     e_fit, e_val = _split(expert, cfg.holdout, rng)
     t_fit, t_val = _split(training, cfg.holdout, rng)
-    xe, xt = torch.from_numpy(e_fit), torch.from_numpy(t_fit)
-
-    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    steps_per_epoch = max(1, max(len(xe), len(xt)) // cfg.batch_size)
+    steps_per_epoch = max(1, max(len(e_fit), len(t_fit)) // cfg.batch_size)
     steps = min(cfg.max_steps, cfg.epochs * steps_per_epoch)
-    loss_value, penalty_value = float("nan"), 0.0
-    for _ in range(steps):
-        ie = torch.from_numpy(rng.integers(0, len(xe), cfg.batch_size))
-        it = torch.from_numpy(rng.integers(0, len(xt), cfg.batch_size))
-        r_e, r_t = net(xe[ie]), net(xt[it])
-        loss = bce_loss(r_e, r_t)
-        loss_value = float(loss.detach())
-        if grad_penalty > 0.0:
-            penalty = r1_penalty(net, xe[ie])
-            penalty_value = float(penalty.detach())
-            loss = loss + 0.5 * grad_penalty * penalty
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
+    if grad_penalty > 0.0:
+        loss_value, penalty_value = _fit_torch(net, e_fit, t_fit, cfg, rng, steps, grad_penalty)
+    else:
+        loss_value, penalty_value = _fit_numpy(net, e_fit, t_fit, cfg, rng, steps), 0.0
 
     info = {"loss": loss_value, "steps": float(steps),
             "train_accuracy": discriminator_accuracy(net, e_fit, t_fit),
@@ -158,6 +145,69 @@ def _train(net: RewardNet, expert: np.ndarray, training: np.ndarray, cfg: Reward
     if grad_penalty > 0.0:
         info["r1_penalty"] = penalty_value
     return info
+
+
+def _fit_torch(net: RewardNet, e_fit: np.ndarray, t_fit: np.ndarray, cfg: RewardTrainConfig,
+               rng: np.random.Generator, steps: int, grad_penalty: float) -> tuple[float, float]:
+    """BCE + R1 with autograd (the penalty is a gradient of the net: second-order)."""
+    xe, xt = torch.from_numpy(e_fit), torch.from_numpy(t_fit)
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    loss_value, penalty_value = float("nan"), 0.0
+    for _ in range(steps):
+        ie = torch.from_numpy(rng.integers(0, len(xe), cfg.batch_size))
+        it = torch.from_numpy(rng.integers(0, len(xt), cfg.batch_size))
+        loss = bce_loss(net(xe[ie]), net(xt[it]))
+        loss_value = float(loss.detach())
+        penalty = r1_penalty(net, xe[ie])
+        penalty_value = float(penalty.detach())
+        loss = loss + 0.5 * grad_penalty * penalty
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return loss_value, penalty_value
+
+
+def _fit_numpy(net: RewardNet, e_fit: np.ndarray, t_fit: np.ndarray, cfg: RewardTrainConfig,
+               rng: np.random.Generator, steps: int) -> float:
+    """BCE with a hand-written gradient and torch's Adam (L2 weight decay added to the
+    gradient), in float32 numpy: the same batches and update rule as autograd with
+    torch.optim.Adam, about 5x faster at this size (torch's per-op dispatch dominates a
+    2 x 256-row step of a 5-15-1 net). Writes the trained weights back into net.
+
+    Gradient of L = mean_e softplus(-r_e) + mean_t softplus(r_t), r = w2 . tanh(W1 x + b1) + b2:
+    dL/dr_e = -sigmoid(-r_e) / B, dL/dr_t = sigmoid(r_t) / B; then back through the layers."""
+    params = [p.detach().numpy().astype(np.float32).copy()
+              for p in (net.fc1.weight, net.fc1.bias, net.fc2.weight, net.fc2.bias)]
+    w1, b1, w2, b2 = params
+    first = [np.zeros_like(p) for p in params]
+    second = [np.zeros_like(p) for p in params]
+    beta1, beta2, eps = 0.9, 0.999, 1e-8          # torch.optim.Adam's defaults
+    lr, wd, batch = np.float32(cfg.lr), np.float32(cfg.weight_decay), cfg.batch_size
+    sign = np.concatenate([-np.ones(batch, np.float32), np.ones(batch, np.float32)])
+    loss_value = float("nan")
+    for step in range(1, steps + 1):
+        ie = rng.integers(0, len(e_fit), batch)
+        it = rng.integers(0, len(t_fit), batch)
+        x = np.concatenate([e_fit[ie], t_fit[it]])                       # (2B, 5)
+        h = np.tanh(x @ w1.T + b1)                                       # (2B, H)
+        r = h @ w2[0] + b2[0]                                            # (2B,)
+        z = sign * r                                                     # softplus(z) is each row's loss
+        loss_value = float(np.logaddexp(0.0, z).reshape(2, batch).mean(axis=1).sum())
+        g_r = sign / (1.0 + np.exp(-z)) / np.float32(batch)              # dL/dr
+        g_z1 = np.outer(g_r, w2[0]) * (1.0 - h * h)                      # dL/d(W1 x + b1)
+        grads = [g_z1.T @ x, g_z1.sum(axis=0), (g_r @ h)[None, :], np.array([g_r.sum()], np.float32)]
+        c1, c2 = 1.0 - beta1 ** step, 1.0 - beta2 ** step
+        for p, g, m, v in zip(params, grads, first, second):
+            g = g.astype(np.float32) + wd * p
+            m *= beta1
+            m += (1.0 - beta1) * g
+            v *= beta2
+            v += (1.0 - beta2) * g * g
+            p -= (lr / c1) * m / (np.sqrt(v) / np.sqrt(c2) + eps)
+    with torch.no_grad():
+        for param, value in zip((net.fc1.weight, net.fc1.bias, net.fc2.weight, net.fc2.bias), params):
+            param.copy_(torch.from_numpy(value))
+    return loss_value
 
 
 def average_reward_nets(nets: list[RewardNet]) -> RewardNet:

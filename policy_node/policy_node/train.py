@@ -213,8 +213,10 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
     wall0 = time.perf_counter() - float(history[-1]["wall_time_s"]) if history else time.perf_counter()
 
     from tqdm.auto import tqdm
+    # a bar only on a terminal (disable=None); in a log, one summary line when PPO ends
     bar = tqdm(total=num_updates * robot_steps_per_rollout, initial=robot_steps, unit="robot-step",
-               unit_scale=True, disable=not progress, desc=f"PPO {task}".strip(), dynamic_ncols=True)
+               unit_scale=True, disable=None if progress else True, desc=f"PPO {task}".strip(),
+               dynamic_ncols=True)
     update = start_update
     for update in range(start_update + 1, num_updates + 1):
         action_std = cfg.action_std(robot_steps) if actor.log_std is None else None
@@ -307,6 +309,8 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
         bar.set_postfix(ret=_fmt(row["mean_return"]), metric=_fmt(row["metric"]),
                         eval=_fmt(row["eval_metric"]), std=f"{row['action_std']:.2f}", refresh=False)
     bar.close()
+    if progress and bar.disable:
+        print(summary_line(task, robot_steps, time.perf_counter() - wall0, history), file=sys.stderr)
 
     policy = learner.policy(cfg, robot_steps, task)
     actor_path = None
@@ -319,6 +323,17 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
                                             "actor": actor_path.name, "last_eval": last_eval})
     return TrainResult(policy, robot_steps, update, wall, dict(timings), history, last_eval, out,
                        actor_path, resumed_from)
+
+
+def summary_line(task: str, robot_steps: int, wall_s: float, history: list[dict[str, Any]]) -> str:
+    """The log line of a finished PPO phase (instead of a progress bar off a terminal)."""
+    last = next((r for r in reversed(history) if r.get("mean_return") != ""), {})
+    metric = f", {last['metric_name']} {_fmt(last['metric'])}" if last.get("metric_name") else ""
+    std = f", std {history[-1]['action_std']:.2f}" if history else ""
+    name = f"PPO {task}".strip()
+    return (f"[{name}] {robot_steps} robot-steps in {wall_s:.1f} s "
+            f"({robot_steps / max(wall_s, 1e-9):.0f}/s); last return {_fmt(last.get('mean_return', ''))}"
+            f"{metric}{std}")
 
 
 def explained_variance(values: np.ndarray, returns: np.ndarray) -> float | None:

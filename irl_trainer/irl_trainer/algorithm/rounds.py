@@ -161,13 +161,12 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
                 "collected_task_metric_ratio": M.ratio(collected[metric], expert_scores[metric])})
 
     with timer.time("metrics"):
-        rec["reward_recovery"] = L.reward_recovery(cfg, net, ctx.expert.continuous, eval_rows,
-                                                   ctx.random_rows, ctx.eval_cfg.goal_radius)
+        # with the potential shaping, the same comparison for the reward PPO actually optimised
+        recovery = L.reward_recoveries(cfg, net, ctx.expert.continuous, eval_rows, ctx.random_rows,
+                                       ctx.eval_cfg.goal_radius, pr if pr.potential else None)
+        rec["reward_recovery"] = recovery["reward"]
         if pr.potential:
-            # the same comparison for the reward PPO actually optimised
-            rec["ppo_reward_recovery"] = L.reward_recovery(
-                cfg, net, ctx.expert.continuous, eval_rows, ctx.random_rows,
-                ctx.eval_cfg.goal_radius, pr)
+            rec["ppo_reward_recovery"] = recovery["ppo"]
         rec["discriminator_accuracy"] = discriminator_accuracy(carry.net, ctx.expert.training, rows)
         rec["state_match"] = select_round(ctx.expert.continuous, [carry.selection_rows[-1]], "last")["per_round"][0]
 

@@ -340,10 +340,12 @@ def _by_log(msgs: list[tuple[int, bytes]]) -> list[tuple[int, int, bytes]]:
 def _light_topic(bag: Path, topic: str, msgs: list[tuple[int, bytes]]) -> _Topic:
     rows = _by_log(msgs)
     logs = np.array([lg for _, lg, _ in rows], dtype=np.int64)
-    stamps = np.empty(len(rows), dtype=np.int64)
-    values = np.empty(len(rows), dtype=np.float64)
-    for k, (i, _, d) in enumerate(rows):
-        stamps[k], _frame, values[k] = _decode(bag, topic, cdr.decode_illuminance, d, i)
+    try:
+        stamps, values = cdr.decode_illuminance_values([d for _, _, d in rows])
+    except (cdr.CdrError, ValueError, IndexError) as exc:
+        for i, _, d in rows:                  # find the first bad message and name it
+            _decode(bag, topic, cdr.decode_illuminance, d, i)
+        raise _fail(bag, topic, f"malformed message: {exc}") from exc
     return _Topic(logs, stamps, values, np.array([i for i, _, _ in rows], dtype=np.int64))
 
 

@@ -1,0 +1,85 @@
+"""The learned reward as the metrics see it: a function of continuous feature rows.
+
+LearnedReward(net, mode) is R_omega in the run's mode (segmented rows are binned first);
+with `shaped` it is the potential-shaped reward PPO optimises (reward_env.ppo_reward at
+scale 1, offset 0). Besides evaluating rows it computes EPIC's sample means,
+E_j[R(s_i -> S'_j)] for many states s_i, without building the n x m grid of rows: the first
+layer of the 5-15-1 net splits into a part that sees the from-state (x1_{t-1}, x2_{t-1}) and
+a part that sees the arriving state (x1_t, x2_t, flag_t), so the grid's pre-activations are
+sums of two small tables, and in segmented mode both tables have at most 25 (50 with the
+flag) distinct rows. The values are those of evaluating the rows (float32 precision;
+tests/irl/test_metrics.py checks it).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from policy_node.irl_features import apply_mode, segment
+
+from ..reward_net import RewardNet
+from .reward_env import ppo_reward
+
+#: hidden activations per block of the grid (about 1 MB of float32): fits in a core's L2
+_BLOCK_ELEMENTS = 1 << 18
+
+
+class LearnedReward:
+    """R_omega (or, with shaped=(gamma, potential_weight), the potential-shaped reward PPO
+    sees) of continuous feature rows, for metrics.reward_recoveries."""
+
+    def __init__(self, net: RewardNet, mode: str, shaped: tuple[float, float] | None = None) -> None:
+        self.net, self.mode, self.shaped = net, mode, shaped
+        w1 = net.fc1.weight.detach().numpy().astype(np.float32)        # (H, 5)
+        self._w1_from = np.ascontiguousarray(w1[:, [0, 2]].T)            # (2, H): x1_{t-1}, x2_{t-1}
+        self._w1_to = np.ascontiguousarray(w1[:, [1, 3, 4]].T)           # (3, H): x1_t, x2_t, flag_t
+        self._b1 = net.fc1.bias.detach().numpy().astype(np.float32)
+        self._w2 = net.fc2.weight.detach().numpy().astype(np.float32)[0]  # (H,)
+        self._b2 = float(net.fc2.bias.detach().numpy()[0])
+
+    def __call__(self, rows: np.ndarray) -> np.ndarray:
+        f = apply_mode(rows, self.mode)
+        if self.shaped is None:
+            return self.net.reward(f)
+        gamma, weight = self.shaped
+        return ppo_reward(self.net, f, 1.0, 0.0, True, gamma, weight)
+
+    def sample_means(self, states: np.ndarray, samples: np.ndarray) -> np.ndarray:
+        """E_j[reward(states_i -> samples_j)]: states (n, 2) from-states (x1, x2), samples
+        (m, 3) arriving states (x1, x2, flag), all continuous; returns (n,)."""
+        s = self._values(states)
+        t = np.array(samples, dtype=np.float64)
+        t[:, :2] = self._values(t[:, :2])
+        if self.shaped is None:
+            return self._grid_mean(s, t)
+        gamma, weight = self.shaped
+        # u(s -> t) = w (gamma Phi(t) - Phi(s)) + R(s -> t) - R(s -> t without its flag),
+        # Phi(x) = R(stay at x, no flag): the means over t split into these four terms
+        unflagged = t.copy()
+        unflagged[:, 2] = 0.0
+        return (weight * (gamma * self._potential(t[:, :2]).mean() - self._potential(s))
+                + self._grid_mean(s, t) - self._grid_mean(s, unflagged))
+
+    def _values(self, states: np.ndarray) -> np.ndarray:
+        """State values in the net's mode (segmented: bin centres), float64."""
+        x = np.asarray(states, dtype=np.float64)
+        return segment(x) if self.mode == "segmented" else x
+
+    def _potential(self, s: np.ndarray) -> np.ndarray:
+        """R of staying at each state (mode values) without a flag."""
+        rows = np.stack([s[:, 0], s[:, 0], s[:, 1], s[:, 1], np.zeros(len(s))], axis=1)
+        return self.net.reward(rows.astype(np.float32)).astype(np.float64)
+
+    def _grid_mean(self, s: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """mean_j R(s_i -> t_j) with the first layer split into from- and to-parts; repeated
+        states and samples (segmented mode) are evaluated once."""
+        s_u, inverse = np.unique(s, axis=0, return_inverse=True)
+        t_u, counts = np.unique(t, axis=0, return_counts=True)
+        a = (s_u @ self._w1_from).astype(np.float32) + self._b1          # (ns, H)
+        b = (t_u @ self._w1_to).astype(np.float32)                       # (nt, H)
+        weights = (counts / counts.sum()).astype(np.float32)
+        per_block = max(1, _BLOCK_ELEMENTS // (len(t_u) * len(self._b1)))
+        out = np.empty(len(s_u), dtype=np.float64)
+        for start in range(0, len(s_u), per_block):
+            h = np.tanh(a[start:start + per_block, None, :] + b[None, :, :])   # (blk, nt, H)
+            out[start:start + per_block] = (h @ self._w2) @ weights
+        return out[inverse.reshape(-1)] + self._b2

@@ -68,6 +68,15 @@ def pearson_distance(a: np.ndarray, b: np.ndarray) -> float:
     return float(math.sqrt(max(0.0, (1.0 - rho) / 2.0)))
 
 
+def _pearson_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """pearson_distance of each row pair of two (k, n) arrays (0 correlation where constant)."""
+    a = a - a.mean(axis=1, keepdims=True)
+    b = b - b.mean(axis=1, keepdims=True)
+    norm = np.sqrt((a * a).sum(axis=1) * (b * b).sum(axis=1))
+    rho = np.divide((a * b).sum(axis=1), norm, out=np.zeros(len(a)), where=norm > 0)
+    return np.sqrt(np.clip((1.0 - rho) / 2.0, 0.0, None))
+
+
 def transition_rows(from_states: np.ndarray, to_states: np.ndarray) -> np.ndarray:
     """Feature rows of transitions from_states[i] -> to_states[i]; states are (x1, x2, flag)."""
     s, t = np.asarray(from_states), np.asarray(to_states)
@@ -163,10 +172,8 @@ def epic_estimate(reward_a: RewardFn, reward_b: RewardFn, transitions: np.ndarra
         se_samples = float(np.sqrt((g - 1) / g * np.sum((np.asarray(loo) - np.mean(loo)) ** 2)))
     else:
         se_samples = float("nan")
-    rng = np.random.default_rng(seed + 1)
-    boot = [pearson_distance(ca[idx], cb[idx])
-            for idx in rng.integers(0, len(ca), size=(EPIC_BOOTSTRAP, len(ca)))]
-    se_rows = float(np.std(boot, ddof=1))
+    idx = np.random.default_rng(seed + 1).integers(0, len(ca), size=(EPIC_BOOTSTRAP, len(ca)))
+    se_rows = float(np.std(_pearson_distances(ca[idx], cb[idx]), ddof=1))
     se = float(np.hypot(se_rows, se_samples)) if math.isfinite(se_samples) else se_rows
     return {"epic": d, "epic_se": se, "epic_se_samples": se_samples, "epic_se_coverage": se_rows,
             "epic_samples": int(num_samples)}

@@ -22,6 +22,7 @@ say which happened. A bag without a single complete episode is never trained on.
 from __future__ import annotations
 
 import dataclasses
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Protocol, Sequence
@@ -47,11 +48,23 @@ class CollectionError(RuntimeError):
 
 @dataclass
 class Collected:
-    """What a collector returns: complete robot-episodes of pi_k, their bag, an account."""
+    """What a collector returns: complete robot-episodes of pi_k, their bag, an account.
+
+    pending: while the bag is still being written and read back in a worker process (the
+    SimCollector's background bag), a Future of the loaded robot-episodes; wait() blocks for
+    them (and raises what the worker raised). trajectories is empty until then."""
 
     trajectories: list[Any]                 # complete robot-episodes (loader order)
     bag: Path | None
     info: dict[str, Any] = field(default_factory=dict)
+    pending: Any = None
+
+    def wait(self) -> "Collected":
+        """The collection finished: the bag written and read back with the loader."""
+        if self.pending is not None:
+            self.trajectories = complete_only(self.pending.result())
+            self.pending = None
+        return self
 
 
 class Collector(Protocol):
@@ -62,6 +75,9 @@ class Collector(Protocol):
 
     def prepare(self) -> None:
         """Called once before the first round of a run (or of a resumed run)."""
+
+    def close(self) -> None:
+        """Called once when the run ends, finished or not (releases workers)."""
 
     def collect(self, k: int, run: Any, actor_path: Path, reward_path: Path) -> Collected:
         """pi_k's episodes; run is the RunContext (config, learner's simulator, out_dir, log)."""
@@ -78,16 +94,30 @@ class SimCollector:
     pi_k's states are collected with its exploration noise (as the paper's rollouts are);
     the actor's noise generator restarts from the round's collection seed, so a round collects the same states whether pi_k was just
     trained or read back from its file after a restart.
+
+    background: the bag is written and read back with the loader in a worker process while
+    the round evaluates pi_k and scores omega_k (neither needs the bag); the round waits for
+    the loaded episodes before it trains on them (Collected.wait). The states trained on are
+    the loader's, as with background=False; only the order of work changes. The worker is
+    one spawned process, kept for the run (closed by close()); it ignores Ctrl-C and SIGTERM,
+    which stop the run through the main process.
     """
 
-    def __init__(self, write_bags: bool = True) -> None:
+    def __init__(self, write_bags: bool = True, background: bool = True) -> None:
         self.write_bags = write_bags
+        self.background = background
+        self._pool: Any = None
 
     def describe(self) -> dict[str, Any]:
         return {"kind": "sim", "write_bags": self.write_bags}
 
     def prepare(self) -> None:
         pass
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
 
     def collect(self, k: int, run: Any, actor_path: Path, reward_path: Path) -> Collected:
         from ..irl import adapters
@@ -106,9 +136,47 @@ class SimCollector:
         moved = set_aside(bag)
         if moved is not None:
             run.log(f"round {k}: moved the unfinished bag of an earlier attempt to {moved}")
-        adapters.write_states_bag(bag, cfg.task, arena_eps, run.sim_cfg, seed=seed)
-        loaded = adapters.read_states_bags([bag], cfg.task)
-        return Collected(complete_only(loaded), bag, info)
+        job = (bag, cfg.task, arena_eps, run.sim_cfg, seed)
+        if not self.background:
+            return Collected(complete_only(write_and_read_bag(*job)), bag, info)
+        return Collected([], bag, info, pending=self._worker().submit(write_and_read_bag, *job))
+
+    def _worker(self) -> Any:
+        if self._pool is None:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+            self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                                             initializer=_ignore_stop_signals)
+        return self._pool
+
+
+def write_and_read_bag(bag: Path, task: str, arena_episodes: list[Any], sim_cfg: SimConfig,
+                       seed: int) -> list[Any]:
+    """Write arena episodes as a contract bag and read it back with the loader (the
+    robot-episodes, loader order): the path recorded data takes. Runs in the SimCollector's
+    worker process or inline."""
+    from ..irl import adapters
+    adapters.write_states_bag(bag, task, arena_episodes, sim_cfg, seed=seed)
+    return adapters.read_states_bags([bag], task)
+
+
+def _ignore_stop_signals() -> None:
+    """Worker initializer: Ctrl-C and SIGTERM are the main process's to handle; if the main
+    process dies (SIGKILL), the worker exits within a second instead of waiting forever on
+    its queue (a half-written bag is set aside by the rerun)."""
+    import os
+    import signal
+    import threading
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
 class LiveGraph(Protocol):
@@ -151,6 +219,9 @@ class LiveCollector:
 
     def prepare(self) -> None:
         self.graph.prepare()
+
+    def close(self) -> None:
+        pass
 
     def collect(self, k: int, run: Any, actor_path: Path, reward_path: Path) -> Collected:
         cfg = run.cfg

@@ -73,7 +73,9 @@ class Budget:
     eval_episodes: int = _opt(8, min=1, help="deterministic arena-episodes per evaluation of pi_k")
     coverage_per_source: int = _opt(3000, min=1, help=(
         "rows per source (expert, learner, random policy) of the reward-recovery coverage mix"))
-    epic_samples: int = _opt(256, min=1, help="Monte-Carlo states per EPIC expectation")
+    epic_samples: int = _opt(64, min=1, help=(
+        "Monte-Carlo states per EPIC expectation (a multiple of 4 also reports their share of "
+        "the standard error; measured: at 64 it is below 1e-4, the coverage rows dominate)"))
     seed: int = _opt(0, min=0, help="seed of omega_0, PPO, the collections and the reward training")
     ppo: dict[str, Any] = _opt(factory=dict, keys_of=PPOConfig, exclude=tuple(PPO_FROM_BUDGET), help=(
         "extra PPOConfig fields as KEY=VALUE, e.g. lr_actor=1e-3 (the quick budget's); "

@@ -133,6 +133,23 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
     with timer.time("collection"):
         got: Collected = collector.collect(k, ctx, policy_path, reward_path)
     collect_s = time.perf_counter() - t
+
+    # Scoring pi_k and omega_k needs neither D_k nor its bag: it runs while a background
+    # collector still writes and reads the bag (Collected.wait below).
+    from ..irl import adapters
+    actor = adapters.load_actor_policy(policy_path)
+    with timer.time("evaluation"):
+        scores, eval_rows = L.evaluate_policy(cfg.task, lambda o: actor.act(o, deterministic=True),
+                                              ctx.eval_cfg, cfg.eval_episodes,
+                                              evaluation_seed(cfg.seed, k))
+    with timer.time("metrics"):
+        # with the potential shaping, the same comparison for the reward PPO actually optimised
+        recovery = L.reward_recoveries(cfg, net, ctx.expert.continuous, eval_rows, ctx.random_rows,
+                                       ctx.eval_cfg.goal_radius, pr if pr.potential else None)
+    t = time.perf_counter()
+    with timer.time("collection"):
+        got.wait()
+    collect_s += time.perf_counter() - t
     if got.bag is not None:
         rec["bag"] = str(got.bag)
     rec["collection"] = got.info
@@ -145,12 +162,6 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
     rec["learner_rows"] = {"training": int(len(rows)), "collected": int(len(carry.selection_rows[-1])),
                            "robot_episodes": len(learner)}
 
-    from ..irl import adapters
-    actor = adapters.load_actor_policy(policy_path)
-    with timer.time("evaluation"):
-        scores, eval_rows = L.evaluate_policy(cfg.task, lambda o: actor.act(o, deterministic=True),
-                                              ctx.eval_cfg, cfg.eval_episodes,
-                                              evaluation_seed(cfg.seed, k))
     metric = TASK_METRIC[cfg.task]
     expert_scores = ctx.expert.scores
     collected = L.sequence_scores(cfg.task, learner, ctx.eval_cfg.goal_radius)
@@ -161,9 +172,6 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
                 "collected_task_metric_ratio": M.ratio(collected[metric], expert_scores[metric])})
 
     with timer.time("metrics"):
-        # with the potential shaping, the same comparison for the reward PPO actually optimised
-        recovery = L.reward_recoveries(cfg, net, ctx.expert.continuous, eval_rows, ctx.random_rows,
-                                       ctx.eval_cfg.goal_radius, pr if pr.potential else None)
         rec["reward_recovery"] = recovery["reward"]
         if pr.potential:
             rec["ppo_reward_recovery"] = recovery["ppo"]
@@ -304,6 +312,7 @@ def _run(cfg: Any, expert: Any, out_dir: Path, collector: Collector, fresh: bool
         with timer.time("metrics"):
             match = L.state_match(expert.training, carry.history, cfg.reward_train, cfg.seed)
     except BaseException as exc:
+        collector.close()
         done = len(carry.records)
         where = f"after round {done - 1}" if done else "before round 0 finished"
         kind = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
@@ -314,6 +323,7 @@ def _run(cfg: Any, expert: Any, out_dir: Path, collector: Collector, fresh: bool
                                 "timing_s": timer.rounded()})
         log(f"{out_dir}: {status}; rerun the same command to continue")
         raise
+    collector.close()
     selection = select_round(expert.continuous, carry.selection_rows, cfg.select_round)
     log(f"round selection ({cfg.select_round}): pi_{selection['selected']}, distances "
         f"{[round(d, 3) for d in selection['distances']]}")

@@ -132,6 +132,10 @@ class Arena:
                    control_period=float(d["control_period"]), light=light,
                    defaulted=tuple(defaulted))
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        """Pickled (to a worker process) through to_dict: the light mapping is read-only."""
+        return (Arena.from_dict, (self.to_dict(),))
+
     def differences(self, other: "Arena") -> list[str]:
         """Names of the fields (ARENA_FIELDS) whose values differ between the two arenas."""
         out = []
@@ -291,6 +295,12 @@ class Trajectory:
     def __len__(self) -> int:
         return len(self.stamps_ns)
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        """Pickled (to or from a worker process) through the constructor, which checks the
+        shapes and makes the arrays read-only again."""
+        return (_trajectory_from_fields, ({f.name: getattr(self, f.name)
+                                           for f in dataclasses.fields(self)},))
+
     @property
     def goal_center(self) -> tuple[float, float]:
         """Goal centre of the episode (its description's, else the arena's)."""
@@ -341,6 +351,10 @@ class Trajectory:
             return normalise_obs(self.task, self.obs)
         states = self.states
         return normalise_raw(self.task, states[:, [0, 7]] if self.task == "searching" else states)
+
+
+def _trajectory_from_fields(fields: dict[str, Any]) -> Trajectory:
+    return Trajectory(**fields)
 
 
 @dataclass(frozen=True)

@@ -47,17 +47,21 @@ class LearnedReward:
         """E_j[reward(states_i -> samples_j)]: states (n, 2) from-states (x1, x2), samples
         (m, 3) arriving states (x1, x2, flag), all continuous; returns (n,)."""
         s = self._values(states)
+        inverse = None
+        if self.mode == "segmented":          # at most 25 distinct binned states
+            s, inverse = np.unique(s, axis=0, return_inverse=True)
         t = np.array(samples, dtype=np.float64)
         t[:, :2] = self._values(t[:, :2])
-        if self.shaped is None:
-            return self._grid_mean(s, t)
-        gamma, weight = self.shaped
-        # u(s -> t) = w (gamma Phi(t) - Phi(s)) + R(s -> t) - R(s -> t without its flag),
-        # Phi(x) = R(stay at x, no flag): the means over t split into these four terms
-        unflagged = t.copy()
-        unflagged[:, 2] = 0.0
-        return (weight * (gamma * self._potential(t[:, :2]).mean() - self._potential(s))
-                + self._grid_mean(s, t) - self._grid_mean(s, unflagged))
+        means = self._grid_mean(s, t)
+        if self.shaped is not None:
+            gamma, weight = self.shaped
+            # u(s -> t) = w (gamma Phi(t) - Phi(s)) + R(s -> t) - R(s -> t without its flag),
+            # Phi(x) = R(stay at x, no flag): the means over t split into these four terms
+            unflagged = t.copy()
+            unflagged[:, 2] = 0.0
+            means += (weight * (gamma * self._potential(t[:, :2]).mean() - self._potential(s))
+                      - self._grid_mean(s, unflagged))
+        return means if inverse is None else means[inverse.reshape(-1)]
 
     def _values(self, states: np.ndarray) -> np.ndarray:
         """State values in the net's mode (segmented: bin centres), float64."""
@@ -65,21 +69,22 @@ class LearnedReward:
         return segment(x) if self.mode == "segmented" else x
 
     def _potential(self, s: np.ndarray) -> np.ndarray:
-        """R of staying at each state (mode values) without a flag."""
-        rows = np.stack([s[:, 0], s[:, 0], s[:, 1], s[:, 1], np.zeros(len(s))], axis=1)
-        return self.net.reward(rows.astype(np.float32)).astype(np.float64)
+        """R of staying at each state (mode values) without a flag: the row
+        [x1, x1, x2, x2, 0], whose from- and to-parts both see the state."""
+        stay = np.concatenate([s, np.zeros((len(s), 1))], axis=1)
+        pre = (s @ self._w1_from + stay @ self._w1_to).astype(np.float32) + self._b1
+        return np.tanh(pre) @ self._w2 + self._b2
 
     def _grid_mean(self, s: np.ndarray, t: np.ndarray) -> np.ndarray:
         """mean_j R(s_i -> t_j) with the first layer split into from- and to-parts; repeated
-        states and samples (segmented mode) are evaluated once."""
-        s_u, inverse = np.unique(s, axis=0, return_inverse=True)
+        samples (segmented mode) are evaluated once."""
         t_u, counts = np.unique(t, axis=0, return_counts=True)
-        a = (s_u @ self._w1_from).astype(np.float32) + self._b1          # (ns, H)
+        a = (s @ self._w1_from).astype(np.float32) + self._b1            # (n, H)
         b = (t_u @ self._w1_to).astype(np.float32)                       # (nt, H)
         weights = (counts / counts.sum()).astype(np.float32)
         per_block = max(1, _BLOCK_ELEMENTS // (len(t_u) * len(self._b1)))
-        out = np.empty(len(s_u), dtype=np.float64)
-        for start in range(0, len(s_u), per_block):
+        out = np.empty(len(s), dtype=np.float64)
+        for start in range(0, len(s), per_block):
             h = np.tanh(a[start:start + per_block, None, :] + b[None, :, :])   # (blk, nt, H)
             out[start:start + per_block] = (h @ self._w2) @ weights
-        return out[inverse.reshape(-1)] + self._b2
+        return out + self._b2

@@ -205,6 +205,24 @@ class BagReader:
                 elif isinstance(record, ChannelRecord):
                     channels[record.id] = self._channels[f"{path.name}:{record.id}"]
 
+    def raw_by_topic(self) -> dict[str, list[tuple[int, bytes]]]:
+        """(log time, CDR bytes) of every message, per topic in file order: messages(raw=True)
+        without a BagMessage per message (the loader's read of a whole bag)."""
+        out: dict[str, list[tuple[int, bytes]]] = {t: [] for t in self.topics()}
+        for path in self.files:
+            lists: dict[int, list[tuple[int, bytes]]] = {}
+            for record in self._records(path):
+                if type(record) is tuple:
+                    target = lists.get(record[0])
+                    if target is None:
+                        raise BagError(f"bag {self.path}: message on unknown channel "
+                                       f"{record[0]} in {path.name}")
+                    target.append((record[1], record[3]))
+                elif isinstance(record, ChannelRecord):
+                    topic = self._channels[f"{path.name}:{record.id}"].topic
+                    lists[record.id] = out.setdefault(topic, [])
+        return out
+
     def _decode(self, ch: ChannelInfo, data: bytes, classes: dict[str, type]) -> Any:
         if ch.encoding != "cdr":
             raise BagError(f"bag {self.path}: topic {ch.topic} has encoding {ch.encoding!r}, "

@@ -490,10 +490,8 @@ def _load(path: str | Path, task: str | None, *, allow_truncated: bool,
     _check_types(bag, reader)
     acc.recorder = _recorder_summary(bag, reader.custom_data)
     topics = reader.topics()
-    by_topic: dict[str, list[tuple[int, bytes]]] = {t: [] for t in topics}
     try:
-        for m in reader.messages(raw=True):
-            by_topic[m.topic].append((m.log_time_ns, m.data))
+        by_topic = reader.raw_by_topic()
     except BagError as exc:
         raise LoaderError(str(exc)) from exc
     acc.truncated = reader.damage

@@ -36,7 +36,7 @@ def setting_figures(metrics: dict[str, Any], wall_s: float) -> dict[str, Any]:
     for rec in metrics.get("rounds", []):
         t = rec.get("timing_s") or {}
         r_ppo, r_all = float(t.get("ppo", 0.0)), float(t.get("round", 0.0))
-        rounds.append({"round": rec.get("round"), "round_s": r_all, "ppo_s": r_ppo,
+        rounds.append({"round": rec.get("round"), "round_s": r_all, "ppo_s": r_ppo, "phases_s": t,
                        "overhead_s": round(r_all - r_ppo, 3),
                        "overhead_ratio": round((r_all - r_ppo) / r_ppo, 3) if r_ppo else None})
     non_ppo = sum(v for k, v in phases.items() if k != "ppo")

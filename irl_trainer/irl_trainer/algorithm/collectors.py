@@ -112,7 +112,8 @@ class SimCollector:
         return {"kind": "sim", "write_bags": self.write_bags}
 
     def prepare(self) -> None:
-        pass
+        if self.write_bags and self.background:
+            self._worker().submit(_import_bag_path)   # the worker's imports overlap round 0's PPO
 
     def close(self) -> None:
         if self._pool is not None:
@@ -158,6 +159,12 @@ def write_and_read_bag(bag: Path, task: str, arena_episodes: list[Any], sim_cfg:
     from ..irl import adapters
     adapters.write_states_bag(bag, task, arena_episodes, sim_cfg, seed=seed)
     return adapters.read_states_bags([bag], task)
+
+
+def _import_bag_path() -> None:
+    """The worker's warm-up: import what write_and_read_bag needs."""
+    from ..irl import adapters  # noqa: F401
+    from .. import data  # noqa: F401
 
 
 def _ignore_stop_signals() -> None:

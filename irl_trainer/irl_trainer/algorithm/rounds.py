@@ -94,7 +94,7 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
     from .. import loop as L
     cfg, out, timer = ctx.cfg, ctx.out_dir, ctx.timer
     pr = ctx.ppo_reward
-    t_round = time.perf_counter()
+    t_round, phases_before = time.perf_counter(), dict(timer.totals)
     rec: dict[str, Any] = {"round": k}
     net = round_reward_net(carry, cfg.reward_average)      # what PPO sees: omega_k or an average
     with timer.time("reward_training"):
@@ -129,10 +129,8 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
     policy_path = policy_dir / "actor.safetensors"
     rec["policy"] = str(policy_path)
 
-    t = time.perf_counter()
     with timer.time("collection"):
         got: Collected = collector.collect(k, ctx, policy_path, reward_path)
-    collect_s = time.perf_counter() - t
 
     # Scoring pi_k and omega_k needs neither D_k nor its bag: it runs while a background
     # collector still writes and reads the bag (Collected.wait below).
@@ -149,7 +147,7 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
     t = time.perf_counter()
     with timer.time("collection"):
         got.wait()
-    collect_s += time.perf_counter() - t
+    wait_s = time.perf_counter() - t
     if got.bag is not None:
         rec["bag"] = str(got.bag)
     rec["collection"] = got.info
@@ -193,8 +191,11 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
                 f"{rec['reward_training']['holdout_accuracy']:.3f}")
     rec["artefacts"] = artefact_hashes(out, [reward_path, policy_path, got.bag,
                                              rec.get("next_reward")])
+    # per phase this round (collection includes collection_wait: the wait for the bag)
     rec["timing_s"] = {"round": round(time.perf_counter() - t_round, 3), "ppo": round(ppo_s, 3),
-                       "collection": round(collect_s, 3)}
+                       **{name: round(total - phases_before.get(name, 0.0), 3)
+                          for name, total in timer.totals.items() if name != "ppo"},
+                       "collection_wait": round(wait_s, 3)}
     ctx.log(f"round {k}: {metric}={scores[metric]:.3f} (expert {expert_scores[metric]:.3f}, ratio "
             f"{_fmt(rec['task_metric_ratio'])}; collected {collected[metric]:.3f}), "
             f"epic={rec['reward_recovery']['epic']:.3f}")

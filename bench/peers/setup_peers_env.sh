@@ -12,6 +12,14 @@ root="$(cd "$here/../.." && pwd)"
 venv="${PEERS_VENV:-$here/.venv}"
 py="${PYTHON:-python3}"
 stamp="$(cat "$here/requirements.txt" "$root"/*/setup.py | sha256sum | cut -d' ' -f1)"
+# One builder at a time: a second caller (scripts/test.sh starts the build in the background,
+# the peers test asks for it again) waits here, then finds the stamp and does nothing.
+mkdir -p "$(dirname "$venv")"
+exec 9>"$venv.lock"
+if ! flock -n 9; then
+    echo "[peers-setup] waiting for another build of $venv" >&2
+    flock 9
+fi
 if [ -f "$venv/.peers_stamp" ] && [ "$(cat "$venv/.peers_stamp")" = "$stamp" ]; then
     exit 0
 fi

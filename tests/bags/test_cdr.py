@@ -100,3 +100,21 @@ def test_node_codecs_match_rclpy():
         fast.decode_twist(b"\x01\x00\x00\x00" + bytes(48))          # big-endian header
     with pytest.raises(fast.CdrError):
         fast.decode_illuminance_value(b"\x00\x01\x00\x00\x01")
+
+
+def test_batched_light_decoding_matches_one_by_one():
+    """decode_illuminance_values (the loader's) gives what decode_illuminance_value gives, for
+    messages of several lengths and frame ids in one batch, and raises the same error."""
+    from epuck_sim import cdr as fast
+    frames = ["", "a", "epuck_0/ls3", "epuck_12/ls7", "abcdefgh", "epuck_3/ls0"]
+    msgs = [fast.encode_illuminance(1_000_000_000 * k + 64_000_000 * k, frames[k % len(frames)],
+                                    float(k) * 3.5) for k in range(40)]
+    stamps, values = fast.decode_illuminance_values(msgs)
+    assert [(int(s), float(v)) for s, v in zip(stamps, values)] == [fast.decode_illuminance_value(m) for m in msgs]
+    assert fast.decode_illuminance_values([])[0].shape == (0,)
+    bad = bytearray(msgs[7])
+    bad[12:16] = (1000).to_bytes(4, "little")          # string length past the end
+    with pytest.raises(fast.CdrError, match="string length"):
+        fast.decode_illuminance_values(msgs[:7] + [bytes(bad)] + msgs[8:])
+    with pytest.raises(fast.CdrError, match="little-endian"):
+        fast.decode_illuminance_values(msgs[:3] + [b"\x01\x00" + msgs[3][2:]])

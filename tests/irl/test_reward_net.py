@@ -144,3 +144,26 @@ def test_average_reward_nets_is_the_parameter_mean():
         assert torch.equal(pa, pb)
     with pytest.raises(ValueError, match="at least one network"):
         average_reward_nets([])
+
+
+def test_numpy_training_matches_autograd_and_adam():
+    """The hand-written BCE gradient and Adam step (reward_net._fit_numpy) follow torch's
+    autograd + torch.optim.Adam on the same batches to float32 precision."""
+    from irl_trainer import reward_net as R
+    expert, training = _two_clouds(500, 700)
+    cfg = RewardTrainConfig(epochs=3, weight_decay=1e-3)
+    fast = init_reward_net(seed=4)
+    R._fit_numpy(fast, expert, training, cfg, np.random.default_rng(9), steps=60)
+    ref = init_reward_net(seed=4)
+    rng = np.random.default_rng(9)
+    opt = torch.optim.Adam(ref.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    xe, xt = torch.from_numpy(expert), torch.from_numpy(training)
+    for _ in range(60):
+        ie = torch.from_numpy(rng.integers(0, len(xe), cfg.batch_size))
+        it = torch.from_numpy(rng.integers(0, len(xt), cfg.batch_size))
+        loss = bce_loss(ref(xe[ie]), ref(xt[it]))
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    for (name, a), b in zip(fast.named_parameters(), ref.parameters()):
+        assert torch.allclose(a, b, atol=2e-5), name

@@ -108,3 +108,18 @@ def test_reward_average_is_what_ppo_sees_and_survives_a_resume(expert_bag: Path,
     for name, value in params(resumed["rounds"][2]["reward"]).items():
         assert torch.equal(value, params(recs[2]["reward"])[name]), name
     assert resumed["rounds"][2]["policy_scores"] == recs[2]["policy_scores"]
+
+
+def test_the_background_bag_changes_the_order_of_work_not_the_run(expert_bag: Path, tmp_path: Path):
+    """SimCollector(background=True) writes and reads pi_k's bag in a worker process while the
+    round scores pi_k; the rounds train on the same loaded states as the inline collector."""
+    cfg = tiny()
+    expert = load_expert([expert_bag], cfg.task, cfg.mode)
+    inline = run(cfg, expert, tmp_path / "inline", SimCollector(background=False), log=lambda s: None)
+    worker = run(cfg, expert, tmp_path / "worker", SimCollector(background=True), log=lambda s: None)
+    for a, b in zip(inline["rounds"], worker["rounds"]):
+        for key in ("policy_scores", "collected_scores", "learner_rows", "reward_recovery",
+                    "discriminator_accuracy", "reward_training"):
+            assert a.get(key) == b.get(key), (a["round"], key)
+        assert b["timing_s"]["collection_wait"] >= 0.0
+    assert (tmp_path / "worker" / "bags" / "round2_learner" / "metadata.yaml").is_file()

@@ -5,7 +5,7 @@ process, split into its settings, their phases and the report; prints JSON.
     python bench/bench_main_job.py --runs 3        # three runs one after the other (median quoted)
     python bench/bench_main_job.py -- --seed 1     # arguments after -- go to swarm-irl reproduce
 
-Each run starts `swarm-irl reproduce --out <temp dir>` (setup excluded: the environment must
+Each run starts `swarm-irl reproduce --out <temp dir>` (as `python -m irl_trainer.cli`; setup excluded: the environment must
 exist) and reads back what it wrote: summary.json (wall time per setting) and each setting's
 metrics.json (`timing_s` per phase and per round). Per round, the overhead is everything but
 PPO: (round - ppo) / ppo; per setting, the non-PPO phases over the PPO phase. The report's
@@ -54,7 +54,7 @@ def one_run(extra: list[str], keep: Path | None) -> dict[str, Any]:
     """One main-job process into a temporary folder (or keep/run_<n>)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = keep if keep is not None else Path(tmp) / "irl"
-        cmd = ["swarm-irl", "reproduce", "--out", str(out), "--fresh", *extra]
+        cmd = [sys.executable, "-m", "irl_trainer.cli", "reproduce", "--out", str(out), "--fresh", *extra]
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         proc = subprocess.run(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)

@@ -79,6 +79,9 @@ def main() -> int:
     p.add_argument("--runs", type=int, default=1, help="main-job runs, one after the other")
     p.add_argument("--keep", type=Path, default=None, help="write the runs here (default: temp)")
     p.add_argument("--label", default="", help="a word for the results file name (e.g. before)")
+    p.add_argument("--baseline", type=Path, default=None,
+                   help="an earlier results file of this bench: the report adds the ratios of "
+                        "the median wall and CPU times to its (this / baseline)")
     p.add_argument("extra", nargs="*", help="arguments for swarm-irl reproduce (after --)")
     args = p.parse_args()
     if args.runs < 1:
@@ -92,6 +95,12 @@ def main() -> int:
     report = {"benchmark": "bench_main_job", "runs": runs,
               "median_wall_s": statistics.median(r["wall_s"] for r in runs),
               "median_cpu_s": statistics.median(r["cpu_s"] for r in runs)}
+    if args.baseline is not None:
+        base = json.loads(args.baseline.read_text())
+        report["baseline"] = {"file": str(args.baseline), "commit": base.get("run", {}).get("git_commit"),
+                              "median_wall_s": base["median_wall_s"], "median_cpu_s": base["median_cpu_s"],
+                              "wall_ratio": round(report["median_wall_s"] / base["median_wall_s"], 3),
+                              "cpu_ratio": round(report["median_cpu_s"] / base["median_cpu_s"], 3)}
     run.finish(report)
     return 0
 

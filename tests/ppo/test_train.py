@@ -244,3 +244,14 @@ def test_cli_refuses_when_every_checkpoint_is_damaged_and_deletes_nothing(tmp_pa
     assert "ckpt_000002" in run.stderr and "ckpt_000003" in run.stderr
     assert {p.name: p.read_bytes() for p in (tmp_path / "checkpoints").iterdir()} == before
     assert (tmp_path / "progress.csv").read_text() == progress       # no restart from update 0
+
+
+def test_progress_off_a_terminal_is_one_summary_line(capsys):
+    """A progress bar only on a terminal; in a log (pytest's captured stderr is not a tty)
+    one line says what the PPO phase did, with no carriage-return updates."""
+    cfg = PPOConfig(total_robot_steps=1600, robot_steps_per_update=800, epochs=1, eval_every=0, checkpoint_every=0)
+    train(cfg, TargetEnv(), progress=True, task="navigation")
+    err = capsys.readouterr().err
+    assert "\r" not in err
+    (line,) = [x for x in err.splitlines() if x.startswith("[PPO navigation]")]
+    assert "1600 robot-steps in" in line and "/s)" in line

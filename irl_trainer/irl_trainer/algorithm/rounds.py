@@ -196,9 +196,13 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
                        **{name: round(total - phases_before.get(name, 0.0), 3)
                           for name, total in timer.totals.items() if name != "ppo"},
                        "collection_wait": round(wait_s, 3)}
+    rr, t = rec["reward_recovery"], rec["timing_s"]
     ctx.log(f"round {k}: {metric}={scores[metric]:.3f} (expert {expert_scores[metric]:.3f}, ratio "
             f"{_fmt(rec['task_metric_ratio'])}; collected {collected[metric]:.3f}), "
-            f"epic={rec['reward_recovery']['epic']:.3f}")
+            f"epic={rr['epic']:.3f} +- {rr['epic_se']:.3f}; {t['round']:.1f} s: PPO {t['ppo']:.1f}, "
+            f"collection {t.get('collection', 0.0):.1f} (waiting for the bag {t['collection_wait']:.1f}), "
+            f"evaluation {t.get('evaluation', 0.0):.1f}, metrics {t.get('metrics', 0.0):.1f}, "
+            f"reward training {t.get('reward_training', 0.0):.1f}")
     carry.records.append(rec)
     return rec
 

@@ -152,6 +152,29 @@ class BagWriter:
         self._dirty = True
         self.maybe_flush()
 
+    def write_serialized(self, messages: Sequence[tuple[str, bytes, int]]) -> None:
+        """write() of many serialized messages, each (topic, CDR bytes, log time), publish
+        time = log time: the same records with write()'s checks, in one call (write_rollout_bag
+        writes a whole simulated step at a time)."""
+        self._check_open()
+        topics, channels, add = self._topics, self._channels, self._mcap.add_message
+        for topic, data, t in messages:
+            info = topics.get(topic)
+            if info is None:
+                raise BagError(f"topic {topic} is not registered in bag {self.path}")
+            if t < 0:
+                raise BagError(f"log time of a message on {topic} is negative: {t}")
+            add(channels[topic], t, t, data, info.message_count)
+            info.message_count += 1
+        if messages:
+            times = [t for _, _, t in messages]
+            low = min(times)
+            self._start_ns = low if self._start_ns is None else min(self._start_ns, low)
+            self._end_ns = max(self._end_ns, max(times))
+            self._count += len(messages)
+            self._dirty = True
+        self.maybe_flush()
+
     def maybe_flush(self) -> bool:
         """Flush if the last flush is older than ``flush_interval``; True if it flushed."""
         if time.monotonic() - self._last_flush >= self.flush_interval:

@@ -75,25 +75,26 @@ def write_contract_bag(path: str | Path, descriptions: Sequence[Mapping[str, Any
         has_cmd = (np.zeros((t_len, n), dtype=bool) if tw is None
                    else np.all(np.isfinite(tw), axis=-1)).tolist()
         tw_l = None if tw is None else np.nan_to_num(tw).tolist()
-        write = w.write
         for k in range(t_len):
             t = int(stamps[k])
+            step: list[tuple[str, bytes, int]] = []      # the step's messages, in recorder order
             if next_episode < len(starts) and k == starts[next_episode]:
                 d = descs[next_episode]
-                write(rc.DESCRIPTION_TOPIC, cdr.encode_string(rc.description_to_json(d)), t)
-                write(rc.EPISODE_TOPIC, cdr.encode_uint32(d["episode"]), t)
+                step.append((rc.DESCRIPTION_TOPIC, cdr.encode_string(rc.description_to_json(d)), t))
+                step.append((rc.EPISODE_TOPIC, cdr.encode_uint32(d["episode"]), t))
                 next_episode += 1
             for j, topics_j in enumerate(names):
                 frames, values = light_frames[j], raw_l[k][j]
                 for i in range(8):
-                    write(topics_j.ls[i], cdr.encode_illuminance(t, frames[i], values[i]), t)
+                    step.append((topics_j.ls[i], cdr.encode_illuminance(t, frames[i], values[i]), t))
                 x, y, yaw = pose_l[k][j]
                 v, om = tw_l[k][j] if has_cmd[k][j] else (0.0, 0.0)
-                write(topics_j.odom, cdr.encode_odometry(t, *odom_frames[j], x, y, yaw, v, om), t)
-                write(topics_j.pose, cdr.encode_pose_stamped(t, rc.ARENA_FRAME, x, y, yaw), t)
-                write(topics_j.task_flag, cdr.encode_bool(flag_l[k][j]), t)
+                step.append((topics_j.odom, cdr.encode_odometry(t, *odom_frames[j], x, y, yaw, v, om), t))
+                step.append((topics_j.pose, cdr.encode_pose_stamped(t, rc.ARENA_FRAME, x, y, yaw), t))
+                step.append((topics_j.task_flag, cdr.encode_bool(flag_l[k][j]), t))
                 if has_cmd[k][j]:
-                    write(topics_j.cmd_vel, cdr.encode_twist(v, om), t)
+                    step.append((topics_j.cmd_vel, cdr.encode_twist(v, om), t))
+            w.write_serialized(step)
     return Path(path)
 
 

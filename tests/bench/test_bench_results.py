@@ -30,8 +30,9 @@ SMOKE = {
     "graph_load": ["bench_graph_load.py", "--runs", "1", "--burners", "0", "--num-robots", "2", "--episodes", "1",
                    "--episode-steps", "20"],
     "push": ["bench_push.py", "--sizes", "0.01"],
-    "main_job": ["bench_main_job.py", "--", "--rounds", "1", "--robot-steps-per-round", "3200",
-                 "--collect-episodes", "1", "--eval-episodes", "1", "--no-report"],
+    "main_job": ["bench_main_job.py", "--", "--rounds", "1", "--robot-steps-per-round", "800",
+                 "--ppo-epochs", "1", "--collect-episodes", "1", "--eval-episodes", "1",
+                 "--coverage-per-source", "200", "--epic-samples", "8", "--no-report"],
     "calibration": ["bench_calibration.py", "--episodes", "1", "--episode-steps", "20", "--num-robots", "2",
                     "--num-boxes", "2", "--policies", "random", "seeker"],
 }

@@ -123,3 +123,23 @@ def test_the_background_bag_changes_the_order_of_work_not_the_run(expert_bag: Pa
             assert a.get(key) == b.get(key), (a["round"], key)
         assert b["timing_s"]["collection_wait"] >= 0.0
     assert (tmp_path / "worker" / "bags" / "round2_learner" / "metadata.yaml").is_file()
+
+
+def test_a_script_without_a_main_guard_can_run_the_loop(expert_bag: Path, tmp_path: Path):
+    """run_irl from a plain script (no `if __name__ == "__main__"`): the background bag
+    worker must not import the script again (a spawned worker did, and the pool broke)."""
+    import subprocess
+    import sys
+    script = tmp_path / "plain.py"
+    script.write_text(
+        "from pathlib import Path\n"
+        "from irl_trainer.algorithm.config import IRLConfig\n"
+        "from irl_trainer.loop import run_irl\n"
+        "cfg = IRLConfig(task='navigation', mode='continuous', rounds=2, robot_steps_per_round=480,\n"
+        "                ppo_arenas=1, ppo_epochs=2, collect_episodes=1, eval_episodes=1,\n"
+        "                coverage_per_source=200, epic_samples=16, ppo={'robot_steps_per_update': 240})\n"
+        f"result = run_irl(cfg, [Path({str(expert_bag)!r})], Path({str(tmp_path / 'out')!r}), progress=False)\n"
+        "print('status', result['status'])\n")
+    run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert "status finished" in run.stdout

@@ -99,8 +99,8 @@ class SimCollector:
     the round evaluates pi_k and scores omega_k (neither needs the bag); the round waits for
     the loaded episodes before it trains on them (Collected.wait). The states trained on are
     the loader's, as with background=False; only the order of work changes. The worker is
-    one spawned process, kept for the run (closed by close()); it ignores Ctrl-C and SIGTERM,
-    which stop the run through the main process.
+    one forked process, kept for the run (closed by close()); it ignores Ctrl-C and SIGTERM,
+    which stop the run through the main process, and exits if the main process dies.
     """
 
     def __init__(self, write_bags: bool = True, background: bool = True) -> None:
@@ -146,7 +146,11 @@ class SimCollector:
         if self._pool is None:
             import multiprocessing
             from concurrent.futures import ProcessPoolExecutor
-            self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+            # fork, not spawn: a spawned child imports the caller's __main__ again, which
+            # breaks every script that calls run_irl without a `__main__` guard (measured:
+            # BrokenProcessPool). The forked child touches no torch and no lock of the parent's
+            # threads: it writes and reads a bag with numpy and Python only.
+            self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"),
                                              initializer=_ignore_stop_signals)
         return self._pool
 

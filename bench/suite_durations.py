@@ -5,7 +5,8 @@
 
 It runs the test command (or reads the saved output of one: --log) and parses what pytest
 and scripts/test.sh print: the `slowest N durations` list (pytest --durations), the final
-`N passed ... in S s` line and test.sh's `[test] ...` setup lines. The wall time is this
+`N passed ... in S s` line and test.sh's `[test] ...` setup lines (also where a background
+step's line lands inside pytest's progress dots). The wall time is this
 script's own when it ran the command. Written to bench/results/suite[_label]-<date>.json.
 """
 from __future__ import annotations
@@ -22,7 +23,7 @@ from _results import REPO, BenchRun  # bench/_results.py: the results file with 
 
 DURATION = re.compile(r"^(?P<s>\d+(?:\.\d+)?)s (?P<when>setup|call|teardown)\s+(?P<test>\S+)")
 SUMMARY = re.compile(r"=* ?(?P<text>(?:\d+ \w+(?:, )?)+) in (?P<s>\d+(?:\.\d+)?)s")
-SETUP = re.compile(r"^\[test\] .*")
+SETUP = re.compile(r"\[test\] .*")
 
 
 def parse(text: str) -> dict[str, Any]:
@@ -38,7 +39,7 @@ def parse(text: str) -> dict[str, Any]:
             counts = {word: int(n) for n, word in re.findall(r"(\d+) (\w+)", m["text"])}
     return {"pytest_s": pytest_s, "outcomes": counts, "slowest": durations,
             "slowest_sum_s": round(sum(d["seconds"] for d in durations), 2),
-            "setup_lines": [line for line in text.splitlines() if SETUP.match(line)]}
+            "setup_lines": [m.group(0) for m in map(SETUP.search, text.splitlines()) if m]}
 
 
 def main() -> int:

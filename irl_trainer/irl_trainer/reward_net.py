@@ -171,8 +171,9 @@ def _fit_numpy(net: RewardNet, e_fit: np.ndarray, t_fit: np.ndarray, cfg: Reward
                rng: np.random.Generator, steps: int) -> float:
     """BCE with a hand-written gradient and torch's Adam (L2 weight decay added to the
     gradient), in float32 numpy: the same batches and update rule as autograd with
-    torch.optim.Adam, about 5x faster at this size (torch's per-op dispatch dominates a
-    2 x 256-row step of a 5-15-1 net). Writes the trained weights back into net.
+    torch.optim.Adam, about 8x faster at this size (measured 0.33 s against 2.72 s for 750
+    steps: torch's per-op dispatch dominates a 2 x 256-row step of a 5-15-1 net). Writes the
+    trained weights back into net.
 
     Gradient of L = mean_e softplus(-r_e) + mean_t softplus(r_t), r = w2 . tanh(W1 x + b1) + b2:
     dL/dr_e = -sigmoid(-r_e) / B, dL/dr_t = sigmoid(r_t) / B; then back through the layers."""

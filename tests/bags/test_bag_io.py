@@ -143,6 +143,20 @@ def test_refuses_overwrite_and_bad_writes(tmp_path):
     assert BagReader(tmp_path / "b2").topics() == {"/x": "std_msgs/msg/Bool"}
 
 
+def test_write_serialized_refuses_like_write_and_counts_what_it_wrote(tmp_path):
+    from irl_trainer.bags import cdr
+    with BagWriter(tmp_path / "b3", {"/x": "std_msgs/msg/Bool"}) as w:
+        with pytest.raises(BagError, match="/y is not registered"):
+            w.write_serialized([("/x", cdr.encode_bool(True), 5), ("/y", cdr.encode_bool(True), 6)])
+        with pytest.raises(BagError, match="negative"):
+            w.write_serialized([("/x", cdr.encode_bool(False), -1)])
+        w.write_serialized([("/x", cdr.encode_bool(False), 7)])
+        assert w.message_count == 2
+    msgs = list(BagReader(tmp_path / "b3").messages(raw=True))
+    assert [m.log_time_ns for m in msgs] == [5, 7]
+    assert BagReader(tmp_path / "b3").message_counts() == {"/x": 2}
+
+
 def test_truncated_file_error_partial_read_and_recovery(tmp_path):
     bag = tmp_path / "demo"
     _write_demo(bag, steps=40, flush_every=10)   # 4 chunks

@@ -113,7 +113,7 @@ class SimCollector:
 
     def prepare(self) -> None:
         if self.write_bags and self.background:
-            self._worker().submit(_import_bag_path)   # the worker's imports overlap round 0's PPO
+            self._worker().submit(_ready)     # fork the worker now, before the first PPO
 
     def close(self) -> None:
         if self._pool is not None:
@@ -165,10 +165,8 @@ def write_and_read_bag(bag: Path, task: str, arena_episodes: list[Any], sim_cfg:
     return adapters.read_states_bags([bag], task)
 
 
-def _import_bag_path() -> None:
-    """The worker's warm-up: import what write_and_read_bag needs."""
-    from ..irl import adapters  # noqa: F401
-    from .. import data  # noqa: F401
+def _ready() -> None:
+    """A first job: the pool forks its worker when a job is submitted."""
 
 
 def _ignore_stop_signals() -> None:

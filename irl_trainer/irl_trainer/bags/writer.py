@@ -158,21 +158,25 @@ class BagWriter:
         writes a whole simulated step at a time)."""
         self._check_open()
         topics, channels, add = self._topics, self._channels, self._mcap.add_message
-        for topic, data, t in messages:
-            info = topics.get(topic)
-            if info is None:
-                raise BagError(f"topic {topic} is not registered in bag {self.path}")
-            if t < 0:
-                raise BagError(f"log time of a message on {topic} is negative: {t}")
-            add(channels[topic], t, t, data, info.message_count)
-            info.message_count += 1
-        if messages:
-            times = [t for _, _, t in messages]
-            low = min(times)
-            self._start_ns = low if self._start_ns is None else min(self._start_ns, low)
-            self._end_ns = max(self._end_ns, max(times))
-            self._count += len(messages)
-            self._dirty = True
+        done = 0
+        try:
+            for topic, data, t in messages:
+                info = topics.get(topic)
+                if info is None:
+                    raise BagError(f"topic {topic} is not registered in bag {self.path}")
+                if t < 0:
+                    raise BagError(f"log time of a message on {topic} is negative: {t}")
+                add(channels[topic], t, t, data, info.message_count)
+                info.message_count += 1
+                done += 1
+        finally:                     # the counts cover what was written, even when one was refused
+            if done:
+                times = [t for _, _, t in messages[:done]]
+                low = min(times)
+                self._start_ns = low if self._start_ns is None else min(self._start_ns, low)
+                self._end_ns = max(self._end_ns, max(times))
+                self._count += done
+                self._dirty = True
         self.maybe_flush()
 
     def maybe_flush(self) -> bool:

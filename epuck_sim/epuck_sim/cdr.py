@@ -17,7 +17,10 @@ from __future__ import annotations
 import functools
 import math
 import struct
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
+
+if TYPE_CHECKING:
+    import numpy as np
 
 HEADER_LE = b"\x00\x01\x00\x00"      # CDR little endian, no options
 

@@ -42,6 +42,30 @@ class RewardNet(nn.Module):
         x = torch.as_tensor(np.asarray(features, dtype=np.float32))
         return self(x).numpy().astype(np.float32)
 
+    @torch.no_grad()
+    def transition_means(self, from_states: np.ndarray, to_states: np.ndarray,
+                         weights: np.ndarray) -> np.ndarray:
+        """sum_j weights_j R([s_i.x1, t_j.x1, s_i.x2, t_j.x2, t_j.flag]) for each from-state
+        s_i (n, 2) over the arriving states t_j (m, 3), without the n x m grid of rows: fc1
+        splits into a from-part and a to-part, so the grid's pre-activations are sums of an
+        (n, H) and an (m, H) table, evaluated block by block (EPIC's sample means)."""
+        w1 = self.fc1.weight.numpy().astype(np.float32)                   # (H, 5)
+        a = (np.asarray(from_states, np.float64) @ w1[:, [0, 2]].T).astype(np.float32) \
+            + self.fc1.bias.numpy().astype(np.float32)                    # (n, H)
+        b = (np.asarray(to_states, np.float64) @ w1[:, [1, 3, 4]].T).astype(np.float32)   # (m, H)
+        w2 = self.fc2.weight.numpy().astype(np.float32)[0]
+        weights = np.asarray(weights, np.float32)
+        per_block = max(1, _GRID_BLOCK_ELEMENTS // max(1, len(b) * len(w2)))
+        out = np.empty(len(a), dtype=np.float64)
+        for start in range(0, len(a), per_block):
+            h = np.tanh(a[start:start + per_block, None, :] + b[None, :, :])   # (blk, m, H)
+            out[start:start + per_block] = (h @ w2) @ weights
+        return out + float(self.fc2.bias.numpy()[0]) * float(weights.sum())
+
+
+#: hidden activations per block of transition_means (about 1 MB of float32): fits in L2
+_GRID_BLOCK_ELEMENTS = 1 << 18
+
 
 def init_reward_net(seed: int) -> RewardNet:
     """omega_0: PyTorch's default random initialisation under a fixed seed."""

@@ -3,12 +3,10 @@
 LearnedReward(net, mode) is R_omega in the run's mode (segmented rows are binned first);
 with `shaped` it is the potential-shaped reward PPO optimises (reward_env.ppo_reward at
 scale 1, offset 0). Besides evaluating rows it computes EPIC's sample means,
-E_j[R(s_i -> S'_j)] for many states s_i, without building the n x m grid of rows: the first
-layer of the 5-15-1 net splits into a part that sees the from-state (x1_{t-1}, x2_{t-1}) and
-a part that sees the arriving state (x1_t, x2_t, flag_t), so the grid's pre-activations are
-sums of two small tables, and in segmented mode both tables have at most 25 (50 with the
-flag) distinct rows. The values are those of evaluating the rows (float32 precision;
-tests/irl/test_metrics.py checks it).
+E_j[R(s_i -> S'_j)] for many states s_i, without building the n x m grid of rows: the net
+does the grid from its layers (RewardNet.transition_means), and in segmented mode at most
+25 distinct from-states and 50 distinct samples are evaluated. The values are those of
+evaluating the rows (float32 precision; tests/irl/test_metrics.py checks it).
 """
 from __future__ import annotations
 
@@ -19,9 +17,6 @@ from policy_node.irl_features import apply_mode, segment
 from ..reward_net import RewardNet
 from .reward_env import ppo_reward
 
-#: hidden activations per block of the grid (about 1 MB of float32): fits in a core's L2
-_BLOCK_ELEMENTS = 1 << 18
-
 
 class LearnedReward:
     """R_omega (or, with shaped=(gamma, potential_weight), the potential-shaped reward PPO
@@ -29,12 +24,6 @@ class LearnedReward:
 
     def __init__(self, net: RewardNet, mode: str, shaped: tuple[float, float] | None = None) -> None:
         self.net, self.mode, self.shaped = net, mode, shaped
-        w1 = net.fc1.weight.detach().numpy().astype(np.float32)        # (H, 5)
-        self._w1_from = np.ascontiguousarray(w1[:, [0, 2]].T)            # (2, H): x1_{t-1}, x2_{t-1}
-        self._w1_to = np.ascontiguousarray(w1[:, [1, 3, 4]].T)           # (3, H): x1_t, x2_t, flag_t
-        self._b1 = net.fc1.bias.detach().numpy().astype(np.float32)
-        self._w2 = net.fc2.weight.detach().numpy().astype(np.float32)[0]  # (H,)
-        self._b2 = float(net.fc2.bias.detach().numpy()[0])
 
     def __call__(self, rows: np.ndarray) -> np.ndarray:
         f = apply_mode(rows, self.mode)
@@ -69,22 +58,11 @@ class LearnedReward:
         return segment(x) if self.mode == "segmented" else x
 
     def _potential(self, s: np.ndarray) -> np.ndarray:
-        """R of staying at each state (mode values) without a flag: the row
-        [x1, x1, x2, x2, 0], whose from- and to-parts both see the state."""
-        stay = np.concatenate([s, np.zeros((len(s), 1))], axis=1)
-        pre = (s @ self._w1_from + stay @ self._w1_to).astype(np.float32) + self._b1
-        return np.tanh(pre) @ self._w2 + self._b2
+        """R of staying at each state (mode values) without a flag: [x1, x1, x2, x2, 0]."""
+        rows = np.stack([s[:, 0], s[:, 0], s[:, 1], s[:, 1], np.zeros(len(s))], axis=1)
+        return self.net.reward(rows).astype(np.float64)
 
     def _grid_mean(self, s: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """mean_j R(s_i -> t_j) with the first layer split into from- and to-parts; repeated
-        samples (segmented mode) are evaluated once."""
+        """mean_j R(s_i -> t_j); repeated samples (segmented mode) are evaluated once."""
         t_u, counts = np.unique(t, axis=0, return_counts=True)
-        a = (s @ self._w1_from).astype(np.float32) + self._b1            # (n, H)
-        b = (t_u @ self._w1_to).astype(np.float32)                       # (nt, H)
-        weights = (counts / counts.sum()).astype(np.float32)
-        per_block = max(1, _BLOCK_ELEMENTS // (len(t_u) * len(self._b1)))
-        out = np.empty(len(s), dtype=np.float64)
-        for start in range(0, len(s), per_block):
-            h = np.tanh(a[start:start + per_block, None, :] + b[None, :, :])   # (blk, nt, H)
-            out[start:start + per_block] = (h @ self._w2) @ weights
-        return out + self._b2
+        return self.net.transition_means(s, t_u, counts / counts.sum())

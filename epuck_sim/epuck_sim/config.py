@@ -9,9 +9,10 @@ import dataclasses
 import logging
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 from . import constants as C
+from .tasks import get_task, task_names
 
 # Fraction of the arena area that robot and box footprints (with their clearance) may
 # cover. Random sequential placement of discs jams near 55 % coverage; 35 % keeps
@@ -22,6 +23,9 @@ MAX_SUBSTEP: float = 0.05
 PLACEMENT_CLEARANCE: float = 0.02
 """Minimum free gap (m) between robots, boxes and walls in an initial layout."""
 _LOG = logging.getLogger(__name__)
+
+if TYPE_CHECKING:
+    from .tasks import Task
 
 
 def require_known_fields(cls: type, data: Mapping[str, Any]) -> None:
@@ -157,8 +161,8 @@ class SimConfig:
 
     # -- validation ------------------------------------------------------------------------
     def _validate(self) -> None:
-        if self.task not in C.TASKS:
-            raise ValueError(f"SimConfig.task must be one of {C.TASKS} (got {self.task!r})")
+        if self.task not in task_names():
+            raise ValueError(f"SimConfig.task must be one of {task_names()} (got {self.task!r})")
         for name in ("num_robots", "num_boxes", "episode_steps", "physics_substeps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int):
@@ -175,8 +179,6 @@ class SimConfig:
             raise ValueError(f"SimConfig.goal_center must be finite (got {self.goal_center!r})")
         self._require(self.num_robots >= 1, "num_robots", ">= 1", self.num_robots)
         self._require(self.num_boxes >= 0, "num_boxes", ">= 0", self.num_boxes)
-        if self.task == "searching":
-            self._require(self.num_boxes >= 1, "num_boxes", ">= 1 for task 'searching'", self.num_boxes)
         self._require(self.episode_steps >= 1, "episode_steps", ">= 1", self.episode_steps)
         self._require(1 <= self.physics_substeps <= 64, "physics_substeps", "in [1, 64]", self.physics_substeps)
         self._require(self.control_period > 0, "control_period", "> 0 s", self.control_period)
@@ -206,9 +208,10 @@ class SimConfig:
             raise ValueError(
                 f"SimConfig.goal_center {self.goal_center} with goal_radius {self.goal_radius} m puts the "
                 f"goal area outside the arena (walls at +-{half} m)")
-        if self.task == "navigation" and math.pi * (self.goal_radius + C.ROBOT_RADIUS) ** 2 > 0.5 * self.arena_size ** 2:
+        if self.task_spec.uses_goal and math.pi * (self.goal_radius + C.ROBOT_RADIUS) ** 2 > 0.5 * self.arena_size ** 2:
             raise ValueError(f"SimConfig.goal_radius {self.goal_radius} m leaves too little room outside the "
                              "goal area to place robots")
+        self.task_spec.validate_config(self)
         used = self.num_robots * self.robot_footprint() + self.effective_num_boxes * self.box_footprint()
         capacity = MAX_PACKING_FRACTION * self.arena_size ** 2
         if used > capacity:
@@ -223,14 +226,19 @@ class SimConfig:
 
     # -- derived quantities ----------------------------------------------------------------
     @property
+    def task_spec(self) -> "Task":
+        """The registered task (epuck_sim.tasks) this arena runs."""
+        return get_task(self.task)
+
+    @property
     def obs_dim(self) -> int:
-        """Observation size per robot: 8 brightness values or (D, theta)."""
-        return C.OBS_DIM[self.task]
+        """Observation size per robot (the task's observation parts)."""
+        return self.task_spec.obs_dim
 
     @property
     def effective_num_boxes(self) -> int:
-        """Boxes present in the arena: num_boxes for searching, none for navigation."""
-        return self.num_boxes if self.task == "searching" else 0
+        """Boxes present in the arena: num_boxes if the task uses boxes, else none."""
+        return self.num_boxes if self.task_spec.uses_boxes else 0
 
     @property
     def episode_duration(self) -> float:

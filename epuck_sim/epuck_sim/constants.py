@@ -55,9 +55,7 @@ RAW_MAX: int = 4095
 RAW_DARK: int = 4095
 """Raw light count in the dark: the e-puck reports higher counts for less light."""
 
-# --- tasks ---------------------------------------------------------------------------------
-TASKS: tuple[str, ...] = ("searching", "navigation")
-OBS_DIM: dict[str, int] = {"searching": NUM_LIGHT_SENSORS, "navigation": 2}
+# --- tasks (each task's own constants live in its module, epuck_sim.tasks) --------------------
 ACTION_DIM: int = 2
 NAV_DISTANCE_MAX: float = 3.0
 """Upper end of the raw range of D used by the IRL feature map (m)."""

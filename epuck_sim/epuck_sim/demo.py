@@ -1,8 +1,8 @@
 """`swarm-sim-demo`: run one seeded episode, print its task metrics as JSON, write a PNG and a GIF.
 
-Robots are driven by a hand-written controller (phototaxis for searching, goal seeking for
-navigation), by uniform random wheel commands, or by a trained actor (--actor weights.safetensors,
-loaded through policy_node.actor.load_actor, imported only when asked for).
+Robots are driven by their task's hand-written controller (epuck_sim.tasks), by uniform random
+wheel commands, or by a trained actor (--actor weights.safetensors, loaded through
+policy_node.actor.load_actor, imported only when asked for).
 """
 from __future__ import annotations
 
@@ -11,70 +11,13 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from .config import SimConfig
-from .constants import LS_FRONT_LEFT, LS_FRONT_RIGHT, TASKS, V_MAX
-from .kinematics import twist_to_wheels, wheels_to_twist
-
-Controller = Callable[[np.ndarray], np.ndarray]
-"""Observations (N, obs_dim) -> wheel commands (N, 2) in [-1, 1]."""
-
-
-class PhototaxisController:
-    """Searching: steer towards the brighter side, turn round if the light is behind, else wander.
-
-    A Braitenberg-style rule on the 8 brightness values; the wander turn is a seeded random
-    walk per robot, so the demo stays reproducible.
-    """
-
-    def __init__(self, num_robots: int, seed: int = 0, gain: float = 12.0) -> None:
-        self.rng = np.random.default_rng(seed)
-        self.gain = gain
-        self.wander = np.zeros(num_robots)
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        b = np.asarray(obs, dtype=np.float64)
-        left = b[:, LS_FRONT_LEFT] + b[:, 6] + 0.5 * b[:, 5]
-        right = b[:, LS_FRONT_RIGHT] + b[:, 1] + 0.5 * b[:, 2]
-        front = b[:, LS_FRONT_LEFT] + b[:, LS_FRONT_RIGHT]
-        rear_left, rear_right = b[:, 4], b[:, 3]
-        self.wander = np.clip(0.85 * self.wander + self.rng.normal(0.0, 0.6, self.wander.shape), -2.0, 2.0)
-        omega = self.gain * (left - right)
-        behind = (rear_left + rear_right) > front
-        omega = np.where(behind, np.where(rear_left >= rear_right, 3.0, -3.0), omega)
-        dark = (b.max(axis=1) < 0.02)
-        omega = np.where(dark, self.wander, omega)
-        v = np.where(behind, 0.3 * V_MAX, 0.7 * V_MAX)
-        return twist_to_wheels(v, np.clip(omega, -3.0, 3.0))
-
-
-class GoalSeekingController:
-    """Navigation: turn to face P (theta -> 0), drive faster the better aligned, stop near the centre."""
-
-    def __init__(self, goal_radius: float, gain: float = 2.5) -> None:
-        self.goal_radius = goal_radius
-        self.gain = gain
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        d, theta = np.asarray(obs, dtype=np.float64).T
-        # theta = heading - bearing to P (positive: P on the right), so turn by -theta.
-        omega = np.clip(-self.gain * theta, -3.0, 3.0)
-        v = V_MAX * np.maximum(0.0, np.cos(theta)) ** 2
-        v = np.where(d < 0.5 * self.goal_radius, 0.0, v)
-        return twist_to_wheels(v, omega)
-
-
-class RandomController:
-    """Uniform random wheel commands in [-1, 1] (seeded)."""
-
-    def __init__(self, seed: int = 0) -> None:
-        self.rng = np.random.default_rng(seed)
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        return self.rng.uniform(-1.0, 1.0, size=(np.asarray(obs).shape[0], 2))
+from .kinematics import wheels_to_twist
+from .tasks import Controller, task_names
 
 
 def actor_controller(path: str, cfg: SimConfig) -> Controller:
@@ -103,10 +46,8 @@ def make_controller(name: str, cfg: SimConfig, seed: int, actor_path: str | None
     if actor_path is not None:
         return actor_controller(actor_path, cfg)
     if name == "random":
-        return RandomController(seed)
-    if cfg.task == "searching":
-        return PhototaxisController(cfg.num_robots, seed)
-    return GoalSeekingController(cfg.goal_radius)
+        return cfg.task_spec.random_controller(seed)
+    return cfg.task_spec.scripted_controller(cfg.goal_radius, seed)
 
 
 def run_episode(cfg: SimConfig, controller: Controller, seed: int, recorder: object | None = None) -> dict:
@@ -128,7 +69,7 @@ def run_episode(cfg: SimConfig, controller: Controller, seed: int, recorder: obj
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="swarm-sim-demo", description=__doc__.splitlines()[0])
-    p.add_argument("--task", choices=TASKS, default="searching")
+    p.add_argument("--task", choices=task_names(), default="searching")
     p.add_argument("--robots", type=int, default=5, help="number of robots (default 5)")
     p.add_argument("--steps", type=int, default=800, help="episode length in control steps (default 800)")
     p.add_argument("--seed", type=int, default=0)

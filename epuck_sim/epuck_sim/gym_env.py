@@ -15,15 +15,20 @@ import numpy as np
 from gymnasium import spaces
 
 from .config import SimConfig
-from .constants import ACTION_DIM, CONTROL_PERIOD, TASKS
+from .constants import ACTION_DIM, CONTROL_PERIOD
 from .kinematics import wheels_to_twist
 from .render import WorldView
+from .tasks import task_names
 from .world import SwarmWorld
 
 OtherRobots = Union[str, Callable[[np.ndarray], np.ndarray]]
 """How robots other than the agent move: "still", "random", or obs (K, d) -> actions (K, 2)."""
 
-ENV_IDS: dict[str, str] = {"searching": "EpuckSwarm/Searching-v0", "navigation": "EpuckSwarm/Navigation-v0"}
+
+
+def env_id(task: str) -> str:
+    """The Gymnasium id of a task's single-robot env: EpuckSwarm/<Task>-v0."""
+    return f"EpuckSwarm/{task.capitalize()}-v0"
 
 
 def make_config(task: str | None, config: SimConfig | None, defaults: dict[str, Any],
@@ -45,15 +50,12 @@ def make_config(task: str | None, config: SimConfig | None, defaults: dict[str, 
 
 
 def observation_space_for(cfg: SimConfig) -> spaces.Box:
-    """Box of one robot's observation: 8 brightness values in [0, 1], or (D, theta).
+    """Box of one robot's observation: the task's parts (brightness in [0, 1], (D, theta)).
 
     D is bounded by the arena diagonal (the largest distance a robot can be from P).
     """
-    if cfg.task == "searching":
-        return spaces.Box(0.0, 1.0, shape=(cfg.obs_dim,), dtype=np.float32)
-    d_max = math.sqrt(2.0) * cfg.arena_size
-    return spaces.Box(np.array([0.0, -math.pi], dtype=np.float32),
-                      np.array([d_max, math.pi], dtype=np.float32), dtype=np.float32)
+    low, high = cfg.task_spec.observation_bounds(cfg.arena_size)
+    return spaces.Box(low, high, dtype=np.float32)
 
 
 def action_space_for() -> spaces.Box:
@@ -181,10 +183,7 @@ class EpuckEnv(gym.Env[np.ndarray, np.ndarray]):
         i = self.controlled_robot
         info: dict[str, Any] = {"task_flag": bool(self.world.flags[0, i]), "step": step,
                                 "time_s": step * self.config.control_period}
-        if self.config.task == "searching":
-            info["boxes_collected"] = int(self.world.box_collected[0].sum())
-        else:
-            info["distance_to_goal"] = float(self.world.nav_distance[0, i])
+        info.update(self.config.task_spec.progress(self.world, 0, i))
         if final:
             info["episode_metrics"] = plain(self.world.episode_metrics()[0])
         return info
@@ -203,11 +202,11 @@ class EpuckEnv(gym.Env[np.ndarray, np.ndarray]):
 
 
 def register_envs() -> None:
-    """Register one Gymnasium id per task (idempotent)."""
-    for task in TASKS:
-        env_id = ENV_IDS[task]
-        if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point="epuck_sim.gym_env:EpuckEnv", kwargs={"task": task})
+    """Register one Gymnasium id per registered task (idempotent; call again after registering
+    a task of your own)."""
+    for task in task_names():
+        if env_id(task) not in gym.registry:
+            gym.register(id=env_id(task), entry_point="epuck_sim.gym_env:EpuckEnv", kwargs={"task": task})
 
 
 register_envs()

@@ -18,6 +18,7 @@ import numpy as np
 
 from .config import SimConfig
 from .constants import ARENA_SIZE, ROBOT_RADIUS, SENSOR_HEADINGS_DEG
+from .tasks import get_task
 
 DEFAULT_SENSOR_HEADINGS_DEG: tuple[float, ...] = SENSOR_HEADINGS_DEG
 DEFAULT_HALF_SIZE: float = ARENA_SIZE / 2
@@ -128,7 +129,7 @@ def world_snapshot(world: Any, arena: int = 0) -> dict[str, Any]:
         raise IndexError(f"arena index {arena} out of range: the world has {m} arena(s)")
     cfg = world.cfg
     step = int(world.arena_steps[arena])
-    navigation = cfg.task == "navigation"
+    task = cfg.task_spec
     return dict(
         task=cfg.task,
         poses=world.poses[arena].copy(),
@@ -137,10 +138,11 @@ def world_snapshot(world: Any, arena: int = 0) -> dict[str, Any]:
         names=robot_names(world.num_robots),
         boxes=world.boxes[arena].copy(),
         box_collected=world.box_collected[arena].copy(),
-        goal_center=cfg.goal_center if navigation else None,
-        goal_radius=cfg.goal_radius if navigation else 0.0,
-        # Navigation has no lights: its sensors read dark everywhere, so they are not drawn.
-        brightness=None if navigation else world.brightness[arena].copy(),
+        goal_center=cfg.goal_center if task.uses_goal else None,
+        goal_radius=cfg.goal_radius if task.uses_goal else 0.0,
+        # A task that does not see the lights (navigation) has none: its sensors read dark
+        # everywhere, so they are not drawn.
+        brightness=world.brightness[arena].copy() if task.sees_light else None,
         flags=world.flags[arena].copy(),
         half_size=cfg.arena_size / 2,
         robot_radius=ROBOT_RADIUS,
@@ -166,11 +168,11 @@ def frame_from_description(description: dict[str, Any], poses: np.ndarray, step:
         if key not in description:
             raise KeyError(f"arena description has no field {key!r}")
     task = str(description["task"])
+    spec = get_task(task)
     boxes = np.asarray(description["boxes"], dtype=np.float64).reshape(-1, 2)
     goal = description["goal"]
-    navigation = task == "navigation"
     brightness = None
-    if raw_light is not None and not navigation:
+    if raw_light is not None and spec.sees_light:
         brightness = raw_to_brightness(raw_light)
     return ArenaFrame(
         task=task,
@@ -180,8 +182,8 @@ def frame_from_description(description: dict[str, Any], poses: np.ndarray, step:
         names=tuple(description["robots"]),
         boxes=boxes,
         box_collected=np.zeros(len(boxes), bool) if box_collected is None else box_collected,
-        goal_center=tuple(goal["center"]) if navigation else None,
-        goal_radius=float(goal["radius"]) if navigation else 0.0,
+        goal_center=tuple(goal["center"]) if spec.uses_goal else None,
+        goal_radius=float(goal["radius"]) if spec.uses_goal else 0.0,
         brightness=brightness,
         flags=flags,
         trails=trails,
@@ -327,7 +329,7 @@ class ArenaRenderer:
             handles.append(Patch(facecolor="#ffe14d", edgecolor="#b59a00", label="goal area P"))
         handles.append(Line2D([], [], marker="o", ls="none", mfc="#4c72b0", mec="black", ms=8,
                               label="robot (arrow = heading)"))
-        flag_meaning = {"searching": "found a box", "navigation": "inside P"}.get(frame.task, "task flag")
+        flag_meaning = get_task(frame.task).flag_meaning
         handles.append(Line2D([], [], marker="o", ls="none", mfc="white", mec="#00c853", mew=2.5, ms=8,
                               label=f"task flag ({flag_meaning})"))
         if self.show_trails:
@@ -420,14 +422,7 @@ class ArenaRenderer:
 
 def _task_summary(frame: ArenaFrame) -> str:
     """One line of task progress for the title."""
-    n = frame.poses.shape[0]
-    if frame.task == "searching":
-        b = frame.boxes.shape[0]
-        return f"boxes collected {int(frame.box_collected.sum())}/{b}  |  {n} robots"
-    if frame.task == "navigation" and frame.goal_center is not None:
-        d = np.hypot(frame.poses[:, 0] - frame.goal_center[0], frame.poses[:, 1] - frame.goal_center[1])
-        return f"robots inside P {int((d < frame.goal_radius).sum())}/{n}"
-    return f"{n} robots"
+    return get_task(frame.task).summary(frame)
 
 
 def _robot_color(i: int) -> str:

@@ -25,6 +25,7 @@ from sensor_msgs.msg import Illuminance, Range
 from std_msgs.msg import Bool, Float32, String, UInt32
 
 from .proximity import PS_FIELD_OF_VIEW, PS_MAX_RANGE, PS_MIN_RANGE
+from .tasks import task_names
 
 # --------------------------------------------------------------------------- names
 
@@ -469,7 +470,6 @@ def twist_to_array(msg: Twist) -> np.ndarray:
 
 # --------------------------------------------------------------------------- description
 
-TASKS = ("searching", "navigation")
 DESCRIPTION_FIELDS = ("task", "num_robots", "robots", "boxes", "goal", "seed", "episode",
                       "control_period", "episode_steps", "light_encoding", "software")
 EPISODE_START_STAMP_KEY = "episode_start_stamp_ns"
@@ -564,8 +564,8 @@ def validate_description(desc: Mapping[str, Any]) -> dict[str, Any]:
         raise ContractError(f"arena description must be a JSON object, got {type(desc).__name__}")
     out = dict(desc)
     task = _require(desc, "task", (str,))
-    if task not in TASKS:
-        raise ContractError(f"arena description: field 'task' is {task!r}, expected one of {TASKS}")
+    if task not in task_names():
+        raise ContractError(f"arena description: field 'task' is {task!r}, expected one of {task_names()}")
     robots = _require(desc, "robots", (list, tuple))
     if not robots:
         raise ContractError("arena description: field 'robots' is empty")

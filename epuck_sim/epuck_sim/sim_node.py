@@ -59,12 +59,13 @@ from . import cdr
 from . import ros_contract as rc
 from .arena_markers import arena_markers
 from .config import DEFAULT_LIGHT_PRESET, LIGHT_PRESETS, SimConfig
-from .constants import ROBOT_RADIUS, SENSOR_HEADINGS, SENSOR_RADIUS, TASKS
+from .constants import ROBOT_RADIUS, SENSOR_HEADINGS, SENSOR_RADIUS
 from .lockstep import AdaptiveTimeout, CommandBook
 from .proximity import (PS_FIELD_OF_VIEW, PS_FRAME_RADIUS, PS_MAX_RANGE, PS_MIN_RANGE,
                         PS_RADIATION_INFRARED, proximity_ranges)
 from .ros_params import describe, require_choice, require_xy
 from .ros_spin import raw_publish, run_node
+from .tasks import task_names
 from .world import SwarmWorld
 
 MODES = ("lockstep", "realtime")
@@ -211,7 +212,7 @@ class SimNode(Node):
 
     # -- parameters ------------------------------------------------------------------------
     def _declare_parameters(self) -> None:
-        self.declare_parameter("task", "searching", describe(f"task, one of {TASKS}"))
+        self.declare_parameter("task", "searching", describe(f"task, one of {task_names()}"))
         self.declare_parameter("num_robots", 5, describe("number of robots", int_range=(1, 200)))
         self.declare_parameter("robot_prefix", rc.ROBOT_PREFIX, describe(
             "robot namespace prefix: robots are /<prefix>_0 ... /<prefix>_<n-1>"))
@@ -272,7 +273,7 @@ class SimNode(Node):
         return self.get_parameter(name).value
 
     def _make_config(self) -> SimConfig:
-        task = require_choice("task", self._p("task"), TASKS)
+        task = require_choice("task", self._p("task"), task_names())
         require_choice("mode", self._p("mode"), MODES)
         goal = require_xy("goal", self._p("goal"))
         boxes = self._boxes_param()
@@ -386,10 +387,10 @@ class SimNode(Node):
         for i in range(self.cfg.num_robots):
             if self.min_subscribers and self.cmd_subs[i].get_publisher_count() < 1:
                 out.append(self.cmd_subs[i].topic_name)
-            # Policy nodes subscribe the lights and the flag, and the pose for navigation.
+            # Policy nodes subscribe the lights and the flag, and the pose if their task needs it.
             # Odometry and /arena are not waited for: demonstrations need not record them, and
             # /arena is latched anyway.
-            pose_need = need if self.cfg.task == "navigation" else self.recorders
+            pose_need = need if self.cfg.task_spec.needs_pose else self.recorders
             for p, n in [(q, need) for q in self.ls_pubs[i]] + [
                     (self.flag_pubs[i], need), (self.pose_pubs[i], pose_need)]:
                 if p.get_subscription_count() < n:
@@ -573,7 +574,7 @@ class SimNode(Node):
 
         It carries the stamp of the episode's first step, so bag readers can split episodes
         by stamp whatever order DDS delivered the messages in."""
-        boxes = self.world.boxes[0].tolist() if self.cfg.task == "searching" else []
+        boxes = self.world.boxes[0].tolist() if self.cfg.task_spec.uses_boxes else []
         return rc.build_description(
             task=self.cfg.task, robots=self.names, boxes=boxes, goal_center=self.cfg.goal_center,
             goal_radius=self.cfg.goal_radius, seed=self.seed, episode=max(self.episode, 0),
@@ -669,11 +670,11 @@ class SimNode(Node):
 
     def markers(self, stamp: Any) -> Any:
         """The /arena MarkerArray of the current state."""
-        searching = self.cfg.task == "searching"
-        boxes = self.world.boxes[0] if searching else np.zeros((0, 2))
-        lit = ~self.world.box_collected[0] if searching else np.zeros(0, dtype=bool)
+        task = self.cfg.task_spec
+        boxes = self.world.boxes[0] if task.uses_boxes else np.zeros((0, 2))
+        lit = ~self.world.box_collected[0] if task.uses_boxes else np.zeros(0, dtype=bool)
         return arena_markers(rc.ARENA_FRAME, stamp, self.cfg.arena_size, boxes, lit, self.cfg.box_size,
-                             None if searching else self.cfg.goal_center, self.cfg.goal_radius,
+                             self.cfg.goal_center if task.uses_goal else None, self.cfg.goal_radius,
                              self.world.poses[0], self.names, ROBOT_RADIUS)
 
     # -- statistics ------------------------------------------------------------------------

@@ -27,17 +27,10 @@ class BatchedSwarmEnv:
         self.num_envs = self.num_arenas * self.num_robots
         self.obs_dim = cfg.obs_dim
         self.act_dim = ACTION_DIM
-        self.obs_low, self.obs_high = self._obs_bounds(cfg)
+        self.obs_low, self.obs_high = cfg.task_spec.observation_bounds(cfg.arena_size)
         self.act_low = -np.ones(ACTION_DIM, dtype=np.float32)
         self.act_high = np.ones(ACTION_DIM, dtype=np.float32)
         self._obs = self._flat_obs()
-
-    @staticmethod
-    def _obs_bounds(cfg: SimConfig) -> tuple[np.ndarray, np.ndarray]:
-        if cfg.task == "searching":
-            return np.zeros(cfg.obs_dim, dtype=np.float32), np.ones(cfg.obs_dim, dtype=np.float32)
-        diag = float(np.hypot(cfg.arena_size, cfg.arena_size))
-        return (np.array([0.0, -np.pi], dtype=np.float32), np.array([diag, np.pi], dtype=np.float32))
 
     def _flat_obs(self) -> np.ndarray:
         return self.world.observations.reshape(self.num_envs, self.obs_dim)

@@ -1,7 +1,7 @@
 """`SwarmWorld`: M arenas x N robots stepped together; the core every other API wraps.
 
 One step: sanitise (v, omega) -> physics (all arenas at once) -> poses -> light sensors ->
-box finding (searching) -> hand-made reward and task flag -> episode bookkeeping. All state
+box finding (tasks with boxes) -> the task's hand-made reward and flag -> episode bookkeeping. All state
 is exposed as numpy arrays with leading axes (M arenas, N robots). Randomness: layouts come
 from a generator seeded by (seed, arena, episode index of that arena) and sensor noise from
 a generator seeded by the world seed, so ``SwarmWorld(cfg, M, seed=s)`` replays bit for bit.
@@ -18,7 +18,7 @@ from .constants import LS_FRONT_LEFT, LS_FRONT_RIGHT, RAW_MAX, ROBOT_RADIUS
 from .kinematics import clip_twist
 from .light import LightModel, raw_to_brightness
 from .physics import SwarmPhysics
-from .tasks import navigation_reward, navigation_state, resolve_finds, searching_reward
+from .tasks import RewardParams, navigation_state, resolve_finds
 
 _LAYOUT_STREAM = 0x1A70
 _NOISE_STREAM = 0x2015E
@@ -29,8 +29,8 @@ _PLACEMENT_CHUNK = 16
 def sample_layout(cfg: SimConfig, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Random free initial layout: robot poses (N, 3) and box centres (B, 2), arena frame.
 
-    Robots keep PLACEMENT_CLEARANCE from walls and each other (and, for navigation, start
-    outside the goal area); boxes keep clear of walls and other boxes, and keep at least
+    Robots keep PLACEMENT_CLEARANCE from walls and each other (and, for a task that uses the
+    goal area, start outside it); boxes keep clear of walls and other boxes, and keep at least
     find_radius of free space in front of every robot so nothing is found at step 0.
     Rejection sampling: candidates come from rng in chunks of 16; the checks are plain
     Python on a handful of objects, which is much cheaper than numpy calls at this size.
@@ -39,7 +39,7 @@ def sample_layout(cfg: SimConfig, rng: np.random.Generator) -> tuple[np.ndarray,
     gap = PLACEMENT_CLEARANCE
     box_r = cfg.box_size / math.sqrt(2.0)
     gx, gy = cfg.goal_center
-    nav_keepout2 = (cfg.goal_radius + ROBOT_RADIUS + gap) ** 2 if cfg.task == "navigation" else -1.0
+    nav_keepout2 = (cfg.goal_radius + ROBOT_RADIUS + gap) ** 2 if cfg.task_spec.uses_goal else -1.0
 
     def place(out: list[tuple[float, float]], count: int, margin: float, fits: Callable[[float, float], bool],
               what: str) -> None:
@@ -91,6 +91,8 @@ class SwarmWorld:
         if isinstance(num_arenas, bool) or not isinstance(num_arenas, (int, np.integer)) or num_arenas < 1:
             raise ValueError(f"SwarmWorld: num_arenas must be an int >= 1 (got {num_arenas!r})")
         self.cfg = cfg
+        self.task = cfg.task_spec
+        self.reward_params = RewardParams.of(cfg)
         self.num_arenas = int(num_arenas)
         self.num_robots = cfg.num_robots
         self.num_boxes = cfg.effective_num_boxes
@@ -249,8 +251,7 @@ class SwarmWorld:
         d, th = navigation_state(self.poses, self.cfg.goal_center)
         self.nav_distance[mask] = d[mask]
         self.nav_theta[mask] = th[mask]
-        if self.cfg.task == "navigation":
-            self.flags[mask] = d[mask] < self.cfg.goal_radius
+        self.task.reset_flags(self, mask)
 
     # -- step ------------------------------------------------------------------------------
     def _as_command(self, value: Any, name: str) -> np.ndarray:
@@ -278,43 +279,38 @@ class SwarmWorld:
         self.arena_steps += 1
         lit = ~self.box_collected
         reading = self.light.measure(self.poses, self.boxes, lit, self._noise_rng)
-        b_prev = self.brightness
+        task = self.task
+        prev_state = task.reward_state(self.brightness, self._nav())
         self.raw_light = reading.raw
         self.brightness = (RAW_MAX - reading.raw) / RAW_MAX      # = raw_to_brightness, bit for bit
-        d_prev = self.nav_distance
         self.nav_distance, self.nav_theta = navigation_state(self.poses, cfg.goal_center)
-        if cfg.task == "searching":
+        found = np.zeros((self.num_arenas, self.num_robots), dtype=bool)
+        if task.uses_boxes:
             front = self.brightness[..., [LS_FRONT_RIGHT, LS_FRONT_LEFT]]
             if (front > cfg.find_threshold).any():     # rare: only then resolve which box
                 contrib, d2 = reading.front()
                 found, collected = resolve_finds(front, contrib, d2, lit, cfg.find_threshold, cfg.find_radius)
-            else:
-                found = np.zeros((self.num_arenas, self.num_robots), dtype=bool)
-                collected = np.zeros((self.num_arenas, self.num_boxes), dtype=bool)
-            if collected.any():
-                self.box_collected |= collected
-                self.box_collect_step[collected] = np.broadcast_to(self.arena_steps[:, None], collected.shape)[collected]
-                self.physics.remove_boxes(collected)
-            self.flags = found
-            self.rewards = searching_reward(b_prev[..., LS_FRONT_RIGHT], self.brightness[..., LS_FRONT_RIGHT],
-                                            b_prev[..., LS_FRONT_LEFT], self.brightness[..., LS_FRONT_LEFT],
-                                            found, cfg.r_box)
-        else:
-            self.flags = self.nav_distance < cfg.goal_radius
-            self.rewards = navigation_reward(d_prev, self.nav_distance, self.nav_theta, cfg.goal_radius,
-                                             cfg.r_goal, cfg.heading_weight)
-            first = self.flags & (self.first_reach_step < 0)
-            if first.any():
-                self.first_reach_step[first] = np.broadcast_to(self.arena_steps[:, None], first.shape)[first]
+                if collected.any():
+                    self.box_collected |= collected
+                    self.box_collect_step[collected] = np.broadcast_to(
+                        self.arena_steps[:, None], collected.shape)[collected]
+                    self.physics.remove_boxes(collected)
+        self.flags = task.step_flags(self, found)
+        self.rewards = task.reward(prev_state, task.reward_state(self.brightness, self._nav()), self.flags,
+                                   self.reward_params)
+        task.after_step(self)
         self.episode_returns += self.rewards
 
     # -- views -----------------------------------------------------------------------------
+    def _nav(self) -> np.ndarray:
+        """(M, N, 2) = (D, theta) of every robot."""
+        return np.stack([self.nav_distance, self.nav_theta], axis=-1)
+
     @property
     def observations(self) -> np.ndarray:
-        """(M, N, obs_dim) float32: searching 8 brightness values; navigation (D, theta)."""
-        if self.cfg.task == "searching":
-            return self.brightness.astype(np.float32)
-        return np.stack([self.nav_distance, self.nav_theta], axis=-1).astype(np.float32)
+        """(M, N, obs_dim) float32: the task's observation parts (brightness, (D, theta))."""
+        return self.task.compose(self.brightness if self.task.sees_light else None,
+                                 self._nav() if "goal" in self.task.observation else None)
 
     @property
     def arena_done(self) -> np.ndarray:
@@ -345,14 +341,6 @@ class SwarmWorld:
                 "episode_return": returns, "episode_return_mean": float(np.mean(returns)),
                 "path_length_m": [float(p) for p in self.path_length[m]],
             }
-            if cfg.task == "searching":
-                cs = np.sort(self.box_collect_step[m][self.box_collected[m]])
-                d["num_boxes"] = self.num_boxes
-                d["boxes_collected"] = int(self.box_collected[m].sum())
-                d["collect_times_s"] = [float(s * dt) for s in cs]
-                d["time_all_collected_s"] = float(cs[-1] * dt) if len(cs) == self.num_boxes else None
-            else:
-                d["fraction_in_goal_at_end"] = float(self.flags[m].mean())
-                d["time_to_first_reach_s"] = [float(s * dt) if s >= 0 else None for s in self.first_reach_step[m]]
+            d.update(self.task.episode_metrics(self, m))
             out.append(d)
         return out

@@ -7,7 +7,7 @@ import pytest
 from epuck_sim.config import SimConfig
 from epuck_sim.tasks import (navigation_reward, navigation_reward_from_features, navigation_state,
                              resolve_finds, searching_reward, searching_reward_from_features,
-                             true_reward_from_features, wrap_angle)
+                             RewardParams, get_task, wrap_angle)
 from epuck_sim.world import SwarmWorld
 
 
@@ -44,7 +44,8 @@ def test_true_reward_of_irl_features():
     np.testing.assert_allclose(searching_reward_from_features(raw, units="raw"), [0.05, 1.15])
     nav = np.array([[1.0, 0.9, 0.3, 0.0, 0.0], [0.20, 0.21, 3.0, math.pi, 1.0]])
     np.testing.assert_allclose(navigation_reward_from_features(nav, goal_radius=0.25), [0.101, 0.089])
-    np.testing.assert_allclose(true_reward_from_features("navigation", nav), [0.101, 0.089])
+    np.testing.assert_allclose(get_task("navigation").true_reward_from_features(nav, RewardParams()),
+                               [0.101, 0.089])
     with pytest.raises(ValueError, match="size 5"):
         searching_reward_from_features(np.zeros((3, 4)))
     with pytest.raises(ValueError, match="units"):

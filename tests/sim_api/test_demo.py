@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from epuck_sim.config import SimConfig
-from epuck_sim.demo import GoalSeekingController, PhototaxisController, RandomController, main, run_episode
+from epuck_sim.demo import main, run_episode
+from epuck_sim.tasks import RandomController, get_task
 
 
 def test_demo_writes_png_gif_and_prints_metrics(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -33,20 +34,20 @@ def test_demo_rejects_bad_options(tmp_path: Path, capsys: pytest.CaptureFixture[
 
 def test_goal_seeking_brings_most_robots_into_p() -> None:
     cfg = SimConfig(task="navigation", num_robots=5, episode_steps=400)
-    metrics = run_episode(cfg, GoalSeekingController(cfg.goal_radius), seed=0)
+    metrics = run_episode(cfg, get_task("navigation").scripted_controller(cfg.goal_radius), seed=0)
     assert metrics["fraction_in_goal_at_end"] >= 0.6
 
 
 def test_phototaxis_beats_random_driving() -> None:
     cfg = SimConfig(task="searching", num_robots=5, episode_steps=300)
-    photo = run_episode(cfg, PhototaxisController(5, seed=0), seed=4)
+    photo = run_episode(cfg, get_task("searching").scripted_controller(seed=0), seed=4)
     rand = run_episode(cfg, RandomController(seed=0), seed=4)
     assert photo["boxes_collected"] > rand["boxes_collected"]
 
 
 def test_goal_seeking_turns_towards_p() -> None:
     # theta > 0: P is on the robot's right, so the right wheel must be slower (turn right).
-    wheels = GoalSeekingController(0.25)(np.array([[1.0, 0.5], [1.0, -0.5]]))
+    wheels = get_task("navigation").scripted_controller(0.25)(np.array([[1.0, 0.5], [1.0, -0.5]]))
     assert wheels[0, 1] < wheels[0, 0] and wheels[1, 1] > wheels[1, 0]
 
 

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from epuck_sim.gym_env import ENV_IDS, EpuckEnv
+from epuck_sim.gym_env import EpuckEnv, env_id
 
 
 @pytest.mark.parametrize("task", ["searching", "navigation"])
 def test_check_env_passes_without_warnings(task: str) -> None:
-    env = gym.make(ENV_IDS[task], episode_steps=40)
+    env = gym.make(env_id(task), episode_steps=40)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # any checker warning fails the test
         check_env(env.unwrapped)
@@ -155,7 +155,7 @@ def test_non_finite_action_stops_the_robot() -> None:
 
 
 def test_works_in_a_gymnasium_vector_env() -> None:
-    envs = gym.make_vec(ENV_IDS["searching"], num_envs=2, vectorization_mode="sync", num_boxes=4)
+    envs = gym.make_vec(env_id("searching"), num_envs=2, vectorization_mode="sync", num_boxes=4)
     obs, _ = envs.reset(seed=[1, 2])
     assert obs.shape == (2, 8) and obs.dtype == np.float32
     obs, rewards, _, _, _ = envs.step(np.zeros((2, 2), np.float32))

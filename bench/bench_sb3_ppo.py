@@ -81,7 +81,7 @@ class Clock:
         w, c = time.perf_counter(), time.process_time()
         train_wall, train_cpu = w - self.t0 - self.paused_wall, c - self.c0 - self.paused_cpu
         res = evaluate(actor, self.sim_cfg, self.args.eval_episodes, self.args.eval_seed)
-        head = headline_metric(res["summary"])
+        head = headline_metric(res["summary"], self.sim_cfg.task)
         metric = float(head[1]) if head else float("nan")
         self.curve.append({"robot_steps": int(robot_steps), "train_wall_s": round(train_wall, 2),
                            "train_cpu_s": round(train_cpu, 2), "metric": metric})

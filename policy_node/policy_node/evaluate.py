@@ -22,6 +22,8 @@ import numpy as np
 
 from epuck_sim.config import SimConfig
 from epuck_sim.interrupts import Interrupted, StopSignals
+from epuck_sim.tasks import get_task, task_names
+from epuck_sim.tasks.base import mean_or_none
 from epuck_sim.vec_env import BatchedSwarmEnv
 
 from .actor import ActorPolicy, load_actor
@@ -33,8 +35,8 @@ BASELINES = ("random", "scripted")
 class ControllerPolicy:
     """A baseline controller behind the `act(obs, deterministic)` interface `evaluate` uses.
 
-    "random": uniform wheel commands in [-1, 1]; "scripted": epuck_sim.demo's phototaxis
-    (searching) or goal-seeking (navigation) controller. Both are seeded, so a run repeats;
+    "random": uniform wheel commands in [-1, 1]; "scripted": the task's hand-written
+    controller (epuck_sim.tasks). Both are seeded, so a run repeats;
     `deterministic` does not apply (random stays random). The controller is built at the first
     call, when the batch size (arenas x robots) is known.
     """
@@ -49,51 +51,23 @@ class ControllerPolicy:
     def describe(self) -> str:
         if self.name == "random":
             return "random: uniform wheel commands in [-1, 1]"
-        kind = "PhototaxisController" if self.task == "searching" else "GoalSeekingController"
-        return f"scripted: epuck_sim.demo.{kind}"
+        kind = type(get_task(self.task).scripted_controller(self._goal_radius, self._seed))
+        return f"scripted: {kind.__module__}.{kind.__name__}"
 
     def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
-        from epuck_sim.demo import GoalSeekingController, PhototaxisController, RandomController
         if self._controller is None:
-            if self.name == "random":
-                self._controller = RandomController(self._seed)
-            elif self.task == "searching":
-                self._controller = PhototaxisController(len(obs), seed=self._seed)
-            else:
-                self._controller = GoalSeekingController(self._goal_radius)
+            task = get_task(self.task)
+            self._controller = (task.random_controller(self._seed) if self.name == "random"
+                                else task.scripted_controller(self._goal_radius, self._seed))
         return np.asarray(self._controller(obs), np.float32)
-
-
-def _mean(values: list[float]) -> float | None:
-    return float(np.mean(values)) if values else None
 
 
 def summarise(task: str, episodes: list[dict[str, Any]]) -> dict[str, Any]:
     """Aggregate per-episode metric dicts (from the simulator) into one summary."""
     out: dict[str, Any] = {"episodes": len(episodes),
-                           "episode_return_mean": _mean([e["episode_return_mean"] for e in episodes]),
-                           "path_length_m_mean": _mean([p for e in episodes for p in e["path_length_m"]])}
-    if task == "searching":
-        collected = [e["boxes_collected"] for e in episodes]
-        all_times = [e["time_all_collected_s"] for e in episodes if e.get("time_all_collected_s") is not None]
-        out.update({
-            "boxes_collected": _mean(collected),
-            "boxes_collected_min": int(min(collected)) if collected else None,
-            "num_boxes": episodes[0]["num_boxes"] if episodes else None,
-            "fraction_episodes_all_collected": len(all_times) / len(episodes) if episodes else None,
-            "time_all_collected_s_mean": _mean(all_times),
-            "collect_time_s_mean": _mean([t for e in episodes for t in e["collect_times_s"]]),
-        })
-    else:
-        reach = [t for e in episodes for t in e["time_to_first_reach_s"]]
-        reached = [t for t in reach if t is not None]
-        out.update({
-            "fraction_in_goal_at_end": _mean([e["fraction_in_goal_at_end"] for e in episodes]),
-            "fraction_in_goal_at_end_min": min(e["fraction_in_goal_at_end"] for e in episodes) if episodes else None,
-            "fraction_reached": len(reached) / len(reach) if reach else None,
-            "time_to_first_reach_s_mean": _mean(reached),
-            "time_to_first_reach_s_max": max(reached) if reached else None,
-        })
+                           "episode_return_mean": mean_or_none([e["episode_return_mean"] for e in episodes]),
+                           "path_length_m_mean": mean_or_none([p for e in episodes for p in e["path_length_m"]])}
+    out.update(get_task(task).summarise(episodes))
     return out
 
 
@@ -138,7 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--policy", choices=("actor", *BASELINES), default="actor",
                         help="what drives the robots: the trained actor (default), uniform random wheel "
                              "commands, or the task's hand-written controller (needs --task)")
-    parser.add_argument("--task", choices=("searching", "navigation"),
+    parser.add_argument("--task", choices=task_names(),
                         help="task (default: the one recorded in the actor file)")
     parser.add_argument("--episodes", type=int, default=10, help="deterministic episodes (default %(default)s)")
     parser.add_argument("--seed", type=int, default=12345, help="layout seed (default %(default)s)")
@@ -184,7 +158,7 @@ def _main(args: argparse.Namespace) -> int:
                 raise ValueError("give an actor file or run directory, or --policy random|scripted")
             actor: ActorPolicy | ControllerPolicy = load_actor(args.actor)
             task = args.task or actor.task
-            if task not in ("searching", "navigation"):
+            if task not in task_names():
                 raise ValueError(f"{args.actor}: no task recorded in the actor file; pass --task")
         else:
             if args.actor is not None:

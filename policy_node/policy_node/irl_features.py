@@ -1,22 +1,16 @@
 """Feature extractor of the paper's Table 2: phi (Eq. 6), the per-robot shift, bins.
 
-Pure numpy, no ROS and no simulator import. It lives in policy_node, the lower of the two
-packages that use it (epuck_sim <- policy_node <- irl_trainer), so a policy node evaluates the
-learned reward on a robot with exactly the functions the offline IRL trains on; the trainer
-imports it from here directly. The reward network's file format is its neighbour,
-:mod:`policy_node.reward_model`.
+Pure numpy, no ROS. It lives in policy_node, the lower of the two packages that use it
+(epuck_sim <- policy_node <- irl_trainer), so a policy node evaluates the learned reward on a
+robot with exactly the functions the offline IRL trains on; the trainer imports it from here
+directly. The reward network's file format is its neighbour, :mod:`policy_node.reward_model`.
 
-Per step t of one robot in one episode the extractor emits 5 values:
+Per step t of one robot in one episode the extractor emits 5 values
+[a_{t-1}, a_t, b_{t-1}, b_t, flag_t], where (a, b) is the task's normalised pair (its
+`Task.raw_pair` passed through its `Task.phi`, Eq. 6; epuck_sim.tasks):
 
-* searching:  [b0_{t-1}, b0_t, b7_{t-1}, b7_t, flag_t]  (b = brightness of LS0 / LS7)
-* navigation: [D_{t-1}, D_t, theta_{t-1}, theta_t, flag_t]  (all normalised to [0, 1])
-
-phi (Eq. 6) maps a raw value s in [Min_Value, Max_Value] linearly onto [0, 1] so that
-Max_Value -> 1. For the light sensors the raw e-puck count is *higher = darker*, so the
-value that should map to 1 (brightest) is raw 0: Eq. 6 with Max_Value = 0 and
-Min_Value = 4095 gives phi(raw) = (4095 - raw) / 4095, the brightness of DESIGN.md s.3.
-D uses [0, 3] m and theta [-pi, pi] rad with the usual orientation. Values outside the
-range are clipped, so phi always lands in [0, 1].
+* searching:  a, b = brightness of LS0, LS7
+* navigation: a, b = D, theta (normalised to [0, 1])
 
 The t-1 value comes from a shift *within* one (robot, episode) sequence: the first state of
 every sequence has no predecessor and yields no feature row, so a shift never crosses an
@@ -30,38 +24,33 @@ segmented value inside its own range and the features in [0, 1].
 """
 from __future__ import annotations
 
-import math
 from typing import Iterable, Sequence
 
 import numpy as np
 
+from epuck_sim.constants import RAW_DARK as RAW_DARK_COUNT
+from epuck_sim.tasks import check_task, get_task
+from epuck_sim.tasks.phi import MAX_DISTANCE, angle_phi, distance_phi, light_phi, phi
+
 __all__ = [
-    "TASKS", "MODES", "NUM_FEATURES", "NUM_BINS", "RAW_DARK", "MAX_DISTANCE", "BIN_CENTRES",
-    "FEATURE_NAMES", "check_task", "check_mode", "phi", "light_phi", "distance_phi", "angle_phi",
+    "MODES", "NUM_FEATURES", "NUM_BINS", "RAW_DARK", "MAX_DISTANCE", "BIN_CENTRES",
+    "feature_names", "check_task", "check_mode", "phi", "light_phi", "distance_phi", "angle_phi",
     "segment", "normalise_raw", "normalise_obs", "assemble", "shift_features",
     "features_from_sequences", "features_from_obs", "denormalise", "segment_features",
     "apply_mode",
 ]
 
-TASKS = ("searching", "navigation")
 MODES = ("segmented", "continuous")
 NUM_FEATURES = 5
 NUM_BINS = 5
-RAW_DARK = 4095.0          # e-puck light count of total darkness (DESIGN.md s.3)
-MAX_DISTANCE = 3.0         # m, range of D
+RAW_DARK = float(RAW_DARK_COUNT)   # e-puck light count of total darkness (DESIGN.md s.3)
 BIN_CENTRES = (np.arange(NUM_BINS, dtype=np.float64) + 0.5) / NUM_BINS
 
-FEATURE_NAMES = {
-    "searching": ("b0_prev", "b0", "b7_prev", "b7", "flag"),
-    "navigation": ("D_prev", "D", "theta_prev", "theta", "flag"),
-}
 
 
-def check_task(task: str) -> str:
-    """Return task if it is known, else raise a ValueError naming it."""
-    if task not in TASKS:
-        raise ValueError(f"task must be one of {TASKS}, got {task!r}")
-    return task
+def feature_names(task: str) -> tuple[str, ...]:
+    """The 5 feature names of a task (a_prev, a, b_prev, b, flag)."""
+    return get_task(task).feature_names
 
 
 def check_mode(mode: str) -> str:
@@ -69,31 +58,6 @@ def check_mode(mode: str) -> str:
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
     return mode
-
-
-def phi(s: np.ndarray, min_value: float, max_value: float,
-        min_output: float = 0.0, max_output: float = 1.0) -> np.ndarray:
-    """Eq. 6: linear map with max_value -> max_output, min_value -> min_output, clipped."""
-    if max_value == min_value:
-        raise ValueError("phi needs max_value != min_value")
-    s = np.asarray(s, dtype=np.float64)
-    out = (max_output - min_output) / (max_value - min_value) * (s - max_value) + max_output
-    return np.clip(out, min_output, max_output)
-
-
-def light_phi(raw: np.ndarray) -> np.ndarray:
-    """Raw light count (0..4095, higher = darker) -> brightness in [0, 1] via Eq. 6."""
-    return phi(raw, min_value=RAW_DARK, max_value=0.0)
-
-
-def distance_phi(distance: np.ndarray) -> np.ndarray:
-    """Distance to P in metres (0..3) -> [0, 1]."""
-    return phi(distance, min_value=0.0, max_value=MAX_DISTANCE)
-
-
-def angle_phi(theta: np.ndarray) -> np.ndarray:
-    """Heading error in radians (-pi..pi) -> [0, 1]."""
-    return phi(theta, min_value=-math.pi, max_value=math.pi)
 
 
 def segment(x: np.ndarray) -> np.ndarray:
@@ -106,14 +70,10 @@ def segment(x: np.ndarray) -> np.ndarray:
 def normalise_raw(task: str, raw: np.ndarray) -> np.ndarray:
     """Table 2 input -> normalised pair per step.
 
-    raw: (T, 2) with columns (LS0 raw count, LS7 raw count) for searching or
-    (D in m, theta in rad) for navigation. Returns (T, 2) in [0, 1].
+    raw: (T, 2), the task's raw pair (searching: LS0, LS7 raw counts; navigation: D in m,
+    theta in rad). Returns (T, 2) in [0, 1].
     """
-    check_task(task)
-    raw = _as_2col(raw, "raw")
-    if task == "searching":
-        return light_phi(raw)
-    return np.stack([distance_phi(raw[:, 0]), angle_phi(raw[:, 1])], axis=1)
+    return get_task(task).phi(_as_2col(raw, "raw"))
 
 
 def normalise_obs(task: str, obs: np.ndarray) -> np.ndarray:
@@ -122,17 +82,10 @@ def normalise_obs(task: str, obs: np.ndarray) -> np.ndarray:
     Searching observations are already brightness (phi of the raw counts) for the 8
     sensors; LS0 and LS7 are columns 0 and 7. Navigation observations are (D, theta).
     """
-    check_task(task)
     obs = np.asarray(obs, dtype=np.float64)
     if obs.ndim != 2:
         raise ValueError(f"obs must be 2-D (batch, obs_dim), got shape {obs.shape}")
-    if task == "searching":
-        if obs.shape[1] != 8:
-            raise ValueError(f"searching obs needs 8 brightness columns, got {obs.shape[1]}")
-        return np.clip(obs[:, [0, 7]], 0.0, 1.0)
-    if obs.shape[1] != 2:
-        raise ValueError(f"navigation obs needs 2 columns (D, theta), got {obs.shape[1]}")
-    return np.stack([distance_phi(obs[:, 0]), angle_phi(obs[:, 1])], axis=1)
+    return get_task(task).pair_from_obs(obs)
 
 
 def assemble(prev: np.ndarray, cur: np.ndarray, flag: np.ndarray, mode: str) -> np.ndarray:
@@ -180,7 +133,7 @@ def features_from_sequences(task: str, sequences: Iterable[tuple[np.ndarray, np.
                             mode: str) -> np.ndarray:
     """Feature rows of many (robot, episode) sequences, each a pair (raw (T, 2), flags (T,))
     of Table 2 input (trajectories give it as ``states[:, [0, 7]]`` or ``states``)."""
-    check_task(task)
+    spec = get_task(task)
     check_mode(mode)
     rows = []
     for i, seq in enumerate(sequences):
@@ -191,7 +144,7 @@ def features_from_sequences(task: str, sequences: Iterable[tuple[np.ndarray, np.
             raise ValueError(f"sequence {i}: {len(raw)} states but {len(flags)} flags")
         if len(raw) < 2:
             continue
-        norm = normalise_raw(task, raw)
+        norm = spec.phi(raw)
         rows.append(assemble(norm[:-1], norm[1:], flags[1:], mode))
     if not rows:
         return np.empty((0, NUM_FEATURES), dtype=np.float32)
@@ -206,17 +159,11 @@ def features_from_obs(task: str, prev_obs: np.ndarray, obs: np.ndarray, flags: n
 
 def denormalise(task: str, features: np.ndarray) -> dict[str, np.ndarray]:
     """Continuous feature rows (B, 5) back to physical quantities (brightness, m, rad)."""
-    check_task(task)
+    spec = get_task(task)
     f = np.asarray(features, dtype=np.float64)
     if f.ndim != 2 or f.shape[1] != NUM_FEATURES:
         raise ValueError(f"features must have shape (B, {NUM_FEATURES}), got {f.shape}")
-    flag = f[:, 4] > 0.5
-    if task == "searching":
-        return {"b0_prev": f[:, 0], "b0": f[:, 1], "b7_prev": f[:, 2], "b7": f[:, 3],
-                "flag": flag}
-    return {"D_prev": f[:, 0] * MAX_DISTANCE, "D": f[:, 1] * MAX_DISTANCE,
-            "theta_prev": f[:, 2] * 2 * math.pi - math.pi,
-            "theta": f[:, 3] * 2 * math.pi - math.pi, "flag": flag}
+    return spec.denormalise(f)
 
 
 def _as_2col(a: np.ndarray | Sequence[Sequence[float]], name: str) -> np.ndarray:

@@ -2,7 +2,7 @@
 
 Run it in the robot's namespace, e.g.
 ``policy_node --ros-args -r __ns:=/epuck_3 -p actor_path:=recordings/experts/searching``.
-The task comes from the actor file (its metadata, else its observation size) unless ``task``
+The task comes from the actor file (its metadata; never guessed from its size) unless ``task``
 is set; with neither, the node names what to set and exits with code 2.
 
 It subscribes ``ls0..ls7`` and ``pose`` (relative names, so the namespace applies), builds the
@@ -74,10 +74,10 @@ from rclpy.serialization import deserialize_message
 
 from epuck_sim import cdr
 from epuck_sim import ros_contract as rc
-from epuck_sim import tasks
-from epuck_sim.constants import AXLE_LENGTH, OBS_DIM, OMEGA_MAX, TASKS, V_MAX, WHEEL_SPEED_MAX
+from epuck_sim.constants import AXLE_LENGTH, OMEGA_MAX, V_MAX, WHEEL_SPEED_MAX
 from epuck_sim.ros_params import describe, require_choice, require_xy
 from epuck_sim.ros_spin import raw_publish, run_node
+from epuck_sim.tasks import RewardParams, check_task, get_task, navigation_state, task_names
 
 from .actor import ActorPolicy, load_actor
 from .irl_features import normalise_raw
@@ -96,13 +96,11 @@ BIG_REQUEST_BYTES = 1 << 20  # after a request this large, give freed memory bac
 
 
 def task_of_actor(policy: ActorPolicy) -> str:
-    """The task an actor was trained for: its metadata, else the task of its observation size."""
-    if policy.task in TASKS:
-        return policy.task
-    matches = [t for t in TASKS if OBS_DIM[t] == policy.obs_dim]
-    if len(matches) != 1:
-        raise ValueError(f"the actor's observation size {policy.obs_dim} matches no task; set task")
-    return matches[0]
+    """The task an actor file records (its metadata); ValueError if it records none or an
+    unknown one: the task is never guessed from the observation size."""
+    if not policy.task:
+        raise ValueError("the actor file records no task; set -p task:=<task>")
+    return check_task(policy.task)
 
 
 def wheels_to_twist_scalar(left: float, right: float) -> tuple[float, float]:
@@ -144,13 +142,14 @@ class PolicyNode(Node):
         if not self.task:
             if not path:
                 raise ValueError("parameter 'task' is not set and there is no actor_path to take it "
-                                 f"from: set -p task:=<one of {TASKS}> or -p actor_path:=<actor>")
+                                 f"from: set -p task:=<one of {task_names()}> or -p actor_path:=<actor>")
             first_policy = load_actor(path, max_bytes=self._param("max_weights_bytes"))
             try:
                 self.task = task_of_actor(first_policy)
             except ValueError as exc:
                 raise ValueError(f"actor_path {path}: {exc}") from None
-        self.obs_dim = OBS_DIM[self.task]
+        self.task_spec = get_task(self.task)
+        self.obs_dim = self.task_spec.obs_dim
         self.light_encoding: str = self._param("light_encoding")
         self.lux_half: float = self._param("lux_half_brightness")
         self.deterministic: bool = self._param("deterministic")
@@ -160,6 +159,7 @@ class PolicyNode(Node):
         goal = self._param("goal")
         self.goal_center = (float(goal[0]), float(goal[1]))
         self.goal_radius: float = self._param("goal_radius")
+        self.reward_params = RewardParams(goal_radius=self.goal_radius)
         self.follow_description: bool = self._param("follow_arena_description")
 
         self._created = time.monotonic()
@@ -182,7 +182,7 @@ class PolicyNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._staged: dict[str, Any] = {}   # weights parsed by _prevalidate, used by _on_set_parameters
 
-        self.assembler = ObservationAssembler(need_pose=self.task == "navigation")
+        self.assembler = ObservationAssembler(need_pose=self.task_spec.needs_pose)
         self.flag = False
         self.pose: np.ndarray | None = None
         self.prev: np.ndarray | None = None      # reward state of the previous step
@@ -206,7 +206,7 @@ class PolicyNode(Node):
         # The flag first: the simulator publishes it first in a step.
         self._sensor_topics: list[tuple[str, Any, Callable[[bytes], None]]] = [
             ("task_flag", self._flag_t, self._on_flag)]
-        if self.task == "navigation":
+        if self.task_spec.needs_pose:
             self._sensor_topics.append(("pose", self._pose_t, self._on_pose))
         self._sensor_topics += [(kind, self._light_t, self._light_callback(i))
                                 for i, kind in enumerate(rc.LIGHT_KINDS)]
@@ -274,7 +274,7 @@ class PolicyNode(Node):
     # -- parameters ------------------------------------------------------------------------
     def _declare_parameters(self) -> None:
         self.declare_parameter("task", "", describe(
-            f"task, one of {TASKS}; empty: the task of the actor file (actor_path)"))
+            f"task, one of {task_names()}; empty: the task of the actor file (actor_path)"))
         self.declare_parameter("actor_path", "", describe(
             "safetensors actor file (or a directory holding actor.safetensors) to load; "
             "setting it at run time loads that file", read_only=False))
@@ -336,7 +336,7 @@ class PolicyNode(Node):
 
     def _validate_parameters(self) -> None:
         if self._param("task"):
-            require_choice("task", self._param("task"), TASKS)
+            require_choice("task", self._param("task"), task_names())
         require_choice("sensor_qos", self._param("sensor_qos"), SENSOR_QOS_MODES)
         require_choice("light_encoding", self._param("light_encoding"), LIGHT_ENCODINGS)
         require_xy("goal", self._param("goal"))
@@ -602,6 +602,7 @@ class PolicyNode(Node):
         if self.follow_description:
             self.goal_center = tuple(desc["goal"]["center"])
             self.goal_radius = desc["goal"]["radius"]
+            self.reward_params = RewardParams(goal_radius=self.goal_radius)
         self.description_received = True
         if not self._links_ready:
             self._on_link_timer()
@@ -639,16 +640,19 @@ class PolicyNode(Node):
         if pending is not None:
             self._on_step(pending)
 
-    def observation(self, reading: StepReading) -> tuple[np.ndarray, np.ndarray]:
-        """(actor observation (obs_dim,), reward state) of one complete step."""
-        if self.task == "searching":
+    def observation_parts(self, reading: StepReading) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """(brightness (8,), (D, theta)) of one complete step, each None if the task does not
+        use it."""
+        brightness = nav = None
+        if self.task_spec.sees_light:
             if self.light_encoding == "epuck_raw":
-                bl = raw_to_brightness_list(reading.light.tolist())
-                return np.array(bl, dtype=np.float32), np.array([bl[0], bl[7]])
-            b = to_brightness(reading.light, self.light_encoding, self.lux_half)
-            return b.astype(np.float32), np.array([b[0], b[7]])
-        d, theta = tasks.navigation_state(reading.pose, self.goal_center)
-        return np.array([d, theta], dtype=np.float32), np.array([float(d), float(theta)])
+                brightness = np.array(raw_to_brightness_list(reading.light.tolist()))
+            else:
+                brightness = to_brightness(reading.light, self.light_encoding, self.lux_half)
+        if self.task_spec.needs_pose:
+            d, theta = navigation_state(reading.pose, self.goal_center)
+            nav = np.array([float(d), float(theta)])
+        return brightness, nav
 
     def _on_step(self, reading: StepReading) -> None:
         if not self._links_ready:
@@ -659,7 +663,9 @@ class PolicyNode(Node):
         if reading.pose is not None and not self._pose_ok(reading.pose):
             self._answer_bad_pose(reading)
             return
-        obs, state = self.observation(reading)
+        brightness, nav = self.observation_parts(reading)
+        obs = self.task_spec.compose(brightness, nav)
+        state = self.task_spec.reward_state(brightness, nav)
         policy = self.policy
         if policy is None:
             v, w = 0.0, 0.0
@@ -679,7 +685,7 @@ class PolicyNode(Node):
             self.prev_norm = None
         self.prev_stamp = reading.stamp_ns
         model = self.reward_model
-        norm = self.irl_pair(reading, state) if model is not None else None
+        norm = self.irl_pair(reading, brightness, nav) if model is not None else None
         if self.reward_pub is not None and self.prev is not None:
             self._reward_out(cdr.encode_float32(self.reward(self.prev, state)))
             self.rewards_published += 1
@@ -710,22 +716,24 @@ class PolicyNode(Node):
             f"arena (|x|, |y| <= {self.arena_half + ARENA_MARGIN} m): stop command, no reward "
             f"({self.bad_poses} such steps so far)", throttle_duration_sec=5.0)
 
-    def irl_pair(self, reading: StepReading, state: np.ndarray) -> np.ndarray:
+    def irl_pair(self, reading: StepReading, brightness: np.ndarray | None,
+                 nav: np.ndarray | None) -> np.ndarray:
         """Table 2's normalised pair of one step, as the offline IRL computes it from a bag:
-        phi of the LS0/LS7 raw counts (searching) or of (D, theta) (navigation)."""
-        if self.task == "searching":
+        the task's phi of its raw pair (raw light counts; (D, theta) from the pose)."""
+        task = self.task_spec
+        raw_light = np.full((1, 8), RAW_DARK_COUNT)
+        if brightness is not None:
             if self.light_encoding == "epuck_raw":
-                raw = np.nan_to_num(reading.light[[0, 7]], nan=RAW_DARK_COUNT, posinf=RAW_DARK_COUNT,
-                                    neginf=0.0)
-                return normalise_raw("searching", raw.reshape(1, 2))[0]
-            return np.clip(state, 0.0, 1.0)       # lux: brightness is already in [0, 1]
-        return normalise_raw("navigation", state.reshape(1, 2))[0]
+                raw_light = np.nan_to_num(reading.light, nan=RAW_DARK_COUNT, posinf=RAW_DARK_COUNT,
+                                          neginf=0.0).reshape(1, -1)
+            else:                                 # lux: the count whose phi is the brightness
+                raw_light = (RAW_DARK_COUNT * (1.0 - np.clip(brightness, 0.0, 1.0))).reshape(1, -1)
+        nav_rows = np.zeros((1, 2)) if nav is None else nav.reshape(1, 2)
+        return normalise_raw(self.task, task.raw_pair(raw_light, nav_rows))[0]
 
     def reward(self, prev: np.ndarray, state: np.ndarray) -> float:
-        """Hand-made reward of the step prev -> state (Eqs. 1-2 or 3-4)."""
-        if self.task == "searching":
-            return float(tasks.searching_reward(prev[0], state[0], prev[1], state[1], self.flag))
-        return float(tasks.navigation_reward(prev[0], state[0], state[1], self.goal_radius))
+        """The task's hand-made reward of the step prev -> state (Eqs. 1-2 or 3-4)."""
+        return float(self.task_spec.reward(prev, state, self.flag, self.reward_params))
 
 
 def _wait_for_readers(node: PolicyNode, timeout: float = 3.0) -> None:

@@ -26,7 +26,9 @@ import numpy as np
 from safetensors.numpy import load as _st_load_numpy
 from safetensors.numpy import save as _st_save_numpy
 
-from .irl_features import MODES, NUM_FEATURES, TASKS, apply_mode, assemble
+from epuck_sim.tasks import task_names
+
+from .irl_features import MODES, NUM_FEATURES, apply_mode, assemble
 from .safe_weights import check_arrays, parse_safetensors
 
 FORMAT = "swarm-irl-reward-net/1"
@@ -53,8 +55,8 @@ def parse_reward_weights(data: bytes, source: str = "reward weights", max_bytes:
         raise ValueError(f"{source}: metadata format is {meta.get('format')!r}, expected {FORMAT!r}")
     check_arrays(tensors, EXPECTED_SHAPES, source)
     task = meta.get("task")
-    if task not in TASKS:
-        raise ValueError(f"{source}: metadata task is {task!r}, expected one of {TASKS}")
+    if task not in task_names():
+        raise ValueError(f"{source}: metadata task is {task!r}, expected one of {task_names()}")
     if expected_task is not None and task != expected_task:
         raise ValueError(f"{source}: reward network of task {task!r}, this robot runs {expected_task!r}")
     if meta.get("mode") not in MODES:
@@ -70,8 +72,8 @@ def reward_weights_bytes(tensors: Mapping[str, np.ndarray], task: str, mode: str
     The result is checked with :func:`parse_reward_weights` before it is returned, so a
     writer cannot produce a file the readers refuse (e.g. NaN weights, a wrong shape).
     """
-    if task not in TASKS:
-        raise ValueError(f"reward weights: task must be one of {TASKS}, got {task!r}")
+    if task not in task_names():
+        raise ValueError(f"reward weights: task must be one of {task_names()}, got {task!r}")
     if mode not in MODES:
         raise ValueError(f"reward weights: mode must be one of {MODES}, got {mode!r}")
     arrays = {k: np.ascontiguousarray(np.asarray(v), dtype=np.float32) for k, v in tensors.items()}

@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from epuck_sim.interrupts import Interrupted, StopSignals
+from epuck_sim.tasks import get_task, task_names
 
 from .actor import ActorPolicy
 from .ppo import checkpoint as ckpt
@@ -62,12 +63,13 @@ class TrainResult:
     resumed_from_update: int | None = None
 
 
-def headline_metric(metrics: dict[str, Any]) -> tuple[str, float] | None:
-    """The task metric shown in logs: boxes collected (searching) or fraction inside P (navigation)."""
-    for key in ("boxes_collected", "fraction_in_goal_at_end"):
-        if key in metrics and metrics[key] is not None:
-            return key, float(metrics[key])
-    return None
+def headline_metric(metrics: dict[str, Any], task: str | None = None) -> tuple[str, float] | None:
+    """The task metric shown in logs: the metric of `task` (default: the task the metrics name)."""
+    task = task or metrics.get("task")
+    key = get_task(task).metric if task in task_names() else None
+    if key is None or metrics.get(key) is None:
+        return None
+    return key, float(metrics[key])
 
 
 def _reset(env: Any, seed: int) -> np.ndarray:
@@ -254,7 +256,7 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
                 finished_returns.extend(ep_return[dones].tolist())
                 ep_return[dones] = 0.0
                 for m in info.get("episode_metrics", []):
-                    head = headline_metric(m)
+                    head = headline_metric(m, task)
                     if head is not None:
                         metric_name = head[0]
                         finished_metrics.append(head[1])
@@ -295,7 +297,7 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
             t0 = time.perf_counter()
             last_eval = eval_fn(learner.policy(cfg, robot_steps, task))
             timings["eval_s"] += time.perf_counter() - t0
-            head = headline_metric(last_eval.get("summary", last_eval))
+            head = headline_metric(last_eval.get("summary", last_eval), task)
             row["eval_metric"] = head[1] if head else ""
             if out:
                 _write_json(out / "eval.json", {"update": update, "robot_steps": robot_steps, **last_eval})
@@ -353,7 +355,7 @@ def _fmt(value: Any) -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="swarm-train", description="Train a shared PPO actor for an E-puck swarm task.")
-    parser.add_argument("--task", choices=("searching", "navigation"), required=True)
+    parser.add_argument("--task", choices=task_names(), required=True)
     parser.add_argument("--num-robots", type=int, default=5, help="robots per arena (default %(default)s)")
     parser.add_argument("--num-boxes", type=int, default=10, help="boxes per arena, searching (default %(default)s)")
     parser.add_argument("--num-arenas", type=int, default=4,

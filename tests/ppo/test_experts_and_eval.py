@@ -68,7 +68,7 @@ def test_eval_cli_random_and_scripted_baselines(tmp_path):
         runs[policy] = json.loads(out.read_text())
         assert runs[policy]["actor"] is None and runs[policy]["policy"].startswith(policy)
         assert json.loads(run.stdout)["summary"] == runs[policy]["summary"]
-    assert "GoalSeekingController" in runs["scripted"]["policy"]
+    assert "NavigationController" in runs["scripted"]["policy"]
     # the goal-seeking controller parks most robots inside P, random driving almost none
     assert runs["scripted"]["summary"]["fraction_in_goal_at_end"] >= 0.6
     assert runs["random"]["summary"]["fraction_in_goal_at_end"] <= 0.3

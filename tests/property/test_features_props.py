@@ -7,6 +7,7 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 from hypothesis.extra import numpy as hnp
 
+from epuck_sim.tasks import task_names
 from policy_node import irl_features as F
 
 SETTINGS = settings(max_examples=50, deadline=None)
@@ -53,7 +54,7 @@ def _sequences(task):
 
 
 @SETTINGS
-@given(st.sampled_from(F.TASKS), st.data())
+@given(st.sampled_from(task_names()), st.data())
 def test_shift_never_crosses_a_sequence_and_modes_agree(task, data):
     seqs = data.draw(_sequences(task))
     raws = [np.array(r, np.float64) for r, _ in seqs]

@@ -47,6 +47,11 @@ class RewardParams:
         return cls(float(cfg.goal_radius), float(cfg.r_box), float(cfg.r_goal), float(cfg.heading_weight))
 
 
+def mean_or_none(values: list[float]) -> float | None:
+    """The mean of a list, None for an empty one (JSON-able)."""
+    return float(np.mean(values)) if values else None
+
+
 class RandomController:
     """Uniform random wheel commands in [-1, 1] (seeded): every task's random baseline and the
     random part of the EPIC coverage distribution."""
@@ -156,6 +161,11 @@ class Task(ABC):
     @abstractmethod
     def episode_metrics(self, world: Any, arena: int) -> dict[str, Any]:
         """The task's metrics of arena `arena`'s current episode (`metric` among them)."""
+
+    @abstractmethod
+    def summarise(self, episodes: list[dict[str, Any]]) -> dict[str, Any]:
+        """The task's part of an evaluation summary over episode metric dicts (`metric` among
+        its keys, as the mean over the episodes)."""
 
     @abstractmethod
     def progress(self, world: Any, arena: int, robot: int) -> dict[str, Any]:

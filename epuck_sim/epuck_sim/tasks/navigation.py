@@ -14,7 +14,7 @@ import numpy as np
 
 from ..constants import OMEGA_MAX, V_MAX
 from ..kinematics import twist_to_wheels
-from .base import Controller, RewardParams, Task
+from .base import Controller, RewardParams, Task, mean_or_none
 from .phi import MAX_DISTANCE, angle_phi, distance_phi
 
 R_GOAL: float = 0.1
@@ -95,6 +95,17 @@ class Navigation(Task):
         dt = world.cfg.control_period
         return {"fraction_in_goal_at_end": float(world.flags[arena].mean()),
                 "time_to_first_reach_s": [float(s * dt) if s >= 0 else None for s in world.first_reach_step[arena]]}
+
+    def summarise(self, episodes: list[dict[str, Any]]) -> dict[str, Any]:
+        reach = [t for e in episodes for t in e["time_to_first_reach_s"]]
+        reached = [t for t in reach if t is not None]
+        return {
+            "fraction_in_goal_at_end": mean_or_none([e["fraction_in_goal_at_end"] for e in episodes]),
+            "fraction_in_goal_at_end_min": min(e["fraction_in_goal_at_end"] for e in episodes) if episodes else None,
+            "fraction_reached": len(reached) / len(reach) if reach else None,
+            "time_to_first_reach_s_mean": mean_or_none(reached),
+            "time_to_first_reach_s_max": max(reached) if reached else None,
+        }
 
     def progress(self, world: Any, arena: int, robot: int) -> dict[str, Any]:
         return {"distance_to_goal": float(world.nav_distance[arena, robot])}

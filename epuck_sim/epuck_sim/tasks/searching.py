@@ -12,7 +12,7 @@ import numpy as np
 
 from ..constants import LS_FRONT_LEFT, LS_FRONT_RIGHT, OMEGA_MAX, RAW_MAX, V_MAX
 from ..kinematics import twist_to_wheels
-from .base import Controller, RewardParams, Task
+from .base import Controller, RewardParams, Task, mean_or_none
 from .phi import light_phi
 
 R_BOX: float = 1.1
@@ -102,6 +102,18 @@ class Searching(Task):
         return {"num_boxes": world.num_boxes, "boxes_collected": int(world.box_collected[arena].sum()),
                 "collect_times_s": [float(s * dt) for s in cs],
                 "time_all_collected_s": float(cs[-1] * dt) if len(cs) == world.num_boxes else None}
+
+    def summarise(self, episodes: list[dict[str, Any]]) -> dict[str, Any]:
+        collected = [e["boxes_collected"] for e in episodes]
+        all_times = [e["time_all_collected_s"] for e in episodes if e.get("time_all_collected_s") is not None]
+        return {
+            "boxes_collected": mean_or_none(collected),
+            "boxes_collected_min": int(min(collected)) if collected else None,
+            "num_boxes": episodes[0]["num_boxes"] if episodes else None,
+            "fraction_episodes_all_collected": len(all_times) / len(episodes) if episodes else None,
+            "time_all_collected_s_mean": mean_or_none(all_times),
+            "collect_time_s_mean": mean_or_none([t for e in episodes for t in e["collect_times_s"]]),
+        }
 
     def progress(self, world: Any, arena: int, robot: int) -> dict[str, Any]:
         return {"boxes_collected": int(world.box_collected[arena].sum())}

@@ -71,8 +71,8 @@ def random_policy(seed: int) -> Callable[[np.ndarray], np.ndarray]:
 
 def seeker_policy(cfg: SimConfig, seed: int) -> Callable[[np.ndarray], np.ndarray]:
     """Braitenberg seeker on the brightness above ambient + 3 noise sigmas."""
-    from irl_trainer.irl.controllers import SearchingController
-    ctrl = SearchingController(seed=seed)
+    from epuck_sim.tasks import get_task
+    ctrl = get_task("searching").scripted_controller(seed=seed)
     prof = sensor_profile(cfg)
     floor = prof["ambient_brightness"] + 3.0 * prof["noise_sigma_brightness"]
     return lambda obs: ctrl(np.maximum(np.asarray(obs, np.float64) - floor, 0.0))

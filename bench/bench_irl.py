@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from irl_trainer.algorithm.config import BUDGETS, RECIPES, IRLConfig
-from irl_trainer.cli import DEFAULT_DEMOS, PAPER_SETTINGS, expert_dir
+from irl_trainer.cli import DEFAULT_DEMOS, expert_dir, paper_settings
 from irl_trainer.loop import run_irl
 from _results import BenchRun  # bench/_results.py: the results file with command, commit, dates, load
 
@@ -41,7 +41,7 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--budget", choices=tuple(BUDGETS), default="paper")
     p.add_argument("--recipe", choices=tuple(RECIPES), default="default")
-    p.add_argument("--tasks", nargs="+", default=[t for t, _ in PAPER_SETTINGS])
+    p.add_argument("--tasks", nargs="+", default=[t for t, _ in paper_settings()])
     p.add_argument("--rounds", type=int, default=None)
     p.add_argument("--robot-steps-per-round", type=int, default=None)
     p.add_argument("--other-modes", action="store_true",
@@ -51,7 +51,7 @@ def main() -> int:
     p.add_argument("--out", type=Path, default=None, help="keep outputs here (default: temp)")
     args = p.parse_args()
     run = BenchRun("irl")
-    modes = dict(PAPER_SETTINGS)
+    modes = dict(paper_settings())
     if args.other_modes:
         modes = {t: ("continuous" if m == "segmented" else "segmented") for t, m in modes.items()}
     overrides: dict = {"seed": args.seed}

@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from irl_trainer.algorithm.config import BUDGETS, RECIPES, IRLConfig, fields_by_name
-from irl_trainer.irl.sequences import TASK_METRIC
+from epuck_sim.tasks import get_task
 from irl_trainer.loop import run_irl
 from _results import REPO, BenchRun  # bench/_results.py: command, commit, dates, load
 
@@ -181,7 +181,7 @@ def main() -> int:
                 run = {"seed": seed, "mode": mode, "status": result["status"], "rounds": rows,
                        "returned_round": sel, "returned": rows[sel] if sel is not None else None,
                        "turned": turned([x["ratio"] for x in rows]),
-                       "expert": result["expert"]["scores"].get(TASK_METRIC[task]),
+                       "expert": result["expert"]["scores"].get(get_task(task).metric),
                        "light_preset": result["arena"]["learner"].get("light_preset"),
                        "wall_s": round(wall, 1), "phases_s": result["timing_s"],
                        "rounds_read_back": 0 if args.fresh else before,

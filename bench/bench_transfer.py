@@ -66,7 +66,7 @@ def main() -> int:
     for run_dir in runs:
         task = read_run(run_dir).task
         # --settings names settings of both tasks: each run takes those of its task
-        chosen = [n for n in args.settings if task in SETTINGS[n].tasks] if args.settings else None
+        chosen = [n for n in args.settings if SETTINGS[n].applies_to(task)] if args.settings else None
         if args.settings:
             skipped = sorted(set(args.settings) - set(chosen))
             if skipped:

@@ -33,8 +33,8 @@ class ScoreSettings:
 
 
 def task_metric(task: str) -> str:
-    from irl_trainer.irl.sequences import TASK_METRIC
-    return TASK_METRIC[task]
+    from epuck_sim.tasks import get_task
+    return get_task(task).metric
 
 
 def evaluate(task: str, act: Act, sim_cfg: Any, s: ScoreSettings) -> tuple[dict[str, Any], np.ndarray]:
@@ -45,7 +45,7 @@ def evaluate(task: str, act: Act, sim_cfg: Any, s: ScoreSettings) -> tuple[dict[
 
 def random_rows(task: str, sim_cfg: Any, s: ScoreSettings) -> np.ndarray:
     """The uniform-random policy's rows (2 episodes, as swarm-irl's coverage uses)."""
-    from irl_trainer.irl.controllers import RandomController
+    from epuck_sim.tasks import RandomController
     from irl_trainer.loop import evaluate_policy
     _scores, rows = evaluate_policy(task, RandomController(s.seed), sim_cfg, 2, s.seed + 7)
     return rows

@@ -19,13 +19,24 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from epuck_sim.interrupts import Interrupted, StopSignals
-from policy_node.irl_features import MODES, TASKS
+from epuck_sim.tasks import get_task, task_names
+from policy_node.irl_features import MODES
 
 log = logging.getLogger("swarm_irl")
 
-#: the paper's two settings (Section 4): searching with segmented, navigation with continuous features
-PAPER_SETTINGS = (("searching", "segmented"), ("navigation", "continuous"))
-ALL_SETTINGS = tuple((t, m) for t in TASKS for m in MODES)
+
+
+def paper_settings() -> tuple[tuple[str, str], ...]:
+    """(task, its paper feature mode) for every registered task (Section 4: searching with
+    segmented, navigation with continuous features)."""
+    return tuple((t, get_task(t).default_mode) for t in task_names())
+
+
+def all_settings() -> tuple[tuple[str, str], ...]:
+    """Every (task, mode) pair."""
+    return tuple((t, m) for t in task_names() for m in MODES)
+
+
 DEFAULT_DEMOS = Path("recordings/demos")
 
 def expert_dir(demos: Path, task: str) -> Path:
@@ -54,12 +65,12 @@ def add_config_arguments(p: argparse.ArgumentParser, budget: str, with_setting: 
     """--budget, --recipe and one flag per IRLConfig field (generated from the dataclass:
     types, choices and help from its metadata). Unset flags keep the preset's value.
     with_setting: also --task and --mode (required)."""
-    from .algorithm.config import BUDGETS, RECIPES, IRLConfig, fields_by_name, help_text, \
+    from .algorithm.config import BUDGETS, RECIPES, IRLConfig, choices_of, fields_by_name, help_text, \
         mapping_keys, option_fields, option_kind
     if with_setting:
         for name in ("task", "mode"):
             f = fields_by_name(IRLConfig)[name]
-            p.add_argument(flag(name), dest=name, choices=f.metadata["choices"], required=True,
+            p.add_argument(flag(name), dest=name, choices=choices_of(f), required=True,
                            help=f.metadata["help"])
     p.add_argument("--budget", choices=tuple(BUDGETS), default=budget,
                    help="named budget the flags below start from (default %(default)s)")
@@ -77,7 +88,7 @@ def add_config_arguments(p: argparse.ArgumentParser, budget: str, with_setting: 
             g.add_argument(flag(f.name), dest=f.name, action=argparse.BooleanOptionalAction,
                            default=None, help=text)
         elif kind == "choice":
-            g.add_argument(flag(f.name), dest=f.name, choices=f.metadata["choices"], default=None,
+            g.add_argument(flag(f.name), dest=f.name, choices=choices_of(f), default=None,
                            help=text)
         elif kind == "mapping":
             g.add_argument(flag(f.name), dest=f.name, action="append", type=_assignment_type(f),
@@ -137,7 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_args(r)
 
     d = sub.add_parser("demos", help="record demonstration bags from an actor or the scripted expert")
-    d.add_argument("--task", choices=TASKS, required=True)
+    d.add_argument("--task", choices=task_names(), required=True)
     d.add_argument("--actor", type=Path, default=None,
                    help="actor.safetensors of a trained expert (default: the scripted controller)")
     d.add_argument("--episodes", type=int, default=4, help="arena-episodes (default %(default)s)")
@@ -200,7 +211,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """swarm-irl reproduce: run each setting, write <out>/<task>_<mode>/ and summary.json."""
     from .loop import run_irl
-    settings = ALL_SETTINGS if args.all_modes else PAPER_SETTINGS
+    settings = all_settings() if args.all_modes else paper_settings()
     missing = [expert_dir(args.demos, t) for t in sorted({t for t, _ in settings})
                if not expert_dir(args.demos, t).exists()]
     if missing:
@@ -254,7 +265,6 @@ def cmd_demos(args: argparse.Namespace) -> int:
     """swarm-irl demos: simulate expert episodes and write them as a contract bag."""
     from epuck_sim.config import SimConfig
     from .irl import adapters
-    from .irl.controllers import expert_controller
     from .irl.rollouts import collect_episodes
     check_out_dir(args.out, create=False)
     cfg = SimConfig(task=args.task)
@@ -262,7 +272,7 @@ def cmd_demos(args: argparse.Namespace) -> int:
         actor = adapters.load_actor_policy(args.actor)
         act = lambda o: actor.act(o, deterministic=True)
     else:
-        act = expert_controller(args.task, cfg.goal_radius, seed=args.seed)
+        act = cfg.task_spec.scripted_controller(cfg.goal_radius, seed=args.seed)
     world = adapters.make_world(cfg, args.episodes, args.seed)
     _, episodes = collect_episodes(world, act, seed=args.seed)
     path = adapters.write_states_bag(args.out, args.task, episodes, cfg, seed=args.seed)

@@ -30,13 +30,13 @@ from typing import Any, Callable
 import numpy as np
 
 from epuck_sim.config import SimConfig
+from epuck_sim.tasks import get_task
 
 from . import metrics as M
 from .algorithm.config import HISTORIES, IRLConfig
 from policy_node.irl_features import apply_mode
 from .irl import adapters
 from .irl.completion import trim_at_completion, trimmed_fraction
-from .irl.controllers import RandomController
 from .irl.reward_env import DEFAULT_POTENTIAL_WEIGHT, LearnedRewardEnv, ppo_reward
 from .irl.selection import warm_start_round
 from .irl.rollouts import collect_episodes
@@ -315,7 +315,7 @@ def sequence_scores(task: str, sequences: list[Any], goal_radius: float) -> dict
 
 def random_policy_rows(cfg: IRLConfig, sim_cfg: SimConfig) -> tuple[dict[str, Any], np.ndarray]:
     """Scores and continuous feature rows of the uniform-random policy (2 seeded episodes)."""
-    return evaluate_policy(cfg.task, RandomController(cfg.seed), sim_cfg, episodes=2,
+    return evaluate_policy(cfg.task, get_task(cfg.task).random_controller(cfg.seed), sim_cfg, episodes=2,
                            seed=cfg.seed + 7)
 
 

@@ -25,9 +25,9 @@ from typing import Callable
 import numpy as np
 from scipy import stats
 
-from epuck_sim import tasks as sim_tasks
+from epuck_sim.tasks import RewardParams, get_task
 
-from policy_node.irl_features import NUM_FEATURES, check_task, denormalise
+from policy_node.irl_features import NUM_FEATURES, denormalise
 
 RewardFn = Callable[[np.ndarray], np.ndarray]
 
@@ -35,15 +35,14 @@ RewardFn = Callable[[np.ndarray], np.ndarray]
 def true_reward(task: str, features: np.ndarray, goal_radius: float = 0.25) -> np.ndarray:
     """The hand-made reward (Eqs. 1-4) of normalised continuous feature rows.
 
-    Rows are mapped back to brightness / metres / radians and handed to the simulator's own
-    reward functions, so metrics and training share one definition of the true reward.
+    Rows are mapped back to physical units (`Task.denormalise`: brightness, metres, radians)
+    and handed to the task's own reward, so metrics and training share one definition of the
+    true reward.
     """
-    check_task(task)
-    f = _check_rows(features, "features")
-    if task == "navigation":
-        q = denormalise(task, f)
-        f = np.stack([q["D_prev"], q["D"], q["theta_prev"], q["theta"], q["flag"]], axis=1)
-    return np.asarray(sim_tasks.true_reward_from_features(task, f, goal_radius), dtype=np.float64)
+    spec = get_task(task)
+    q = denormalise(task, _check_rows(features, "features"))
+    f = np.stack([np.asarray(q[name], dtype=np.float64) for name in spec.feature_names], axis=1)
+    return np.asarray(spec.true_reward_from_features(f, RewardParams(goal_radius=goal_radius)), dtype=np.float64)
 
 
 def pearson(a: np.ndarray, b: np.ndarray) -> float:

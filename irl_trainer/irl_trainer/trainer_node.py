@@ -48,7 +48,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from epuck_sim import ros_contract as rc
 from epuck_sim.interrupts import Interrupted, StopSignals
-from epuck_sim.constants import TASKS
+from epuck_sim.tasks import get_task, task_names
 from epuck_sim.ros_params import describe, require_choice
 
 from policy_node.irl_features import MODES
@@ -58,8 +58,6 @@ from .algorithm.config import (BUDGETS, RECIPES, IRLConfig, help_text, option_fi
                                parse_assignment)
 from .loop import load_expert
 
-#: the paper's feature mode of each task (mode:="" picks it)
-PAPER_MODE = {"searching": "segmented", "navigation": "continuous"}
 #: seconds between the recorder's metadata.yaml refreshes while the trainer records
 METADATA_INTERVAL = 0.2
 
@@ -75,8 +73,9 @@ class TrainerNode(Node):
         super().__init__("trainer_node", **kwargs)
         self._declare_parameters()
         p = self._param
-        self.task: str = require_choice("task", p("task"), TASKS)
-        mode = p("mode") or PAPER_MODE[self.task]
+        self.task: str = require_choice("task", p("task"), task_names())
+        self.task_spec = get_task(self.task)
+        mode = p("mode") or self.task_spec.default_mode
         self.mode: str = require_choice("mode", mode, MODES)
         # every IRLConfig field is checked here, before any wait on the graph (the arena is
         # added once the graph describes it)
@@ -116,9 +115,9 @@ class TrainerNode(Node):
     # -- parameters ------------------------------------------------------------------------
     def _declare_parameters(self) -> None:
         d = self.declare_parameter
-        d("task", "searching", describe(f"task, one of {TASKS}; must match /arena/description"))
+        d("task", "searching", describe(f"task, one of {task_names()}; must match /arena/description"))
         d("mode", "", describe(f"feature mode, one of {MODES}; empty = the paper's mode of the task "
-                               f"({PAPER_MODE})"))
+                               f"({', '.join(f'{t}: {get_task(t).default_mode}' for t in task_names())})"))
         d("expert_bags", [""], describe("expert rosbag2 directories, or folders of them"))
         d("out_dir", "", describe("directory of the run: rewards, policies, bags, metrics.json"))
         d("episodes_per_round", 2, describe("live episodes recorded per round", int_range=(1, 10000)))
@@ -205,10 +204,10 @@ class TrainerNode(Node):
         live: dict[str, Any] = {"control_period": float(desc["control_period"]),
                                 "num_robots": self.num_robots,
                                 "episode_steps": int(desc["episode_steps"])}
-        if self.task == "navigation":
+        if self.task_spec.uses_goal:
             live["goal_center"] = tuple(float(v) for v in desc["goal"]["center"])
             live["goal_radius"] = float(desc["goal"]["radius"])
-        else:
+        if self.task_spec.uses_boxes:
             live["num_boxes"] = len(desc["boxes"])
         in_bags = {"control_period": bags.control_period, "num_robots": bags.num_robots,
                    "episode_steps": bags.episode_steps, "goal_center": tuple(bags.goal_center),
@@ -427,7 +426,7 @@ class TrainerNode(Node):
         """Topics the loader needs, which the recorder must subscribe before the episode starts."""
         out = [rc.EPISODE_TOPIC, rc.DESCRIPTION_TOPIC]
         for robot in self.robots:
-            kinds = rc.LIGHT_KINDS + ("task_flag",) + (("pose",) if self.task == "navigation" else ())
+            kinds = rc.LIGHT_KINDS + ("task_flag",) + (("pose",) if self.task_spec.needs_pose else ())
             out += [f"/{robot}/{kind}" for kind in kinds]
         return out
 

@@ -48,12 +48,12 @@ def test_round_trip_contract_bag(tmp_path, task):
         assert e.complete and e.goal_center == (1.0, 1.0)
         if task == "searching":
             np.testing.assert_allclose(e.observations, (4095 - raw[rows, e.robot]) / 4095)
-            np.testing.assert_array_equal(e.states, raw[rows, e.robot])
+            np.testing.assert_allclose(e.norm, (4095 - raw[rows, e.robot][:, [0, 7]]) / 4095)
         else:
             p = poses[rows, e.robot]
             d = np.hypot(1.0 - p[:, 0], 1.0 - p[:, 1])
-            np.testing.assert_allclose(e.states[:, 0], d, atol=1e-12)
-            assert np.all(np.abs(e.states[:, 1]) <= np.pi)
+            np.testing.assert_allclose(e.observations[:, 0], d, atol=1e-12)
+            assert np.all(np.abs(e.observations[:, 1]) <= np.pi)
 
 
 def test_write_rollout_bag_from_episode_objects(tmp_path):

@@ -56,7 +56,7 @@ def test_ppo_config_of_a_round_and_unknown_override():
 
 def test_budgets_and_recipes_are_valid_configs():
     from irl_trainer.algorithm.config import BUDGETS, RECIPES
-    for task, mode in cli.ALL_SETTINGS:
+    for task, mode in cli.all_settings():
         for budget in BUDGETS:
             for recipe in RECIPES:
                 IRLConfig.make(task=task, mode=mode, budget=budget, recipe=recipe)

@@ -16,9 +16,9 @@ import pytest
 from irl_trainer import live_loop as L
 from irl_trainer.algorithm.collectors import IncompleteRecording
 from irl_trainer.irl import adapters
-from irl_trainer.irl.controllers import expert_controller
 from irl_trainer.irl.rollouts import collect_episodes
 from epuck_sim.config import SimConfig
+from epuck_sim.tasks import get_task
 from irl_trainer.loop import IRLConfig
 from policy_node.actor import ActorPolicy
 
@@ -88,7 +88,7 @@ class SimGraph:
 def expert_bag(tmp_path_factory: pytest.TempPathFactory) -> str:
     sim_cfg = arena()
     world = adapters.make_world(sim_cfg, 2, seed=3)
-    _, eps = collect_episodes(world, expert_controller(TASK, sim_cfg.goal_radius, seed=3), seed=3)
+    _, eps = collect_episodes(world, get_task(TASK).scripted_controller(sim_cfg.goal_radius, seed=3), seed=3)
     path = tmp_path_factory.mktemp("expert") / "bag"
     return str(adapters.write_states_bag(path, TASK, eps, sim_cfg, seed=3))
 
@@ -204,7 +204,7 @@ def test_still_incomplete_after_the_retries_trains_on_the_complete_episodes(tmp_
 def test_searching_runs_with_trimming_absorbing_states_and_round_selection(tmp_path: Path) -> None:
     sim_cfg = arena("searching")
     world = adapters.make_world(sim_cfg, 2, seed=4)
-    _, eps = collect_episodes(world, expert_controller("searching", sim_cfg.goal_radius, seed=4), seed=4)
+    _, eps = collect_episodes(world, get_task("searching").scripted_controller(sim_cfg.goal_radius, seed=4), seed=4)
     bag = adapters.write_states_bag(tmp_path / "expert", "searching", eps, sim_cfg, seed=4)
     cfg = tiny(str(bag), task="searching")
     state = L.run_live(cfg, SimGraph(cfg.irl), tmp_path / "run", log=lambda s: None)

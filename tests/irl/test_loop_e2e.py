@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from epuck_sim.config import SimConfig
+from epuck_sim.tasks import get_task
 from irl_trainer.irl import adapters
-from irl_trainer.irl.controllers import expert_controller
 from irl_trainer.irl.rollouts import collect_episodes
 from irl_trainer.loop import IRLConfig, run_irl
 from irl_trainer.reward_net import load_reward_net
@@ -18,7 +18,7 @@ EPISODE_STEPS = 800
 def nav_expert_bag(tmp_path_factory):
     cfg = SimConfig(task="navigation", episode_steps=EPISODE_STEPS)
     world = adapters.make_world(cfg, num_arenas=8, seed=321)
-    _, episodes = collect_episodes(world, expert_controller("navigation"), seed=321)
+    _, episodes = collect_episodes(world, get_task("navigation").scripted_controller(), seed=321)
     return adapters.write_states_bag(tmp_path_factory.mktemp("demos") / "navigation_expert",
                                      "navigation", episodes, cfg, seed=321)
 
@@ -36,7 +36,7 @@ def test_small_irl_run_improves_on_omega0_policy(nav_expert_bag, tmp_path):
     result = run_irl(cfg, [nav_expert_bag], tmp_path, progress=False)
     rounds = result["rounds"]
     assert [r["round"] for r in rounds] == [0, 1]
-    metric = "fraction_in_goal"
+    metric = "fraction_in_goal_at_end"
     first, last = rounds[0]["policy_scores"][metric], rounds[-1]["policy_scores"][metric]
     assert last > first and last >= 0.1, (first, last)
     # the returned (selected) policy beats the omega_0 policy too

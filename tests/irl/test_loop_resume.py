@@ -16,8 +16,8 @@ from typing import Any
 import pytest
 
 from epuck_sim.config import SimConfig
+from epuck_sim.tasks import get_task
 from irl_trainer.irl import adapters
-from irl_trainer.irl.controllers import expert_controller
 from irl_trainer.irl.rollouts import collect_episodes
 
 TINY = ["--rounds", "3", "--robot-steps-per-round", "1200", "--ppo-epochs", "2", "--ppo-arenas", "1",
@@ -32,7 +32,7 @@ VOLATILE = {"timing_s", "history", "versions", "artefacts", "policy", "reward", 
 
 def write_bag(path: Path, sim: SimConfig, episodes: int, seed: int) -> Path:
     world = adapters.make_world(sim, episodes, seed)
-    _, eps = collect_episodes(world, expert_controller(sim.task, sim.goal_radius, seed=seed), seed=seed)
+    _, eps = collect_episodes(world, get_task(sim.task).scripted_controller(sim.goal_radius, seed=seed), seed=seed)
     return adapters.write_states_bag(path, sim.task, eps, sim, seed=seed)
 
 

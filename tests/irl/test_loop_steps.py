@@ -5,9 +5,9 @@ import pytest
 
 from epuck_sim.config import SimConfig
 from epuck_sim.vec_env import BatchedSwarmEnv
+from epuck_sim.tasks import get_task
 from irl_trainer.irl.completion import (completion_step, episode_completion_steps,
                                         trim_at_completion, trimmed_fraction)
-from irl_trainer.irl.controllers import expert_controller
 from irl_trainer.irl.reward_env import LearnedRewardEnv, ppo_reward, still_rows
 from irl_trainer.irl.selection import select_round, state_match_distance
 from irl_trainer.data.types import Trajectory
@@ -132,7 +132,7 @@ def test_absorbing_after_completion_gives_zero_until_the_episode_ends():
                                absorb_at_completion=True)
     assert wrapped.num_boxes == 1
     obs = wrapped.reset()
-    ctrl = expert_controller("searching", cfg.goal_radius, seed=0)
+    ctrl = get_task("searching").scripted_controller(cfg.goal_radius, seed=0)
     finds = np.zeros(2, int)
     absorbed = 0
     for _ in range(200):

@@ -6,7 +6,7 @@ from epuck_sim.config import SimConfig
 from epuck_sim.vec_env import BatchedSwarmEnv
 from epuck_sim.world import SwarmWorld
 from policy_node.irl_features import features_from_obs
-from irl_trainer.irl.controllers import RandomController, expert_controller
+from epuck_sim.tasks import RandomController, get_task
 from irl_trainer.irl.reward_env import LearnedRewardEnv, arrived_observation
 from irl_trainer.irl.rollouts import collect, collect_episodes
 from irl_trainer.irl.sequences import task_scores, true_returns
@@ -92,12 +92,12 @@ def test_env_collect_sequences_split_at_episode_boundaries():
 @pytest.mark.parametrize("task", ["navigation", "searching"])
 def test_scores_from_states_match_simulator_metrics(task):
     cfg = SimConfig(task=task, episode_steps=200)
-    roll, episodes = collect_episodes(SwarmWorld(cfg, 2, 0), expert_controller(task), seed=5)
+    roll, episodes = collect_episodes(SwarmWorld(cfg, 2, 0), get_task(task).scripted_controller(), seed=5)
     seqs = roll.sequences
     key = {"searching": "boxes_collected", "navigation": "fraction_in_goal_at_end"}[task]
     mine = task_scores(task, seqs)
     assert mine["episodes"] == 2
-    assert mine[{"searching": "boxes_collected", "navigation": "fraction_in_goal"}[task]] == \
+    assert mine[get_task(task).metric] == \
         pytest.approx(np.mean([m[key] for m in roll.episode_metrics]))
     env_return = np.mean([m["episode_return_mean"] for m in roll.episode_metrics])
     assert true_returns(task, seqs, cfg.goal_radius) == pytest.approx(env_return, rel=1e-3, abs=1e-3)

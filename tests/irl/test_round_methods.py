@@ -9,11 +9,11 @@ import pytest
 import torch
 
 from epuck_sim.config import SimConfig
+from epuck_sim.tasks import get_task
 from irl_trainer.algorithm.collectors import SimCollector
 from irl_trainer.algorithm.config import IRLConfig
 from irl_trainer.algorithm.rounds import run
 from irl_trainer.irl import adapters
-from irl_trainer.irl.controllers import expert_controller
 from irl_trainer.irl.rollouts import collect_episodes
 from irl_trainer.loop import load_expert
 from irl_trainer.reward_net import load_reward_net
@@ -50,7 +50,7 @@ def test_the_round_methods_are_off_in_both_recipes_and_have_flags():
 def expert_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     sim = SimConfig(task="navigation", num_robots=2, episode_steps=60)
     world = adapters.make_world(sim, 2, 3)
-    _, eps = collect_episodes(world, expert_controller("navigation", sim.goal_radius, seed=3), seed=3)
+    _, eps = collect_episodes(world, get_task("navigation").scripted_controller(sim.goal_radius, seed=3), seed=3)
     return adapters.write_states_bag(tmp_path_factory.mktemp("demos") / "nav", "navigation", eps,
                                      sim, seed=3)
 

@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from epuck_sim.config import SimConfig
+from epuck_sim.tasks import get_task
 from irl_trainer.algorithm import transfer as T
 from irl_trainer.cli import main
 from irl_trainer.irl import adapters
-from irl_trainer.irl.controllers import expert_controller
 from irl_trainer.irl.reward_env import LearnedRewardEnv, ppo_reward
 from irl_trainer.irl.rollouts import collect_episodes
 from irl_trainer.loop import IRLConfig, run_irl
@@ -37,7 +37,7 @@ def run_dir(tmp_path_factory):
     root = tmp_path_factory.mktemp("transfer")
     cfg = SimConfig(task="navigation", num_robots=3, episode_steps=STEPS)
     world = adapters.make_world(cfg, num_arenas=2, seed=5)
-    _, episodes = collect_episodes(world, expert_controller("navigation", cfg.goal_radius), seed=5)
+    _, episodes = collect_episodes(world, get_task("navigation").scripted_controller(cfg.goal_radius), seed=5)
     bag = adapters.write_states_bag(root / "demos" / "nav", "navigation", episodes, cfg, seed=5)
     irl = IRLConfig(task="navigation", mode="continuous", rounds=1, robot_steps_per_round=960,
                     ppo_epochs=1, ppo_arenas=2, collect_episodes=1, eval_episodes=1,

@@ -10,8 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from epuck_sim.config import SimConfig
+from epuck_sim.tasks import get_task
 from irl_trainer.irl import adapters
-from irl_trainer.irl.controllers import expert_controller
 from irl_trainer.irl.rollouts import collect_episodes
 from irl_trainer.loop import IRLConfig, run_irl
 
@@ -27,7 +27,7 @@ def simulate_demos(task: str, episodes: int = DEMO_EPISODES, seed: int = DEMO_SE
     """Complete arena episodes of the task's scripted demonstrator, and their SimConfig."""
     sim = SimConfig(task=task, num_robots=DEMO_ROBOTS, num_boxes=4, episode_steps=DEMO_STEPS)
     world = adapters.make_world(sim, episodes, seed)
-    _, eps = collect_episodes(world, expert_controller(task, sim.goal_radius, seed=seed), seed=seed)
+    _, eps = collect_episodes(world, get_task(task).scripted_controller(sim.goal_radius, seed=seed), seed=seed)
     return eps, sim
 
 

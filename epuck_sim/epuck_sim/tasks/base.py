@@ -115,16 +115,17 @@ class Task(ABC):
             start += OBSERVATION_PARTS[p]
         return None
 
-    def compose(self, brightness: np.ndarray | None, goal: np.ndarray | None) -> np.ndarray:
-        """Observation (..., obs_dim) float32 from the parts: brightness (..., 8), goal (..., 2)."""
+    def compose(self, brightness: np.ndarray | None, goal: np.ndarray | None,
+                dtype: type = np.float32) -> np.ndarray:
+        """Observation (..., obs_dim) from the parts: brightness (..., 8), goal (..., 2)."""
         parts = {"light": brightness, "goal": goal}
         missing = [p for p in self.observation if parts[p] is None]
         if missing:
             raise ValueError(f"task {self.name!r}: observation part(s) {missing} not given")
         if len(self.observation) == 1:
-            return np.asarray(parts[self.observation[0]], dtype=np.float32)
+            return np.asarray(parts[self.observation[0]], dtype=dtype)
         return np.concatenate([np.asarray(parts[p], dtype=np.float64) for p in self.observation],
-                              axis=-1).astype(np.float32)
+                              axis=-1).astype(dtype)
 
     def observation_bounds(self, arena_size: float) -> tuple[np.ndarray, np.ndarray]:
         """(low, high) float32 of one observation; D is bounded by the arena diagonal."""
@@ -161,6 +162,11 @@ class Task(ABC):
     @abstractmethod
     def episode_metrics(self, world: Any, arena: int) -> dict[str, Any]:
         """The task's metrics of arena `arena`'s current episode (`metric` among them)."""
+
+    @abstractmethod
+    def metric_from_flags(self, episodes: list[list[np.ndarray]]) -> list[float]:
+        """Values whose mean is `metric`, from the task flags alone (per episode, the flag
+        series (T,) of each of its robots): so a bag without the simulator's metrics scores."""
 
     @abstractmethod
     def summarise(self, episodes: list[dict[str, Any]]) -> dict[str, Any]:

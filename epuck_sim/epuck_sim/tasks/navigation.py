@@ -96,6 +96,10 @@ class Navigation(Task):
         return {"fraction_in_goal_at_end": float(world.flags[arena].mean()),
                 "time_to_first_reach_s": [float(s * dt) if s >= 0 else None for s in world.first_reach_step[arena]]}
 
+    def metric_from_flags(self, episodes: list[list[np.ndarray]]) -> list[float]:
+        # per robot-episode: is its last state inside P
+        return [float(f[-1]) for robots in episodes for f in robots]
+
     def summarise(self, episodes: list[dict[str, Any]]) -> dict[str, Any]:
         reach = [t for e in episodes for t in e["time_to_first_reach_s"]]
         reached = [t for t in reach if t is not None]

@@ -103,6 +103,10 @@ class Searching(Task):
                 "collect_times_s": [float(s * dt) for s in cs],
                 "time_all_collected_s": float(cs[-1] * dt) if len(cs) == world.num_boxes else None}
 
+    def metric_from_flags(self, episodes: list[list[np.ndarray]]) -> list[float]:
+        # the flag is raised on the step a robot finds a box, each box once: finds per episode
+        return [sum(float(np.sum(f[1:])) for f in robots) for robots in episodes]
+
     def summarise(self, episodes: list[dict[str, Any]]) -> dict[str, Any]:
         collected = [e["boxes_collected"] for e in episodes]
         all_times = [e["time_all_collected_s"] for e in episodes if e.get("time_all_collected_s") is not None]

@@ -24,7 +24,8 @@ from typing import Any, Mapping
 from epuck_sim.config import SimConfig
 from policy_node.ppo.config import PPOConfig
 
-from policy_node.irl_features import MODES, TASKS
+from epuck_sim.tasks import task_names
+from policy_node.irl_features import MODES
 from ..irl.selection import SELECTIONS
 from ..reward_net import RewardTrainConfig
 
@@ -151,7 +152,7 @@ class Recipe:
 class IRLConfig(Recipe, Budget):
     """One IRL-RL run: task and feature mode, a Budget, a Recipe, explicit arena overrides."""
 
-    task: str = _opt("searching", choices=TASKS, help="task of the expert bags")
+    task: str = _opt("searching", choices=task_names, help="task of the expert bags (a registered task)")
     mode: str = _opt("segmented", choices=MODES, help="feature mode (Table 2)")
     arena_overrides: dict[str, Any] = _opt(factory=dict, keys_of=SimConfig, exclude=("task",), help=(
         "explicit changes of the learner's arena (SimConfig fields) as KEY=VALUE, e.g. "
@@ -247,6 +248,13 @@ def option_fields() -> list[dataclasses.Field]:
     names = ([f.name for f in dataclasses.fields(Budget)] + [f.name for f in dataclasses.fields(Recipe)]
              + ["arena_overrides"])
     return [by_name[n] for n in names]
+
+
+def choices_of(f: dataclasses.Field) -> tuple[Any, ...]:
+    """The allowed values of a choice field (a callable is asked each time: the task registry
+    may have grown since the field was declared)."""
+    choices = f.metadata["choices"]
+    return tuple(choices() if callable(choices) else choices)
 
 
 def option_kind(f: dataclasses.Field) -> str:
@@ -364,8 +372,8 @@ def _cls(cfg: Any) -> str:
 
 def _check_choice(cfg: Any, f: dataclasses.Field) -> None:
     value = getattr(cfg, f.name)
-    if value not in f.metadata["choices"]:
-        raise ValueError(f"{_cls(cfg)}.{f.name} must be one of {tuple(f.metadata['choices'])}, "
+    if value not in choices_of(f):
+        raise ValueError(f"{_cls(cfg)}.{f.name} must be one of {choices_of(f)}, "
                          f"got {value!r}")
 
 

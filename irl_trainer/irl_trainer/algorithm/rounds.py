@@ -40,9 +40,11 @@ from typing import Any, Callable
 
 import numpy as np
 
+from epuck_sim.tasks import get_task
+
 from .. import metrics as M
 from ..irl.selection import select_round
-from ..irl.sequences import TASK_METRIC, features
+from ..irl.sequences import features
 from ..reward_net import (RewardNet, average_reward_nets, discriminator_accuracy, load_reward_net,
                           save_reward_net, torch_threads, train_reward_net)
 from .collectors import Collected, Collector, evaluation_sim_config, learner_sim_config
@@ -160,7 +162,7 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
     rec["learner_rows"] = {"training": int(len(rows)), "collected": int(len(carry.selection_rows[-1])),
                            "robot_episodes": len(learner)}
 
-    metric = TASK_METRIC[cfg.task]
+    metric = get_task(cfg.task).metric
     expert_scores = ctx.expert.scores
     collected = L.sequence_scores(cfg.task, learner, ctx.eval_cfg.goal_radius)
     rec.update({"policy_scores": scores, "collected_scores": collected,

@@ -35,14 +35,13 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from epuck_sim.config import SimConfig
+from epuck_sim.tasks import get_task
 
 TRANSFER_FILE = "transfer.json"
 TRANSFER_DIR = "transfer"
 TRANSFER_FORMAT = "swarm-irl-transfer/1"
 RUN_FORMAT = "swarm-irl-run/2"
 TARGET_RATIO = 0.9
-#: the summary metric of policy_node.evaluate per task (higher is better)
-EVAL_METRIC = {"searching": "boxes_collected", "navigation": "fraction_in_goal_at_end"}
 #: the arms of a setting, in table order
 ARMS = ("irl_reward_ppo", "true_reward_ppo", "bc", "irl_policy")
 
@@ -55,12 +54,18 @@ class TransferError(ValueError):
 
 @dataclass(frozen=True)
 class TransferSetting:
-    """One unseen setting: a name, the SimConfig fields it changes, the tasks it applies to."""
+    """One unseen setting: a name, the SimConfig fields it changes, and what a task must use
+    for it to apply ("boxes", "goal", or None for every task)."""
 
     name: str
     overrides: Mapping[str, Any]
     what: str
-    tasks: tuple[str, ...] = ("searching", "navigation")
+    needs: str | None = None
+
+    def applies_to(self, task: str) -> bool:
+        """Whether the setting changes something the task uses."""
+        spec = get_task(task)
+        return {None: True, "boxes": spec.uses_boxes, "goal": spec.uses_goal}[self.needs]
 
 
 #: every setting the command knows; "trained" (the run's own arena) is a reference, not default
@@ -69,18 +74,17 @@ SETTINGS: dict[str, TransferSetting] = {s.name: s for s in (
     TransferSetting("robots_2", {"num_robots": 2}, "2 robots"),
     TransferSetting("robots_10", {"num_robots": 10}, "10 robots"),
     TransferSetting("robots_20", {"num_robots": 20}, "20 robots"),
-    TransferSetting("boxes_5", {"num_boxes": 5}, "5 boxes", ("searching",)),
-    TransferSetting("boxes_20", {"num_boxes": 20}, "20 boxes", ("searching",)),
+    TransferSetting("boxes_5", {"num_boxes": 5}, "5 boxes", "boxes"),
+    TransferSetting("boxes_20", {"num_boxes": 20}, "20 boxes", "boxes"),
     TransferSetting("arena_5m", {"arena_size": 5.0}, "5 m x 5 m arena"),
-    TransferSetting("goal_moved", {"goal_center": (-1.0, 0.5)}, "goal P moved to (-1.0, 0.5)",
-                    ("navigation",)),
+    TransferSetting("goal_moved", {"goal_center": (-1.0, 0.5)}, "goal P moved to (-1.0, 0.5)", "goal"),
     TransferSetting("trained", {}, "the run's own arena (reference)"),
 )}
 
 
 def default_settings(task: str) -> list[str]:
     """The unseen settings of a task (all but the reference "trained")."""
-    return [n for n, s in SETTINGS.items() if task in s.tasks and n != "trained"]
+    return [n for n, s in SETTINGS.items() if s.applies_to(task) and n != "trained"]
 
 
 @dataclass(frozen=True)
@@ -253,7 +257,7 @@ def _learned_env(run: SourceRun, net: Any, spec: dict[str, Any], sim_cfg: SimCon
 def _score(actor: Any, sim_cfg: SimConfig, episodes: int, seed: int) -> dict[str, Any]:
     from policy_node.evaluate import evaluate
     summary = evaluate(actor, sim_cfg, episodes, seed=seed)["summary"]
-    value = summary[EVAL_METRIC[sim_cfg.task]]
+    value = summary[get_task(sim_cfg.task).metric]
     return {"value": None if value is None else float(value), "summary": summary}
 
 
@@ -276,7 +280,7 @@ def run_setting(run: SourceRun, setting: TransferSetting, tcfg: TransferConfig, 
     out = run.directory / TRANSFER_DIR / setting.name
     steps = budget_steps(run, tcfg)
     entry: dict[str, Any] = {"name": setting.name, "what": setting.what,
-                             "overrides": dict(setting.overrides), "metric": EVAL_METRIC[run.task],
+                             "overrides": dict(setting.overrides), "metric": get_task(run.task).metric,
                              "sim_config": sim_cfg.to_dict(), "robot_steps": steps,
                              "eval_episodes": episodes, "eval_seed": tcfg.eval_seed}
     t_setting = time.perf_counter()
@@ -325,7 +329,7 @@ def resolve_settings(task: str, names: Sequence[str] | None) -> list[TransferSet
     for n in chosen:
         if n not in SETTINGS:
             raise ValueError(f"--settings: unknown setting {n!r}; known: {', '.join(SETTINGS)}")
-        if task not in SETTINGS[n].tasks:
+        if not SETTINGS[n].applies_to(task):
             raise ValueError(f"--settings: {n!r} does not apply to task {task!r} "
                              f"(settings of {task}: {', '.join(default_settings(task))}, trained)")
         if n in [s.name for s in out]:

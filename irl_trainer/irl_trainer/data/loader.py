@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
+from epuck_sim.tasks import get_task
 from epuck_sim import ros_contract as rc
 
 from ..bags import BagError, BagReader
@@ -520,14 +521,15 @@ def _load(path: str | Path, task: str | None, *, allow_truncated: bool,
     first_log_of_run: dict[int, int] = {}
     for name in robots:
         t = rc.robot_topics(name)
-        required = list(t.ls) + [t.task_flag] + ([t.pose] if bag_task == "navigation" else [])
+        needs_pose = get_task(bag_task).needs_pose
+        required = list(t.ls) + [t.task_flag] + ([t.pose] if needs_pose else [])
         for topic in required:
             if topic not in topics:
                 raise _fail(bag, topic, f"missing (robot {name} of the description)")
         if not any(by_topic[x] for x in t.ls):
             raise _fail(bag, t.ls[0], f"robot {name} has no light messages")
-        if bag_task == "navigation" and not by_topic[t.pose]:
-            raise _fail(bag, t.pose, f"robot {name} has no pose messages (navigation needs them)")
+        if needs_pose and not by_topic[t.pose]:
+            raise _fail(bag, t.pose, f"robot {name} has no pose messages ({bag_task} needs them)")
         stamped = [(x, _light_topic(bag, x, by_topic[x])) for x in t.ls]
         pose = _pose_topic(bag, t.pose, by_topic[t.pose]) if by_topic.get(t.pose) else None
         if pose is not None:

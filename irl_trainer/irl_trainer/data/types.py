@@ -20,10 +20,8 @@ import numpy as np
 from epuck_sim import ros_contract as rc
 from epuck_sim.config import MAX_SUBSTEP, SimConfig, light_preset_for_description
 from epuck_sim.light import raw_to_brightness
-from epuck_sim.tasks import navigation_state
+from epuck_sim.tasks import get_task, navigation_state, task_names
 from policy_node.irl_features import normalise_obs, normalise_raw
-
-TASKS = ("searching", "navigation")
 
 #: Arena fields compared between bags (``defaulted`` is bookkeeping, not part of the world).
 ARENA_FIELDS = ("task", "robots", "num_boxes", "goal_center", "goal_radius", "arena_size",
@@ -63,8 +61,8 @@ class Arena:
     defaulted: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        if self.task not in TASKS:
-            raise ValueError(f"Arena.task must be one of {TASKS}, got {self.task!r}")
+        if self.task not in task_names():
+            raise ValueError(f"Arena.task must be one of {task_names()}, got {self.task!r}")
         object.__setattr__(self, "robots", tuple(str(r) for r in self.robots))
         object.__setattr__(self, "goal_center", (float(self.goal_center[0]), float(self.goal_center[1])))
         object.__setattr__(self, "light", types.MappingProxyType(dict(self.light)))
@@ -123,7 +121,7 @@ class Arena:
         if rc.LIGHT_PRESET_KEY in given:
             light[rc.LIGHT_PRESET_KEY] = str(given[rc.LIGHT_PRESET_KEY])
         num_boxes = len(d["boxes"])
-        if d["task"] == "searching" and num_boxes == 0:
+        if get_task(d["task"]).uses_boxes and num_boxes == 0:
             num_boxes = int(_SIM_DEFAULTS.num_boxes)
             defaulted.append("num_boxes")
         return cls(task=d["task"], robots=tuple(d["robots"]), num_boxes=num_boxes,
@@ -239,8 +237,8 @@ class Trajectory:
     num_boxes: int = 0             # boxes in the episode's layout (0: none / unknown)
 
     def __post_init__(self) -> None:
-        if self.task not in TASKS:
-            raise ValueError(f"Trajectory.task must be one of {TASKS}, got {self.task!r}")
+        if self.task not in task_names():
+            raise ValueError(f"Trajectory.task must be one of {task_names()}, got {self.task!r}")
         t = len(self.stamps_ns)
         object.__setattr__(self, "stamps_ns", _frozen(self.stamps_ns, np.int64))
         object.__setattr__(self, "raw_light", _frozen(self.raw_light, np.float64))
@@ -252,7 +250,7 @@ class Trajectory:
             shapes.append(("cmd", (t, 2)))
         if self.obs is not None:
             object.__setattr__(self, "obs", _frozen(self.obs, np.float64))
-            shapes.append(("obs", (t, 8 if self.task == "searching" else 2)))
+            shapes.append(("obs", (t, get_task(self.task).obs_dim)))
         for name, shape in shapes:
             if getattr(self, name).shape != shape:
                 raise ValueError(f"Trajectory.{name} has shape {getattr(self, name).shape}, "
@@ -269,14 +267,15 @@ class Trajectory:
         """A trajectory from simulator observations (searching brightness x8, navigation
         (D, theta)), so simulated and recorded data share one type.
 
-        raw_light is the brightness turned back into counts (searching) or NaN
-        (navigation); poses NaN unless given; stamps one control period apart (the arena's,
+        raw_light is the observed brightness turned back into counts, or NaN if the task
+        does not see the lights (navigation); poses NaN unless given; stamps one control period apart (the arena's,
         else 64 ms) unless given. num_boxes defaults to the arena's box count.
         """
         obs = np.asarray(obs, dtype=np.float64)
         t = len(obs)
-        if task == "searching":
-            raw = rc.RAW_MAX * (1.0 - np.clip(obs, 0.0, 1.0))
+        light = get_task(task).part_slice("light")
+        if light is not None:
+            raw = rc.RAW_MAX * (1.0 - np.clip(obs[:, light], 0.0, 1.0))
         else:
             raw = np.full((t, 8), np.nan)
         if stamps_ns is None:
@@ -322,35 +321,35 @@ class Trajectory:
     @property
     def brightness(self) -> np.ndarray:
         """(T, 8) brightness in [0, 1] (DESIGN.md section 3)."""
-        if self.obs is not None and self.task == "searching":
-            return np.array(self.obs)
+        light = get_task(self.task).part_slice("light")
+        if self.obs is not None and light is not None:
+            return np.array(self.obs[:, light])
         return raw_to_brightness(self.raw_light)
 
     @property
     def navigation(self) -> np.ndarray:
         """(T, 2) D (m) and theta (rad) from the poses and the episode's goal."""
-        if self.obs is not None and self.task == "navigation":
-            return np.array(self.obs)
+        goal = get_task(self.task).part_slice("goal")
+        if self.obs is not None and goal is not None:
+            return np.array(self.obs[:, goal])
         d, theta = navigation_state(self.poses, np.asarray(self.goal_center))
         return np.stack([d, theta], axis=-1)
 
     @property
-    def states(self) -> np.ndarray:
-        """Raw task state per step: searching the 8 raw counts; navigation (D, theta)."""
-        return np.array(self.raw_light) if self.task == "searching" else self.navigation
-
-    @property
     def observations(self) -> np.ndarray:
-        """What the simulator observes: searching 8 brightness values; navigation (D, theta)."""
-        return self.brightness if self.task == "searching" else self.navigation
+        """What the simulator observes: the task's parts (brightness, (D, theta)) composed."""
+        spec = get_task(self.task)
+        return spec.compose(self.brightness if spec.sees_light else None,
+                            self.navigation if spec.needs_pose else None, dtype=np.float64)
 
     @property
     def norm(self) -> np.ndarray:
         """(T, 2) Table 2 values normalised by phi (Eq. 6): (b0, b7) or (D, theta) in [0, 1]."""
         if self.obs is not None:
             return normalise_obs(self.task, self.obs)
-        states = self.states
-        return normalise_raw(self.task, states[:, [0, 7]] if self.task == "searching" else states)
+        spec = get_task(self.task)
+        nav = self.navigation if spec.needs_pose else np.zeros((len(self), 2))
+        return normalise_raw(self.task, spec.raw_pair(np.asarray(self.raw_light), nav))
 
 
 def _trajectory_from_fields(fields: dict[str, Any]) -> Trajectory:

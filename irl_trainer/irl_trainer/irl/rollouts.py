@@ -80,7 +80,10 @@ def collect(env: Any, policy: Policy, env_steps: int, num_robots: int,
     episode = np.zeros(rows, dtype=np.int64)
     builders = [_Builder(i // num_robots, i % num_robots, 0, obs[i]) for i in range(rows)]
     cfg = getattr(env, "cfg", None)
-    task = str(getattr(cfg, "task", "navigation" if obs.shape[1] == 2 else "searching"))
+    if cfg is None or not isinstance(getattr(cfg, "task", None), str):
+        raise ValueError("collect: the env must carry its SimConfig as env.cfg (its task names the "
+                         "trajectories; it is never guessed from the observation size)")
+    task = cfg.task
     num_boxes = int(getattr(cfg, "effective_num_boxes", 0) or 0)
     out = Rollout([])
     for _ in range(env_steps):

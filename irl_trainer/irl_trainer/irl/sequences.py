@@ -13,10 +13,8 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from ..data.types import Trajectory
-from policy_node.irl_features import assemble, check_task
-
-#: name of the per-episode task score of each task (higher is better)
-TASK_METRIC = {"searching": "boxes_collected", "navigation": "fraction_in_goal"}
+from epuck_sim.tasks import get_task
+from policy_node.irl_features import assemble
 
 
 def features(sequences: Iterable[Trajectory], mode: str) -> np.ndarray:
@@ -32,25 +30,19 @@ def features(sequences: Iterable[Trajectory], mode: str) -> np.ndarray:
 
 
 def task_scores(task: str, sequences: Sequence[Trajectory]) -> dict[str, float]:
-    """Task metric from states and flags alone (so it works for bags as well as rollouts).
-
-    searching: boxes collected per episode = flags summed over the episode's robots
-    (the flag is true on the step a robot finds a box, each box once).
-    navigation: fraction of robots whose last state of the episode is inside P.
-    Only complete episodes count; returns {metric: mean, "episodes": count}.
+    """The task's metric from flags alone (so it works for bags as well as rollouts), under
+    the task's one metric name (`Task.metric_from_flags`, e.g. searching: boxes collected per
+    episode = flags summed over the episode's robots). Only complete episodes count; returns
+    {metric: mean, "episodes": count}.
     """
-    check_task(task)
-    done = [s for s in sequences if s.complete and len(s.flags) > 1]
-    if task == "searching":
-        per_episode: dict[int, float] = defaultdict(float)
-        for s in done:
-            per_episode[s.episode] += float(np.sum(s.flags[1:]))
-        values = list(per_episode.values())
-    else:
-        values = [float(s.flags[-1]) for s in done]
-        per_episode = {s.episode for s in done}        # type: ignore[assignment]
+    spec = get_task(task)
+    by_episode: dict[int, list[np.ndarray]] = defaultdict(list)
+    for s in sequences:
+        if s.complete and len(s.flags) > 1:
+            by_episode[s.episode].append(np.asarray(s.flags))
+    values = spec.metric_from_flags(list(by_episode.values()))
     mean = float(np.mean(values)) if values else float("nan")
-    return {TASK_METRIC[task]: mean, "episodes": float(len(per_episode))}
+    return {spec.metric: mean, "episodes": float(len(by_episode))}
 
 
 def true_returns(task: str, sequences: Sequence[Trajectory], goal_radius: float) -> float:

@@ -80,8 +80,12 @@ def test_nothing_imports_up(package):
 
 def test_features_and_reward_format_have_one_ros_free_home():
     assert not (ROOT / "irl_trainer" / "irl_trainer" / "features.py").exists()
+    # ROS-free and simulator-free: of epuck_sim only the pure task modules (the registry the
+    # features ask) and the constants they use are loaded, no physics, no ROS contract.
     code = ("import sys, policy_node.irl_features, policy_node.reward_model\n"
-            "print(sorted(m for m in ('rclpy', 'irl_trainer', 'epuck_sim') if m in sys.modules))")
+            "pure = ('epuck_sim', 'epuck_sim.constants', 'epuck_sim.kinematics')\n"
+            "print(sorted(m for m in sys.modules if m in ('rclpy', 'pymunk', 'irl_trainer') or\n"
+            "             (m.startswith('epuck_sim') and m not in pure and not m.startswith('epuck_sim.tasks'))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
     shims = [str(f.relative_to(ROOT)) for f in (ROOT / "irl_trainer" / "irl_trainer").rglob("*.py")

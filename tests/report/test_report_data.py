@@ -33,7 +33,7 @@ def test_bag_round_trip_keeps_poses_light_flags_and_times(searching_bag) -> None
             assert track.name == f"epuck_{r}"
             np.testing.assert_allclose(track.poses[:, :2], ep.poses[:, r, :2], atol=1e-9)
             np.testing.assert_allclose(np.cos(track.poses[:, 2] - ep.poses[:, r, 2]), 1.0, atol=1e-9)
-            np.testing.assert_allclose(track.raw_light, ep.raw_light[:, r][:, [0, 7]], atol=1e-3)
+            np.testing.assert_allclose(track.raw_light, ep.raw_light[:, r], atol=1e-3)
             np.testing.assert_array_equal(track.flags, ep.flags[:, r])
             np.testing.assert_allclose(track.times_s, np.arange(len(ep.poses)) * cfg.control_period,
                                        atol=1e-9)

@@ -84,6 +84,13 @@ class Task(ABC):
     """The arena holds light boxes (placed at reset, removed when collected)."""
     uses_goal: bool = False
     """The goal area P matters (drawn, described, and robots start outside it)."""
+    heat_axes: tuple[tuple[str, float, float], tuple[str, float, float]]
+    """(label, low, high) of the pair's arriving values a_t and b_t in physical units: the axes
+    of the report's reward heat map."""
+    heat_angle_y: bool = False
+    """The heat map's y axis is an angle (ticks in multiples of pi)."""
+    paper_figures: dict[str, int] = {}
+    """The paper's figure number of each report figure ("trace", "heat", "boxes", "paths")."""
 
     # -- observation -----------------------------------------------------------------------
     @property

@@ -71,6 +71,9 @@ class Navigation(Task):
     default_mode = "continuous"
     flag_meaning = "inside P"
     uses_goal = True
+    heat_axes = (("distance D to P at t [m]", 0.0, MAX_DISTANCE), ("angle theta to P at t [rad]", -math.pi, math.pi))
+    heat_angle_y = True
+    paper_figures = {"trace": 7, "heat": 8, "paths": 9}
 
     def reward_state(self, brightness: np.ndarray, nav: np.ndarray) -> np.ndarray:
         return np.asarray(nav)

@@ -80,6 +80,8 @@ class Searching(Task):
     default_mode = "segmented"
     flag_meaning = "found a box"
     uses_boxes = True
+    heat_axes = (("LS0 brightness at t [0-1]", 0.0, 1.0), ("LS7 brightness at t [0-1]", 0.0, 1.0))
+    paper_figures = {"trace": 4, "heat": 5, "boxes": 6}
 
     def validate_config(self, cfg: Any) -> None:
         if cfg.num_boxes < 1:

@@ -9,11 +9,14 @@ from __future__ import annotations
 
 import logging
 import platform
+import re
 from importlib import metadata
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 import numpy as np
+
+from epuck_sim.tasks import get_task
 
 from . import document as doc
 from . import figures, series
@@ -25,8 +28,6 @@ log = logging.getLogger("swarm_irl.report")
 
 REPORT_MD = "report.md"
 REPORT_HTML = "report.html"
-FIG_NUMBERS = {"searching": {"trace": 4, "heat": 5, "boxes": 6},
-               "navigation": {"trace": 7, "heat": 8, "paths": 9}}
 
 
 def build_report(run_dir_or_dirs: str | Path | Iterable[str | Path], out_dir: str | Path,
@@ -44,7 +45,7 @@ def build_report(run_dir_or_dirs: str | Path | Iterable[str | Path], out_dir: st
     out.mkdir(parents=True, exist_ok=True)
     blocks: list[doc.Block] = [
         doc.Heading(1, "swarm-irl: IRL reproduction report"),
-        doc.Paragraph("Deep inverse RL for E-puck swarms (searching and navigation). Each "
+        doc.Paragraph(f"Deep inverse RL for E-puck swarms ({', '.join(sorted({r.task for r in runs}))}). Each "
                       "section is one setting (task x feature mode); figures show the final "
                       "round, the table every round. Regenerate with "
                       "`python -m irl_trainer.report <run dir>`."),
@@ -122,7 +123,8 @@ def _section(run: Run, out: Path, heat_bins: int, trace_episodes: int,
     true_fn = series.true_reward_fn(run.task, goal_radius)
     learned_fn = series.learned_reward_fn(net, run.mode)
     label = f"{run.task}, {run.mode} mode"
-    nums = FIG_NUMBERS[run.task]
+    spec = get_task(run.task)
+    nums = spec.paper_figures
     blocks: list[doc.Block] = [
         doc.Heading(2, f"{run.task} / {run.mode}"),
         doc.Paragraph(f"Run `{run.directory}`: {len(run.rounds)} round(s); the IRL policy is "
@@ -130,7 +132,7 @@ def _section(run: Run, out: Path, heat_bins: int, trace_episodes: int,
                       f"{len(run.expert_bags())} bag(s); IRL swarm: {len(learner)} episode(s) "
                       f"of pi_{k} from `{run.learner_bag(k).name}`."),
         doc.Heading(3, "Metrics per round"),
-        doc.Paragraph("Task metric: " + _metric_text(run.task) + " Ratios are IRL / expert. "
+        doc.Paragraph(f"Task metric: {spec.metric_label} ({spec.metric}). Ratios are IRL / expert. "
                       "Pearson, Spearman and EPIC compare R_omega_k with the true reward on "
                       "the coverage mix of expert, learner and random transitions (EPIC 0 = "
                       "same reward up to shaping and scale). Discriminator accuracy is the "
@@ -139,14 +141,14 @@ def _section(run: Run, out: Path, heat_bins: int, trace_episodes: int,
         rounds_table(run),
     ]
     blocks += _trace_block(run, out, learner, true_fn, learned_fn, trace_episodes, trace_robot,
-                           nums["trace"], label, k)
+                           _fig(nums, "trace", "reward trace"), label, k)
     blocks += _heat_block(run, out, expert, learner, true_fn, learned_fn, heat_bins,
-                          nums["heat"], label, k)
-    if run.task == "searching":
-        blocks += _boxes_block(run, out, expert, learner, nums["boxes"], label, k)
-    else:
+                          _fig(nums, "heat", "reward heat map"), label, k)
+    if spec.uses_boxes:
+        blocks += _boxes_block(run, out, expert, learner, _fig(nums, "boxes", "boxes over time"), label, k)
+    if spec.uses_goal:
         blocks += _goal_block(run, out, expert, learner, label, k)
-        blocks += _paths_block(run, out, expert, learner, nums["paths"], label, k)
+        blocks += _paths_block(run, out, expert, learner, _fig(nums, "paths", "paths"), label, k)
     blocks += _rounds_block(run, out, label)
     blocks += transfer_blocks(run.directory)      # only when the run has a transfer.json
     blocks += _config_block(run)
@@ -160,10 +162,14 @@ def _complete_first(episodes: list[Episode]) -> list[Episode]:
     return sorted(episodes, key=lambda e: not complete(e))
 
 
-def _metric_text(task: str) -> str:
-    if task == "searching":
-        return "boxes collected per episode (sum of the robots' find flags)."
-    return "fraction of robots inside P at the episode's end."
+def _fig(numbers: dict[str, int], kind: str, name: str) -> str:
+    """A figure's label: the paper's number where the task has one ("Fig. 4"), else its name."""
+    return f"Fig. {numbers[kind]}" if kind in numbers else name.capitalize()
+
+
+def _slug(label: str) -> str:
+    """A file-name part of a figure label: "Fig. 4" -> "fig4"."""
+    return re.sub(r"[^a-z0-9]+", "", label.lower())
 
 
 def _image(out: Path, path: Path, alt: str, caption: str) -> doc.Image:
@@ -172,14 +178,14 @@ def _image(out: Path, path: Path, alt: str, caption: str) -> doc.Image:
 
 
 def _trace_block(run: Run, out: Path, learner: list[Episode], true_fn: series.RewardFn,
-                 learned_fn: series.RewardFn, count: int, robot: int, num: int, label: str,
+                 learned_fn: series.RewardFn, count: int, robot: int, fig: str, label: str,
                  k: int) -> list[doc.Block]:
     """Fig. 4 / 7 and its caption."""
     tr = series.reward_trace(run.task, learner, true_fn, learned_fn, robot=robot, count=count)
     path = figures.reward_trace_figure(
-        out / f"{run.name}_fig{num}_reward_trace.png", tr.times_s, series.minmax(tr.true),
+        out / f"{run.name}_{_slug(fig)}_reward_trace.png", tr.times_s, series.minmax(tr.true),
         series.minmax(tr.learned), tr.boundaries_s,
-        f"Fig. {num}: normalised IRL reward $R_{{\\omega_{k}}}$ and true reward ({label})\n"
+        f"{fig}: normalised IRL reward $R_{{\\omega_{k}}}$ and true reward ({label})\n"
         f"IRL swarm $\\pi_{k}$, robot {tr.robot}, {len(tr.episodes)} episode(s)")
     r = float(np.corrcoef(tr.true, tr.learned)[0, 1]) if len(tr.true) > 1 and \
         np.std(tr.true) > 0 and np.std(tr.learned) > 0 else float("nan")
@@ -188,23 +194,22 @@ def _trace_block(run: Run, out: Path, learner: list[Episode], true_fn: series.Re
            f"is min-max normalised over the shown window, dashed lines mark episode starts. "
            f"Curves that rise and fall together mean R_omega rewards the same moments as the "
            f"hand-made reward. Pearson r of the raw per-step rewards here: {doc.fmt(r)}.")
-    return [doc.Heading(3, f"Fig. {num}: reward over time"), _image(out, path, f"Fig. {num}", cap)]
+    return [doc.Heading(3, f"{fig}: reward over time"), _image(out, path, f"{fig}", cap)]
 
 
 def _heat_block(run: Run, out: Path, expert: list[Episode], learner: list[Episode],
-                true_fn: series.RewardFn, learned_fn: series.RewardFn, bins: int, num: int,
+                true_fn: series.RewardFn, learned_fn: series.RewardFn, bins: int, fig: str,
                 label: str, k: int) -> list[doc.Block]:
     """Fig. 5 / 8 over expert + final-learner transitions, and its caption."""
     rows = np.concatenate([series.episode_rows(run.task, expert),
                            series.episode_rows(run.task, learner)])
     grid = series.heat_grid(run.task, rows, true_fn, learned_fn, bins)
-    if run.task == "searching":
-        xl, yl, angle = "LS0 brightness at t [0-1]", "LS7 brightness at t [0-1]", False
-    else:
-        xl, yl, angle = "distance D to P at t [m]", "angle theta to P at t [rad]", True
+    spec = get_task(run.task)
+    (xl, _, _), (yl, _, _) = spec.heat_axes
+    angle = spec.heat_angle_y
     path = figures.heatmap_figure(
-        out / f"{run.name}_fig{num}_heatmap.png", grid.x_edges, grid.y_edges, grid.learned,
-        grid.true, xl, yl, f"Fig. {num}: recovered $R_{{\\omega_{k}}}$ (left) vs true reward "
+        out / f"{run.name}_{_slug(fig)}_heatmap.png", grid.x_edges, grid.y_edges, grid.learned,
+        grid.true, xl, yl, f"{fig}: recovered $R_{{\\omega_{k}}}$ (left) vs true reward "
         f"(right), expert + IRL states ({label})", angle_y=angle)
     rr = run.final_record["reward_recovery"]
     cap = (f"How to read: each cell is the mean reward of the transitions whose arriving (t) "
@@ -215,18 +220,18 @@ def _heat_block(run: Run, out: Path, expert: list[Episode], learner: list[Episod
            f"{doc.fmt(grid.cell_pearson)}; over the coverage mix (metrics.json): Pearson "
            f"{doc.fmt(rr['pearson'])}, Spearman {doc.fmt(rr['spearman'])}, EPIC "
            f"{doc.fmt(rr['epic'])}.")
-    return [doc.Heading(3, f"Fig. {num}: reward heat maps"), _image(out, path, f"Fig. {num}", cap)]
+    return [doc.Heading(3, f"{fig}: reward heat maps"), _image(out, path, f"{fig}", cap)]
 
 
-def _boxes_block(run: Run, out: Path, expert: list[Episode], learner: list[Episode], num: int,
+def _boxes_block(run: Run, out: Path, expert: list[Episode], learner: list[Episode], fig: str,
                  label: str, k: int) -> list[doc.Block]:
     """Fig. 6 and its caption."""
     e_times, l_times = series.box_times(expert), series.box_times(learner)
     duration = max(e.duration_s for e in [*expert, *learner])
     boxes = max(len(e.description["boxes"]) for e in [*expert, *learner])
-    path = figures.boxes_figure(out / f"{run.name}_fig{num}_boxes.png", e_times, l_times,
+    path = figures.boxes_figure(out / f"{run.name}_{_slug(fig)}_boxes.png", e_times, l_times,
                                 duration, boxes,
-                                f"Fig. {num}: boxes collected over time, expert vs IRL swarm "
+                                f"{fig}: boxes collected over time, expert vs IRL swarm "
                                 f"$\\pi_{k}$ ({label})")
     mean_e = np.mean([len(t) for t in e_times]) if e_times else float("nan")
     mean_l = np.mean([len(t) for t in l_times]) if l_times else float("nan")
@@ -236,8 +241,8 @@ def _boxes_block(run: Run, out: Path, expert: list[Episode], learner: list[Episo
            f"expert {doc.fmt(float(mean_e), 2)} ({len(e_times)} episodes), IRL "
            f"{doc.fmt(float(mean_l), 2)} ({len(l_times)} episodes, {_collected_where(run)}, "
            f"with exploration noise).")
-    return [doc.Heading(3, f"Fig. {num}: boxes collected over time"),
-            _image(out, path, f"Fig. {num}", cap)]
+    return [doc.Heading(3, f"{fig}: boxes collected over time"),
+            _image(out, path, f"{fig}", cap)]
 
 
 def _goal_block(run: Run, out: Path, expert: list[Episode], learner: list[Episode], label: str,
@@ -267,19 +272,19 @@ def _render_paths(episode: Episode) -> np.ndarray:
     return render_frame(frame, show_sensors=False, width_px=720)
 
 
-def _paths_block(run: Run, out: Path, expert: list[Episode], learner: list[Episode], num: int,
+def _paths_block(run: Run, out: Path, expert: list[Episode], learner: list[Episode], fig: str,
                  label: str, k: int) -> list[doc.Block]:
     """Fig. 9: first complete expert and IRL episodes, and the caption."""
     e, lr = expert[0], learner[0]
-    path = figures.paths_figure(out / f"{run.name}_fig{num}_paths.png", _render_paths(e),
+    path = figures.paths_figure(out / f"{run.name}_{_slug(fig)}_paths.png", _render_paths(e),
                                 _render_paths(lr), f"expert swarm (bag {e.bag.name}, episode {e.index})",
                                 f"IRL swarm $\\pi_{k}$ (bag {lr.bag.name}, episode {lr.index})",
-                                f"Fig. {num}: navigation paths, expert vs IRL swarm ({label})")
+                                f"{fig}: paths, expert vs IRL swarm ({label})")
     cap = ("How to read: each line is one robot's path over a whole recorded episode "
            "(circle = start, disc with arrow = final pose and heading, green ring = inside P). "
            "Paths converging on the yellow goal area P in both panels mean the IRL swarm "
            "reaches the goal like the expert, not necessarily by the same routes.")
-    return [doc.Heading(3, f"Fig. {num}: navigation paths"), _image(out, path, f"Fig. {num}", cap)]
+    return [doc.Heading(3, f"{fig}: paths"), _image(out, path, f"{fig}", cap)]
 
 
 def _rounds_block(run: Run, out: Path, label: str) -> list[doc.Block]:

@@ -13,13 +13,15 @@ from typing import Any
 
 import numpy as np
 
+from epuck_sim.tasks import get_task
+
 from .runs import ReportError
 
 
 @dataclass(frozen=True)
 class RobotTrack:
     """One robot in one episode. times_s (T,) from the episode start; poses (T, 3) x, y, yaw
-    in metres/radians; raw_light (T, 2) raw counts of LS0 and LS7 (None if not recorded);
+    in metres/radians; raw_light (T, 8) raw counts of ls0..ls7 (None if the task does not see them);
     flags (T,) bool."""
 
     name: str
@@ -77,7 +79,7 @@ def _episode(bag: Path, members: list[Any]) -> Episode:
     for m in sorted(members, key=lambda m: m.robot):
         if len(m.stamps_ns) == 0:
             continue
-        raw = np.asarray(m.raw_light)[:, [0, 7]] if m.task == "searching" else None
+        raw = np.asarray(m.raw_light) if get_task(m.task).sees_light else None
         tracks.append(RobotTrack(m.robot_name, (np.asarray(m.stamps_ns) - t0) / 1e9,
                                  np.asarray(m.poses, dtype=np.float64), raw,
                                  np.asarray(m.flags, dtype=bool)))

@@ -14,9 +14,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
+from epuck_sim.tasks import task_names
+from policy_node.irl_features import MODES
+
 METRICS_FILE = "metrics.json"
-TASKS = ("searching", "navigation")
-MODES = ("segmented", "continuous")
 ROUND_FIELDS = ("round", "policy_scores", "expert_scores", "task_metric", "task_metric_ratio",
                 "true_return_ratio", "reward_recovery", "discriminator_accuracy")
 
@@ -137,8 +138,8 @@ def validate_metrics(metrics: Any, path: Path) -> None:
                       ("expert", dict), ("rounds", list)):
         if not isinstance(metrics.get(key), kind):
             raise ReportError(f"{path}: field {key!r} missing or not a {kind.__name__}")
-    if metrics["task"] not in TASKS:
-        raise ReportError(f"{path}: field 'task' is {metrics['task']!r}, expected one of {TASKS}")
+    if metrics["task"] not in task_names():
+        raise ReportError(f"{path}: field 'task' is {metrics['task']!r}, expected one of {task_names()}")
     if metrics["mode"] not in MODES:
         raise ReportError(f"{path}: field 'mode' is {metrics['mode']!r}, expected one of {MODES}")
     if not metrics["rounds"]:
@@ -178,7 +179,7 @@ def find_runs(paths: str | Path | Iterable[str | Path]) -> list[Run]:
         if not subs:
             raise ReportError(f"{p}: no {METRICS_FILE} here or in its subdirectories "
                               "(expected the output of `swarm-irl train` or `reproduce`)")
-        # the paper's order: searching before navigation, then by mode
+        # the registry's order (the paper's: searching before navigation), then by mode
         runs.extend(sorted((load_run(d) for d in subs),
-                           key=lambda r: (TASKS.index(r.task), MODES.index(r.mode), r.directory.name)))
+                           key=lambda r: (task_names().index(r.task), MODES.index(r.mode), r.directory.name)))
     return runs

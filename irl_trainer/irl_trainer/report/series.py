@@ -10,9 +10,10 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from epuck_sim.tasks import navigation_state
+from epuck_sim.constants import RAW_DARK
+from epuck_sim.tasks import get_task, navigation_state
 
-from policy_node.irl_features import MAX_DISTANCE, angle_phi, apply_mode, assemble, distance_phi, light_phi
+from policy_node.irl_features import apply_mode, assemble, denormalise
 from ..metrics import pearson, true_reward
 from .episodes import Episode, RobotTrack
 from .runs import ReportError
@@ -30,26 +31,17 @@ def true_reward_fn(task: str, goal_radius: float) -> RewardFn:
     return lambda rows: true_reward(task, rows, goal_radius)
 
 
-def track_state(task: str, track: RobotTrack, description: dict) -> np.ndarray:
-    """(T, 2) physical Table 2 values per step: (b0, b7) brightness or (D m, theta rad)."""
-    if task == "searching":
-        if track.raw_light is None:
-            raise ReportError(f"robot {track.name}: searching track without LS0/LS7 readings")
-        return light_phi(track.raw_light)
-    d, theta = navigation_state(track.poses, tuple(description["goal"]["center"]))
-    return np.stack([d, theta], axis=1)
-
-
-def normalise_state(task: str, state: np.ndarray) -> np.ndarray:
-    """Physical (T, 2) values -> the normalised pair of Eq. 6."""
-    if task == "searching":
-        return np.clip(state, 0.0, 1.0)
-    return np.stack([distance_phi(state[:, 0]), angle_phi(state[:, 1])], axis=1)
-
-
 def track_rows(task: str, track: RobotTrack, description: dict) -> tuple[np.ndarray, np.ndarray]:
     """Continuous feature rows (T-1, 5) of one track and the arrival time of each (s)."""
-    norm = normalise_state(task, track_state(task, track, description))
+    spec = get_task(task)
+    if spec.sees_light and track.raw_light is None:
+        raise ReportError(f"robot {track.name}: {task} track without light readings")
+    raw_light = track.raw_light if track.raw_light is not None else np.full((len(track.flags), 8), float(RAW_DARK))
+    nav = np.zeros((len(track.flags), 2))
+    if spec.needs_pose:
+        d, theta = navigation_state(track.poses, tuple(description["goal"]["center"]))
+        nav = np.stack([d, theta], axis=1)
+    norm = spec.phi(spec.raw_pair(raw_light, nav))
     if len(norm) < 2:
         return np.empty((0, 5), np.float32), np.empty(0)
     return assemble(norm[:-1], norm[1:], track.flags[1:], "continuous"), track.times_s[1:]
@@ -124,18 +116,16 @@ class HeatGrid:
 
 
 def grid_axes(task: str, bins: int) -> tuple[np.ndarray, np.ndarray]:
-    """Cell edges in physical units: brightness LS0 x LS7 or D (m) x theta (rad)."""
-    if task == "searching":
-        return np.linspace(0, 1, bins + 1), np.linspace(0, 1, bins + 1)
-    return np.linspace(0, MAX_DISTANCE, bins + 1), np.linspace(-np.pi, np.pi, bins + 1)
+    """Cell edges in physical units over the task's heat axes (e.g. brightness LS0 x LS7)."""
+    (_, x0, x1), (_, y0, y1) = get_task(task).heat_axes
+    return np.linspace(x0, x1, bins + 1), np.linspace(y0, y1, bins + 1)
 
 
 def physical_t_values(task: str, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(x, y) t values of continuous rows: (b0_t, b7_t) or (D_t m, theta_t rad)."""
-    rows = np.asarray(rows, dtype=np.float64)
-    if task == "searching":
-        return rows[:, 1], rows[:, 3]
-    return rows[:, 1] * MAX_DISTANCE, rows[:, 3] * 2 * np.pi - np.pi
+    """(x, y) arriving values of continuous rows in physical units (e.g. D_t m, theta_t rad)."""
+    spec = get_task(task)
+    q = denormalise(task, np.asarray(rows, dtype=np.float64))
+    return np.asarray(q[spec.feature_names[1]], np.float64), np.asarray(q[spec.feature_names[3]], np.float64)
 
 
 def heat_grid(task: str, rows: np.ndarray, true_fn: RewardFn, learned_fn: RewardFn,

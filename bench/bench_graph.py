@@ -34,6 +34,7 @@ sys.path.insert(0, str(REPO / "ros_ws" / "scripts"))
 from graph_tools import GraphProbe  # noqa: E402
 from launch_graph import Graph, GraphConfig, default_actor  # noqa: E402
 from _results import BenchRun  # noqa: E402  (bench/_results.py: the results file)
+from epuck_sim.tasks import get_task, task_names  # noqa: E402
 
 CONTROL_PERIOD = 0.064
 
@@ -53,7 +54,7 @@ def random_actor(task: str, path: Path) -> str:
     from policy_node.actor import ActorPolicy
     from policy_node.ppo.networks import Actor
     torch.manual_seed(0)
-    ActorPolicy(Actor(8 if task == "searching" else 2), action_std=0.3, task=task).save(path)
+    ActorPolicy(Actor(get_task(task).obs_dim), action_std=0.3, task=task).save(path)
     return str(path)
 
 
@@ -151,7 +152,7 @@ def run_once(args: argparse.Namespace, executor: str, work: Path) -> dict[str, A
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--task", choices=("searching", "navigation"), default="searching")
+    p.add_argument("--task", choices=task_names(), default="searching")
     p.add_argument("--robots", type=int, default=5)
     p.add_argument("--steps", type=int, default=1600, help="steps of the timed episode")
     p.add_argument("--seed", type=int, default=0)

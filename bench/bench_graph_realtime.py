@@ -33,11 +33,12 @@ from bench_graph import random_actor  # noqa: E402
 from graph_tools import GraphProbe  # noqa: E402
 from launch_graph import Graph, GraphConfig, default_actor  # noqa: E402
 from _results import BenchRun  # noqa: E402  (bench/_results.py: the results file)
+from epuck_sim.tasks import task_names
 
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--task", choices=("searching", "navigation"), default="searching")
+    p.add_argument("--task", choices=task_names(), default="searching")
     p.add_argument("--robots", type=int, default=20)
     p.add_argument("--policies", type=int, default=None, help="policy-node processes (default: one per robot)")
     p.add_argument("--duration", type=float, default=120.0, help="seconds of realtime running")

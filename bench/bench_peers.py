@@ -45,8 +45,8 @@ except ImportError as exc:                        # not the peers environment
              f"bench/bench_peers.py`")
 
 from _results import BenchRun  # noqa: E402  (bench/_results.py)
+from epuck_sim.tasks import get_task, task_names
 
-MODES = {"navigation": "continuous", "searching": "segmented"}   # the main job's settings
 CONTENDERS = ("swarm-irl", "airl", "gail")
 
 
@@ -67,7 +67,7 @@ def product_env() -> dict[str, str]:
 def run_swarm_irl(args: argparse.Namespace, task: str, demos: Path, out: Path) -> dict:
     """`swarm-irl train` with the budget's settings; its metrics.json and wall time."""
     exe = args.swarm_irl
-    cmd = [str(exe), "train", "--task", task, "--mode", MODES[task], "--expert", str(demos),
+    cmd = [str(exe), "train", "--task", task, "--mode", get_task(task).default_mode, "--expert", str(demos),
            "--budget", args.budget, "--seed", str(args.seed), "--out", str(out), "--quiet"]
     if args.rounds is not None:
         cmd += ["--rounds", str(args.rounds)]
@@ -125,7 +125,7 @@ def bench_task(args: argparse.Namespace, task: str, tmp: Path) -> dict:
         final = got["metrics"]["final"]
         actor = load_actor(final["policy_path"])
         net, _meta = load_reward_net(final["reward_path"])
-        mode = MODES[task]
+        mode = get_task(task).default_mode
         acts["swarm-irl"] = lambda o, a=actor: a.act(o, deterministic=True)
         rewards["swarm-irl"] = lambda f, n=net, m=mode: n.reward(apply_mode(f, m))
         contenders["swarm-irl"] = {
@@ -163,7 +163,7 @@ def bench_task(args: argparse.Namespace, task: str, tmp: Path) -> dict:
         c = contenders[name]
         log(f"[peers] {task} {name}: ratio {c['task_ratio']}, EPIC {c['reward_recovery']['epic']:.3f}, "
             f"wall {c['wall_s']} s, CPU {c['cpu_s']} s")
-    return {"mode": MODES[task], "expert_scores": demos.expert.scores, "task_metric": scoring.task_metric(task),
+    return {"mode": get_task(task).default_mode, "expert_scores": demos.expert.scores, "task_metric": scoring.task_metric(task),
             "demos": {"bags": str(demos_dir), "robot_episodes": len(demos.trajectories),
                       "transitions": demos.transitions, "held_actions": demos.held_actions},
             "budget": {"name": args.budget, "rounds": rounds, "robot_steps_per_round": per_round,
@@ -191,7 +191,7 @@ def targets(c: dict) -> dict:
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--tasks", nargs="+", choices=tuple(MODES), default=["navigation"])
+    p.add_argument("--tasks", nargs="+", choices=task_names(), default=["navigation"])
     p.add_argument("--contenders", nargs="+", choices=CONTENDERS, default=list(CONTENDERS))
     p.add_argument("--budget", choices=("quick", "paper"), default="quick")
     p.add_argument("--rounds", type=int, default=None)

@@ -22,6 +22,7 @@ import torch
 
 from epuck_sim.config import SimConfig
 from epuck_sim.vec_env import BatchedSwarmEnv
+from epuck_sim.tasks import task_names
 from policy_node.ppo.algorithm import Batch, actor_epochs, critic_epochs, make_optimizer, policy_log_std, ppo_update
 from policy_node.ppo.config import PPOConfig
 from policy_node.ppo.networks import Actor, Critic
@@ -81,7 +82,7 @@ def epoch_cpu_ms(obs_dim: int, cfg: PPOConfig, blocks: int = 8, block_epochs: in
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--task", choices=("searching", "navigation"), default="searching")
+    parser.add_argument("--task", choices=task_names(), default="searching")
     parser.add_argument("--num-robots", type=int, default=5)
     parser.add_argument("--num-arenas", type=int, default=4)
     parser.add_argument("--robot-steps", type=int, default=PER, help="robot-steps actually run (default 1M)")

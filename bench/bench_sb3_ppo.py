@@ -44,6 +44,7 @@ except ImportError as exc:                        # not the peers environment
 
 from epuck_sim.config import SimConfig
 from epuck_sim.vec_env import BatchedSwarmEnv
+from epuck_sim.tasks import get_task, task_names
 from policy_node.evaluate import evaluate
 from policy_node.ppo.config import PPOConfig
 from policy_node.train import headline_metric, train
@@ -162,7 +163,7 @@ def run_swarm_train(sim_cfg: SimConfig, args: argparse.Namespace) -> dict[str, A
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--task", choices=("navigation", "searching"), default="navigation")
+    p.add_argument("--task", choices=task_names(), default="navigation")
     p.add_argument("--robot-steps", type=int, default=200_000)
     p.add_argument("--contenders", nargs="+", choices=CONTENDERS, default=list(CONTENDERS))
     p.add_argument("--num-arenas", type=int, default=4)
@@ -170,11 +171,12 @@ def main() -> int:
     p.add_argument("--eval-episodes", type=int, default=4)
     p.add_argument("--eval-seed", type=int, default=12345)
     p.add_argument("--threshold", type=float, default=None,
-                   help="success = task metric >= this (default: 0.95 in P, 8 boxes)")
+                   help="success = task metric >= this (default: the task's success_threshold, "
+                        "0.95 in P, 8 boxes)")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
     if args.threshold is None:
-        args.threshold = 0.95 if args.task == "navigation" else 8.0
+        args.threshold = get_task(args.task).success_threshold
     run = BenchRun("sb3_ppo")
     torch.set_num_threads(1)
     sim_cfg = SimConfig(task=args.task)

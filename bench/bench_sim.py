@@ -22,6 +22,7 @@ import pymunk
 
 from epuck_sim.config import SimConfig
 from epuck_sim.vec_env import BatchedSwarmEnv
+from epuck_sim.tasks import task_names
 from _results import BenchRun  # bench/_results.py: the results file with command, commit, dates, load
 
 TARGET_CONFIG = (64, 5)
@@ -112,7 +113,7 @@ def light_table(samples: int = 2000) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--task", default="searching", choices=["searching", "navigation"])
+    ap.add_argument("--task", default="searching", choices=task_names())
     ap.add_argument("--configs", default="1x5,16x5,64x5,8x20", help="comma-separated MxN list")
     ap.add_argument("--seconds", type=float, default=2.0, help="approximate length of one timed run")
     ap.add_argument("--repeats", type=int, default=3, help="timed runs per configuration (best CPU time kept)")

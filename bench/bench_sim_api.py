@@ -24,6 +24,7 @@ from epuck_sim.gym_env import EpuckEnv
 from epuck_sim.parallel_env import EpuckParallelEnv
 from epuck_sim.render import ArenaRenderer, EpisodeRecorder, frame_from_world, with_trails, write_gif
 from epuck_sim.world import SwarmWorld
+from epuck_sim.tasks import task_names
 from _results import BenchRun  # bench/_results.py: the results file with command, commit, dates, load
 
 
@@ -103,7 +104,7 @@ def main() -> int:
     out = {
         "bench": "sim_api", "python": platform.python_version(),
         "note": "CPU time is the better cost figure on a shared machine",
-        "wrappers": [bench_wrappers(t, args.steps, args.robots) for t in ("searching", "navigation")],
+        "wrappers": [bench_wrappers(t, args.steps, args.robots) for t in task_names()],
         "render": bench_render(args.frames, args.width),
     }
     run.finish(out, indent=1)

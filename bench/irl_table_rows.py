@@ -17,6 +17,8 @@ import json
 from pathlib import Path
 from typing import Any, Iterable
 
+from epuck_sim.tasks import get_task
+
 CALIBRATION = {"epuck_ambient": "hard", "paper": "paper"}
 
 
@@ -59,7 +61,7 @@ def run_rows(doc: dict[str, Any]) -> list[str]:
     for setting in doc["settings"].values():
         runs = setting["runs"]
         name = f"{_setting_name(setting, runs)} ({_variant(doc)})"
-        box = setting["task"] == "searching"
+        box = get_task(setting["task"]).uses_boxes
         for run in runs:
             rounds = run["rounds"]
             sel = run["returned"]

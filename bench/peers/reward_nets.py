@@ -15,7 +15,6 @@ BasicPotentialMLP on the full observation (shaping only).
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import torch as th
@@ -23,18 +22,16 @@ from gymnasium import spaces
 from imitation.rewards.reward_nets import BasicPotentialMLP, RewardNet, ShapedRewardNet
 from imitation.util.networks import build_mlp
 
-from policy_node.irl_features import MAX_DISTANCE, check_task
+from policy_node.irl_features import check_task, normalise_obs
 
 PAIR_DIM = 2
 
 
 def normalised_pair(task: str, obs: th.Tensor) -> th.Tensor:
-    """Torch twin of policy_node.irl_features.normalise_obs: obs (B, obs_dim) -> (B, 2) in [0, 1]."""
-    if task == "searching":
-        return obs[:, [0, 7]].clamp(0.0, 1.0)
-    d = (obs[:, 0] / MAX_DISTANCE).clamp(0.0, 1.0)
-    theta = ((obs[:, 1] + math.pi) / (2.0 * math.pi)).clamp(0.0, 1.0)
-    return th.stack([d, theta], dim=1)
+    """policy_node.irl_features.normalise_obs on a tensor: obs (B, obs_dim) -> (B, 2) in [0, 1].
+    Observations are data, not parameters: no gradient flows through the pair."""
+    pair = normalise_obs(task, obs.detach().cpu().numpy())
+    return th.as_tensor(pair, dtype=obs.dtype, device=obs.device)
 
 
 class StateRewardNet(RewardNet):

@@ -51,10 +51,11 @@ from typing import IO, Any, Callable, Sequence
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from graph_tools import Expectation, GraphProbe  # noqa: E402
 
+from epuck_sim.tasks import get_task, task_names  # noqa: E402
+
 REPO = Path(__file__).resolve().parents[2]
 # Fast DDS protocol timing for the graph (100 ms heartbeats); see the file and docs/ros_graph.md.
 FASTDDS_PROFILE = REPO / "ros_ws" / "config" / "fastdds_graph.xml"
-TASKS = ("searching", "navigation")
 LIGHTS = tuple(f"ls{i}" for i in range(8))
 
 
@@ -209,8 +210,8 @@ class Graph:
     """The started graph; use as a context manager so children are always reaped."""
 
     def __init__(self, cfg: GraphConfig) -> None:
-        if cfg.task not in TASKS:
-            raise ValueError(f"task must be one of {TASKS} (got {cfg.task!r})")
+        if cfg.task not in task_names():
+            raise ValueError(f"task must be one of {task_names()} (got {cfg.task!r})")
         if cfg.num_robots < 1:
             raise ValueError(f"num_robots must be >= 1 (got {cfg.num_robots})")
         self.cfg = cfg
@@ -375,8 +376,8 @@ class Graph:
         for i, name in enumerate(c.robots()):
             has_policy = 1 if i in policies else 0
             ns = f"/{name}"
-            # policy nodes subscribe the lights and the flag, and the pose for navigation
-            policy_kinds = LIGHTS + ("task_flag",) + (("pose",) if c.task == "navigation" else ())
+            # policy nodes subscribe the lights and the flag, and the pose if their task needs it
+            policy_kinds = LIGHTS + ("task_flag",) + (("pose",) if get_task(c.task).needs_pose else ())
             for kind in LIGHTS + ("task_flag", "pose", "odom"):
                 exp.need_publishers(f"{ns}/{kind}", 1)
                 exp.need_subscribers(f"{ns}/{kind}", rec_of(f"{ns}/{kind}")
@@ -502,7 +503,7 @@ def recording_report(graph: Graph, sim_finished: bool) -> tuple[bool, list[str]]
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--task", choices=TASKS, default="searching")
+    p.add_argument("--task", choices=task_names(), default="searching")
     p.add_argument("--num-robots", type=int, default=5)
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--seed", type=int, default=0)

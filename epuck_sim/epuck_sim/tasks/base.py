@@ -80,6 +80,8 @@ class Task(ABC):
     """The paper's IRL feature mode for the task: "segmented" or "continuous"."""
     flag_meaning: str
     """What a raised task flag means, in words ("found a box")."""
+    success_threshold: float
+    """The metric value counted as success in time-to-success benchmarks (8 of 10 boxes)."""
     uses_boxes: bool = False
     """The arena holds light boxes (placed at reset, removed when collected)."""
     uses_goal: bool = False

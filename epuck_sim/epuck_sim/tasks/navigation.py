@@ -70,6 +70,7 @@ class Navigation(Task):
     metric_label = "fraction of robots inside P at the episode's end"
     default_mode = "continuous"
     flag_meaning = "inside P"
+    success_threshold = 0.95
     uses_goal = True
     heat_axes = (("distance D to P at t [m]", 0.0, MAX_DISTANCE), ("angle theta to P at t [rad]", -math.pi, math.pi))
     heat_angle_y = True

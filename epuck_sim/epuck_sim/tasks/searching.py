@@ -79,6 +79,7 @@ class Searching(Task):
     metric_label = "boxes collected per episode"
     default_mode = "segmented"
     flag_meaning = "found a box"
+    success_threshold = 8.0
     uses_boxes = True
     heat_axes = (("LS0 brightness at t [0-1]", 0.0, 1.0), ("LS7 brightness at t [0-1]", 0.0, 1.0))
     paper_figures = {"trace": 4, "heat": 5, "boxes": 6}

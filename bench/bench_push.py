@@ -68,7 +68,7 @@ def main() -> None:
     args = ap.parse_args()
     bench_run = BenchRun("push")
     work = Path(tempfile.mkdtemp(prefix="bench_push_"))
-    actor = save(constant_actor(2, 1.5, 0.5), work / "circle.safetensors")
+    actor = save(constant_actor("navigation", 1.5, 0.5), work / "circle.safetensors")
     policy_params = {"max_weights_bytes": args.max_weights_bytes} if args.max_weights_bytes else {}
     cfg = GraphConfig(task="navigation", num_robots=1, mode="realtime", actor=actor, log_dir=str(work / "logs"),
                       policy_params=policy_params)

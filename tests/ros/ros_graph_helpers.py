@@ -16,19 +16,21 @@ import torch
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "ros_ws" / "scripts"))
 
+from epuck_sim.tasks import get_task  # noqa: E402
 from policy_node.actor import ActorPolicy  # noqa: E402
 from policy_node.ppo.networks import Actor  # noqa: E402
 
 
-def constant_actor(obs_dim: int, left: float, right: float) -> ActorPolicy:
-    """An actor whose output is (left, right) pre-tanh biases for every observation."""
-    actor = Actor(obs_dim)
+def constant_actor(task: str, left: float, right: float) -> ActorPolicy:
+    """An actor of `task` (its file records it) whose output is (left, right) pre-tanh biases
+    for every observation."""
+    actor = Actor(get_task(task).obs_dim)
     with torch.no_grad():
         for layer in actor.layers:
             layer.weight.zero_()
             layer.bias.zero_()
         actor.layers[-1].bias.copy_(torch.tensor([left, right]))
-    return ActorPolicy(actor, action_std=0.1, task="")
+    return ActorPolicy(actor, action_std=0.1, task=task)
 
 
 def goal_seeking_actor(forward: float = 0.5, gain: float = 2.0) -> ActorPolicy:

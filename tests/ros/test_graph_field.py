@@ -96,7 +96,7 @@ def new_run(entries: list) -> list:
 
 @pytest.mark.parametrize("mode", ["realtime", "lockstep"])
 def test_policy_nodes_answer_a_restarted_simulator_within_2_s(tmp_path: Path, mode: str) -> None:
-    actor = save(constant_actor(2, *CIRCLE), tmp_path / "circle.safetensors")
+    actor = save(constant_actor("navigation", *CIRCLE), tmp_path / "circle.safetensors")
     # In lockstep the policy nodes also run on the simulated clock (use_sim_time), whose /clock
     # jumps back at the restart.
     cfg = GraphConfig(task="navigation", num_robots=2, mode=mode, seed=1, actor=actor, episode_steps=5000,
@@ -136,7 +136,7 @@ def test_policy_nodes_answer_a_restarted_simulator_within_2_s(tmp_path: Path, mo
 
 
 def test_lockstep_keeps_stepping_when_every_robot_is_absent(tmp_path: Path) -> None:
-    actor = save(constant_actor(2, *CIRCLE), tmp_path / "circle.safetensors")
+    actor = save(constant_actor("navigation", *CIRCLE), tmp_path / "circle.safetensors")
     cfg = GraphConfig(task="navigation", num_robots=2, mode="lockstep", seed=2, actor=actor, episode_steps=100000,
                       log_dir=str(tmp_path / "logs"))
     with GraphProbe("all_absent") as probe, Graph(cfg) as g:
@@ -189,7 +189,7 @@ def test_the_lockstep_simulator_alone_latches_its_description_and_says_what_it_w
 
 
 def test_a_best_effort_driver_drives_a_policy_node_through_its_restart_and_bad_poses(tmp_path: Path) -> None:
-    actor = save(constant_actor(2, *CIRCLE), tmp_path / "circle.safetensors")
+    actor = save(constant_actor("navigation", *CIRCLE), tmp_path / "circle.safetensors")
     policy = Child("policy_node", node_command("policy_node", "policy_node") + ros_args(
         {"actor_path": actor, "follow_arena_description": False}, namespace="/epuck_0"), str(tmp_path))
     try:

@@ -36,7 +36,7 @@ V_SLOW = 0.25 * np.tanh(0.2)
 @pytest.fixture(scope="module")
 def graph(tmp_path_factory: pytest.TempPathFactory):
     work = tmp_path_factory.mktemp("push")
-    actor = save(constant_actor(2, *CIRCLE), work / "circle.safetensors")
+    actor = save(constant_actor("navigation", *CIRCLE), work / "circle.safetensors")
     cfg = GraphConfig(task="navigation", num_robots=1, mode="realtime", seed=5, actor=actor,
                       log_dir=str(work / "logs"))
     probe = GraphProbe("push_test")
@@ -94,7 +94,7 @@ def test_a_100_mb_push_is_refused_without_stalling_control(graph: dict) -> None:
 @pytest.mark.parametrize("service", ["set_parameters", "set_parameters_atomically"])
 def test_a_valid_actor_with_bad_reward_weights_is_refused_whole(graph: dict, service: str) -> None:
     work = graph["work"]
-    slow = save(constant_actor(2, *SLOW), work / "slow.safetensors")
+    slow = save(constant_actor("navigation", *SLOW), work / "slow.safetensors")
     bad_reward = reward_file(work, "searching_reward", "searching")          # wrong task for this robot
     result = run_push(graph, "--kind", "mixed", "--actor", slow, "--reward", str(bad_reward),
                       "--service", service)
@@ -107,7 +107,7 @@ def test_a_valid_actor_with_bad_reward_weights_is_refused_whole(graph: dict, ser
 
 def test_the_same_actor_with_good_reward_weights_is_accepted_whole(graph: dict) -> None:
     work = graph["work"]
-    slow = save(constant_actor(2, *SLOW), work / "slow.safetensors")
+    slow = save(constant_actor("navigation", *SLOW), work / "slow.safetensors")
     good = reward_file(work, "navigation_reward", "navigation")
     result = run_push(graph, "--kind", "mixed", "--actor", slow, "--reward", str(good),
                       "--service", "set_parameters_atomically")

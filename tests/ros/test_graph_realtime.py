@@ -36,7 +36,7 @@ V_CIRCLE = 0.25 * (np.tanh(1.5) + np.tanh(0.5)) / 2
 @pytest.fixture(scope="module")
 def graph(tmp_path_factory: pytest.TempPathFactory):
     work = tmp_path_factory.mktemp("realtime")
-    still = save(constant_actor(2, -3.0, -3.0), work / "still.safetensors")
+    still = save(constant_actor("navigation", -3.0, -3.0), work / "still.safetensors")
     cfg = GraphConfig(task="navigation", num_robots=ROBOTS, mode="realtime", seed=3, actor=still,
                       record=str(work / "bag"), log_dir=str(work / "logs"),
                       policy_params={"max_weights_bytes": MAX_BYTES},
@@ -69,7 +69,7 @@ def recent_commands(ctx: dict, robot: int, seconds: float = 0.5) -> list[Twist]:
 
 
 def circling_bytes() -> bytes:
-    return constant_actor(2, *CIRCLE).to_safetensors_bytes()
+    return constant_actor("navigation", *CIRCLE).to_safetensors_bytes()
 
 
 def test_robots_stand_still_with_the_initial_actor(graph: dict) -> None:
@@ -91,21 +91,21 @@ def test_pushing_weights_over_the_parameter_service_changes_behaviour(graph: dic
 
 
 def _bad_weights() -> dict[str, tuple[bytes, str]]:
-    good = constant_actor(2, *CIRCLE)
+    good = constant_actor("navigation", *CIRCLE)
     tensors = {k: v.clone() for k, v in good.actor.state_dict().items()}
     nan = dict(tensors)
     nan["layers.1.weight"] = nan["layers.1.weight"].clone()
     nan["layers.1.weight"][3, 4] = float("nan")
     shaped = dict(tensors)
     shaped["layers.0.weight"] = shaped["layers.0.weight"][:, :1].clone().contiguous()
-    big = constant_actor(2, 0.0, 0.0)
+    big = constant_actor("navigation", 0.0, 0.0)
     big_tensors = {k: v.clone() for k, v in big.actor.state_dict().items()}
     big_tensors["padding"] = __import__("torch").zeros(MAX_BYTES // 4 + 100)
     meta = good.metadata()
     return {
         "nan": (st_save(nan, metadata=meta), "non-finite"),
         "mis-shaped": (st_save(shaped, metadata=meta), "shape"),
-        "wrong task": (constant_actor(8, *CIRCLE).to_safetensors_bytes(), "needs 2"),
+        "wrong task": (constant_actor("searching", *CIRCLE).to_safetensors_bytes(), "needs 2"),
         "oversized": (st_save(big_tensors, metadata=meta), "exceeds? the cap"),
         "garbage": (random.Random(0).randbytes(3000), "truncated|not a safetensors"),
         "garbage header": (b"\x10\x00\x00\x00\x00\x00\x00\x00" + b"{not json" + bytes(3000), "not a safetensors"),

@@ -87,7 +87,7 @@ def bad_reward_weights(work: Path) -> dict[str, tuple[bytes, str]]:
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> dict:
     work = tmp_path_factory.mktemp("irl_reward")
-    actor = save(constant_actor(8, 1.5, 0.3), work / "actor.safetensors")   # wide circles
+    actor = save(constant_actor("searching", 1.5, 0.3), work / "actor.safetensors")   # wide circles
     nets = {"A": reward_file(work, "A", 11, "segmented"), "B": reward_file(work, "B", 12, "continuous"),
             "C": reward_file(work, "C", 13, "continuous")}
     cfg = GraphConfig(task=TASK, num_robots=ROBOTS, mode="lockstep", seed=5, episodes=EPISODES,

@@ -74,20 +74,27 @@ def test_bad_policy_parameters_are_named(args, message):
 
 
 def test_policy_node_takes_its_task_from_the_actor_file(tmp_path):
-    """The shipped navigation expert carries its task; a hand-built actor without one is known
-    by its observation size."""
+    """The shipped navigation expert carries its task; an actor file without one is refused
+    with what to set (the task is never guessed from the observation size), and runs once
+    the task is given."""
     from policy_node.actor import ActorPolicy
     from policy_node.policy_node import PolicyNode
     from policy_node.ppo.networks import Actor
     bare = ActorPolicy(Actor(8), action_std=0.1, task="").save(tmp_path / "bare.safetensors")
     repo = Path(__file__).resolve().parents[2]
-    for path, task in ((repo / "recordings" / "experts" / "navigation", "navigation"), (bare, "searching")):
-        node = PolicyNode(parameter_overrides=[Parameter("actor_path", value=str(path))])
-        try:
-            assert node.task == task and node.policy is not None and node.obs_dim == (2 if task == "navigation" else 8)
-            assert node.get_parameter("task").value == ""
-        finally:
-            node.destroy_node()
+    node = PolicyNode(parameter_overrides=[Parameter("actor_path", value=str(repo / "recordings" / "experts" / "navigation"))])
+    try:
+        assert node.task == "navigation" and node.policy is not None and node.obs_dim == 2
+        assert node.get_parameter("task").value == ""
+    finally:
+        node.destroy_node()
+    with pytest.raises(ValueError, match="records no task; set -p task"):
+        PolicyNode(parameter_overrides=[Parameter("actor_path", value=str(bare))])
+    node = PolicyNode(parameter_overrides=[Parameter("actor_path", value=str(bare)), Parameter("task", value="searching")])
+    try:
+        assert node.task == "searching" and node.policy is not None and node.obs_dim == 8
+    finally:
+        node.destroy_node()
 
 
 def test_policy_node_sensor_qos_follows_the_publishers():

@@ -77,7 +77,7 @@ def test_the_launcher_starts_the_graph_with_the_trainer_and_ends_with_it(tmp_pat
 @pytest.fixture(scope="module")
 def graph(tmp_path_factory: pytest.TempPathFactory):
     work = tmp_path_factory.mktemp("trainer")
-    still = save(constant_actor(2, -3.0, -3.0), work / "still.safetensors")
+    still = save(constant_actor("navigation", -3.0, -3.0), work / "still.safetensors")
     cfg = GraphConfig(task="navigation", num_robots=ROBOTS, mode="lockstep", seed=5, episode_steps=STEPS,
                       actor=still, idle_recorder=True, log_dir=str(work / "logs"))
     probe = GraphProbe("trainer_test")
@@ -140,7 +140,7 @@ def test_the_restarted_trainer_resumes_at_round_1(run: dict) -> None:
     state = run["state"]
     assert state["status"] == "finished" and [r["round"] for r in state["rounds"]] == list(range(ROUNDS))
     assert any("resumed at round 1" in e["event"] for e in state["history"])
-    assert "round 0: fraction_in_goal=" in run["first_log"]
+    assert "round 0: fraction_in_goal_at_end=" in run["first_log"]
     assert run["killed_state"]["status"] == "running"            # SIGKILL: nothing could be written
 
 

@@ -80,8 +80,7 @@ def replay(run_dir: Path, changes: dict[str, Any], coverage: int) -> list[dict[s
                                                      random_rows, eval_cfg.goal_radius, pr)["epic"]
         history.append(rows)
         if k < cfg.rounds - 1:
-            nxt = load_reward_net(records[0]["reward"])[0]
-            nxt.load_state_dict(omegas[-1].state_dict())
+            nxt = omegas[-1].copy()
             row["training"] = train_reward_net(nxt, expert.training, L.label0_rows(cfg, history, random_rows),
                                                cfg.reward_train, seed=reward_seed(cfg.seed, k),
                                                grad_penalty=cfg.grad_penalty)

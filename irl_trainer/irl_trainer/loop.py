@@ -161,7 +161,7 @@ def initial_reward_net(cfg: IRLConfig, expert_rows: np.ndarray,
                        random_rows: np.ndarray) -> tuple[RewardNet, dict[str, float] | None]:
     """omega_0: seeded random weights, then (omega0="random_policy") trained on expert rows vs
     the uniform-random policy's rows (both in the run's mode). Returns (net, training info)."""
-    net = init_reward_net(cfg.seed)
+    net = init_reward_net(cfg.seed, cfg.reward_net)
     if cfg.omega0 != "random_policy":
         return net, None
     return net, train_reward_net(net, expert_rows, random_rows, cfg.reward_train,
@@ -361,10 +361,11 @@ def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: bo
 
 
 def state_match(expert_rows: np.ndarray, learner_rows: list[np.ndarray],
-                train_cfg: RewardTrainConfig, seed: int) -> dict[str, Any]:
+                train_cfg: RewardTrainConfig, seed: int, arch: str) -> dict[str, Any]:
     """How expert-like each round's states are, judged after the fact on equal terms.
 
-    For each round a fresh discriminator (same seed, same budget) is trained on expert rows
+    For each round a fresh discriminator (same seed, same budget, the run's reward
+    architecture arch) is trained on expert rows
     vs that round's collected rows; its held-out accuracy is 0.5 when the states cannot be
     told apart. Unlike the per-round discriminator_accuracy, every round faces the same
     judge. Measured: not a reliable stand-in for the task metric (searching-segmented pi_0
@@ -372,7 +373,7 @@ def state_match(expert_rows: np.ndarray, learner_rows: list[np.ndarray],
     """
     accuracies = []
     for rows in learner_rows:
-        net = init_reward_net(seed + 77)
+        net = init_reward_net(seed + 77, arch)
         accuracies.append(train_reward_net(net, expert_rows, rows, train_cfg, seed + 77)
                           ["holdout_accuracy"])
     return {"fresh_discriminator_holdout_accuracy": accuracies}

@@ -1,11 +1,15 @@
-"""The learned 5-15-1 reward network R_omega: its file format and numpy inference.
+"""The learned reward network R_omega: its file format and numpy inference.
 
-The format, in one place for its writer and its readers: safetensors with tensors
-``fc1.weight`` (15, 5), ``fc1.bias`` (15,), ``fc2.weight`` (1, 15), ``fc2.bias`` (1,), all
-float32, and string metadata ``format`` (``swarm-irl-reward-net/1``), ``task``, ``mode``
-(segmented or continuous) and ``extra`` (a JSON object; the IRL loop stores the round and
-PPO's standardisation ``ppo_offset``/``ppo_scale`` there).
-R_omega(x) = fc2.weight @ tanh(fc1.weight @ x + fc1.bias) + fc2.bias.
+The format, in one place for its writer and its readers: safetensors with the float32
+tensors ``fc1.weight``, ``fc1.bias``, ... ``fcN.weight``, ``fcN.bias`` of a stack of fully
+connected layers (torch's nn.Linear layout, weight (out, in)), tanh between them, and string
+metadata ``format`` (``swarm-irl-reward-net/1``), ``task``, ``mode`` (segmented or
+continuous), ``architecture`` (a name of ``policy_node.reward_arch.ARCHITECTURES``),
+``layer_sizes`` (e.g. ``5,15,1``) and ``extra`` (a JSON object; the IRL loop stores the
+round and PPO's standardisation ``ppo_offset``/``ppo_scale`` there). The default, the
+paper's network, is fc1 (15, 5), fc2 (1, 15):
+R_omega(x) = fc2.weight @ tanh(fc1.weight @ x + fc1.bias) + fc2.bias. A file without
+``architecture`` and ``layer_sizes`` (written before they were recorded) is that network.
 
 ``reward_weights_bytes``/``write_reward_file`` write it (the IRL trainer's
 ``irl_trainer.reward_net.save_reward_net`` calls them with its torch weights);
@@ -27,14 +31,11 @@ from safetensors.numpy import load as _st_load_numpy
 from safetensors.numpy import save as _st_save_numpy
 
 from .irl_features import MODES, NUM_FEATURES, TASKS, apply_mode, assemble
+from .reward_arch import DEFAULT_ARCH, RewardArch, arch_from_metadata, forward, get_arch, layers_of
 from .safe_weights import check_arrays, parse_safetensors
 
 FORMAT = "swarm-irl-reward-net/1"
-HIDDEN = 15
-EXPECTED_SHAPES: dict[str, tuple[int, ...]] = {
-    "fc1.weight": (HIDDEN, NUM_FEATURES), "fc1.bias": (HIDDEN,),
-    "fc2.weight": (1, HIDDEN), "fc2.bias": (1,)}
-#: a 5-15-1 network is ~1 KB of safetensors; anything far larger is not one
+#: the registered networks are 1-20 KB of safetensors; anything far larger is not one
 DEFAULT_MAX_BYTES = 1024 * 1024
 
 
@@ -43,7 +44,8 @@ def parse_reward_weights(data: bytes, source: str = "reward weights", max_bytes:
     """Validate safetensors bytes of a reward network; return (float32 arrays, metadata).
 
     Checks, in order: type and size cap, a readable safetensors header and body, the
-    ``format`` metadata, the tensor names, each tensor's shape, dtype (float32) and finite
+    ``format`` metadata, the architecture (``architecture`` and ``layer_sizes``, or neither:
+    the paper's network), the tensor names, each tensor's shape, dtype (float32) and finite
     values, then ``task`` (one of the tasks, equal to ``expected_task`` if given) and ``mode``.
     """
     if isinstance(data, (bytes, bytearray, memoryview)) and not len(data):
@@ -51,7 +53,7 @@ def parse_reward_weights(data: bytes, source: str = "reward weights", max_bytes:
     tensors, meta = parse_safetensors(data, source, max_bytes, _st_load_numpy)
     if meta.get("format") != FORMAT:
         raise ValueError(f"{source}: metadata format is {meta.get('format')!r}, expected {FORMAT!r}")
-    check_arrays(tensors, EXPECTED_SHAPES, source)
+    check_arrays(tensors, arch_from_metadata(meta, source).tensor_shapes(), source)
     task = meta.get("task")
     if task not in TASKS:
         raise ValueError(f"{source}: metadata task is {task!r}, expected one of {TASKS}")
@@ -64,8 +66,9 @@ def parse_reward_weights(data: bytes, source: str = "reward weights", max_bytes:
 
 
 def reward_weights_bytes(tensors: Mapping[str, np.ndarray], task: str, mode: str,
-                         extra: Mapping[str, Any] | None = None) -> bytes:
-    """Serialise a 5-15-1 network's float32 arrays and metadata in the format above.
+                         extra: Mapping[str, Any] | None = None, arch: str = DEFAULT_ARCH) -> bytes:
+    """Serialise a network's float32 arrays (of the registered architecture ``arch``) and
+    metadata in the format above.
 
     The result is checked with :func:`parse_reward_weights` before it is returned, so a
     writer cannot produce a file the readers refuse (e.g. NaN weights, a wrong shape).
@@ -74,23 +77,24 @@ def reward_weights_bytes(tensors: Mapping[str, np.ndarray], task: str, mode: str
         raise ValueError(f"reward weights: task must be one of {TASKS}, got {task!r}")
     if mode not in MODES:
         raise ValueError(f"reward weights: mode must be one of {MODES}, got {mode!r}")
+    spec = get_arch(arch, "reward weights")
     arrays = {k: np.ascontiguousarray(np.asarray(v), dtype=np.float32) for k, v in tensors.items()}
-    check_arrays(arrays, EXPECTED_SHAPES, "reward weights")
+    check_arrays(arrays, spec.tensor_shapes(), "reward weights")
     try:
         extra_text = json.dumps(dict(extra or {}), sort_keys=True, allow_nan=False)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"reward weights: extra is not a JSON object of finite values ({exc})") from None
-    meta = {"format": FORMAT, "task": task, "mode": mode, "extra": extra_text}
+    meta = {"format": FORMAT, "task": task, "mode": mode, **spec.metadata(), "extra": extra_text}
     data = _st_save_numpy(arrays, metadata=meta)
     parse_reward_weights(data, "reward weights being written", max_bytes=max(DEFAULT_MAX_BYTES, len(data)))
     return data
 
 
 def write_reward_file(path: str | os.PathLike, tensors: Mapping[str, np.ndarray], task: str,
-                      mode: str, extra: Mapping[str, Any] | None = None) -> Path:
+                      mode: str, extra: Mapping[str, Any] | None = None, arch: str = DEFAULT_ARCH) -> Path:
     """Write a reward-weights file atomically (temporary file, then rename): a reader never
     sees half a file, even if the writer is killed."""
-    data = reward_weights_bytes(tensors, task, mode, extra)
+    data = reward_weights_bytes(tensors, task, mode, extra, arch)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
@@ -116,14 +120,14 @@ def _extra(meta: Mapping[str, str], source: str) -> dict[str, Any]:
 
 
 class RewardModel:
-    """R_omega of one task and feature mode, numpy in, numpy out (no torch)."""
+    """R_omega of one task and feature mode, numpy in, numpy out (no torch): the recorded
+    architecture's layers, fc1 first, tanh between them (tensors as parse_reward_weights
+    returns them)."""
 
     def __init__(self, tensors: Mapping[str, np.ndarray], meta: Mapping[str, str],
                  source: str = "reward weights") -> None:
-        self.w1 = np.asarray(tensors["fc1.weight"], dtype=np.float32)
-        self.b1 = np.asarray(tensors["fc1.bias"], dtype=np.float32)
-        self.w2 = np.asarray(tensors["fc2.weight"], dtype=np.float32)
-        self.b2 = np.asarray(tensors["fc2.bias"], dtype=np.float32)
+        self.arch: RewardArch = arch_from_metadata(meta, source)
+        self.layers = layers_of(tensors, self.arch)
         self.meta = dict(meta)
         self.task: str = self.meta["task"]
         self.mode: str = self.meta["mode"]
@@ -152,8 +156,7 @@ class RewardModel:
         x = np.asarray(features, dtype=np.float32)
         if x.ndim != 2 or x.shape[1] != NUM_FEATURES:
             raise ValueError(f"RewardModel.reward: features must have shape (B, {NUM_FEATURES}), got {x.shape}")
-        h = np.tanh(x @ self.w1.T + self.b1)
-        return (h @ self.w2.T + self.b2)[:, 0].astype(np.float32)
+        return forward(self.layers, x).astype(np.float32)
 
     def step_reward(self, prev: np.ndarray, cur: np.ndarray, flag: bool) -> float:
         """R_omega of one step from the normalised (2,) pairs at t-1 and t and the flag at t.

@@ -4,13 +4,14 @@ import numpy as np
 import pytest
 
 from irl_trainer.reward_net import init_reward_net, load_reward_net, save_reward_net
-from policy_node.reward_model import (EXPECTED_SHAPES, FORMAT, RewardModel, load_reward_model,
-                                      parse_reward_weights, reward_weights_bytes, write_reward_file)
+from policy_node.reward_arch import ARCHITECTURES, DEFAULT_ARCH
+from policy_node.reward_model import (FORMAT, RewardModel, load_reward_model, parse_reward_weights,
+                                      reward_weights_bytes, write_reward_file)
 
 
-def _arrays(seed=0):
+def _arrays(seed=0, arch=DEFAULT_ARCH):
     rng = np.random.default_rng(seed)
-    return {k: rng.normal(size=s).astype(np.float32) for k, s in EXPECTED_SHAPES.items()}
+    return {k: rng.normal(size=s).astype(np.float32) for k, s in ARCHITECTURES[arch].tensor_shapes().items()}
 
 
 def test_written_bytes_parse_back_with_metadata():

@@ -25,6 +25,7 @@ from epuck_sim.config import SimConfig
 from policy_node.ppo.config import PPOConfig
 
 from policy_node.irl_features import MODES, TASKS
+from policy_node.reward_arch import ARCHITECTURES, DEFAULT_ARCH
 from ..irl.selection import SELECTIONS
 from ..reward_net import RewardTrainConfig
 
@@ -140,6 +141,9 @@ class Recipe:
         "reward_average discriminators omega_{k-n+1} .. omega_k (1: omega_k alone, the paper). "
         "2 kept the one turned searching run from turning (10.0, 10.0, 9.88 boxes instead of "
         "10.0, 9.75, 0; docs/irl.md, 'Rounds that do not turn')"))
+    reward_net: str = _opt(DEFAULT_ARCH, choices=tuple(ARCHITECTURES), help=(
+        "architecture of the reward network R_omega (policy_node/reward_arch.py): "
+        + "; ".join(f"{a.name}: {a.summary}" for a in ARCHITECTURES.values())))
     reward_train: RewardTrainConfig = _opt(factory=RewardTrainConfig, keys_of=RewardTrainConfig, help=(
         "reward-network training (RewardTrainConfig) fields as KEY=VALUE, e.g. max_steps=4000"))
 

@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+from policy_node.reward_arch import DEFAULT_ARCH, get_arch
 
 from .. import metrics as M
 from ..irl.selection import select_round
@@ -179,7 +180,7 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
     if k < cfg.rounds - 1:
         with timer.time("reward_training"):
             training = L.label0_rows(cfg, carry.history, ctx.random_rows)
-            carry.omegas.append(_copy_net(carry.net))
+            carry.omegas.append(carry.net.copy())
             rec["reward_training"] = train_reward_net(carry.net, ctx.expert.training, training,
                                                       cfg.reward_train, seed=reward_seed(cfg.seed, k),
                                                       grad_penalty=cfg.grad_penalty)
@@ -213,12 +214,6 @@ def round_reward_net(carry: Carry, average: int) -> RewardNet:
     if average <= 1:
         return carry.net
     return average_reward_nets([*carry.omegas[-(average - 1):], carry.net])
-
-
-def _copy_net(net: RewardNet) -> RewardNet:
-    out = RewardNet()
-    out.load_state_dict({k: v.detach().clone() for k, v in net.state_dict().items()})
-    return out
 
 
 def evaluation_seed(seed: int, k: int) -> int:
@@ -269,6 +264,7 @@ def _run(cfg: Any, expert: Any, out_dir: Path, collector: Collector, fresh: bool
     log(f"learner's simulator: {sim_cfg.task}, {sim_cfg.num_robots} robots, goal "
         f"{tuple(sim_cfg.goal_center)} r {sim_cfg.goal_radius}, {sim_cfg.episode_steps} steps, "
         f"{sim_cfg.effective_num_boxes} boxes (from the expert bags' /arena/description)")
+    log(f"reward network: {get_arch(cfg.reward_net).describe()}")
     if expert.arena.defaulted:
         log(f"the expert bags' description does not give {', '.join(expert.arena.defaulted)}: "
             "the learner uses the simulator's defaults for them (metrics.json arena.bags.defaulted)")
@@ -315,7 +311,8 @@ def _run(cfg: Any, expert: Any, out_dir: Path, collector: Collector, fresh: bool
                                     "rounds_finished": len(carry.records),
                                     "round_selection": selection, "timing_s": timer.rounded()})
         with timer.time("metrics"):
-            match = L.state_match(expert.training, carry.history, cfg.reward_train, cfg.seed)
+            match = L.state_match(expert.training, carry.history, cfg.reward_train, cfg.seed,
+                                  cfg.reward_net)
     except BaseException as exc:
         collector.close()
         done = len(carry.records)
@@ -387,6 +384,14 @@ def read_metrics(out_dir: Path) -> dict[str, Any] | None:
                           "(the old files are moved aside)") from exc
 
 
+def _with_reward_net(config: Any) -> Any:
+    """A recorded configuration from before the reward_net field: those runs all used the
+    paper's network, so they resume under the default."""
+    if isinstance(config, dict) and isinstance(config.get("recipe"), dict):
+        return {**config, "recipe": {"reward_net": DEFAULT_ARCH, **config["recipe"]}}
+    return config
+
+
 def check_resumable(out_dir: Path, previous: dict[str, Any], head: dict[str, Any]) -> list[dict]:
     """The finished rounds of `previous` if this command may continue them, else ResumeError."""
     path = Path(out_dir) / METRICS_FILE
@@ -394,7 +399,7 @@ def check_resumable(out_dir: Path, previous: dict[str, Any], head: dict[str, Any
         raise ResumeError(f"{path}: written by another version of the loop (format "
                           f"{previous.get('format')!r}, expected {RUN_FORMAT!r}); use --fresh "
                           "to start again (the old files are moved aside) or another --out")
-    old = {"config": previous.get("config"), "collector": previous.get("collector"),
+    old = {"config": _with_reward_net(previous.get("config")), "collector": previous.get("collector"),
            "arena": previous.get("arena"),
            "expert.bags": (previous.get("expert") or {}).get("bags")}
     new = jsonable_roundtrip({"config": head["config"], "collector": head["collector"],

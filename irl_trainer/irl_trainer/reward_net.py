@@ -34,11 +34,11 @@ from policy_node.irl_features import FEATURE_NAMES, NUM_FEATURES, check_mode, ch
 
 
 class RewardNet(nn.Module, ABC):
-    """R_omega over (B, 5) feature rows, for one registered architecture (``arch``).
+    """R_omega over (B, 5) feature rows, of the architecture ``arch``.
 
-    A subclass implements ``forward``; its state_dict must be the tensors of ``arch`` in the
-    reward file format, so that save_reward_net / load_reward_net and the policy node's numpy
-    inference work on it."""
+    A subclass implements ``forward``; training, copies, averages and EPIC's transition
+    means work for any. A reward file (save_reward_net) needs a registered architecture:
+    a policy node evaluates it as that architecture's tanh stack."""
 
     def __init__(self, arch: RewardArch) -> None:
         super().__init__()

@@ -80,6 +80,7 @@ def test_one_gamma_ppos():
     ({"warm_start": "best"}, r"IRLConfig\.warm_start must be true or false"),
     ({"omega0": "zeros"}, r"IRLConfig\.omega0 must be one of"),
     ({"select_round": "first"}, r"IRLConfig\.select_round must be one of"),
+    ({"reward_net": "transformer"}, r"IRLConfig\.reward_net must be one of \('paper_mlp', "),
     ({"task": "foraging"}, r"IRLConfig\.task must be one of"),
     ({"mode": "binned"}, r"IRLConfig\.mode must be one of"),
     ({"ppo": {"epochs": 3}}, r"IRLConfig\.ppo: \['epochs'\] cannot be set here \(epochs: use ppo_epochs\)"),
@@ -162,6 +163,8 @@ def test_flags_override_the_named_presets():
     assert cfg.reward_train.max_steps == 100 and cfg.reward_train.epochs == 30
     assert cfg.arena_overrides == {"goal_center": (-0.8, 0.3), "episode_steps": 500}
     assert cli.config_from_args(_parse_train("--no-potential-reward")).potential_reward is False
+    assert cfg.reward_net == "paper_mlp"                      # the default: the paper's 5-15-1
+    assert cli.config_from_args(_parse_train("--reward-net", "linear")).reward_net == "linear"
 
 
 @pytest.mark.parametrize("flags,match", [

@@ -167,3 +167,126 @@ def test_numpy_training_matches_autograd_and_adam():
         opt.step()
     for (name, a), b in zip(fast.named_parameters(), ref.parameters()):
         assert torch.allclose(a, b, atol=2e-5), name
+
+
+# ---------------------------------------------------------------- architectures (the registry)
+
+from policy_node.reward_arch import ARCHITECTURES, DEFAULT_ARCH  # noqa: E402
+from policy_node.reward_model import load_reward_model  # noqa: E402
+
+OTHER_ARCHS = [name for name in ARCHITECTURES if name != DEFAULT_ARCH]
+
+
+def test_every_registered_architecture_builds_its_file_layout():
+    from irl_trainer.reward_net import build_reward_net
+    assert DEFAULT_ARCH == "paper_mlp" and ARCHITECTURES[DEFAULT_ARCH].layer_sizes == (5, 15, 1)
+    assert "linear" in ARCHITECTURES and ARCHITECTURES["linear"].layer_sizes == (5, 1)
+    for name, arch in ARCHITECTURES.items():
+        net = build_reward_net(name)
+        assert net.arch is arch
+        assert {k: tuple(v.shape) for k, v in net.state_dict().items()} == arch.tensor_shapes()
+        assert net(torch.zeros(3, 5)).shape == (3,)
+    with pytest.raises(ValueError, match=r"unknown reward architecture 'transformer'.*paper_mlp"):
+        build_reward_net("transformer")
+
+
+@pytest.mark.parametrize("arch", OTHER_ARCHS)
+def test_a_non_default_network_trains_saves_and_runs_in_the_policy_nodes_numpy(arch, tmp_path):
+    expert, training = _two_clouds(300, 600)
+    net = init_reward_net(1, arch)
+    out = train_reward_net(net, expert, training, RewardTrainConfig(epochs=30, batch_size=64, lr=1e-2), seed=0)
+    assert out["holdout_accuracy"] > 0.95
+    path = save_reward_net(net, tmp_path / "r.safetensors", "searching", "continuous", {"round": 1})
+    x = np.random.default_rng(1).random((64, 5)).astype(np.float32)
+    model = load_reward_model(path)
+    assert model.arch.name == arch and model.meta["architecture"] == arch
+    assert model.meta["layer_sizes"] == ",".join(map(str, ARCHITECTURES[arch].layer_sizes))
+    np.testing.assert_allclose(model.reward(x), net.reward(x), rtol=0, atol=1e-5)
+    loaded, _meta = load_reward_net(path)
+    assert loaded.arch.name == arch
+    np.testing.assert_array_equal(loaded.reward(x), net.reward(x))
+
+
+@pytest.mark.parametrize("arch", list(ARCHITECTURES))
+def test_numpy_training_of_each_architecture_matches_autograd(arch):
+    """_fit_numpy's backward pass through any tanh MLP follows autograd + torch's Adam."""
+    from irl_trainer import reward_net as R
+    expert, training = _two_clouds(300, 400)
+    cfg = RewardTrainConfig(weight_decay=1e-3)
+    fast, ref = init_reward_net(2, arch), init_reward_net(2, arch)
+    R._fit_numpy(fast, expert, training, cfg, np.random.default_rng(3), steps=40)
+    R._fit_torch(ref, expert, training, cfg, np.random.default_rng(3), steps=40, grad_penalty=0.0)
+    for (name, a), b in zip(fast.named_parameters(), ref.parameters()):
+        assert torch.allclose(a, b, atol=2e-5), name
+
+
+@pytest.mark.parametrize("arch", list(ARCHITECTURES))
+def test_transition_means_of_each_architecture_equal_the_grid_of_rows(arch):
+    """The split-first-layer path (TanhMLPRewardNet) and the generic one (RewardNet, the
+    grid block by block) both give mean_j w_j R(s_i -> t_j) of explicit rows."""
+    from irl_trainer.reward_net import RewardNet
+    rng = np.random.default_rng(4)
+    net = init_reward_net(5, arch)
+    s, t = rng.random((7, 2)), np.concatenate([rng.random((9, 2)), rng.random((9, 1)) > 0.5], axis=1)
+    w = rng.random(9)
+    w /= w.sum()
+    rows = np.concatenate([np.repeat(s, 9, axis=0)[:, [0]], np.tile(t[:, [0]], (7, 1)),
+                           np.repeat(s, 9, axis=0)[:, [1]], np.tile(t[:, 1:], (7, 1))], axis=1)
+    want = net.reward(rows).reshape(7, 9).astype(np.float64) @ w
+    np.testing.assert_allclose(net.transition_means(s, t, w), want, atol=1e-5)
+    np.testing.assert_allclose(RewardNet.transition_means(net, s, t, w), want, atol=1e-5)
+
+
+def test_a_network_outside_the_mlp_family_trains_by_autograd_copies_and_is_not_saved(tmp_path):
+    """The interface's generic paths: autograd training, copy, the grid's transition means
+    (above); a file needs a registered architecture, which this one is not."""
+    from irl_trainer.reward_net import RewardNet
+    from policy_node.reward_arch import RewardArch
+
+    class Squared(RewardNet):
+        """R = fc1(x^2): not a tanh MLP."""
+
+        def __init__(self):
+            super().__init__(RewardArch("squared", (), "a test network"))
+            self.fc1 = torch.nn.Linear(5, 1)
+
+        def forward(self, x):
+            return self.fc1(x * x).squeeze(-1)
+
+    torch.manual_seed(0)
+    net = Squared()
+    expert, training = _two_clouds(300, 300)
+    out = train_reward_net(net, expert, training, RewardTrainConfig(epochs=30, batch_size=64, lr=1e-2), seed=0)
+    assert out["holdout_accuracy"] > 0.9 and "r1_penalty" not in out
+    twin = net.copy()
+    assert type(twin) is Squared and twin is not net
+    with torch.no_grad():
+        twin.fc1.weight.add_(1.0)
+    assert not torch.equal(twin.fc1.weight, net.fc1.weight)
+    with pytest.raises(ValueError, match="unknown reward architecture 'squared'"):
+        save_reward_net(net, tmp_path / "r.safetensors", "navigation", "continuous")
+
+
+def test_copies_are_independent_and_averages_keep_one_architecture():
+    from irl_trainer.reward_net import average_reward_nets
+    net = init_reward_net(0, "mlp_32_32")
+    twin = net.copy()
+    assert twin.arch == net.arch and twin is not net
+    with torch.no_grad():
+        twin.fc3.bias.add_(1.0)
+    assert not torch.equal(twin.fc3.bias, net.fc3.bias)
+    avg = average_reward_nets([net, twin])
+    assert avg.arch.name == "mlp_32_32"
+    assert torch.allclose(avg.fc3.bias, net.fc3.bias + 0.5)
+    with pytest.raises(ValueError, match=r"different architectures \['linear', 'mlp_32_32'\]"):
+        average_reward_nets([net, init_reward_net(0, "linear")])
+
+
+def test_a_linear_reward_reads_as_one_weight_per_feature():
+    net = init_reward_net(3, "linear")
+    weights = net.feature_weights("navigation")
+    assert list(weights) == ["D_prev", "D", "theta_prev", "theta", "flag", "bias"]
+    x = np.eye(5, dtype=np.float32)
+    np.testing.assert_allclose(net.reward(x) - weights["bias"], list(weights.values())[:5], atol=1e-6)
+    with pytest.raises(ValueError, match="not linear in the features"):
+        init_reward_net(3).feature_weights("navigation")

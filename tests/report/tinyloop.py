@@ -15,7 +15,8 @@ from irl_trainer.irl.controllers import expert_controller
 from irl_trainer.irl.rollouts import collect_episodes
 from irl_trainer.loop import IRLConfig, run_irl
 
-SETTINGS = (("searching", "segmented"), ("navigation", "continuous"))
+#: (task, mode, reward architecture): the navigation run has the linear reward (its weights table)
+SETTINGS = (("searching", "segmented", "paper_mlp"), ("navigation", "continuous", "linear"))
 #: the smallest budget that still gives every figure: 2 rounds (the errors tests edit round 1),
 #: 180 robot-steps of PPO per round, 2 episodes per collection and evaluation
 TINY_BUDGET = dict(rounds=2, robot_steps_per_round=180, ppo_arenas=1, collect_episodes=2, eval_episodes=2,
@@ -39,8 +40,8 @@ def expert_bag(path: Path, task: str) -> Path:
 
 def run_tiny_loop(root: Path) -> Path:
     """`reproduce`-style root/runs/<task>_<mode>/ written by run_irl, one per paper setting."""
-    for task, mode in SETTINGS:
+    for task, mode, arch in SETTINGS:
         bag = expert_bag(root / "demos" / f"{task}_expert", task)
-        run_irl(IRLConfig(task=task, mode=mode, **TINY_BUDGET), [bag], root / "runs" / f"{task}_{mode}",
-                progress=False)
+        run_irl(IRLConfig(task=task, mode=mode, reward_net=arch, **TINY_BUDGET), [bag],
+                root / "runs" / f"{task}_{mode}", progress=False)
     return root / "runs"

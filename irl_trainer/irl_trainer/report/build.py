@@ -11,15 +11,19 @@ import logging
 import platform
 from importlib import metadata
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Sequence
 
 import numpy as np
+from policy_node.reward_arch import DEFAULT_ARCH
 
 from . import document as doc
 from . import figures, series
 from .episodes import Episode, read_episodes, read_many
 from .runs import ReportError, Run, find_runs
 from .transfer import transfer_blocks
+
+if TYPE_CHECKING:
+    from ..reward_net import TanhMLPRewardNet
 
 log = logging.getLogger("swarm_irl.report")
 
@@ -116,6 +120,11 @@ def _section(run: Run, out: Path, heat_bins: int, trace_episodes: int,
         if meta.get(key) != getattr(run, key):
             raise ReportError(f"{reward_path}: reward network {key} is {meta.get(key)!r}, "
                               f"but {run.metrics_path} says {getattr(run, key)!r}")
+    # runs from before the reward_net field all used the paper's network
+    configured = run.metrics["config"].get("recipe", {}).get("reward_net", DEFAULT_ARCH)
+    if net.arch.name != configured:
+        raise ReportError(f"{reward_path}: reward network architecture is {net.arch.name!r}, "
+                          f"but {run.metrics_path} says {configured!r}")
     expert = _complete_first(read_many(run.expert_bags(), run.task))
     learner = _complete_first(read_episodes(run.learner_bag(k), run.task))
     goal_radius = float(learner[0].description["goal"]["radius"])
@@ -138,6 +147,7 @@ def _section(run: Run, out: Path, heat_bins: int, trace_episodes: int,
                       "(0.5 = indistinguishable)."),
         rounds_table(run),
     ]
+    blocks += reward_net_blocks(net, run.task, reward_path)
     blocks += _trace_block(run, out, learner, true_fn, learned_fn, trace_episodes, trace_robot,
                            nums["trace"], label, k)
     blocks += _heat_block(run, out, expert, learner, true_fn, learned_fn, heat_bins,
@@ -150,6 +160,18 @@ def _section(run: Run, out: Path, heat_bins: int, trace_episodes: int,
     blocks += _rounds_block(run, out, label)
     blocks += transfer_blocks(run.directory)      # only when the run has a transfer.json
     blocks += _config_block(run)
+    return blocks
+
+
+def reward_net_blocks(net: "TanhMLPRewardNet", task: str, path: Path) -> list[doc.Block]:
+    """The architecture of the returned reward network; a linear one's weights as a table
+    (each says how much its feature is rewarded)."""
+    blocks: list[doc.Block] = [
+        doc.Heading(3, "Reward network"),
+        doc.Paragraph(f"`{path.name}`: {net.arch.describe()}, {net.arch.summary}.")]
+    if not net.arch.hidden:
+        weights = net.feature_weights(task)
+        blocks.append(doc.Table(["feature", "weight"], [[k, doc.fmt(v)] for k, v in weights.items()]))
     return blocks
 
 

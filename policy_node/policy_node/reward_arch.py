@@ -50,10 +50,10 @@ class RewardArch:
         return {ARCH_KEY: self.name, LAYER_SIZES_KEY: ",".join(map(str, self.layer_sizes))}
 
     def describe(self) -> str:
-        """E.g. "paper_mlp (5-15-1 tanh MLP)", "linear (5-1, linear in the features)"."""
+        """E.g. "paper_mlp (5-15-1, tanh MLP)", "linear (5-1, linear in the features)"."""
         shape = "-".join(map(str, self.layer_sizes))
         kind = "tanh MLP" if self.hidden else "linear in the features"
-        return f"{self.name} ({shape} {kind})"
+        return f"{self.name} ({shape}, {kind})"
 
 
 #: the registry: the paper's network first (the default), then the alternatives

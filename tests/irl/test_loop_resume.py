@@ -176,3 +176,16 @@ def test_a_different_configuration_or_a_changed_file_is_refused(bag: Path, tmp_p
     policy.write_bytes(policy.read_bytes()[:-1] + b"\0")
     code, _, err = finish(swarm_irl(*train_cmd(bag, out, "--rounds", "1")))   # the same command
     assert code == 2 and f"{policy}: changed since round 0 wrote it" in err
+
+
+def test_a_run_recorded_before_the_reward_net_field_resumes_under_the_paper_network(tmp_path: Path) -> None:
+    from irl_trainer.algorithm.config import IRLConfig
+    from irl_trainer.algorithm.rounds import RUN_FORMAT, ResumeError, check_resumable
+    head = {"format": RUN_FORMAT, "config": IRLConfig().to_dict(), "collector": {"kind": "sim"},
+            "arena": {}, "expert": {"bags": ["demo"], "bag_sha256": {}}}
+    before = json.loads(json.dumps(head))
+    del before["config"]["recipe"]["reward_net"]
+    assert check_resumable(tmp_path, before, head) == []
+    other = dict(head, config=IRLConfig(reward_net="linear").to_dict())
+    with pytest.raises(ResumeError, match=r"recipe\.reward_net: 'paper_mlp' then, 'linear' now"):
+        check_resumable(tmp_path, before, other)

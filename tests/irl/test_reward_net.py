@@ -215,7 +215,8 @@ def test_numpy_training_of_each_architecture_matches_autograd(arch):
     cfg = RewardTrainConfig(weight_decay=1e-3)
     fast, ref = init_reward_net(2, arch), init_reward_net(2, arch)
     R._fit_numpy(fast, expert, training, cfg, np.random.default_rng(3), steps=40)
-    R._fit_torch(ref, expert, training, cfg, np.random.default_rng(3), steps=40, grad_penalty=0.0)
+    with R.torch_threads(1):          # as train_reward_net runs it (2 contended threads: ~30x slower)
+        R._fit_torch(ref, expert, training, cfg, np.random.default_rng(3), steps=40, grad_penalty=0.0)
     for (name, a), b in zip(fast.named_parameters(), ref.parameters()):
         assert torch.allclose(a, b, atol=2e-5), name
 

@@ -76,6 +76,18 @@ def test_configuration_and_versions_are_reported(runs_root: Path, report_dir: Pa
     assert "How to read" in md
 
 
+def test_the_reward_network_is_named_and_a_linear_one_read_out(runs_root: Path, report_dir: Path) -> None:
+    from irl_trainer.reward_net import load_reward_net
+    md = (report_dir / "report.md").read_text()
+    assert md.count("### Reward network") == 2
+    assert "paper_mlp (5-15-1, tanh MLP)" in md and "linear (5-1, linear in the features)" in md
+    run = runs_root / "navigation_continuous"
+    k = json.loads((run / "metrics.json").read_text())["final"]["round"]
+    weights = load_reward_net(run / f"reward_round{k}.safetensors")[0].feature_weights("navigation")
+    for name in ("D_prev", "D", "theta_prev", "theta", "flag", "bias"):
+        assert f"| {name} | {doc.fmt(weights[name])} |" in md
+
+
 def test_module_entry_point(runs_root: Path, tmp_path: Path, capsys) -> None:
     out = tmp_path / "rep"
     assert main([str(runs_root / "navigation_continuous"), "--out", str(out),

@@ -95,6 +95,15 @@ def test_reward_net_of_another_mode(runs_root: Path, tmp_path: Path) -> None:
         build_report(run, tmp_path / "out")
 
 
+def test_reward_net_of_another_architecture(runs_root: Path, tmp_path: Path) -> None:
+    run = _copy(runs_root, "navigation_continuous", tmp_path)          # a linear-reward run
+    k = _selected(run)
+    save_reward_net(init_reward_net(0), run / f"reward_round{k}.safetensors", "navigation", "continuous")
+    with pytest.raises(ReportError, match=rf"reward_round{k}\.safetensors: reward network architecture "
+                                          r"is 'paper_mlp', but .*metrics\.json says 'linear'"):
+        build_report(run, tmp_path / "out")
+
+
 def test_not_a_bag(runs_root: Path, tmp_path: Path) -> None:
     run = _copy(runs_root, "navigation_continuous", tmp_path)
     k = _selected(run)

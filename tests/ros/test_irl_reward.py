@@ -1,9 +1,10 @@
 """The learned reward on the live graph: reward weights pushed to real policy_node processes.
 
 One lockstep graph (searching, 2 robots, recorder on) runs 3 episodes. Before the start,
-robot 0 gets reward network A (segmented) and robot 1 network C (continuous) over the
-standard SetParameters service; while it runs, robot 0 gets network B (continuous) and robot 1
-a series of bad weights, each of which must be rejected with a reason. Afterwards the bag's
+robot 0 gets reward network A (segmented, the paper's 5-15-1) and robot 1 network C
+(continuous, the linear architecture) over the standard SetParameters service; while it
+runs, robot 0 gets network B (continuous, the 5-32-32-1 architecture) and robot 1 a series of
+bad weights, each of which must be rejected with a reason. Afterwards the bag's
 irl_reward values must equal the offline computation (the data loader, irl_trainer's
 features and the torch RewardNet) on the same recorded steps: robot 1 all C (the rejections
 changed nothing), robot 0 A up to one switch step and B from there on.
@@ -36,12 +37,13 @@ MAX_REWARD_BYTES = 16 * 1024     # small, so that the oversized push stays small
                                  # byte array into one Python object per byte: ~1 s per MiB)
 
 
-def reward_file(work: Path, name: str, seed: int, mode: str, task: str = TASK) -> Path:
+def reward_file(work: Path, name: str, seed: int, mode: str, task: str = TASK,
+                arch: str = "paper_mlp") -> Path:
     from irl_trainer.reward_net import init_reward_net, save_reward_net
-    net = init_reward_net(seed)
+    net = init_reward_net(seed, arch)
     with torch.no_grad():          # larger weights than the default init: visible differences
-        net.fc1.weight.mul_(4.0)
-        net.fc2.weight.mul_(3.0)
+        net.layers[0].weight.mul_(4.0)
+        net.layers[-1].weight.mul_(3.0)
     return save_reward_net(net, work / f"{name}.safetensors", task, mode,
                            {"round": seed, "ppo_offset": 0.5, "ppo_scale": 2.0})
 
@@ -77,6 +79,11 @@ def bad_reward_weights(work: Path) -> dict[str, tuple[bytes, str]]:
         "wrong mode": (st_save(tensors, metadata=dict(meta, mode="binned")), "mode is 'binned'"),
         "wrong format": (st_save(tensors, metadata=dict(meta, format="other/1")), "format"),
         "names": (st_save(extra_name, metadata=meta), r"unexpected tensor\(s\) \['fc3\.weight'\]"),
+        "architecture": (st_save(tensors, metadata=dict(meta, architecture="transformer", layer_sizes="5,15,1")),
+                         "unknown reward architecture 'transformer'"),
+        "layers of another architecture": (
+            st_save(tensors, metadata=dict(meta, architecture="mlp_32_32", layer_sizes="5,32,32,1")),
+            r"missing tensor\(s\) \['fc3\.bias', 'fc3\.weight'\]"),
         "dtype": (st_save(doubles, metadata=meta), "dtype float64"),
         "garbage": (random.Random(0).randbytes(3000), "truncated|not a safetensors|not a readable"),
         "oversized": (bytes(MAX_REWARD_BYTES + 1), "exceeds? the cap"),
@@ -88,8 +95,9 @@ def bad_reward_weights(work: Path) -> dict[str, tuple[bytes, str]]:
 def run(tmp_path_factory: pytest.TempPathFactory) -> dict:
     work = tmp_path_factory.mktemp("irl_reward")
     actor = save(constant_actor(8, 1.5, 0.3), work / "actor.safetensors")   # wide circles
-    nets = {"A": reward_file(work, "A", 11, "segmented"), "B": reward_file(work, "B", 12, "continuous"),
-            "C": reward_file(work, "C", 13, "continuous")}
+    nets = {"A": reward_file(work, "A", 11, "segmented"),
+            "B": reward_file(work, "B", 12, "continuous", arch="mlp_32_32"),
+            "C": reward_file(work, "C", 13, "continuous", arch="linear")}
     cfg = GraphConfig(task=TASK, num_robots=ROBOTS, mode="lockstep", seed=5, episodes=EPISODES,
                       episode_steps=STEPS, actor=actor, record=str(work / "bag"), log_dir=str(work / "logs"),
                       sim_params={"stats_path": str(work / "stats.json")},
@@ -161,6 +169,8 @@ def test_run_finished_and_irl_reward_is_published_on_every_rewarded_step(run: di
 
 
 def test_irl_reward_equals_the_offline_computation(run: dict) -> None:
+    from policy_node.reward_model import load_reward_model
+    assert [load_reward_model(run["nets"][n]).arch.name for n in "ABC"] == ["paper_mlp", "mlp_32_32", "linear"]
     got = irl_values(run, 1)
     want = offline_rewards(run, 1, "C")
     assert np.std(want) > 1e-3, "the test run does not exercise the reward network"
@@ -181,6 +191,7 @@ def test_pushed_weights_replace_the_reward_network_at_one_step(run: dict) -> Non
 
 
 @pytest.mark.parametrize("case", ["nan", "mis-shaped", "wrong task", "wrong mode", "wrong format", "names",
+                                  "architecture", "layers of another architecture",
                                   "dtype", "garbage", "oversized", "empty", "missing file"])
 def test_bad_reward_weights_are_rejected_with_a_reason(run: dict, case: str) -> None:
     result = run["rejections"][case]

@@ -168,7 +168,7 @@ def reward_net_blocks(net: "TanhMLPRewardNet", task: str, path: Path) -> list[do
     (each says how much its feature is rewarded)."""
     blocks: list[doc.Block] = [
         doc.Heading(3, "Reward network"),
-        doc.Paragraph(f"`{path.name}`: {net.arch.describe()}, {net.arch.summary}.")]
+        doc.Paragraph(f"`{path.name}`: {net.arch.describe()}; {net.arch.summary}.")]
     if not net.arch.hidden:
         weights = net.feature_weights(task)
         blocks.append(doc.Table(["feature", "weight"], [[k, doc.fmt(v)] for k, v in weights.items()]))

@@ -35,7 +35,7 @@ from .reward_arch import DEFAULT_ARCH, RewardArch, arch_from_metadata, forward, 
 from .safe_weights import check_arrays, parse_safetensors
 
 FORMAT = "swarm-irl-reward-net/1"
-#: the registered networks are 1-20 KB of safetensors; anything far larger is not one
+#: the registered networks are 0.3-6 KB of safetensors; anything far larger is not one
 DEFAULT_MAX_BYTES = 1024 * 1024
 
 

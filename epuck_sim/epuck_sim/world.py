@@ -72,8 +72,11 @@ def sample_layout(cfg: SimConfig, rng: np.random.Generator) -> tuple[np.ndarray,
     boxes: list[tuple[float, float]] = []
     rb2 = max(ROBOT_RADIUS + box_r + gap, ROBOT_RADIUS + cfg.find_radius) ** 2
     bb2 = (2 * box_r + gap) ** 2
+    goal_keepout2 = (cfg.goal_radius + box_r + gap) ** 2 if cfg.task_spec.uses_goal else -1.0
 
     def box_fits(x: float, y: float) -> bool:
+        if (x - gx) ** 2 + (y - gy) ** 2 < goal_keepout2:      # no box starts inside P
+            return False
         return (all((x - px) ** 2 + (y - py) ** 2 >= rb2 for px, py in robots)
                 and all((x - qx) ** 2 + (y - qy) ** 2 >= bb2 for qx, qy in boxes))
 
@@ -137,6 +140,10 @@ class SwarmWorld:
         self.episode_returns = np.zeros(shape)
         self.path_length = np.zeros(shape)
         self.first_reach_step = np.full(shape, -1, dtype=np.int64)
+        self.carrying = np.zeros(shape, dtype=bool)
+        self.delivered = np.zeros(shape, dtype=bool)
+        self.deliveries = np.zeros(shape, dtype=np.int64)
+        self.delivery_steps: list[list[int]] = [[] for _ in range(self.num_arenas)]
         self.raw_light = np.full((*shape, 8), 4095, dtype=np.int32)
         self.brightness = np.zeros((*shape, 8))
         self.nav_distance = np.zeros(shape)
@@ -163,6 +170,10 @@ class SwarmWorld:
             self.episode_returns[m] = 0.0
             self.path_length[m] = 0.0
             self.first_reach_step[m] = -1
+            self.carrying[m] = False
+            self.delivered[m] = False
+            self.deliveries[m] = 0
+            self.delivery_steps[m] = []
         self._layout_arenas(idx)
         mask = np.zeros(self.num_arenas, dtype=bool)
         mask[idx] = True
@@ -280,13 +291,15 @@ class SwarmWorld:
         lit = ~self.box_collected
         reading = self.light.measure(self.poses, self.boxes, lit, self._noise_rng)
         task = self.task
-        prev_state = task.reward_state(self.brightness, self._nav())
+        prev_state = task.reward_state(self.parts())
         self.raw_light = reading.raw
         self.brightness = (RAW_MAX - reading.raw) / RAW_MAX      # = raw_to_brightness, bit for bit
         self.nav_distance, self.nav_theta = navigation_state(self.poses, cfg.goal_center)
         found = np.zeros((self.num_arenas, self.num_robots), dtype=bool)
         if task.uses_boxes:
             front = self.brightness[..., [LS_FRONT_RIGHT, LS_FRONT_LEFT]]
+            if task.carries_boxes:                     # a robot carrying a box picks up no other
+                front = np.where(self.carrying[..., None], 0.0, front)
             if (front > cfg.find_threshold).any():     # rare: only then resolve which box
                 contrib, d2 = reading.front()
                 found, collected = resolve_finds(front, contrib, d2, lit, cfg.find_threshold, cfg.find_radius)
@@ -295,22 +308,40 @@ class SwarmWorld:
                     self.box_collect_step[collected] = np.broadcast_to(
                         self.arena_steps[:, None], collected.shape)[collected]
                     self.physics.remove_boxes(collected)
+        if task.carries_boxes:
+            self._carry(found)
         self.flags = task.step_flags(self, found)
-        self.rewards = task.reward(prev_state, task.reward_state(self.brightness, self._nav()), self.flags,
-                                   self.reward_params)
+        self.rewards = task.reward(prev_state, task.reward_state(self.parts()), self.flags, self.reward_params)
         task.after_step(self)
         self.episode_returns += self.rewards
 
     # -- views -----------------------------------------------------------------------------
-    def _nav(self) -> np.ndarray:
-        """(M, N, 2) = (D, theta) of every robot."""
-        return np.stack([self.nav_distance, self.nav_theta], axis=-1)
+    def _carry(self, picked: np.ndarray) -> None:
+        """Carried boxes: a robot that carried one at the start of the step and is now inside P
+        delivers it; a robot that found a box this step carries it from now on."""
+        self.delivered = self.carrying & (self.nav_distance < self.cfg.goal_radius)
+        self.carrying = (self.carrying & ~self.delivered) | picked
+        if self.delivered.any():
+            self.deliveries += self.delivered
+            for m in np.nonzero(self.delivered.any(axis=1))[0]:
+                self.delivery_steps[m] += [int(self.arena_steps[m])] * int(self.delivered[m].sum())
+
+    def parts(self) -> dict[str, np.ndarray]:
+        """The observation parts the task uses, (M, N, size) each: brightness, (D, theta), carrying."""
+        uses = self.task.uses
+        out: dict[str, np.ndarray] = {}
+        if "light" in uses:
+            out["light"] = self.brightness
+        if "goal" in uses:
+            out["goal"] = np.stack([self.nav_distance, self.nav_theta], axis=-1)
+        if "carrying" in uses:
+            out["carrying"] = self.carrying[..., None].astype(np.float64)
+        return out
 
     @property
     def observations(self) -> np.ndarray:
-        """(M, N, obs_dim) float32: the task's observation parts (brightness, (D, theta))."""
-        return self.task.compose(self.brightness if self.task.sees_light else None,
-                                 self._nav() if "goal" in self.task.observation else None)
+        """(M, N, obs_dim) float32: the task's observation parts (brightness, (D, theta), ...)."""
+        return self.task.compose(self.parts())
 
     @property
     def arena_done(self) -> np.ndarray:

@@ -34,7 +34,7 @@ def test_defaults_are_the_design_values():
     ({"physics_substeps": 0}, "physics_substeps"),
     ({"physics_substeps": 1, "control_period": 0.2}, "physics_substeps"),
     ({"collision_slop": 0.1}, "collision_slop"),
-    ({"task": "foraging"}, "task"),
+    ({"task": "flocking"}, "task"),
     ({"find_threshold": 1.5}, "find_threshold"),
     ({"light_intensity": 0.0}, "light_intensity"),
     ({"light_noise": -0.01}, "light_noise"),

@@ -10,10 +10,12 @@ from .base import OBSERVATION_PARTS, Controller, RandomController, RewardParams,
 from .mechanics import navigation_state, resolve_finds, wrap_angle
 from .navigation import NAVIGATION, navigation_reward, navigation_reward_from_features
 from .registry import check_task, get_task, register, task_names, unregister
+from .foraging import FORAGING
 from .searching import SEARCHING, searching_reward, searching_reward_from_features
 
 register(SEARCHING)
 register(NAVIGATION)
+register(FORAGING)
 
 __all__ = ["OBSERVATION_PARTS", "Controller", "RandomController", "RewardParams", "Task",
            "check_task", "get_task", "register", "task_names", "unregister", "navigation_state",

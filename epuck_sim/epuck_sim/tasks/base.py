@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -23,13 +23,18 @@ from ..constants import NUM_LIGHT_SENSORS
 Controller = Callable[[np.ndarray], np.ndarray]
 """Observations (B, obs_dim) -> wheel commands (B, 2) in [-1, 1], like ActorPolicy.act."""
 
-OBSERVATION_PARTS: dict[str, int] = {"light": NUM_LIGHT_SENSORS, "goal": 2}
+OBSERVATION_PARTS: dict[str, int] = {"light": NUM_LIGHT_SENSORS, "goal": 2, "carrying": 1}
 """Per-robot quantities the simulator can observe and their sizes, in the order a task lists
 them: "light" the 8 brightness values (ls0..ls7, DESIGN.md s.3), "goal" (D, theta) to the
-centre of P from the pose and the goal (`mechanics.navigation_state`)."""
+centre of P from the pose and the goal (`mechanics.navigation_state`), "carrying" 1.0 while
+the robot carries a box (tasks whose boxes are carried)."""
 
-PART_TOPICS: dict[str, str] = {"light": "ls", "goal": "pose"}
+PART_TOPICS: dict[str, str] = {"light": "ls", "goal": "pose", "carrying": "carrying"}
 """The per-robot topic kind each observation part is read from (ls = ls0..ls7)."""
+
+Parts = Mapping[str, "np.ndarray | None"]
+"""Observation parts by name (OBSERVATION_PARTS), each (..., size); "light" holds brightness
+in observations and raw counts in `raw_pair`. A part the task does not use may be absent."""
 
 
 @dataclass(frozen=True)
@@ -86,6 +91,9 @@ class Task(ABC):
     """The arena holds light boxes (placed at reset, removed when collected)."""
     uses_goal: bool = False
     """The goal area P matters (drawn, described, and robots start outside it)."""
+    carries_boxes: bool = False
+    """A found box is picked up and carried (the robot finds no other box meanwhile) until it
+    is delivered inside P; the world tracks `carrying`."""
     heat_axes: tuple[tuple[str, float, float], tuple[str, float, float]]
     """(label, low, high) of the pair's arriving values a_t and b_t in physical units: the axes
     of the report's reward heat map."""
@@ -93,6 +101,9 @@ class Task(ABC):
     """The heat map's y axis is an angle (ticks in multiples of pi)."""
     paper_figures: dict[str, int] = {}
     """The paper's figure number of each report figure ("trace", "heat", "boxes", "paths")."""
+    report_figures: tuple[str, ...] = ()
+    """The report's task figures besides the reward trace and heat map: "boxes" (flags over
+    time, cumulative), "goal" (share of robots with the flag raised over time), "paths"."""
 
     # -- observation -----------------------------------------------------------------------
     @property
@@ -104,6 +115,11 @@ class Task(ABC):
     def topics(self) -> tuple[str, ...]:
         """Per-robot topic kinds a policy needs besides task_flag ("ls", "pose")."""
         return tuple(PART_TOPICS[p] for p in self.observation)
+
+    @property
+    def uses(self) -> tuple[str, ...]:
+        """Observation parts the task's observation, reward or IRL pair read."""
+        return self.observation
 
     @property
     def needs_pose(self) -> bool:
@@ -124,11 +140,9 @@ class Task(ABC):
             start += OBSERVATION_PARTS[p]
         return None
 
-    def compose(self, brightness: np.ndarray | None, goal: np.ndarray | None,
-                dtype: type = np.float32) -> np.ndarray:
-        """Observation (..., obs_dim) from the parts: brightness (..., 8), goal (..., 2)."""
-        parts = {"light": brightness, "goal": goal}
-        missing = [p for p in self.observation if parts[p] is None]
+    def compose(self, parts: Parts, dtype: type = np.float32) -> np.ndarray:
+        """Observation (..., obs_dim) from the parts: brightness (..., 8), goal (..., 2), ..."""
+        missing = [p for p in self.observation if parts.get(p) is None]
         if missing:
             raise ValueError(f"task {self.name!r}: observation part(s) {missing} not given")
         if len(self.observation) == 1:
@@ -139,7 +153,8 @@ class Task(ABC):
     def observation_bounds(self, arena_size: float) -> tuple[np.ndarray, np.ndarray]:
         """(low, high) float32 of one observation; D is bounded by the arena diagonal."""
         bounds = {"light": (np.zeros(NUM_LIGHT_SENSORS), np.ones(NUM_LIGHT_SENSORS)),
-                  "goal": (np.array([0.0, -math.pi]), np.array([math.sqrt(2.0) * arena_size, math.pi]))}
+                  "goal": (np.array([0.0, -math.pi]), np.array([math.sqrt(2.0) * arena_size, math.pi])),
+                  "carrying": (np.zeros(1), np.ones(1))}
         low = np.concatenate([bounds[p][0] for p in self.observation]).astype(np.float32)
         high = np.concatenate([bounds[p][1] for p in self.observation]).astype(np.float32)
         return low, high
@@ -149,9 +164,9 @@ class Task(ABC):
         """Raise ValueError naming a SimConfig field this task cannot run with (default: none)."""
 
     @abstractmethod
-    def reward_state(self, brightness: np.ndarray, nav: np.ndarray) -> np.ndarray:
-        """The (..., 2) state the hand-made reward compares between steps, from brightness
-        (..., 8) and nav (..., 2) = (D, theta)."""
+    def reward_state(self, parts: Parts) -> np.ndarray:
+        """The (..., k) state the hand-made reward compares between steps, from the parts
+        (brightness "light", (D, theta) "goal", "carrying")."""
 
     @abstractmethod
     def reward(self, prev_state: np.ndarray, state: np.ndarray, flags: np.ndarray,
@@ -192,8 +207,9 @@ class Task(ABC):
 
     # -- IRL features ----------------------------------------------------------------------
     @abstractmethod
-    def raw_pair(self, raw_light: np.ndarray, nav: np.ndarray) -> np.ndarray:
-        """Table 2 input (T, 2) in raw units from raw light counts (T, 8) and (D, theta) (T, 2)."""
+    def raw_pair(self, parts: Parts) -> np.ndarray:
+        """Table 2 input (T, 2) in raw units from the parts ("light" as raw counts (T, 8),
+        "goal" (D, theta) (T, 2), "carrying" (T, 1))."""
 
     @abstractmethod
     def phi(self, raw: np.ndarray) -> np.ndarray:

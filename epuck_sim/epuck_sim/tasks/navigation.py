@@ -14,7 +14,7 @@ import numpy as np
 
 from ..constants import OMEGA_MAX, V_MAX
 from ..kinematics import twist_to_wheels
-from .base import Controller, RewardParams, Task, mean_or_none
+from .base import Controller, Parts, RewardParams, Task, mean_or_none
 from .phi import MAX_DISTANCE, angle_phi, distance_phi
 
 R_GOAL: float = 0.1
@@ -75,9 +75,10 @@ class Navigation(Task):
     heat_axes = (("distance D to P at t [m]", 0.0, MAX_DISTANCE), ("angle theta to P at t [rad]", -math.pi, math.pi))
     heat_angle_y = True
     paper_figures = {"trace": 7, "heat": 8, "paths": 9}
+    report_figures = ("goal", "paths")
 
-    def reward_state(self, brightness: np.ndarray, nav: np.ndarray) -> np.ndarray:
-        return np.asarray(nav)
+    def reward_state(self, parts: Parts) -> np.ndarray:
+        return np.asarray(parts["goal"])
 
     def reward(self, prev_state: np.ndarray, state: np.ndarray, flags: np.ndarray,
                params: RewardParams) -> np.ndarray:
@@ -125,8 +126,8 @@ class Navigation(Task):
         d = np.hypot(frame.poses[:, 0] - frame.goal_center[0], frame.poses[:, 1] - frame.goal_center[1])
         return f"robots inside P {int((d < frame.goal_radius).sum())}/{n}"
 
-    def raw_pair(self, raw_light: np.ndarray, nav: np.ndarray) -> np.ndarray:
-        return np.asarray(nav)
+    def raw_pair(self, parts: Parts) -> np.ndarray:
+        return np.asarray(parts["goal"])
 
     def phi(self, raw: np.ndarray) -> np.ndarray:
         return np.stack([distance_phi(raw[:, 0]), angle_phi(raw[:, 1])], axis=1)

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..constants import LS_FRONT_LEFT, LS_FRONT_RIGHT, OMEGA_MAX, RAW_MAX, V_MAX
 from ..kinematics import twist_to_wheels
-from .base import Controller, RewardParams, Task, mean_or_none
+from .base import Controller, Parts, RewardParams, Task, mean_or_none
 from .phi import light_phi
 
 R_BOX: float = 1.1
@@ -83,13 +83,14 @@ class Searching(Task):
     uses_boxes = True
     heat_axes = (("LS0 brightness at t [0-1]", 0.0, 1.0), ("LS7 brightness at t [0-1]", 0.0, 1.0))
     paper_figures = {"trace": 4, "heat": 5, "boxes": 6}
+    report_figures = ("boxes",)
 
     def validate_config(self, cfg: Any) -> None:
         if cfg.num_boxes < 1:
             raise ValueError(f"SimConfig.num_boxes must be >= 1 for task 'searching' (got {cfg.num_boxes!r})")
 
-    def reward_state(self, brightness: np.ndarray, nav: np.ndarray) -> np.ndarray:
-        return np.asarray(brightness)[..., FRONT]
+    def reward_state(self, parts: Parts) -> np.ndarray:
+        return np.asarray(parts["light"])[..., FRONT]
 
     def reward(self, prev_state: np.ndarray, state: np.ndarray, flags: np.ndarray,
                params: RewardParams) -> np.ndarray:
@@ -129,8 +130,8 @@ class Searching(Task):
         return (f"boxes collected {int(frame.box_collected.sum())}/{frame.boxes.shape[0]}  |  "
                 f"{frame.poses.shape[0]} robots")
 
-    def raw_pair(self, raw_light: np.ndarray, nav: np.ndarray) -> np.ndarray:
-        return np.asarray(raw_light)[:, FRONT]
+    def raw_pair(self, parts: Parts) -> np.ndarray:
+        return np.asarray(parts["light"])[:, FRONT]
 
     def phi(self, raw: np.ndarray) -> np.ndarray:
         return light_phi(raw)

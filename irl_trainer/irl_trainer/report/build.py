@@ -154,10 +154,11 @@ def _section(run: Run, out: Path, heat_bins: int, trace_episodes: int,
                            _fig(nums, "trace", "reward trace"), label, k)
     blocks += _heat_block(run, out, expert, learner, true_fn, learned_fn, heat_bins,
                           _fig(nums, "heat", "reward heat map"), label, k)
-    if spec.uses_boxes:
+    if "boxes" in spec.report_figures:
         blocks += _boxes_block(run, out, expert, learner, _fig(nums, "boxes", "boxes over time"), label, k)
-    if spec.uses_goal:
+    if "goal" in spec.report_figures:
         blocks += _goal_block(run, out, expert, learner, label, k)
+    if "paths" in spec.report_figures:
         blocks += _paths_block(run, out, expert, learner, _fig(nums, "paths", "paths"), label, k)
     blocks += _rounds_block(run, out, label)
     blocks += transfer_blocks(run.directory)      # only when the run has a transfer.json

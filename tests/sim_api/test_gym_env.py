@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
+from epuck_sim.tasks import task_names
 from epuck_sim.gym_env import EpuckEnv, env_id
 
 
-@pytest.mark.parametrize("task", ["searching", "navigation"])
+@pytest.mark.parametrize("task", task_names())
 def test_check_env_passes_without_warnings(task: str) -> None:
     env = gym.make(env_id(task), episode_steps=40)
     with warnings.catch_warnings():
@@ -45,7 +46,7 @@ def _rollout(env: EpuckEnv, seed: int, steps: int) -> tuple[np.ndarray, np.ndarr
     return np.stack(observations), np.asarray(rewards)
 
 
-@pytest.mark.parametrize("task", ["searching", "navigation"])
+@pytest.mark.parametrize("task", task_names())
 def test_same_seed_same_episode_other_seed_other_episode(task: str) -> None:
     a, b = EpuckEnv(task=task), EpuckEnv(task=task)
     obs_a, rew_a = _rollout(a, seed=7, steps=30)

@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
+from epuck_sim.tasks import task_names
 from epuck_sim.parallel_env import EpuckParallelEnv, parallel_env
 
 
-@pytest.mark.parametrize("task", ["searching", "navigation"])
+@pytest.mark.parametrize("task", task_names())
 def test_parallel_api_test_passes_through_truncation(task: str) -> None:
     env = parallel_env(task=task, num_robots=4, episode_steps=30)
     with warnings.catch_warnings():

@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
-"""Benchmark how hard searching is under a light preset: boxes collected per episode.
+"""Benchmark how hard a task is under a light preset: its metric per episode.
 
 Runs 10 seeded episodes (5 robots, 10 boxes, 800 steps by default) of each policy named on
-the command line under one light preset (epuck_sim.config.LIGHT_PRESETS) and prints JSON:
+the command line, for one task (--task, default searching; the task's metric: boxes collected,
+boxes delivered, ...) under one light preset (epuck_sim.config.LIGHT_PRESETS), and prints JSON:
 
-- ``random``: uniform wheel commands in [-1, 1] (the random baseline of DESIGN.md);
-- ``seeker``: the hand-written Braitenberg seeker of irl_trainer's controllers, fed the
-  brightness above the preset's ambient baseline (a probe of how far light is seen: with a
-  long-range light it collects everything, with a short-range one it must stumble on boxes);
+- ``random``: uniform wheel commands in [-1, 1] (the task's random baseline, DESIGN.md);
+- ``scripted``: the task's hand-written controller (epuck_sim.tasks);
+- ``seeker`` (searching only): the searching controller fed the brightness above the
+  preset's ambient baseline (a probe of how far light is seen: with a long-range light it
+  collects everything, with a short-range one it must stumble on boxes);
 - ``actor:<path>``: a trained PPO actor (run directory, checkpoint or actor.safetensors),
   deterministic (mean action), e.g. the 50k-step policy and the 1M-step expert.
 
@@ -32,6 +34,7 @@ import numpy as np
 
 from epuck_sim.config import LIGHT_PRESETS, SimConfig
 from epuck_sim.light import LightModel, irradiance_to_brightness
+from epuck_sim.tasks import task_names
 from epuck_sim.vec_env import BatchedSwarmEnv
 from _results import BenchRun  # bench/_results.py: the results file with command, commit, dates, load
 
@@ -64,15 +67,11 @@ def sensor_profile(cfg: SimConfig, draws: int = 2000) -> dict[str, Any]:
     return {"ambient_brightness": round(base, 5), "noise_sigma_brightness": round(sigma_b, 5), "profile": rows}
 
 
-def random_policy(seed: int) -> Callable[[np.ndarray], np.ndarray]:
-    rng = np.random.default_rng(seed)
-    return lambda obs: rng.uniform(-1.0, 1.0, size=(len(obs), 2)).astype(np.float32)
-
-
 def seeker_policy(cfg: SimConfig, seed: int) -> Callable[[np.ndarray], np.ndarray]:
-    """Braitenberg seeker on the brightness above ambient + 3 noise sigmas."""
-    from epuck_sim.tasks import get_task
-    ctrl = get_task("searching").scripted_controller(seed=seed)
+    """Braitenberg seeker on the brightness above ambient + 3 noise sigmas (a light-only task)."""
+    if cfg.task_spec.observation != ("light",):
+        raise SystemExit(f"bench_calibration: the seeker probe drives light-only tasks, not {cfg.task!r}")
+    ctrl = cfg.task_spec.scripted_controller(seed=seed)
     prof = sensor_profile(cfg)
     floor = prof["ambient_brightness"] + 3.0 * prof["noise_sigma_brightness"]
     return lambda obs: ctrl(np.maximum(np.asarray(obs, np.float64) - floor, 0.0))
@@ -85,23 +84,25 @@ def actor_policy(path: str) -> Callable[[np.ndarray], np.ndarray]:
 
 
 def run(cfg: SimConfig, policy: Callable[[np.ndarray], np.ndarray], episodes: int, seed: int) -> dict[str, Any]:
-    """Boxes collected in `episodes` episodes (all arenas side by side, layouts from seed)."""
+    """The task's metric in `episodes` episodes (all arenas side by side, layouts from seed)."""
     env = BatchedSwarmEnv(cfg, num_arenas=episodes, seed=seed)
     obs = env.reset(seed=seed)
     done = []
     while len(done) < episodes:
         obs, _r, _f, _d, info = env.step(policy(obs))
         done.extend(info["episode_metrics"])
-    boxes = [int(m["boxes_collected"]) for m in done[:episodes]]
-    return {"episodes": episodes, "seed": seed, "boxes_mean": float(np.mean(boxes)),
-            "boxes_min": int(min(boxes)), "boxes_max": int(max(boxes)), "boxes_per_episode": boxes}
+    metric = cfg.task_spec.metric
+    values = [float(m[metric]) for m in done[:episodes]]
+    return {"episodes": episodes, "seed": seed, "metric": metric, "mean": float(np.mean(values)),
+            "min": min(values), "max": max(values), "per_episode": values}
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--task", default="searching", choices=task_names())
     p.add_argument("--preset", default="epuck_ambient", choices=sorted(LIGHT_PRESETS))
     p.add_argument("--policies", nargs="+", default=["random", "seeker"],
-                   help="random, seeker, or actor:<path> (default: %(default)s)")
+                   help="random, scripted, seeker, or actor:<path> (default: %(default)s)")
     p.add_argument("--episodes", type=int, default=10)
     p.add_argument("--seed", type=int, default=12345)
     p.add_argument("--num-robots", type=int, default=5)
@@ -110,25 +111,27 @@ def main() -> None:
     p.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     a = p.parse_args()
     bench_run = BenchRun("calibration")
-    cfg = SimConfig(task="searching", num_robots=a.num_robots, num_boxes=a.num_boxes,
+    cfg = SimConfig(task=a.task, num_robots=a.num_robots, num_boxes=a.num_boxes,
                     episode_steps=a.episode_steps, light_preset=a.preset)
-    result: dict[str, Any] = {"preset": a.preset, "light": {k: v for k, v in cfg.to_dict().items()
+    result: dict[str, Any] = {"task": a.task, "preset": a.preset, "light": {k: v for k, v in cfg.to_dict().items()
                                                             if k.startswith("light_") or k.startswith("find_")},
                               "sensor": sensor_profile(cfg), "policies": {}}
     for name in a.policies:
         t0 = time.perf_counter()
         if name == "random":
-            pol = random_policy(a.seed)
+            pol = cfg.task_spec.random_controller(a.seed)
+        elif name == "scripted":
+            pol = cfg.task_spec.scripted_controller(cfg.goal_radius, a.seed)
         elif name == "seeker":
             pol = seeker_policy(cfg, a.seed)
         elif name.startswith("actor:"):
             pol = actor_policy(name.split(":", 1)[1])
         else:
-            raise SystemExit(f"bench_calibration: unknown policy {name!r} (random, seeker, actor:<path>)")
+            raise SystemExit(f"bench_calibration: unknown policy {name!r} (random, scripted, seeker, actor:<path>)")
         res = run(cfg, pol, a.episodes, a.seed)
         res["wall_s"] = round(time.perf_counter() - t0, 1)
         result["policies"][name] = res
-        print(f"[bench] {name}: {res['boxes_mean']} boxes per episode ({res['wall_s']} s)", file=sys.stderr)
+        print(f"[bench] {name}: {res['mean']} {res['metric']} per episode ({res['wall_s']} s)", file=sys.stderr)
     path = bench_run.finish(result)
     if a.out is not None:
         a.out.parent.mkdir(parents=True, exist_ok=True)

@@ -25,7 +25,7 @@ from sensor_msgs.msg import Illuminance, Range
 from std_msgs.msg import Bool, Float32, String, UInt32
 
 from .proximity import PS_FIELD_OF_VIEW, PS_MAX_RANGE, PS_MIN_RANGE
-from .tasks import task_names
+from .tasks import get_task, task_names
 
 # --------------------------------------------------------------------------- names
 
@@ -44,13 +44,23 @@ EPISODE_TOPIC = "/arena/episode"
 # Per-robot topic kinds (the last name segment under /<ns>/).
 LIGHT_KINDS: tuple[str, ...] = tuple(f"ls{i}" for i in range(NUM_LIGHT_SENSORS))
 SENSOR_KINDS: tuple[str, ...] = LIGHT_KINDS + ("odom", "pose", "task_flag")
+# Sensor kinds published only for tasks whose observation has the matching part
+# (epuck_sim.tasks.PART_TOPICS): "carrying", std_msgs/Bool, true while the robot carries a box.
+# Like task_flag it has no header and the same QoS: it is published once per step, after the
+# robot's ls0..ls7, and belongs to that step by publish order (the n-th to the n-th step).
+# Graphs and bags of the other tasks have none.
+CARRYING_KIND = "carrying"
+TASK_SENSOR_KINDS: tuple[str, ...] = (CARRYING_KIND,)
+# Stamp-less kinds the simulator publishes exactly once per step (the n-th belongs to the n-th step).
+PER_STEP_UNSTAMPED_KINDS: tuple[str, ...] = ("task_flag", CARRYING_KIND)
 COMMAND_KINDS: tuple[str, ...] = ("cmd_vel",)
 REWARD_KINDS: tuple[str, ...] = ("reward", "irl_reward")
 # The infrared proximity sensors, as the real driver publishes them (sensor_msgs/Range). Not
 # part of SENSOR_KINDS: nothing the IRL pipeline needs, so recording them is opt-in.
 NUM_PROXIMITY_SENSORS = 8
 PROXIMITY_KINDS: tuple[str, ...] = tuple(f"ps{i}" for i in range(NUM_PROXIMITY_SENSORS))
-ROBOT_KINDS: tuple[str, ...] = SENSOR_KINDS + PROXIMITY_KINDS + COMMAND_KINDS + REWARD_KINDS
+ROBOT_KINDS: tuple[str, ...] = (SENSOR_KINDS + TASK_SENSOR_KINDS + PROXIMITY_KINDS + COMMAND_KINDS
+                                 + REWARD_KINDS)
 
 # Message type of each topic kind, as "pkg/msg/Type" (the form rosbag2 metadata uses).
 KIND_TYPES: dict[str, str] = {
@@ -59,6 +69,7 @@ KIND_TYPES: dict[str, str] = {
     "odom": "nav_msgs/msg/Odometry",
     "pose": "geometry_msgs/msg/PoseStamped",
     "task_flag": "std_msgs/msg/Bool",
+    CARRYING_KIND: "std_msgs/msg/Bool",
     "cmd_vel": "geometry_msgs/msg/Twist",
     "reward": "std_msgs/msg/Float32",
     "irl_reward": "std_msgs/msg/Float32",
@@ -76,6 +87,21 @@ _ROBOT_TOPIC_RE = re.compile(r"^/([A-Za-z][A-Za-z0-9_]*)/([A-Za-z0-9_]+)$")
 
 class ContractError(ValueError):
     """Raised when a name, message or description does not follow the topic contract."""
+
+
+def task_sensor_kinds(task: str | None) -> tuple[str, ...]:
+    """The kinds of TASK_SENSOR_KINDS that `task` publishes (its observation has the part);
+    () for None (no task known)."""
+    if task is None:
+        return ()
+    topics = get_task(task).topics
+    return tuple(k for k in TASK_SENSOR_KINDS if k in topics)
+
+
+def policy_sensor_kinds(task: str) -> tuple[str, ...]:
+    """The per-robot sensor kinds a policy node of `task` subscribes (and the loader needs):
+    ls0..ls7 and task_flag always, then the task's other topics (Task.topics: pose, carrying)."""
+    return LIGHT_KINDS + ("task_flag",) + tuple(k for k in get_task(task).topics if k != "ls")
 
 
 def robot_name(index: int, prefix: str = ROBOT_PREFIX) -> str:
@@ -150,14 +176,20 @@ class RobotTopics:
     reward: str
     irl_reward: str
     ps: tuple[str, ...] = ()
+    carrying: str = ""
 
-    def sensors(self) -> tuple[str, ...]:
-        """Topics the simulator (or a robot driver) publishes."""
-        return self.ls + (self.odom, self.pose, self.task_flag)
+    def task_sensors(self, task: str | None) -> tuple[str, ...]:
+        """The sensor topics only `task` publishes (``carrying`` for foraging; () for None)."""
+        return tuple(f"{self.ns}/{k}" for k in task_sensor_kinds(task))
 
-    def all(self) -> tuple[str, ...]:
-        """Every topic of this robot."""
-        return self.sensors() + (self.cmd_vel, self.reward, self.irl_reward)
+    def sensors(self, task: str | None = None) -> tuple[str, ...]:
+        """Topics the simulator (or a robot driver) publishes; with a task, also the ones only
+        that task publishes (task_sensors)."""
+        return self.ls + (self.odom, self.pose, self.task_flag) + self.task_sensors(task)
+
+    def all(self, task: str | None = None) -> tuple[str, ...]:
+        """Every topic of this robot (with the task's own sensor topics when a task is given)."""
+        return self.sensors(task) + (self.cmd_vel, self.reward, self.irl_reward)
 
 
 def robot_topics(name: str) -> RobotTopics:
@@ -174,6 +206,7 @@ def robot_topics(name: str) -> RobotTopics:
         reward=robot_topic(name, "reward"),
         irl_reward=robot_topic(name, "irl_reward"),
         ps=tuple(robot_topic(name, k) for k in PROXIMITY_KINDS),
+        carrying=robot_topic(name, CARRYING_KIND),
     )
 
 
@@ -196,12 +229,13 @@ def topic_type(topic: str) -> str:
 
 
 def recorded_topics(robots: Iterable[str], include_clock: bool = False,
-                    proximity: bool = False) -> dict[str, str]:
+                    proximity: bool = False, task: str | None = None) -> dict[str, str]:
     """Default recording set: every robot topic, /arena, the description and the episode index.
 
     Returns {topic: type}. /clock is left out by default: every recorded message already
     carries simulated time in its header or its log time. ``proximity`` adds every robot's
-    ps0..ps7 (opt-in: the IRL pipeline does not read them).
+    ps0..ps7 (opt-in: the IRL pipeline does not read them). ``task`` adds the sensor topics
+    only that task publishes (``carrying`` for foraging); without it they are left out.
     """
     topics: dict[str, str] = {DESCRIPTION_TOPIC: GLOBAL_TYPES[DESCRIPTION_TOPIC],
                               EPISODE_TOPIC: GLOBAL_TYPES[EPISODE_TOPIC],
@@ -210,7 +244,7 @@ def recorded_topics(robots: Iterable[str], include_clock: bool = False,
         topics[CLOCK_TOPIC] = GLOBAL_TYPES[CLOCK_TOPIC]
     for name in robots:
         rt = robot_topics(name)
-        for t in rt.all() + (rt.ps if proximity else ()):
+        for t in rt.all(task) + (rt.ps if proximity else ()):
             topics[t] = topic_type(t)
     return topics
 
@@ -387,6 +421,11 @@ def flag_message(flag: bool) -> Bool:
     return Bool(data=bool(flag))
 
 
+def carrying_message(carrying: bool) -> Bool:
+    """Carrying state (the robot carries a box), for tasks that observe it."""
+    return Bool(data=bool(carrying))
+
+
 def twist_message(v: float, w: float) -> Twist:
     """Velocity command: linear.x = v (m/s), angular.z = omega (rad/s)."""
     v, w = _finite_vector([v, w], 2, "twist command")
@@ -416,11 +455,13 @@ def episode_message(index: int) -> UInt32:
 def robot_step_messages(name: str, raw: Sequence[float], pose: Sequence[float],
                         flag: bool, stamp: Time | int,
                         odom_pose: Sequence[float] | None = None,
-                        twist: Sequence[float] = (0.0, 0.0)) -> dict[str, Any]:
+                        twist: Sequence[float] = (0.0, 0.0),
+                        carrying: bool | None = None) -> dict[str, Any]:
     """All sensor messages of one robot and one step, keyed by topic.
 
     `odom_pose` is the pose in the robot's odometry frame; default: the arena pose (a
     simulator may start odometry wherever it likes, the contract only fixes the frames).
+    `carrying` (tasks that observe it) adds the carrying message, last.
     """
     t = robot_topics(name)
     st = _as_stamp(stamp)
@@ -428,6 +469,8 @@ def robot_step_messages(name: str, raw: Sequence[float], pose: Sequence[float],
     out[t.odom] = odom_message(name, pose if odom_pose is None else odom_pose, twist, st)
     out[t.pose] = pose_message(pose, st)
     out[t.task_flag] = flag_message(flag)
+    if carrying is not None:
+        out[t.carrying] = carrying_message(carrying)
     return out
 
 

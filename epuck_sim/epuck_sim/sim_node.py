@@ -3,7 +3,8 @@
 Wraps one arena of :class:`epuck_sim.world.SwarmWorld`. For every robot ``<ns>`` it publishes
 ``/<ns>/ls0..ls7`` (raw e-puck counts), ``ps0..ps7`` (sensor_msgs/Range of the infrared
 proximity sensors, as the real driver fills them: :mod:`epuck_sim.proximity`; parameter
-``proximity``), ``odom``, ``pose`` and ``task_flag``; globally
+``proximity``), ``odom``, ``pose`` and ``task_flag``, and ``carrying`` (std_msgs/Bool, true while
+the robot carries a box) for tasks whose observation has that part (foraging); globally
 ``/tf`` (every robot's ``<ns>/odom -> <ns>/base_link``, one tf2_msgs/TFMessage per step, as the
 driver broadcasts its odometry) and the latched ``/tf_static`` (``<ns>/base_link -> <ns>/ps<i>``
 and ``<ns>/ls<i>``; parameter ``tf``; the type is built by scripts/build_tf2_msgs.py),
@@ -11,9 +12,11 @@ and ``<ns>/ls<i>``; parameter ``tf``; the type is built by scripts/build_tf2_msg
 ``/arena/episode``. It subscribes ``/<ns>/cmd_vel``. Services: ``~/reset`` (std_srvs/Trigger:
 end the episode, start a new one) and ``~/pause`` (std_srvs/SetBool: true pauses, false resumes).
 
-Every observation is one publish of, per robot in order, task_flag, pose, odom, ps0..ps7, ls0..ls7, all
-stamped with the step's simulated time; /clock is published first, /tf last. The per-step messages are
-published as pre-serialized standard CDR (:mod:`epuck_sim.cdr`) and cmd_vel is taken raw and
+Every observation is one publish of, per robot in order, task_flag, pose, odom, ps0..ps7, ls0..ls7 and
+carrying (if the task has it), all stamped with the step's simulated time (task_flag and carrying have no
+header: they belong to the step they are published in; carrying comes after its robot's stamped messages,
+so a lost one never attaches to the wrong step: :mod:`policy_node.observation`); /clock is published
+first, /tf last. The per-step messages are published as pre-serialized standard CDR (:mod:`epuck_sim.cdr`) and cmd_vel is taken raw and
 decoded there: rclpy's Python <-> C message conversion was most of this node's CPU per step. An episode is
 ``episode_steps + 1`` observations (the start and one per step); its first observation is
 preceded by ``/arena/episode`` and ``/arena/description``.
@@ -316,6 +319,9 @@ class SimNode(Node):
         q = QoSProfile(history=rc.SENSOR_QOS.history, depth=max(rc.SENSOR_QOS.depth, self.history_depth),
                        reliability=rc.SENSOR_QOS.reliability, durability=rc.SENSOR_QOS.durability)
         self.ls_pubs, self.odom_pubs, self.pose_pubs, self.flag_pubs, self.cmd_subs = [], [], [], [], []
+        # carrying: only for tasks that observe it (none otherwise, so their graphs are unchanged)
+        self.has_carrying = rc.CARRYING_KIND in rc.task_sensor_kinds(self.cfg.task)
+        self.carrying_pubs: list[Any] = []
         self.ps_pubs: list[list[Any]] = []
         range_t = rc.message_class(rc.KIND_TYPES["ps0"])
         self._ps_tails: list[list[bytes]] = []
@@ -330,6 +336,8 @@ class SimNode(Node):
             self.odom_pubs.append(self.create_publisher(odom_t, t.odom, q))
             self.pose_pubs.append(self.create_publisher(pose_t, t.pose, q))
             self.flag_pubs.append(self.create_publisher(flag_t, t.task_flag, q))
+            if self.has_carrying:
+                self.carrying_pubs.append(self.create_publisher(flag_t, t.carrying, q))
             self.cmd_subs.append(self.create_subscription(twist_t, t.cmd_vel, self._cmd_callback(i),
                                                           rc.COMMAND_QOS, raw=True))
             self._ls_tails.append([cdr.frames_tail(rc.light_frame(name, k))
@@ -345,6 +353,7 @@ class SimNode(Node):
         self._odom_out = [raw_publish(p) for p in self.odom_pubs]
         self._pose_out = [raw_publish(p) for p in self.pose_pubs]
         self._flag_out = [raw_publish(p) for p in self.flag_pubs]
+        self._carrying_out = [raw_publish(p) for p in self.carrying_pubs]
         self._ps_out = [[raw_publish(p) for p in pubs] for pubs in self.ps_pubs]
         self.clock_pub = self.create_publisher(rc.message_class(rc.GLOBAL_TYPES[rc.CLOCK_TOPIC]),
                                                rc.CLOCK_TOPIC, rc.CLOCK_QOS)
@@ -387,12 +396,14 @@ class SimNode(Node):
         for i in range(self.cfg.num_robots):
             if self.min_subscribers and self.cmd_subs[i].get_publisher_count() < 1:
                 out.append(self.cmd_subs[i].topic_name)
-            # Policy nodes subscribe the lights and the flag, and the pose if their task needs it.
-            # Odometry and /arena are not waited for: demonstrations need not record them, and
-            # /arena is latched anyway.
+            # Policy nodes subscribe the lights and the flag, the pose if their task needs it, and
+            # carrying where the task has it. Odometry and /arena are not waited for:
+            # demonstrations need not record them, and /arena is latched anyway.
             pose_need = need if self.cfg.task_spec.needs_pose else self.recorders
-            for p, n in [(q, need) for q in self.ls_pubs[i]] + [
-                    (self.flag_pubs[i], need), (self.pose_pubs[i], pose_need)]:
+            pubs = [(q, need) for q in self.ls_pubs[i]] + [(self.flag_pubs[i], need), (self.pose_pubs[i], pose_need)]
+            if self.has_carrying:
+                pubs.append((self.carrying_pubs[i], need))
+            for p, n in pubs:
                 if p.get_subscription_count() < n:
                     out.append(p.topic_name)
         for p, n in ((self.episode_pub, self.recorders), (self.desc_pub, self.recorders)):
@@ -594,6 +605,7 @@ class SimNode(Node):
         poses = self.world.poses[0]
         raw = self.world.raw_light[0].tolist()
         flags = self.world.flags[0].tolist()
+        carrying = self.world.carrying[0].tolist() if self.has_carrying else None
         dt = self.cfg.control_period
         delta = (poses - self._prev_pose).tolist()
         origins = self._odom_origin.tolist()
@@ -622,6 +634,8 @@ class SimNode(Node):
                     out(pre + tail + _F32X2.pack(value, 0.0))
             for value, tail, out in zip(raw[i], self._ls_tails[i], self._ls_out[i]):
                 out(pre + tail + _F64X2.pack(value, 0.0))
+            if carrying is not None:     # last: it completes the robot's step (policy_node.observation)
+                self._carrying_out[i](cdr.BOOL_TRUE if carrying[i] else cdr.BOOL_FALSE)
         if self.tf:
             self._tf_out(cdr.encode_tf_message(tf))
         self._prev_pose = poses.copy()
@@ -648,6 +662,7 @@ class SimNode(Node):
         out += [self.tf_pub, self.tf_static_pub] if self.tf else []
         for i in range(self.cfg.num_robots):
             out += self.ls_pubs[i] + [self.odom_pubs[i], self.pose_pubs[i], self.flag_pubs[i]]
+            out += [self.carrying_pubs[i]] if self.has_carrying else []
             out += self.ps_pubs[i] if self.proximity else []
         return out
 

@@ -17,6 +17,11 @@ all are). The recorder counts what it got against what was published
 ``~/completeness`` and writes the summary into the bag at close (custom_data
 ``completeness``). On SIGINT/SIGTERM it first drains what DDS already delivered.
 
+Topics some tasks publish and others do not (``carrying``, for tasks that observe it): with
+the ``task`` parameter set they are recorded (and counted) exactly when that task has them;
+with it empty, each robot's is recorded if a publisher of it appears, and a bag whose graph
+never published it has no such topic, as before the topic existed.
+
     recorder_node --ros-args -p output_path:=/tmp/demo_bag -p num_robots:=5 -p autostart:=true
 """
 from __future__ import annotations
@@ -44,6 +49,7 @@ from std_srvs.srv import Trigger
 from epuck_sim import cdr
 from epuck_sim import ros_contract as rc
 from epuck_sim.ros_params import describe
+from epuck_sim.tasks import check_task, task_names
 from irl_trainer.bags import BagError, BagWriter
 from irl_trainer.bags import completeness as cm
 
@@ -113,6 +119,9 @@ class RecorderNode(Node):
         self.declare_parameter("topics", [""], settable(
             "topics to record (default: every robot topic, /arena, /arena/description, "
             "/arena/episode)"))
+        self.declare_parameter("task", "", settable(
+            "task of the recorded graph: records the sensor topics only it publishes (carrying for "
+            "foraging); empty: record them if a publisher appears (ignored when topics is set)"))
         self.declare_parameter("proximity", False, settable(
             "also record every robot's proximity sensors ps0..ps7 (sensor_msgs/Range; opt-in: the IRL "
             "pipeline does not read them; ignored when topics is set)"))
@@ -149,6 +158,7 @@ class RecorderNode(Node):
         self._offered: dict[str, list] = {}  # topic -> offered profiles when subscribed
         self._unsubscribed: dict[str, str] = {}   # topic -> type, no publisher seen yet
         self._pending: dict[str, str] = {}   # topic -> type, no channel registered yet
+        self._optional: set[str] = set()     # recorded only if a publisher appears
         self._tracker: cm.CompletenessTracker | None = None
         self._warned_qos: set[str] = set()
         self._last_lost: dict[str, int] = {}
@@ -180,6 +190,9 @@ class RecorderNode(Node):
                     for name in p.value:
                         if name:
                             rc.validate_robot_name(name)
+                elif p.name == "task":
+                    if p.value and p.value not in task_names():
+                        raise ValueError(f"task must be empty or one of {task_names()}, got {p.value!r}")
                 elif p.name == "topics":
                     bad = [t for t in p.value if t and not t.startswith("/")]
                     if bad:
@@ -200,11 +213,24 @@ class RecorderNode(Node):
                                     str(self.get_parameter("robot_prefix").value))
         topics = [t for t in self.get_parameter("topics").value if t]
         if not topics:
-            return rc.recorded_topics(robots, proximity=bool(self.get_parameter("proximity").value))
+            task = str(self.get_parameter("task").value) or None
+            return rc.recorded_topics(robots, proximity=bool(self.get_parameter("proximity").value),
+                                      task=check_task(task) if task else None)
         out = {}
         for t in topics:
             out[t] = rc.topic_type(t)   # ContractError names a topic outside the contract
         return out
+
+    def optional_topics(self) -> dict[str, str]:
+        """{topic: type} recorded only once a publisher appears: every robot's task-only
+        sensor topics (carrying) when neither task nor topics is set."""
+        if self.get_parameter("task").value or any(self.get_parameter("topics").value):
+            return {}
+        robots = [r for r in self.get_parameter("robots").value if r]
+        if not robots:
+            robots = rc.robot_names(int(self.get_parameter("num_robots").value),
+                                    str(self.get_parameter("robot_prefix").value))
+        return {rc.robot_topic(r, k): rc.KIND_TYPES[k] for r in robots for k in rc.TASK_SENSOR_KINDS}
 
     # ------------------------------------------------------------------ recording
 
@@ -233,8 +259,10 @@ class RecorderNode(Node):
                                                   rc.software_versions().items())})
         except (BagError, OSError, ValueError) as exc:
             return False, str(exc)
-        self._pending = dict(topics)
-        self._unsubscribed = dict(topics)
+        optional = self.optional_topics()
+        self._optional = set(optional)
+        self._pending = dict(topics) | optional
+        self._unsubscribed = dict(topics) | optional
         self._offered, self._sub_qos = {}, {}
         self._tracker = cm.CompletenessTracker(topics)
         self.destroy_timer(self._loss_timer)          # loss_log_interval may have changed
@@ -259,6 +287,8 @@ class RecorderNode(Node):
         self._subs = {}
         writer, self._writer = self._writer, None
         for topic, type_name in self._pending.items():   # topics that never had a message
+            if topic in self._optional and topic in self._unsubscribed:
+                continue                                 # never published: not part of this graph
             writer.add_topic(topic, type_name, self._offered.get(topic) or (
                 rc.topic_qos(topic) if rc.parse_robot_topic(topic) or topic in rc.GLOBAL_TYPES
                 else None))
@@ -306,6 +336,8 @@ class RecorderNode(Node):
             if not offered:
                 continue
             type_name = self._unsubscribed.pop(topic)
+            if topic in self._optional and self._tracker is not None:
+                self._tracker.add_topic(topic)          # part of this graph: count it
             qos = adapted_qos(offered, depth)
             self._offered[topic] = offered
             self._sub_qos[topic] = qos

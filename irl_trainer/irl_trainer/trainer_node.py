@@ -425,8 +425,8 @@ class TrainerNode(Node):
     def _recorded_topics(self) -> list[str]:
         """Topics the loader needs, which the recorder must subscribe before the episode starts."""
         out = [rc.EPISODE_TOPIC, rc.DESCRIPTION_TOPIC]
+        kinds = rc.policy_sensor_kinds(self.task_spec.name)
         for robot in self.robots:
-            kinds = rc.LIGHT_KINDS + ("task_flag",) + (("pose",) if self.task_spec.needs_pose else ())
             out += [f"/{robot}/{kind}" for kind in kinds]
         return out
 

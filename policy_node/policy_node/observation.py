@@ -3,8 +3,16 @@
 The simulator (or a robot driver) publishes ls0..ls7 and the pose of one control step as
 separate messages that share one ``header.stamp``. :class:`ObservationAssembler` collects them
 per stamp and hands out a :class:`StepReading` once the step is complete: all 8 light values,
-plus the pose when the task needs it. A newer stamp discards an incomplete older step (counted
-in ``dropped``); messages older than the step being assembled are ignored (``stale``).
+plus the pose when the task needs it, plus the carrying state when the task observes it. A
+newer stamp discards an incomplete older step (counted in ``dropped``); messages older than the
+step being assembled are ignored (``stale``).
+
+``carrying`` (std_msgs/Bool) has no stamp. The simulator publishes it once per step, after the
+robot's ls0..ls7, so it belongs to the step being assembled when it arrives, if that step has
+none yet; one that arrives while no step is being assembled (overtaking its lights) or while
+the step has one already belongs to the next stamp, which takes it when it begins. A step that
+has everything but carrying when a newer stamp begins is dropped like any incomplete step, so
+a lost carrying message costs one step and never shifts the later ones.
 
 Time going back on one topic means a restart: one publisher's stamps only grow (DDS keeps a
 writer's order), so a stamp below the previous one *of the same topic* comes from a restarted
@@ -65,13 +73,15 @@ class StepReading:
     stamp_ns: int
     light: np.ndarray          # (8,) wire values in sensor order ls0..ls7
     pose: np.ndarray | None    # (3,) x, y, yaw in frame `arena`, if received for this stamp
+    carrying: bool | None = None   # the carrying state, if the task observes it
 
 
 class ObservationAssembler:
-    """Collects the light (and pose) messages of one stamp into a complete step."""
+    """Collects the light (and pose, and carrying) messages of one stamp into a complete step."""
 
-    def __init__(self, need_pose: bool) -> None:
+    def __init__(self, need_pose: bool, need_carrying: bool = False) -> None:
         self.need_pose = need_pose
+        self.need_carrying = need_carrying
         self.dropped = 0
         self.stale = 0
         self._stamp = -1
@@ -81,6 +91,8 @@ class ObservationAssembler:
         self._have = [False] * NUM_LIGHTS
         self._count = 0                    # sensors received for the current stamp
         self._pose: np.ndarray | None = None
+        self._carrying: bool | None = None        # of the step being assembled
+        self._next_carrying: bool | None = None   # arrived before any message of its stamp
         # Newest stamp per topic (lights 0..7, pose 8): where time going back is seen.
         self._last = [-1] * (NUM_LIGHTS + 1)
         self.restarts = 0
@@ -111,17 +123,21 @@ class ObservationAssembler:
                 self.dropped += 1
             self._stamp = stamp_ns
             self._clear()
+            self._carrying, self._next_carrying = self._next_carrying, None
         return True
 
     def _clear(self) -> None:
         self._have = [False] * NUM_LIGHTS
         self._count = 0
         self._pose = None
+        self._carrying = None
 
     def _emit(self) -> StepReading | None:
-        if self._count < NUM_LIGHTS or (self.need_pose and self._pose is None):
+        if (self._count < NUM_LIGHTS or (self.need_pose and self._pose is None)
+                or (self.need_carrying and self._carrying is None)):
             return None
-        reading = StepReading(self._stamp, np.array(self._light, dtype=np.float64), self._pose)
+        reading = StepReading(self._stamp, np.array(self._light, dtype=np.float64), self._pose,
+                              self._carrying)
         self._done_stamp = self._stamp
         self._clear()
         return reading
@@ -144,3 +160,11 @@ class ObservationAssembler:
             return None
         self._pose = np.asarray(pose, dtype=np.float64).copy()
         return self._emit()
+
+    def add_carrying(self, carrying: bool) -> StepReading | None:
+        """Add the (stamp-less) carrying state; returns the step when it became complete."""
+        if self._stamp > self._done_stamp and self._carrying is None:
+            self._carrying = bool(carrying)
+            return self._emit()
+        self._next_carrying = bool(carrying)      # the next stamp's
+        return None

@@ -5,9 +5,10 @@ Run it in the robot's namespace, e.g.
 The task comes from the actor file (its metadata; never guessed from its size) unless ``task``
 is set; with neither, the node names what to set and exits with code 2.
 
-It subscribes ``ls0..ls7`` and ``pose`` (relative names, so the namespace applies), builds the
-task's observation once every message of one stamp has arrived (8 brightness values for
-searching; (D, theta) to the goal for navigation), runs the actor and publishes exactly one
+It subscribes ``ls0..ls7``, ``task_flag``, and ``pose`` and ``carrying`` where the task observes
+them (relative names, so the namespace applies), builds the task's observation once every
+message of one step has arrived (8 brightness values for searching; (D, theta) to the goal for
+navigation; both and the carrying state for foraging), runs the actor and publishes exactly one
 ``cmd_vel`` per complete observation (the lockstep simulator counts on that), then the
 hand-made reward of the step on ``reward``. The goal follows ``/arena/description`` unless
 ``follow_arena_description`` is false. A reward needs the previous step of the same episode:
@@ -182,7 +183,9 @@ class PolicyNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._staged: dict[str, Any] = {}   # weights parsed by _prevalidate, used by _on_set_parameters
 
-        self.assembler = ObservationAssembler(need_pose=self.task_spec.needs_pose)
+        self.needs_carrying = rc.CARRYING_KIND in self.task_spec.topics
+        self.assembler = ObservationAssembler(need_pose=self.task_spec.needs_pose,
+                                              need_carrying=self.needs_carrying)
         self.flag = False
         self.pose: np.ndarray | None = None
         self.prev: np.ndarray | None = None      # reward state of the previous step
@@ -208,6 +211,8 @@ class PolicyNode(Node):
             ("task_flag", self._flag_t, self._on_flag)]
         if self.task_spec.needs_pose:
             self._sensor_topics.append(("pose", self._pose_t, self._on_pose))
+        if self.needs_carrying:
+            self._sensor_topics.append((rc.CARRYING_KIND, self._flag_t, self._on_carrying))
         self._sensor_topics += [(kind, self._light_t, self._light_callback(i))
                                 for i, kind in enumerate(rc.LIGHT_KINDS)]
         self._sensor_subs: dict[str, tuple[Any, ReliabilityPolicy]] = {}
@@ -584,6 +589,15 @@ class PolicyNode(Node):
         except cdr.CdrError:
             self.flag = bool(deserialize_message(data, self._flag_t).data)
 
+    def _on_carrying(self, data: bytes) -> None:
+        try:
+            carrying = cdr.decode_bool(data)
+        except cdr.CdrError:
+            carrying = bool(deserialize_message(data, self._flag_t).data)
+        reading = self.assembler.add_carrying(carrying)
+        if reading is not None:
+            self._on_step(reading)
+
     def _on_description(self, msg: Any) -> None:
         try:
             desc = rc.parse_description(msg.data)
@@ -640,19 +654,21 @@ class PolicyNode(Node):
         if pending is not None:
             self._on_step(pending)
 
-    def observation_parts(self, reading: StepReading) -> tuple[np.ndarray | None, np.ndarray | None]:
-        """(brightness (8,), (D, theta)) of one complete step, each None if the task does not
-        use it."""
-        brightness = nav = None
+    def observation_parts(self, reading: StepReading) -> dict[str, np.ndarray]:
+        """The observation parts of one complete step that the task uses (tasks.Parts):
+        "light" brightness (8,), "goal" (D, theta), "carrying" [1.0 or 0.0]."""
+        parts: dict[str, np.ndarray] = {}
         if self.task_spec.sees_light:
             if self.light_encoding == "epuck_raw":
-                brightness = np.array(raw_to_brightness_list(reading.light.tolist()))
+                parts["light"] = np.array(raw_to_brightness_list(reading.light.tolist()))
             else:
-                brightness = to_brightness(reading.light, self.light_encoding, self.lux_half)
+                parts["light"] = to_brightness(reading.light, self.light_encoding, self.lux_half)
         if self.task_spec.needs_pose:
             d, theta = navigation_state(reading.pose, self.goal_center)
-            nav = np.array([float(d), float(theta)])
-        return brightness, nav
+            parts["goal"] = np.array([float(d), float(theta)])
+        if self.needs_carrying:
+            parts["carrying"] = np.array([1.0 if reading.carrying else 0.0])
+        return parts
 
     def _on_step(self, reading: StepReading) -> None:
         if not self._links_ready:
@@ -663,9 +679,9 @@ class PolicyNode(Node):
         if reading.pose is not None and not self._pose_ok(reading.pose):
             self._answer_bad_pose(reading)
             return
-        brightness, nav = self.observation_parts(reading)
-        obs = self.task_spec.compose(brightness, nav)
-        state = self.task_spec.reward_state(brightness, nav)
+        parts = self.observation_parts(reading)
+        obs = self.task_spec.compose(parts)
+        state = self.task_spec.reward_state(parts)
         policy = self.policy
         if policy is None:
             v, w = 0.0, 0.0
@@ -685,7 +701,7 @@ class PolicyNode(Node):
             self.prev_norm = None
         self.prev_stamp = reading.stamp_ns
         model = self.reward_model
-        norm = self.irl_pair(reading, brightness, nav) if model is not None else None
+        norm = self.irl_pair(reading, parts) if model is not None else None
         if self.reward_pub is not None and self.prev is not None:
             self._reward_out(cdr.encode_float32(self.reward(self.prev, state)))
             self.rewards_published += 1
@@ -716,20 +732,22 @@ class PolicyNode(Node):
             f"arena (|x|, |y| <= {self.arena_half + ARENA_MARGIN} m): stop command, no reward "
             f"({self.bad_poses} such steps so far)", throttle_duration_sec=5.0)
 
-    def irl_pair(self, reading: StepReading, brightness: np.ndarray | None,
-                 nav: np.ndarray | None) -> np.ndarray:
+    def irl_pair(self, reading: StepReading, parts: dict[str, np.ndarray]) -> np.ndarray:
         """Table 2's normalised pair of one step, as the offline IRL computes it from a bag:
-        the task's phi of its raw pair (raw light counts; (D, theta) from the pose)."""
-        task = self.task_spec
-        raw_light = np.full((1, 8), RAW_DARK_COUNT)
+        the task's phi of its raw pair, from the raw parts (raw light counts; (D, theta) from
+        the pose; the carrying state), each one row."""
+        raw: dict[str, np.ndarray] = {}
+        brightness = parts.get("light")
         if brightness is not None:
             if self.light_encoding == "epuck_raw":
-                raw_light = np.nan_to_num(reading.light, nan=RAW_DARK_COUNT, posinf=RAW_DARK_COUNT,
-                                          neginf=0.0).reshape(1, -1)
+                raw["light"] = np.nan_to_num(reading.light, nan=RAW_DARK_COUNT, posinf=RAW_DARK_COUNT,
+                                             neginf=0.0).reshape(1, -1)
             else:                                 # lux: the count whose phi is the brightness
-                raw_light = (RAW_DARK_COUNT * (1.0 - np.clip(brightness, 0.0, 1.0))).reshape(1, -1)
-        nav_rows = np.zeros((1, 2)) if nav is None else nav.reshape(1, 2)
-        return normalise_raw(self.task, task.raw_pair(raw_light, nav_rows))[0]
+                raw["light"] = (RAW_DARK_COUNT * (1.0 - np.clip(brightness, 0.0, 1.0))).reshape(1, -1)
+        for name in ("goal", "carrying"):
+            if name in parts:
+                raw[name] = parts[name].reshape(1, -1)
+        return normalise_raw(self.task, self.task_spec.raw_pair(raw))[0]
 
     def reward(self, prev: np.ndarray, state: np.ndarray) -> float:
         """The task's hand-made reward of the step prev -> state (Eqs. 1-2 or 3-4)."""

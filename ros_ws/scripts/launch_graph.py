@@ -51,7 +51,8 @@ from typing import IO, Any, Callable, Sequence
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from graph_tools import Expectation, GraphProbe  # noqa: E402
 
-from epuck_sim.tasks import get_task, task_names  # noqa: E402
+from epuck_sim import ros_contract as rc  # noqa: E402
+from epuck_sim.tasks import task_names  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 # Fast DDS protocol timing for the graph (100 ms heartbeats); see the file and docs/ros_graph.md.
@@ -261,7 +262,7 @@ class Graph:
     def recorder_command(self) -> list[str]:
         c = self.cfg
         params: dict[str, Any] = {"num_robots": c.num_robots, "robot_prefix": c.robot_prefix,
-                                  "autostart": bool(c.record)}
+                                  "autostart": bool(c.record), "task": c.task}
         if c.record:
             params["output_path"] = self.record_paths[-1]
         if c.record_topics is not None:
@@ -376,9 +377,9 @@ class Graph:
         for i, name in enumerate(c.robots()):
             has_policy = 1 if i in policies else 0
             ns = f"/{name}"
-            # policy nodes subscribe the lights and the flag, and the pose if their task needs it
-            policy_kinds = LIGHTS + ("task_flag",) + (("pose",) if get_task(c.task).needs_pose else ())
-            for kind in LIGHTS + ("task_flag", "pose", "odom"):
+            # policy nodes subscribe the lights and the flag, and the task's other topics (pose, carrying)
+            policy_kinds = rc.policy_sensor_kinds(c.task)
+            for kind in LIGHTS + ("task_flag", "pose", "odom") + rc.task_sensor_kinds(c.task):
                 exp.need_publishers(f"{ns}/{kind}", 1)
                 exp.need_subscribers(f"{ns}/{kind}", rec_of(f"{ns}/{kind}")
                                      + (has_policy if kind in policy_kinds else 0))
@@ -486,7 +487,7 @@ def recording_report(graph: Graph, sim_finished: bool) -> tuple[bool, list[str]]
         want = c.episodes * (c.episode_steps + 1)
         short = []
         for name in c.robots():
-            for kind in LIGHTS + ("odom", "pose", "task_flag"):
+            for kind in LIGHTS + ("odom", "pose", "task_flag") + rc.task_sensor_kinds(c.task):
                 topic = f"/{name}/{kind}"
                 if c.record_topics is not None and topic not in c.record_topics:
                     continue

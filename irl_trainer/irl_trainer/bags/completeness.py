@@ -14,8 +14,9 @@ expected counts are inferred from what did arrive:
   topic at once is counted too. Only steps between the first and the last stamp the
   recording saw are expected: a recorder that starts late has missed nothing. A stamped
   topic's ``expected`` is the number of those steps.
-* **task_flag** (a Bool, no stamp) is published by the simulator once per step, so once a
-  description is known its ``expected`` is the robot's step count too.
+* **task_flag** and **carrying** (Bools, no stamp; carrying only for tasks that observe it)
+  are published by the simulator once per step, so once a description is known their
+  ``expected`` is the robot's step count too.
 * The other stamp-less topics (``cmd_vel``, ``reward``, ``irl_reward``, ``/arena/episode``,
   the description, ``/arena``) have no reference: ``expected`` = ``received``.
 * **Commands.** A policy answers each step with one ``cmd_vel``, but a step without a command
@@ -34,7 +35,7 @@ different steps.
 
 Not detected: messages lost on every topic at once at the very end of the recording (no later
 message reveals them), steps lost on every stamped topic without a description grid, losses on
-the stamp-less topics other than task_flag, and duplicates (counted as received).
+the stamp-less topics other than task_flag and carrying, and duplicates (counted as received).
 
 The summary is stored as JSON text under the bag's ``custom_data`` key ``completeness``
 (format ``swarm-irl-completeness/1``); docs/bags.md describes it.
@@ -120,7 +121,7 @@ class CompletenessTracker:
         if parsed is not None:
             s.robot = parsed[0]
             s.stamped = parsed[1] in STAMPED_KINDS
-            s.flag = parsed[1] == "task_flag"
+            s.flag = parsed[1] in rc.PER_STEP_UNSTAMPED_KINDS     # task_flag, carrying
             s.command = parsed[1] in rc.COMMAND_KINDS
         self._streams[topic] = s
 

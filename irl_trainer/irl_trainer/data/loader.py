@@ -26,6 +26,9 @@ on the trajectories for baselines. The rules (docs/bags.md, "Demonstration loade
 * Flags (std_msgs/Bool has no stamp): if a robot has exactly one flag per step of a run,
   the n-th flag belongs to the n-th step; otherwise each flag goes to the step whose light
   messages were logged nearest to it, and a step without a flag gets False (counted).
+* Carrying (tasks that observe it, e.g. foraging; std_msgs/Bool, no stamp): a required topic
+  of those tasks, matched to the steps exactly as the flags are; a step without one gets
+  False (counted as lost on the topic). Other tasks' bags need none and any is ignored.
 * Poses: the PoseStamped of the run with the latest stamp at or before the step's stamp
   (the run's first pose if none precedes it); NaN if the robot has no pose (searching).
 * Commands: each Twist goes to the latest step of the run logged at or before it.
@@ -476,6 +479,7 @@ class _Robot:
     poses: np.ndarray
     flags: np.ndarray
     cmd: np.ndarray | None
+    carrying: np.ndarray | None = None
 
 
 def _load(path: str | Path, task: str | None, *, allow_truncated: bool,
@@ -522,14 +526,20 @@ def _load(path: str | Path, task: str | None, *, allow_truncated: bool,
     for name in robots:
         t = rc.robot_topics(name)
         needs_pose = get_task(bag_task).needs_pose
-        required = list(t.ls) + [t.task_flag] + ([t.pose] if needs_pose else [])
+        own = list(t.task_sensors(bag_task))         # carrying, for tasks that observe it
+        required = list(t.ls) + [t.task_flag] + ([t.pose] if needs_pose else []) + own
         for topic in required:
             if topic not in topics:
-                raise _fail(bag, topic, f"missing (robot {name} of the description)")
+                raise _fail(bag, topic, f"missing (robot {name} of the description; {bag_task} needs it)"
+                            if topic in own else f"missing (robot {name} of the description)")
         if not any(by_topic[x] for x in t.ls):
             raise _fail(bag, t.ls[0], f"robot {name} has no light messages")
         if needs_pose and not by_topic[t.pose]:
             raise _fail(bag, t.pose, f"robot {name} has no pose messages ({bag_task} needs them)")
+        for topic in own:
+            if not by_topic[topic]:
+                raise _fail(bag, topic, f"robot {name} has no {topic.rsplit('/', 1)[-1]} messages "
+                            f"({bag_task} needs them)")
         stamped = [(x, _light_topic(bag, x, by_topic[x])) for x in t.ls]
         pose = _pose_topic(bag, t.pose, by_topic[t.pose]) if by_topic.get(t.pose) else None
         if pose is not None:
@@ -562,7 +572,7 @@ def _load(path: str | Path, task: str | None, *, allow_truncated: bool,
     boundaries = _run_boundaries(num_runs, first_log_of_run, last_log_of_run,
                                  [lg for lg, _ in descs] + [lg for lg, _ in ep_msgs])
     per_robot = [_robot(bag, name, lights[name], poses[name], by_topic, check, arena, acc,
-                        boundaries) for name in robots]
+                        boundaries, bag_task) for name in robots]
     out = _episodes(bag, bag_task, per_robot, descs, ep_msgs, boundaries, num_runs,
                     episode_offset, acc)
     return out, acc, arena
@@ -637,7 +647,8 @@ def _episodes(bag: Path, task: str, per_robot: list[_Robot], descs: list[tuple[i
                     stamps_ns=rob.stamps[rows], raw_light=rob.raw[rows], poses=rob.poses[rows],
                     flags=rob.flags[rows], complete=complete, arena=arenas[id(desc)],
                     description=desc, cmd=None if rob.cmd is None else rob.cmd[rows],
-                    num_boxes=len(desc["boxes"])))
+                    num_boxes=len(desc["boxes"]),
+                    carrying=None if rob.carrying is None else rob.carrying[rows]))
             if mark is not None:
                 for rob in per_robot:
                     acc.robots[rob.name].described += int(desc["episode_steps"])
@@ -649,8 +660,9 @@ def _episodes(bag: Path, task: str, per_robot: list[_Robot], descs: list[tuple[i
 
 def _robot(bag: Path, name: str, lights: list[_Topic], pose: _Topic | None,
            by_topic: Mapping[str, list[tuple[int, bytes]]], check: _Checker, arena: Arena,
-           acc: BagAccount, boundaries: np.ndarray) -> _Robot:
-    """Steps of one robot: (run, stamp) keys with all 8 valid light values, poses, flags, cmds."""
+           acc: BagAccount, boundaries: np.ndarray, task: str) -> _Robot:
+    """Steps of one robot: (run, stamp) keys with all 8 valid light values, poses, flags,
+    carrying (tasks that observe it), cmds."""
     t = rc.robot_topics(name)
     ra = acc.robots.setdefault(name, RobotAccount())
     cells: dict[tuple[int, int], list] = {}
@@ -685,16 +697,22 @@ def _robot(bag: Path, name: str, lights: list[_Topic], pose: _Topic | None,
     all_runs = np.array([k[0] for k in all_keys], dtype=np.int64)
     all_first = np.array([cells[k][8] for k in all_keys], dtype=np.int64)
     all_last = np.array([cells[k][9] for k in all_keys], dtype=np.int64)
-    flag_msgs = [(i, lg, bool(_decode(bag, t.task_flag, cdr.decode_bool, d, i)))
-                 for i, lg, d in _by_log(by_topic.get(t.task_flag, []))]
-    flag_runs = _run_of_log(boundaries, np.array([lg for _, lg, _ in flag_msgs], dtype=np.int64))
-    all_flags = np.zeros(len(all_keys), dtype=bool)
-    has_flag = np.ones(len(all_keys), dtype=bool)
-    for r in np.unique(all_runs):
-        rows = np.nonzero(all_runs == r)[0]
-        f, seen = _flags([m for m, fr in zip(flag_msgs, flag_runs) if fr == r],
-                         all_first[rows], all_last[rows])
-        all_flags[rows], has_flag[rows] = f, seen
+    def per_step_bools(topic: str) -> tuple[np.ndarray, np.ndarray]:
+        """A stamp-less Bool published once per step (task_flag, carrying): its value per
+        stamp, and which stamps got one."""
+        msgs = [(i, lg, bool(_decode(bag, topic, cdr.decode_bool, d, i)))
+                for i, lg, d in _by_log(by_topic.get(topic, []))]
+        runs_of = _run_of_log(boundaries, np.array([lg for _, lg, _ in msgs], dtype=np.int64))
+        values = np.zeros(len(all_keys), dtype=bool)
+        seen = np.ones(len(all_keys), dtype=bool)
+        for r in np.unique(all_runs):
+            rows = np.nonzero(all_runs == r)[0]
+            values[rows], seen[rows] = _flags([m for m, mr in zip(msgs, runs_of) if mr == r],
+                                              all_first[rows], all_last[rows])
+        return values, seen
+
+    all_flags, has_flag = per_step_bools(t.task_flag)
+    own = {topic: per_step_bools(topic) for topic in t.task_sensors(task)}
     complete = np.array([None not in cells[k][:8] for k in all_keys], dtype=bool)
     valid = np.array([k not in bad_keys for k in all_keys], dtype=bool)
     ra.incomplete += int((~complete).sum())
@@ -708,6 +726,13 @@ def _robot(bag: Path, name: str, lights: list[_Topic], pose: _Topic | None,
     ra.missing_flags += missing
     if missing:
         acc.lost[t.task_flag] = acc.lost.get(t.task_flag, 0) + missing
+    carrying = None
+    for topic, (values, seen) in own.items():
+        short = int((~seen[sel]).sum())
+        if short:
+            acc.lost[topic] = acc.lost.get(topic, 0) + short
+        if topic == t.carrying:
+            carrying = values[sel]
     runs = all_runs[sel]
     stamps = np.array([k[1] for k in keys], dtype=np.int64)
     raw = np.array([cells[k][:8] for k in keys], dtype=np.float64)
@@ -750,7 +775,7 @@ def _robot(bag: Path, name: str, lights: list[_Topic], pose: _Topic | None,
                 if row >= 0:
                     cmd_all[row] = _decode(bag, t.cmd_vel, cdr.decode_twist, d, i)
         cmd = cmd_all[complete & valid]          # the kept steps
-    return _Robot(name, stamps, runs, raw, first_log, last_log, xyz, flags, cmd)
+    return _Robot(name, stamps, runs, raw, first_log, last_log, xyz, flags, cmd, carrying)
 
 
 # --------------------------------------------------------------------------- public

@@ -2,7 +2,7 @@
 
 The bag has the topics, types and frames the live graph records (the recorder's default set):
 per step and robot 8 Illuminance (raw counts, one stamp), Odometry, PoseStamped and the task
-flag, plus cmd_vel when twists are given; the description (latched) and /arena/episode at
+flag, the carrying state for tasks that observe it (foraging), plus cmd_vel when twists are given; the description (latched) and /arena/episode at
 each episode start. Log time = header stamp (simulated time). Encoding uses the fast CDR
 codecs (bags/cdr.py); rclpy is not needed on this path.
 """
@@ -14,6 +14,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 from epuck_sim import ros_contract as rc
+from epuck_sim.tasks import get_task
 
 from ..bags import BagWriter
 from ..bags import cdr
@@ -30,13 +31,15 @@ def write_contract_bag(path: str | Path, descriptions: Sequence[Mapping[str, Any
                        stamps_ns: np.ndarray, raw_light: np.ndarray, poses: np.ndarray,
                        flags: np.ndarray, episode_starts: Sequence[int],
                        twists: np.ndarray | None = None,
-                       custom_data: Mapping[str, str] | None = None) -> Path:
+                       custom_data: Mapping[str, str] | None = None,
+                       carrying: np.ndarray | None = None) -> Path:
     """Write T steps of N robots as a contract bag.
 
     descriptions[e] describes the episode starting at step episode_starts[e] (its
     ``episode`` field is published on /arena/episode). stamps_ns (T,) strictly increasing;
     raw_light (T, N, 8) raw counts; poses (T, N, 3); flags (T, N); twists (T, N, 2) or None
-    (NaN rows are skipped: no command was issued there).
+    (NaN rows are skipped: no command was issued there); carrying (T, N) bool, required for
+    tasks that observe it (their bags hold the carrying topic) and refused for the others.
     """
     stamps = _check("stamps_ns", stamps_ns, (None,)).astype(np.int64)
     t_len = len(stamps)
@@ -62,7 +65,14 @@ def write_contract_bag(path: str | Path, descriptions: Sequence[Mapping[str, Any
     robots = descs[0]["robots"]
     if len(robots) != n or any(d["robots"] != robots for d in descs):
         raise ValueError(f"write_contract_bag: descriptions must all list the {n} robots")
-    topics = rc.recorded_topics(robots)
+    task = descs[0]["task"]
+    wants_carrying = rc.CARRYING_KIND in rc.task_sensor_kinds(task)
+    if wants_carrying and carrying is None:
+        raise ValueError(f"write_contract_bag: task {task!r} observes the carrying state: give carrying (T, N)")
+    if not wants_carrying and carrying is not None:
+        raise ValueError(f"write_contract_bag: task {task!r} has no carrying topic; carrying must be None")
+    carry_l = None if carrying is None else _check("carrying", carrying, (t_len, n)).astype(bool).tolist()
+    topics = rc.recorded_topics(robots, task=task)
     # Offline: chunks close by size only, metadata.yaml is written at open and close.
     with BagWriter(path, topics, qos={t: rc.topic_qos(t) for t in topics},
                    custom_data=dict(custom_data or {}), flush_interval=math.inf,
@@ -92,6 +102,8 @@ def write_contract_bag(path: str | Path, descriptions: Sequence[Mapping[str, Any
                 step.append((topics_j.odom, cdr.encode_odometry(t, *odom_frames[j], x, y, yaw, v, om), t))
                 step.append((topics_j.pose, cdr.encode_pose_stamped(t, rc.ARENA_FRAME, x, y, yaw), t))
                 step.append((topics_j.task_flag, cdr.encode_bool(flag_l[k][j]), t))
+                if carry_l is not None:
+                    step.append((topics_j.carrying, cdr.encode_bool(carry_l[k][j]), t))
                 if has_cmd[k][j]:
                     step.append((topics_j.cmd_vel, cdr.encode_twist(v, om), t))
             w.write_serialized(step)
@@ -104,7 +116,8 @@ def write_rollout_bag(path: str | Path, episodes: Sequence[Any], sim_cfg: Any,
 
     episodes: objects with ``boxes`` (B, 2), ``poses`` (T, N, 3), ``raw_light`` (T, N, 8),
     ``flags`` (T, N), optional ``twists`` (T, N, 2), ``arena``, ``episode``, ``seed``
-    (irl_trainer.irl.rollouts.ArenaEpisode). sim_cfg: the SimConfig they ran with. The
+    (irl_trainer.irl.rollouts.ArenaEpisode); for tasks that observe the carrying state,
+    ``carrying`` (T, N) or else ``obs`` (T, N, obs_dim) whose carrying column is taken. sim_cfg: the SimConfig they ran with. The
     episodes are numbered 0.. in the bag; each description keeps ``arena`` and
     ``source_episode``. Simulated time runs on across episodes, one control period apart.
     """
@@ -117,6 +130,8 @@ def write_rollout_bag(path: str | Path, episodes: Sequence[Any], sim_cfg: Any,
              if has_light else None)
     robots = rc.robot_names(int(np.asarray(episodes[0].poses).shape[1]))
     descs, starts, stamps, raws, poses, flags, twists = [], [], [], [], [], [], []
+    carry_col = get_task(sim_cfg.task).part_slice("carrying")
+    carrying: list[np.ndarray] | None = [] if carry_col is not None else None
     step = 0
     for e, ep in enumerate(episodes):
         t_len = len(ep.poses)
@@ -136,10 +151,20 @@ def write_rollout_bag(path: str | Path, episodes: Sequence[Any], sim_cfg: Any,
         raws.append(np.asarray(ep.raw_light))
         poses.append(np.asarray(ep.poses))
         flags.append(np.asarray(ep.flags))
+        if carrying is not None:
+            c = getattr(ep, "carrying", None)
+            if c is None:
+                obs = getattr(ep, "obs", None)
+                if obs is None:
+                    raise ValueError(f"write_rollout_bag: {sim_cfg.task} episode {e} has neither carrying "
+                                     "nor obs to take the carrying state from")
+                c = np.asarray(obs)[..., carry_col][..., 0] > 0.5
+            carrying.append(np.asarray(c, dtype=bool))
         tw = getattr(ep, "twists", None)
         twists.append(np.full((t_len, len(robots), 2), np.nan) if tw is None else np.asarray(tw))
     custom = {"source": "irl_trainer.data.write_rollout_bag", "task": sim_cfg.task,
               "seed": "" if seed is None else str(seed)}
     return write_contract_bag(path, descs, np.concatenate(stamps), np.concatenate(raws),
                               np.concatenate(poses), np.concatenate(flags), starts,
-                              twists=np.concatenate(twists), custom_data=custom)
+                              twists=np.concatenate(twists), custom_data=custom,
+                              carrying=None if carrying is None else np.concatenate(carrying))

@@ -213,10 +213,12 @@ class Trajectory:
     description's ``episode``; -1 for steps recorded before the first marker). poses are
     NaN where the bag has no pose for the robot (searching), raw_light NaN for simulated
     navigation observations (they carry no light). cmd (T, 2) holds (v, omega) per step
-    when commands were recorded (NaN rows where none was issued), else None. obs, when set,
-    is what the simulator observed (searching brightness x8, navigation (D, theta)) and
-    takes precedence over the values derived from raw_light / poses. complete: the episode
-    ran to its end (at least episode_steps steps, after its first marker).
+    when commands were recorded (NaN rows where none was issued), else None. carrying (T,)
+    bool is the carrying state of tasks that observe it (foraging; from the carrying topic or
+    the observations), else None. obs, when set, is what the simulator observed (the task's
+    parts: searching brightness x8, navigation (D, theta), foraging both and carrying) and
+    takes precedence over the values derived from raw_light / poses / carrying. complete: the
+    episode ran to its end (at least episode_steps steps, after its first marker).
     """
 
     task: str
@@ -235,6 +237,7 @@ class Trajectory:
     cmd: np.ndarray | None = None  # (T, 2) v, omega or None
     obs: np.ndarray | None = None  # (T, obs_dim) simulator observations or None
     num_boxes: int = 0             # boxes in the episode's layout (0: none / unknown)
+    carrying: np.ndarray | None = None   # (T,) bool carrying state, for tasks that observe it
 
     def __post_init__(self) -> None:
         if self.task not in task_names():
@@ -251,6 +254,9 @@ class Trajectory:
         if self.obs is not None:
             object.__setattr__(self, "obs", _frozen(self.obs, np.float64))
             shapes.append(("obs", (t, get_task(self.task).obs_dim)))
+        if self.carrying is not None:
+            object.__setattr__(self, "carrying", _frozen(self.carrying, bool))
+            shapes.append(("carrying", (t,)))
         for name, shape in shapes:
             if getattr(self, name).shape != shape:
                 raise ValueError(f"Trajectory.{name} has shape {getattr(self, name).shape}, "
@@ -264,15 +270,19 @@ class Trajectory:
                           episode_index: int | None = None, stamps_ns: np.ndarray | None = None,
                           poses: np.ndarray | None = None, cmd: np.ndarray | None = None,
                           ) -> "Trajectory":
-        """A trajectory from simulator observations (searching brightness x8, navigation
-        (D, theta)), so simulated and recorded data share one type.
+        """A trajectory from simulator observations (the task's parts: searching brightness
+        x8, navigation (D, theta), foraging both and carrying), so simulated and recorded data
+        share one type.
 
         raw_light is the observed brightness turned back into counts, or NaN if the task
-        does not see the lights (navigation); poses NaN unless given; stamps one control period apart (the arena's,
-        else 64 ms) unless given. num_boxes defaults to the arena's box count.
+        does not see the lights (navigation); carrying the observed carrying column (tasks
+        that observe it); poses NaN unless given; stamps one control period apart (the
+        arena's, else 64 ms) unless given. num_boxes defaults to the arena's box count.
         """
         obs = np.asarray(obs, dtype=np.float64)
         t = len(obs)
+        carry = get_task(task).part_slice("carrying")
+        carrying = None if carry is None else obs[:, carry][:, 0] > 0.5
         light = get_task(task).part_slice("light")
         if light is not None:
             raw = rc.RAW_MAX * (1.0 - np.clip(obs[:, light], 0.0, 1.0))
@@ -289,7 +299,7 @@ class Trajectory:
                    stamps_ns=stamps_ns, raw_light=raw,
                    poses=np.full((t, 3), np.nan) if poses is None else poses,
                    flags=np.asarray(flags, dtype=bool), complete=bool(complete), arena=arena,
-                   cmd=cmd, obs=obs, num_boxes=int(num_boxes))
+                   cmd=cmd, obs=obs, num_boxes=int(num_boxes), carrying=carrying)
 
     def __len__(self) -> int:
         return len(self.stamps_ns)
@@ -336,20 +346,42 @@ class Trajectory:
         return np.stack([d, theta], axis=-1)
 
     @property
+    def carrying_part(self) -> np.ndarray:
+        """(T, 1) the carrying state as 1.0 / 0.0 (the observations' column when set);
+        ValueError if the trajectory has none."""
+        carry = get_task(self.task).part_slice("carrying")
+        if self.obs is not None and carry is not None:
+            return np.array(self.obs[:, carry])
+        if self.carrying is None:
+            raise ValueError(f"{self.task} trajectory of {self.robot_name} (episode {self.episode}) "
+                             "has no carrying state")
+        return self.carrying.astype(np.float64)[:, None]
+
+    def parts(self, raw: bool = False) -> dict[str, np.ndarray]:
+        """The observation parts the task uses (tasks.Parts): "light" brightness (T, 8), or
+        raw counts with `raw`; "goal" (D, theta) (T, 2); "carrying" (T, 1)."""
+        uses = get_task(self.task).uses
+        out: dict[str, np.ndarray] = {}
+        if "light" in uses:
+            out["light"] = np.asarray(self.raw_light) if raw else self.brightness
+        if "goal" in uses:
+            out["goal"] = self.navigation
+        if "carrying" in uses:
+            out["carrying"] = self.carrying_part
+        return out
+
+    @property
     def observations(self) -> np.ndarray:
-        """What the simulator observes: the task's parts (brightness, (D, theta)) composed."""
-        spec = get_task(self.task)
-        return spec.compose(self.brightness if spec.sees_light else None,
-                            self.navigation if spec.needs_pose else None, dtype=np.float64)
+        """What the simulator observes: the task's parts (brightness, (D, theta), carrying) composed."""
+        return get_task(self.task).compose(self.parts(), dtype=np.float64)
 
     @property
     def norm(self) -> np.ndarray:
-        """(T, 2) Table 2 values normalised by phi (Eq. 6): (b0, b7) or (D, theta) in [0, 1]."""
+        """(T, 2) Table 2 values normalised by phi (Eq. 6), from the task's raw pair of the
+        parts (raw light counts, (D, theta), carrying); the observations' pair when set."""
         if self.obs is not None:
             return normalise_obs(self.task, self.obs)
-        spec = get_task(self.task)
-        nav = self.navigation if spec.needs_pose else np.zeros((len(self), 2))
-        return normalise_raw(self.task, spec.raw_pair(np.asarray(self.raw_light), nav))
+        return normalise_raw(self.task, get_task(self.task).raw_pair(self.parts(raw=True)))
 
 
 def _trajectory_from_fields(fields: dict[str, Any]) -> Trajectory:

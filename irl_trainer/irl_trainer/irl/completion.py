@@ -80,7 +80,7 @@ def trimmed_fraction(before: Sequence[Trajectory], after: Sequence[Trajectory]) 
 def head(t: Trajectory, n: int) -> Trajectory:
     """The first n steps of a trajectory (every per-step array cut alike)."""
     cut = {name: getattr(t, name)[:n] for name in ("stamps_ns", "raw_light", "poses", "flags")}
-    for name in ("cmd", "obs"):
+    for name in ("cmd", "obs", "carrying"):
         if getattr(t, name) is not None:
             cut[name] = getattr(t, name)[:n]
     return dataclasses.replace(t, **cut)

@@ -22,13 +22,14 @@ from .runs import ReportError
 class RobotTrack:
     """One robot in one episode. times_s (T,) from the episode start; poses (T, 3) x, y, yaw
     in metres/radians; raw_light (T, 8) raw counts of ls0..ls7 (None if the task does not see them);
-    flags (T,) bool."""
+    flags (T,) bool; carrying (T,) bool (None if the task does not observe it)."""
 
     name: str
     times_s: np.ndarray
     poses: np.ndarray
     raw_light: np.ndarray | None
     flags: np.ndarray
+    carrying: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -82,7 +83,8 @@ def _episode(bag: Path, members: list[Any]) -> Episode:
         raw = np.asarray(m.raw_light) if get_task(m.task).sees_light else None
         tracks.append(RobotTrack(m.robot_name, (np.asarray(m.stamps_ns) - t0) / 1e9,
                                  np.asarray(m.poses, dtype=np.float64), raw,
-                                 np.asarray(m.flags, dtype=bool)))
+                                 np.asarray(m.flags, dtype=bool),
+                                 None if m.carrying is None else np.asarray(m.carrying, dtype=bool)))
     index = int(members[0].episode_index)
     return Episode(bag, index, desc, tracks)
 

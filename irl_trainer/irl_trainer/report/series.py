@@ -10,7 +10,6 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from epuck_sim.constants import RAW_DARK
 from epuck_sim.tasks import get_task, navigation_state
 
 from policy_node.irl_features import apply_mode, assemble, denormalise
@@ -36,12 +35,17 @@ def track_rows(task: str, track: RobotTrack, description: dict) -> tuple[np.ndar
     spec = get_task(task)
     if spec.sees_light and track.raw_light is None:
         raise ReportError(f"robot {track.name}: {task} track without light readings")
-    raw_light = track.raw_light if track.raw_light is not None else np.full((len(track.flags), 8), float(RAW_DARK))
-    nav = np.zeros((len(track.flags), 2))
-    if spec.needs_pose:
+    parts: dict[str, np.ndarray] = {}
+    if "light" in spec.uses:
+        parts["light"] = np.asarray(track.raw_light, dtype=np.float64)
+    if "goal" in spec.uses:
         d, theta = navigation_state(track.poses, tuple(description["goal"]["center"]))
-        nav = np.stack([d, theta], axis=1)
-    norm = spec.phi(spec.raw_pair(raw_light, nav))
+        parts["goal"] = np.stack([d, theta], axis=1)
+    if "carrying" in spec.uses:
+        if track.carrying is None:
+            raise ReportError(f"robot {track.name}: {task} track without its carrying state")
+        parts["carrying"] = np.asarray(track.carrying, dtype=np.float64)[:, None]
+    norm = spec.phi(spec.raw_pair(parts))
     if len(norm) < 2:
         return np.empty((0, 5), np.float32), np.empty(0)
     return assemble(norm[:-1], norm[1:], track.flags[1:], "continuous"), track.times_s[1:]

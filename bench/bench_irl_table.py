@@ -31,15 +31,17 @@ from pathlib import Path
 from typing import Any
 
 from irl_trainer.algorithm.config import BUDGETS, RECIPES, IRLConfig, fields_by_name
-from epuck_sim.tasks import get_task
+from epuck_sim.tasks import get_task, task_names
 from irl_trainer.loop import run_irl
 from _results import REPO, BenchRun  # bench/_results.py: command, commit, dates, load
 
-#: name -> (task, mode, expert bags relative to the repository)
+#: name -> (task, mode, expert bags relative to the repository): every registered task in its
+#: paper mode on its shipped demonstrations (searching under the name searching_paper), and the
+#: hard searching calibration
 SETTINGS: dict[str, tuple[str, str, str]] = {
-    "searching_paper": ("searching", "segmented", "recordings/demos/searching_expert"),
+    **{("searching_paper" if t == "searching" else t): (t, get_task(t).default_mode, f"recordings/demos/{t}_expert")
+       for t in task_names()},
     "searching_hard": ("searching", "segmented", "recordings/demos/searching_hard_expert"),
-    "navigation": ("navigation", "continuous", "recordings/demos/navigation_expert"),
 }
 GOOD, FLOOR = 0.9, 0.8          # the targets: >= 0.9 of the expert; never below 0.8 after
 

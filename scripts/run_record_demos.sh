@@ -6,8 +6,9 @@
 # recordings/demos/<task>_expert/seed_<s> (seeds 0..9), so that every bag stays small (~1.5 MB);
 # load them together with irl_trainer's load_bags. Recorded topics: what the IRL loader reads
 # plus commands and rewards (ls0..ls7, pose, task_flag, cmd_vel, reward, /arena/description,
-# /arena/episode); odom and the /arena markers are left out to save space.
-#   bash scripts/run_record_demos.sh [searching] [navigation]
+# /arena/episode, and the task's own topics such as foraging's carrying); odom and the /arena
+# markers are left out to save space.
+#   bash scripts/run_record_demos.sh [searching] [navigation] [foraging]
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 . "$ROOT/scripts/setup_env.sh"
@@ -18,8 +19,11 @@ for task in "${TASKS[@]}"; do
     [ -f "$actor" ] || { echo "run_record_demos.sh: no expert at $actor" >&2; exit 1; }
     dir="$ROOT/recordings/demos/${task}_expert"
     topics="/arena/description,/arena/episode"
+    # the task's own per-robot topics beyond the lights and the pose (foraging: carrying)
+    extra="$(python -c "import sys; from epuck_sim.tasks import get_task
+print(' '.join(k for k in get_task(sys.argv[1]).topics if k not in ('ls', 'pose')))" "$task")"
     for ((i = 0; i < ROBOTS; i++)); do
-        for kind in ls0 ls1 ls2 ls3 ls4 ls5 ls6 ls7 pose task_flag cmd_vel reward; do
+        for kind in ls0 ls1 ls2 ls3 ls4 ls5 ls6 ls7 pose task_flag cmd_vel reward $extra; do
             topics="$topics,/epuck_$i/$kind"
         done
     done

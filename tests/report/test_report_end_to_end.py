@@ -12,12 +12,16 @@ import numpy as np
 from irl_trainer.report import document as doc
 from irl_trainer.report.__main__ import main
 
+from .tinyloop import SETTINGS
+
 EXPECTED_FIGURES = [
     "searching_segmented_fig4_reward_trace.png", "searching_segmented_fig5_heatmap.png",
     "searching_segmented_fig6_boxes.png", "searching_segmented_rounds.png",
     "navigation_continuous_fig7_reward_trace.png", "navigation_continuous_fig8_heatmap.png",
     "navigation_continuous_fig9_paths.png", "navigation_continuous_goal_over_time.png",
     "navigation_continuous_rounds.png",
+    "foraging_continuous_reward_trace.png", "foraging_continuous_heatmap.png",
+    "foraging_continuous_boxes.png", "foraging_continuous_paths.png", "foraging_continuous_rounds.png",
 ]
 
 
@@ -72,14 +76,14 @@ def test_configuration_and_versions_are_reported(runs_root: Path, report_dir: Pa
     cfg = runs[0]["config"]
     assert f"| budget.robot_steps_per_round | {cfg['budget']['robot_steps_per_round']} |" in md
     assert f"| recipe.reward_train.lr | {doc.fmt(cfg['recipe']['reward_train']['lr'])} |" in md
-    assert md.count("### Configuration") == 2
+    assert md.count("### Configuration") == len(SETTINGS)
     assert "How to read" in md
 
 
 def test_the_reward_network_is_named_and_a_linear_one_read_out(runs_root: Path, report_dir: Path) -> None:
     from irl_trainer.reward_net import load_reward_net
     md = (report_dir / "report.md").read_text()
-    assert md.count("### Reward network") == 2
+    assert md.count("### Reward network") == len(SETTINGS)
     assert "paper_mlp (5-15-1, tanh MLP)" in md and "linear (5-1, linear in the features)" in md
     run = runs_root / "navigation_continuous"
     k = json.loads((run / "metrics.json").read_text())["final"]["round"]

@@ -10,7 +10,7 @@ from irl_trainer.algorithm.rounds import METRICS_FILE, RUN_FORMAT
 
 
 def test_the_runs_are_the_loops_output(runs_root: Path) -> None:
-    for setting in ("searching_segmented", "navigation_continuous"):
+    for setting in ("searching_segmented", "navigation_continuous", "foraging_continuous"):
         metrics = json.loads((runs_root / setting / METRICS_FILE).read_text())
         assert metrics["format"] == RUN_FORMAT and "final" in metrics
         assert [rec["round"] for rec in metrics["rounds"]] == [0, 1]
@@ -26,7 +26,11 @@ def test_loop_output_gives_every_figure_and_the_round_tables(runs_root: Path, re
         "7_reward_trace.png", "8_heatmap.png", "9_paths.png"}
     for f in figures:
         assert (md_path.parent / f).stat().st_size > 10_000, f
-    assert md.index("## searching / segmented") < md.index("## navigation / continuous")
+    assert md.index("## searching / segmented") < md.index("## navigation / continuous") < \
+        md.index("## foraging / continuous")
+    foraging = md[md.index("## foraging / continuous"):]
+    assert "boxes delivered into P per episode (boxes_delivered)" in foraging
+    assert "Boxes over time" in foraging and "Paths" in foraging and "Fig. 4" not in foraging
     for setting in ("searching_segmented", "navigation_continuous"):
         metrics = json.loads((runs_root / setting / METRICS_FILE).read_text())
         for rec in metrics["rounds"]:

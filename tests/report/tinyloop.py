@@ -15,8 +15,10 @@ from irl_trainer.irl import adapters
 from irl_trainer.irl.rollouts import collect_episodes
 from irl_trainer.loop import IRLConfig, run_irl
 
-#: (task, mode, reward architecture): the navigation run has the linear reward (its weights table)
-SETTINGS = (("searching", "segmented", "paper_mlp"), ("navigation", "continuous", "linear"))
+#: (task, mode, reward architecture): the navigation run has the linear reward (its weights table);
+#: foraging, the task not in the paper, runs the same loop and report with the 5-32-32-1 net
+SETTINGS = (("searching", "segmented", "paper_mlp"), ("navigation", "continuous", "linear"),
+            ("foraging", "continuous", "mlp_32_32"))
 #: the smallest budget that still gives every figure: 2 rounds (the errors tests edit round 1),
 #: 180 robot-steps of PPO per round, 2 episodes per collection and evaluation
 TINY_BUDGET = dict(rounds=2, robot_steps_per_round=180, ppo_arenas=1, collect_episodes=2, eval_episodes=2,
@@ -39,7 +41,7 @@ def expert_bag(path: Path, task: str) -> Path:
 
 
 def run_tiny_loop(root: Path) -> Path:
-    """`reproduce`-style root/runs/<task>_<mode>/ written by run_irl, one per paper setting."""
+    """`reproduce`-style root/runs/<task>_<mode>/ written by run_irl, one per setting."""
     for task, mode, arch in SETTINGS:
         bag = expert_bag(root / "demos" / f"{task}_expert", task)
         run_irl(IRLConfig(task=task, mode=mode, reward_net=arch, **TINY_BUDGET), [bag],

@@ -190,9 +190,11 @@ def _fig(numbers: dict[str, int], kind: str, name: str) -> str:
     return f"Fig. {numbers[kind]}" if kind in numbers else name.capitalize()
 
 
-def _slug(label: str) -> str:
-    """A file-name part of a figure label: "Fig. 4" -> "fig4"."""
-    return re.sub(r"[^a-z0-9]+", "", label.lower())
+def _file_prefix(label: str) -> str:
+    """The file-name prefix of a figure label: "Fig. 4" -> "fig4_"; a figure without a paper
+    number has none."""
+    number = re.fullmatch(r"Fig\. (\d+)", label)
+    return f"fig{number.group(1)}_" if number else ""
 
 
 def _image(out: Path, path: Path, alt: str, caption: str) -> doc.Image:
@@ -206,7 +208,7 @@ def _trace_block(run: Run, out: Path, learner: list[Episode], true_fn: series.Re
     """Fig. 4 / 7 and its caption."""
     tr = series.reward_trace(run.task, learner, true_fn, learned_fn, robot=robot, count=count)
     path = figures.reward_trace_figure(
-        out / f"{run.name}_{_slug(fig)}_reward_trace.png", tr.times_s, series.minmax(tr.true),
+        out / f"{run.name}_{_file_prefix(fig)}reward_trace.png", tr.times_s, series.minmax(tr.true),
         series.minmax(tr.learned), tr.boundaries_s,
         f"{fig}: normalised IRL reward $R_{{\\omega_{k}}}$ and true reward ({label})\n"
         f"IRL swarm $\\pi_{k}$, robot {tr.robot}, {len(tr.episodes)} episode(s)")
@@ -231,7 +233,7 @@ def _heat_block(run: Run, out: Path, expert: list[Episode], learner: list[Episod
     (xl, _, _), (yl, _, _) = spec.heat_axes
     angle = spec.heat_angle_y
     path = figures.heatmap_figure(
-        out / f"{run.name}_{_slug(fig)}_heatmap.png", grid.x_edges, grid.y_edges, grid.learned,
+        out / f"{run.name}_{_file_prefix(fig)}heatmap.png", grid.x_edges, grid.y_edges, grid.learned,
         grid.true, xl, yl, f"{fig}: recovered $R_{{\\omega_{k}}}$ (left) vs true reward "
         f"(right), expert + IRL states ({label})", angle_y=angle)
     rr = run.final_record["reward_recovery"]
@@ -252,7 +254,7 @@ def _boxes_block(run: Run, out: Path, expert: list[Episode], learner: list[Episo
     e_times, l_times = series.box_times(expert), series.box_times(learner)
     duration = max(e.duration_s for e in [*expert, *learner])
     boxes = max(len(e.description["boxes"]) for e in [*expert, *learner])
-    path = figures.boxes_figure(out / f"{run.name}_{_slug(fig)}_boxes.png", e_times, l_times,
+    path = figures.boxes_figure(out / f"{run.name}_{_file_prefix(fig)}boxes.png", e_times, l_times,
                                 duration, boxes,
                                 f"{fig}: boxes collected over time, expert vs IRL swarm "
                                 f"$\\pi_{k}$ ({label})")
@@ -299,7 +301,7 @@ def _paths_block(run: Run, out: Path, expert: list[Episode], learner: list[Episo
                  label: str, k: int) -> list[doc.Block]:
     """Fig. 9: first complete expert and IRL episodes, and the caption."""
     e, lr = expert[0], learner[0]
-    path = figures.paths_figure(out / f"{run.name}_{_slug(fig)}_paths.png", _render_paths(e),
+    path = figures.paths_figure(out / f"{run.name}_{_file_prefix(fig)}paths.png", _render_paths(e),
                                 _render_paths(lr), f"expert swarm (bag {e.bag.name}, episode {e.index})",
                                 f"IRL swarm $\\pi_{k}$ (bag {lr.bag.name}, episode {lr.index})",
                                 f"{fig}: paths, expert vs IRL swarm ({label})")

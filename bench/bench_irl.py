@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 from irl_trainer.algorithm.config import BUDGETS, RECIPES, IRLConfig
+from epuck_sim.tasks import task_names
 from irl_trainer.cli import DEFAULT_DEMOS, expert_dir, paper_settings
 from irl_trainer.loop import run_irl
 from _results import BenchRun  # bench/_results.py: the results file with command, commit, dates, load
@@ -41,7 +42,7 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--budget", choices=tuple(BUDGETS), default="paper")
     p.add_argument("--recipe", choices=tuple(RECIPES), default="default")
-    p.add_argument("--tasks", nargs="+", default=[t for t, _ in paper_settings()])
+    p.add_argument("--tasks", nargs="+", choices=task_names(), default=[t for t, _ in paper_settings()])
     p.add_argument("--rounds", type=int, default=None)
     p.add_argument("--robot-steps-per-round", type=int, default=None)
     p.add_argument("--other-modes", action="store_true",
@@ -51,7 +52,7 @@ def main() -> int:
     p.add_argument("--out", type=Path, default=None, help="keep outputs here (default: temp)")
     args = p.parse_args()
     run = BenchRun("irl")
-    modes = dict(paper_settings())
+    modes = dict(paper_settings(args.tasks))
     if args.other_modes:
         modes = {t: ("continuous" if m == "segmented" else "segmented") for t, m in modes.items()}
     overrides: dict = {"seed": args.seed}

@@ -16,7 +16,7 @@ import signal
 import sys
 import time
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Iterable, Sequence
 
 from epuck_sim.interrupts import Interrupted, StopSignals
 from epuck_sim.tasks import get_task, task_names
@@ -26,15 +26,20 @@ log = logging.getLogger("swarm_irl")
 
 
 
-def paper_settings() -> tuple[tuple[str, str], ...]:
-    """(task, its paper feature mode) for every registered task (Section 4: searching with
-    segmented, navigation with continuous features)."""
-    return tuple((t, get_task(t).default_mode) for t in task_names())
+def paper_tasks() -> tuple[str, ...]:
+    """The registered tasks the paper has (those with paper figure numbers)."""
+    return tuple(t for t in task_names() if get_task(t).paper_figures)
 
 
-def all_settings() -> tuple[tuple[str, str], ...]:
-    """Every (task, mode) pair."""
-    return tuple((t, m) for t in task_names() for m in MODES)
+def paper_settings(tasks: Iterable[str] | None = None) -> tuple[tuple[str, str], ...]:
+    """(task, its feature mode) of the given tasks (default: the paper's; Section 4: searching
+    with segmented, navigation with continuous features)."""
+    return tuple((t, get_task(t).default_mode) for t in (paper_tasks() if tasks is None else tasks))
+
+
+def all_settings(tasks: Iterable[str] | None = None) -> tuple[tuple[str, str], ...]:
+    """Every (task, mode) pair of the given tasks (default: the paper's)."""
+    return tuple((t, m) for t in (paper_tasks() if tasks is None else tasks) for m in MODES)
 
 
 DEFAULT_DEMOS = Path("recordings/demos")
@@ -137,8 +142,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_args(t)
 
     r = sub.add_parser("reproduce", help="the paper's settings on the shipped expert bags")
+    r.add_argument("--tasks", nargs="+", choices=task_names(), default=None,
+                   help="tasks to run, each in its default feature mode (default: the paper's, "
+                        f"{' and '.join(paper_tasks())}; e.g. --tasks foraging)")
     r.add_argument("--all-modes", action="store_true",
-                   help="all four task x mode combinations instead of the paper's two")
+                   help="every feature mode of each task instead of its default one")
     r.add_argument("--demos", type=Path, default=DEFAULT_DEMOS,
                    help="folder holding <task>_expert bag directories (default %(default)s)")
     r.add_argument("--out", type=Path, default=Path("results/irl"), help="default %(default)s")
@@ -211,7 +219,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """swarm-irl reproduce: run each setting, write <out>/<task>_<mode>/ and summary.json."""
     from .loop import run_irl
-    settings = all_settings() if args.all_modes else paper_settings()
+    settings = all_settings(args.tasks) if args.all_modes else paper_settings(args.tasks)
     missing = [expert_dir(args.demos, t) for t in sorted({t for t, _ in settings})
                if not expert_dir(args.demos, t).exists()]
     if missing:

@@ -32,11 +32,11 @@ def test_train_names_missing_expert_bag(tmp_path, capsys):
 
 def test_train_rejects_unknown_task():
     with pytest.raises(SystemExit):
-        cli.build_parser().parse_args(["train", "--task", "foraging", "--mode", "segmented",
+        cli.build_parser().parse_args(["train", "--task", "flocking", "--mode", "segmented",
                                        "--expert", "x", "--out", "y"])
 
 
-@pytest.mark.parametrize("field,value,match", [("task", "foraging", "task"),
+@pytest.mark.parametrize("field,value,match", [("task", "flocking", "task"),
                                                ("mode", "binned", "mode"),
                                                ("rounds", 0, "rounds"),
                                                ("reward_std", -1.0, "reward_std"),

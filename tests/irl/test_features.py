@@ -78,7 +78,7 @@ def test_obs_features_match_raw_features():
 
 def test_bad_input_errors_name_the_problem():
     with pytest.raises(ValueError, match="task"):
-        F.normalise_raw("foraging", np.zeros((2, 2)))
+        F.normalise_raw("flocking", np.zeros((2, 2)))
     with pytest.raises(ValueError, match="mode"):
         F.assemble(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros(1), "binned")
     with pytest.raises(ValueError, match="NaN"):

@@ -81,7 +81,7 @@ def test_one_gamma_ppos():
     ({"omega0": "zeros"}, r"IRLConfig\.omega0 must be one of"),
     ({"select_round": "first"}, r"IRLConfig\.select_round must be one of"),
     ({"reward_net": "transformer"}, r"IRLConfig\.reward_net must be one of \('paper_mlp', "),
-    ({"task": "foraging"}, r"IRLConfig\.task must be one of"),
+    ({"task": "flocking"}, r"IRLConfig\.task must be one of"),
     ({"mode": "binned"}, r"IRLConfig\.mode must be one of"),
     ({"ppo": {"epochs": 3}}, r"IRLConfig\.ppo: \['epochs'\] cannot be set here \(epochs: use ppo_epochs\)"),
     ({"ppo": {"lr_actr": 1e-3}}, r"IRLConfig\.ppo: unknown PPOConfig field\(s\) \['lr_actr'\]"),

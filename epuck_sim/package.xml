@@ -3,7 +3,7 @@
 <package format="3">
   <name>epuck_sim</name>
   <version>0.1.0</version>
-  <description>2D pymunk simulator of E-puck swarms (searching and navigation tasks), batched training env, Gymnasium/PettingZoo APIs, rendering and the sim_node ROS 2 node.</description>
+  <description>2D pymunk simulator of E-puck swarms (tasks as modules: searching, navigation, foraging), batched training env, Gymnasium/PettingZoo APIs, rendering and the sim_node ROS 2 node.</description>
   <maintainer email="swarm-irl@example.org">swarm-irl developers</maintainer>
   <license>Apache-2.0</license>
 

@@ -15,7 +15,7 @@ setup(
     zip_safe=True,
     maintainer='swarm-irl developers',
     maintainer_email='swarm-irl@example.org',
-    description='2D pymunk simulator of E-puck swarms (searching and navigation tasks), batched training env, Gymnasium/PettingZoo APIs, rendering and the sim_node ROS 2 node.',
+    description='2D pymunk simulator of E-puck swarms (tasks as modules: searching, navigation, foraging), batched training env, Gymnasium/PettingZoo APIs, rendering and the sim_node ROS 2 node.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

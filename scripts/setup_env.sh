@@ -14,6 +14,10 @@ _swarm_irl_install() (
     set -euo pipefail
     root="$1"
     venv="$root/.venv"
+    # Physical paths: a tree that links .venv and the packages from elsewhere (a benchmark's
+    # snapshot of the scripts) must not write its own temporary path into the entry points.
+    [ -d "$venv" ] && venv="$(cd "$venv" && pwd -P)"
+    real() { (cd "$root/$1" && pwd -P); }
     py="${PYTHON:-python3}"
     stamp="$(cat "$root/requirements.txt" "$root"/*/setup.py "$root"/*/package.xml | sha256sum | cut -d' ' -f1)"
     if ! { [ -f "$venv/.swarm_irl_stamp" ] && [ "$(cat "$venv/.swarm_irl_stamp")" = "$stamp" ]; }; then
@@ -23,7 +27,7 @@ _swarm_irl_install() (
             && "$venv/bin/python" -m pip install --quiet --upgrade pip >&2 \
             && "$venv/bin/python" -m pip install --quiet -r "$root/requirements.txt" >&2 \
             && "$venv/bin/python" -m pip install --quiet --no-deps \
-                -e "$root/epuck_sim" -e "$root/policy_node" -e "$root/irl_trainer" >&2 \
+                -e "$(real epuck_sim)" -e "$(real policy_node)" -e "$(real irl_trainer)" >&2 \
             && echo "$stamp" > "$venv/.swarm_irl_stamp" \
             || exit 1
     fi

@@ -92,14 +92,15 @@ def plain(value: Any) -> Any:
 
 
 class EpuckEnv(gym.Env[np.ndarray, np.ndarray]):
-    """One E-puck in the searching or navigation arena, as a Gymnasium environment.
+    """One E-puck in the arena of a registered task, as a Gymnasium environment.
 
-    Observation: searching, the 8 light brightness values; navigation, (D, theta).
+    Observation: the task's parts in its order (Task.observation_parts: searching the 8
+    brightness values, navigation (D, theta), foraging both and the carrying state).
     Action: (left, right) wheel commands in [-1, 1], mapped by `wheels_to_twist`.
-    Reward: the hand-made task reward (Eqs. 1-4). `terminated` is always False (the tasks
-    have no terminal state); `truncated` is True at `config.episode_steps`.
-    Info: task_flag, step, time_s and boxes_collected (searching) or distance_to_goal
-    (navigation) every step; episode_metrics (SwarmWorld.episode_metrics) on the last step.
+    Reward: the task's hand-made reward (Task.reward). `terminated` is always False (the
+    tasks have no terminal state); `truncated` is True at `config.episode_steps`.
+    Info: task_flag, step, time_s and the task's progress values (Task.progress) every step;
+    episode_metrics (SwarmWorld.episode_metrics) on the last step.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / CONTROL_PERIOD, 3)}

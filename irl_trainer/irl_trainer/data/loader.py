@@ -805,16 +805,16 @@ def load_bags(paths: Iterable[str | Path], task: str | None = None, *,
     offset = 0
     bag_task = task
     for p in paths:
-        eps, acc, _arena = _load(p, bag_task, allow_truncated=allow_truncated,
-                                 description=description, episode_offset=offset,
-                                 invalid=invalid, account=None)
+        eps, acc, arena = _load(p, bag_task, allow_truncated=allow_truncated,
+                                description=description, episode_offset=offset,
+                                invalid=invalid, account=None)
         if reports is not None:
             reports.append(acc)
+        bag_task = arena.task                 # every later bag must be of the first one's task
         if eps:
-            bag_task = eps[0].task
             offset = max(e.episode for e in eps) + 1
         episodes.extend(eps)
-    return TrajectorySet(bag_task or "searching", tuple(episodes), tuple(str(p) for p in paths))
+    return TrajectorySet(bag_task, tuple(episodes), tuple(str(p) for p in paths))
 
 
 def load_demonstrations(paths: Sequence[str | Path] | str | Path, task: str | None = None, *,

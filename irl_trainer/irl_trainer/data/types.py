@@ -337,7 +337,7 @@ class Trajectory:
         return raw_to_brightness(self.raw_light)
 
     @property
-    def navigation(self) -> np.ndarray:
+    def goal_part(self) -> np.ndarray:
         """(T, 2) D (m) and theta (rad) from the poses and the episode's goal."""
         goal = get_task(self.task).part_slice("goal")
         if self.obs is not None and goal is not None:
@@ -365,7 +365,7 @@ class Trajectory:
         if "light" in uses:
             out["light"] = np.asarray(self.raw_light) if raw else self.brightness
         if "goal" in uses:
-            out["goal"] = self.navigation
+            out["goal"] = self.goal_part
         if "carrying" in uses:
             out["carrying"] = self.carrying_part
         return out

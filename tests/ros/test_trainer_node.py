@@ -27,6 +27,7 @@ from graph_tools import GraphProbe
 from launch_graph import Graph, GraphConfig
 
 from epuck_sim import ros_contract as rc
+from irl_trainer.data import load_bags
 
 ROBOTS = 2
 STEPS = 100
@@ -52,10 +53,13 @@ def log_text(work: Path, name: str) -> str:
 
 def test_the_launcher_starts_the_graph_with_the_trainer_and_ends_with_it(tmp_path: Path) -> None:
     """launch_graph.py --train as a user runs it (first in this file: the module graph below is
-    not up yet, so the two graphs do not meet on one ROS domain)."""
-    cmd = [sys.executable, str(REPO / "ros_ws" / "scripts" / "launch_graph.py"), "--task", "navigation",
+    not up yet, so the two graphs do not meet on one ROS domain). Foraging here (the module
+    graph below is navigation): the third task's carrying topic goes through the trainer's
+    recording, its loader and a round like the paper's two."""
+    expert = REPO / "recordings" / "demos" / "foraging_expert" / "seed_0"
+    cmd = [sys.executable, str(REPO / "ros_ws" / "scripts" / "launch_graph.py"), "--task", "foraging",
            "--num-robots", str(ROBOTS), "--episode-steps", "60", "--actor", "", "--log-dir", str(tmp_path / "logs"),
-           "--train", "--expert", str(EXPERT), "--train-out", str(tmp_path / "out")]
+           "--train", "--expert", str(expert), "--train-out", str(tmp_path / "out")]
     for k, v in {**TRAIN, "rounds": 1}.items():
         cmd += ["--trainer-param", f"{k}:={v}"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
@@ -72,6 +76,9 @@ def test_the_launcher_starts_the_graph_with_the_trainer_and_ends_with_it(tmp_pat
     assert state["arena"]["bags"]["episode_steps"] == 800
     assert state["arena"]["evaluation_episode_steps"] == 800
     assert "differs from the expert bags'" in (tmp_path / "logs" / "trainer_node.log").read_text()
+    live = load_bags([state["rounds"][0]["bag"]], task="foraging")     # the round's own recording
+    assert live.task == "foraging" and live.episodes
+    assert all(e.carrying is not None and len(e.carrying) == len(e.flags) for e in live.episodes)
 
 
 @pytest.fixture(scope="module")
@@ -145,7 +152,6 @@ def test_the_restarted_trainer_resumes_at_round_1(run: dict) -> None:
 
 
 def test_every_round_left_a_loadable_bag_reward_net_and_actor(run: dict) -> None:
-    from irl_trainer.data import load_bags
     from irl_trainer.irl.adapters import read_states_bags
     from irl_trainer.reward_net import load_reward_net
     from policy_node.actor import load_actor

@@ -7,7 +7,8 @@ process, split into its settings, their phases and the report; prints JSON.
 
 Each run starts `swarm-irl reproduce --out <temp dir>` (as `python -m irl_trainer.cli`; setup excluded: the environment must
 exist) and reads back what it wrote: summary.json (wall time per setting) and each setting's
-metrics.json (`timing_s` per phase and per round). Per round, the overhead is everything but
+metrics.json (`timing_s` per phase and per round); settings that ran side by side (`--jobs`)
+overlap, so their span is summary.json's `wall_s`. Per round, the overhead is everything but
 PPO: (round - ppo) / ppo; per setting, the non-PPO phases over the PPO phase. The report's
 time is the process's wall time minus the settings'. Wall and CPU seconds are the child's own
 (resource accounting of the finished process).
@@ -67,8 +68,9 @@ def one_run(extra: list[str], keep: Path | None) -> dict[str, Any]:
         for row in summary["settings"]:
             metrics = json.loads(Path(row["metrics"]).read_text())
             settings[f"{row['task']}_{row['mode']}"] = setting_figures(metrics, float(row["wall_s"]))
-        settings_s = sum(s["wall_s"] for s in settings.values())
-        return {"command": " ".join(cmd), "wall_s": round(wall, 2),
+        # the settings' span (they may run side by side: --jobs); the rest is startup + report
+        settings_s = float(summary.get("wall_s", sum(s["wall_s"] for s in settings.values())))
+        return {"command": " ".join(cmd), "wall_s": round(wall, 2), "jobs": summary.get("jobs", 1),
                 "cpu_s": round((after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), 2),
                 "settings_s": round(settings_s, 2), "report_and_startup_s": round(wall - settings_s, 2),
                 "settings": settings}

@@ -152,6 +152,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", type=Path, default=Path("results/irl"), help="default %(default)s")
     r.add_argument("--no-report", action="store_true",
                    help="skip the figure report (report/report.md and report.html under --out)")
+    r.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="settings run at the same time, each in its own process (default: one "
+                        "per usable core, at most one per setting; 1: one after the other, with "
+                        "progress bars). The same seeds give the same figures either way")
     add_config_arguments(r, budget="quick", with_setting=False)
     _add_run_args(r)
 
@@ -218,7 +222,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """swarm-irl reproduce: run each setting, write <out>/<task>_<mode>/ and summary.json."""
-    from .loop import run_irl
+    from .settings_pool import RunFailed, RunJob, run_jobs, usable_cpus
     settings = all_settings(args.tasks) if args.all_modes else paper_settings(args.tasks)
     missing = [expert_dir(args.demos, t) for t in sorted({t for t, _ in settings})
                if not expert_dir(args.demos, t).exists()]
@@ -227,19 +231,31 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                          + " (record them with the live graph, or `swarm-irl demos --task <task> "
                            "--actor recordings/experts/<task>/actor.safetensors --out <path>`)")
     configs = [config_from_args(args, task, mode) for task, mode in settings]   # all checked first
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
+    workers = min(len(configs), args.jobs or usable_cpus())
     check_out_dir(args.out)
-    rows, t_start = [], time.perf_counter()
-    for cfg in configs:
-        out = args.out / f"{cfg.task}_{cfg.mode}"
-        log.info("IRL %s/%s: budget %s, recipe %s", cfg.task, cfg.mode, args.budget,
-                 cfg.recipe_name())
-        t0 = time.perf_counter()
-        result = run_irl(cfg, [expert_dir(args.demos, cfg.task)], out, progress=not args.quiet,
-                         write_bags=not args.no_bags, fresh=args.fresh)
-        rows.append({"task": cfg.task, "mode": cfg.mode, "wall_s": round(time.perf_counter() - t0, 1),
-                     "metrics": str(out / "metrics.json"), **result["final"]})
+    jobs = [RunJob(cfg, (expert_dir(args.demos, cfg.task),), args.out / f"{cfg.task}_{cfg.mode}",
+                   write_bags=not args.no_bags, fresh=args.fresh) for cfg in configs]
+    for job in jobs:
+        log.info("IRL %s/%s: budget %s, recipe %s", job.cfg.task, job.cfg.mode, args.budget,
+                 job.cfg.recipe_name())
+    if workers > 1:
+        log.info("running %d settings, %d at a time in their own processes (--jobs 1: one "
+                 "after the other)", len(jobs), workers)
+    walls: dict[str, float] = {}
+    t_start = time.perf_counter()
+    try:
+        results = run_jobs(jobs, workers, progress=not args.quiet,
+                           on_done=lambda job, _m, wall: walls.__setitem__(job.name, wall))
+    except RunFailed as exc:
+        print(f"swarm-irl: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    rows = [{"task": job.cfg.task, "mode": job.cfg.mode, "wall_s": round(walls[job.name], 1),
+             "metrics": str(job.out_dir / "metrics.json"), **result["final"]}
+            for job, result in zip(jobs, results)]
     summary = {"budget": args.budget, "recipe": args.recipe, "options": given_options(args),
-               "settings": rows, "wall_s": round(time.perf_counter() - t_start, 1)}
+               "settings": rows, "jobs": workers, "wall_s": round(time.perf_counter() - t_start, 1)}
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(summary_table(rows))

@@ -34,6 +34,11 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 sys.path.insert(0, str(HERE))
+# imitation's trainer draws a tqdm bar per run with no switch; in a log (not a terminal) its
+# carriage-return updates make one line of thousands of characters. tqdm reads TQDM_* when
+# it is imported, so this must come before the peers' imports.
+if not sys.stderr.isatty():
+    os.environ.setdefault("TQDM_DISABLE", "1")
 
 try:
     from peers.adversarial import AdversarialSettings, PPOSettings, sb3_act, train_adversarial

@@ -110,10 +110,10 @@ def _run_children(jobs: Sequence[RunJob], workers: int, on_done) -> list[dict[st
             while pending and len(running) < workers:
                 i, job = pending.pop(0)
                 child = ctx.Process(target=_child_main, args=(job, level), name=job.name, daemon=False)
+                running[i] = (child, time.perf_counter())   # before start: a signal then stops it too
                 child.start()
                 log.info("setting %s: started in process %d (%d of %d running)", job.name,
-                         child.pid, len(running) + 1, workers)
-                running[i] = (child, time.perf_counter())
+                         child.pid, len(running), workers)
             time.sleep(POLL_S)
             for i, (child, t0) in list(running.items()):
                 if child.exitcode is None:
@@ -138,8 +138,9 @@ def _run_children(jobs: Sequence[RunJob], workers: int, on_done) -> list[dict[st
 
 
 def _stop(running: dict[int, tuple[Any, float]], signum: int) -> None:
-    """Forward signum once to every running child and wait for them (a bounded time each);
-    further signals to the parent meanwhile do not cut the wait short."""
+    """Forward signum once to every started child and wait for them (STOP_TIMEOUT_S in all,
+    then the rest are killed); further signals to the parent do not cut the wait short."""
+    running = {i: r for i, r in running.items() if r[0].pid is not None}   # started ones
     for child, _ in running.values():
         if child.exitcode is None:
             log.info("setting %s: stopping it (%s)", child.name, signal.Signals(signum).name)
@@ -159,7 +160,6 @@ def _stop(running: dict[int, tuple[Any, float]], signum: int) -> None:
                             STOP_TIMEOUT_S, signal.Signals(signum).name)
                 child.kill()
                 child.join()
-    running.clear()
 
 
 def _read_metrics(job: RunJob) -> dict[str, Any]:

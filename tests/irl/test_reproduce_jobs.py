@@ -1,7 +1,6 @@
 """swarm-irl reproduce --jobs: settings side by side in their own processes give the figures
 of the one-after-the-other run, and a SIGTERM to the command stops every setting."""
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -43,11 +42,7 @@ def test_two_jobs_give_the_figures_of_one(tmp_path: Path) -> None:
 
 
 def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return True
+    return Path(f"/proc/{pid}").exists()
 
 
 def test_jobs_must_be_positive(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

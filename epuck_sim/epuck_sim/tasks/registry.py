@@ -3,12 +3,22 @@
 CLIs take ``choices=task_names()``, parameter, loader and description checks call
 :func:`get_task`, and everything task-specific is asked of the returned :class:`Task`. A new
 behaviour is one module with a Task subclass and one :func:`register` call (in
-``epuck_sim.tasks`` for the built-ins, or in the user's own code before use).
+``epuck_sim.tasks`` for the built-ins, or in the user's own code before use), or, for every
+command at once, an entry point of an installed package (:data:`ENTRY_POINT_GROUP`).
 """
 from __future__ import annotations
 
+import logging
+from importlib.metadata import entry_points
+
 from .base import Task
 
+#: the entry-point group through which an installed package adds its tasks: in its
+#: pyproject.toml, ``[project.entry-points."swarm_irl.tasks"] mytask = "mypkg.tasks:MY_TASK"``
+#: (a Task instance or a Task subclass); every command then accepts ``--task mytask``
+ENTRY_POINT_GROUP = "swarm_irl.tasks"
+
+log = logging.getLogger("epuck_sim.tasks")
 _TASKS: dict[str, Task] = {}
 
 
@@ -45,3 +55,21 @@ def get_task(name: str) -> Task:
 def check_task(name: str) -> str:
     """`name` if it is a registered task, else ValueError naming the registered ones."""
     return get_task(name).name
+
+
+def load_installed_tasks(group: str = ENTRY_POINT_GROUP) -> list[str]:
+    """Register the tasks installed packages declare in the entry-point group; returns the
+    names added. One that cannot be loaded, is not a Task, or takes a registered name is
+    skipped with a warning that names it (the built-in tasks and the others still work)."""
+    added = []
+    for ep in entry_points(group=group):
+        try:
+            obj = ep.load()
+            task = obj() if isinstance(obj, type) and issubclass(obj, Task) else obj
+            register(task)
+        except Exception as exc:                  # a third party's bug must not stop ours
+            log.warning("task entry point %r (%s) skipped: %s: %s", ep.name, ep.value,
+                        type(exc).__name__, exc)
+            continue
+        added.append(task.name)
+    return added

@@ -21,7 +21,7 @@ register(FORAGING)
 load_installed_tasks()          # those of installed packages (entry points "swarm_irl.tasks")
 
 __all__ = ["OBSERVATION_PARTS", "Controller", "RandomController", "RewardParams", "Task",
-           "ENTRY_POINT_GROUP", "load_installed_tasks", "check_task", "get_task", "register", "task_names", "unregister", "navigation_state",
-           "resolve_finds", "wrap_angle", "navigation_reward", "navigation_reward_from_features",
+           "ENTRY_POINT_GROUP", "load_installed_tasks", "check_task", "get_task", "register",
+           "task_names", "unregister", "navigation_state", "resolve_finds", "wrap_angle", "navigation_reward", "navigation_reward_from_features",
            "searching_reward", "searching_reward_from_features"]
 

@@ -57,6 +57,20 @@ def mean_or_none(values: list[float]) -> float | None:
     return float(np.mean(values)) if values else None
 
 
+def feature_rows(features: np.ndarray, name: str) -> np.ndarray:
+    """IRL feature rows (..., 5) as float64; ValueError naming `name` for another shape."""
+    f = np.asarray(features, dtype=np.float64)
+    if f.ndim == 0 or f.shape[-1] != 5:
+        raise ValueError(f"{name}: features must have a last axis of size 5 (got shape {f.shape})")
+    return f
+
+
+def flags_raised_per_episode(episodes: list[list[np.ndarray]]) -> list[float]:
+    """Per episode, the flags raised over its robots after the first state: the metric of
+    tasks whose flag marks an event (a find, a delivery) that happens once per box."""
+    return [sum(float(np.sum(f[1:])) for f in robots) for robots in episodes]
+
+
 class RandomController:
     """Uniform random wheel commands in [-1, 1] (seeded): every task's random baseline and the
     random part of the EPIC coverage distribution."""
@@ -161,7 +175,10 @@ class Task(ABC):
 
     # -- simulator -------------------------------------------------------------------------
     def validate_config(self, cfg: Any) -> None:
-        """Raise ValueError naming a SimConfig field this task cannot run with (default: none)."""
+        """Raise ValueError naming a SimConfig field this task cannot run with (default: a
+        task with boxes needs at least one)."""
+        if self.uses_boxes and cfg.num_boxes < 1:
+            raise ValueError(f"SimConfig.num_boxes must be >= 1 for task {self.name!r} (got {cfg.num_boxes!r})")
 
     @abstractmethod
     def reward_state(self, parts: Parts) -> np.ndarray:
@@ -218,6 +235,14 @@ class Task(ABC):
     @abstractmethod
     def pair_from_obs(self, obs: np.ndarray) -> np.ndarray:
         """The normalised pair (T, 2) from simulator observations (T, obs_dim)."""
+
+    def observation_rows(self, obs: np.ndarray) -> np.ndarray:
+        """Observations (T, obs_dim) as float64; ValueError naming the parts for another shape."""
+        obs = np.asarray(obs, dtype=np.float64)
+        if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
+            parts = " + ".join(f"{p} ({OBSERVATION_PARTS[p]})" for p in self.observation)
+            raise ValueError(f"{self.name} obs needs {self.obs_dim} columns ({parts}), got shape {obs.shape}")
+        return obs
 
     @abstractmethod
     def denormalise(self, features: np.ndarray) -> dict[str, np.ndarray]:

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from ..constants import ARENA_SIZE, LS_FRONT_LEFT, LS_FRONT_RIGHT
-from .base import Controller, Parts, RewardParams, Task, mean_or_none
+from .base import Controller, Parts, RewardParams, Task, feature_rows, flags_raised_per_episode, mean_or_none
 from .navigation import NavigationController
 from .phi import light_phi
 from .searching import SearchingController
@@ -67,8 +67,9 @@ class ForagingController:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float64)
-        light, goal, carrying = obs[:, FORAGING.part_slice("light")], obs[:, FORAGING.part_slice("goal")], obs[:, -1]
-        return np.where((carrying > 0.5)[:, None], self.home(goal), self.seek(light)).astype(np.float32)
+        light, goal = obs[:, FORAGING.part_slice("light")], obs[:, FORAGING.part_slice("goal")]
+        carrying = obs[:, FORAGING.part_slice("carrying")]
+        return np.where(carrying > 0.5, self.home(goal), self.seek(light)).astype(np.float32)
 
 
 class Foraging(Task):
@@ -89,10 +90,6 @@ class Foraging(Task):
                  ("carrying at t [0 or 1]", 0.0, 1.0))
     report_figures = ("boxes", "paths")
 
-    def validate_config(self, cfg: Any) -> None:
-        if cfg.num_boxes < 1:
-            raise ValueError(f"SimConfig.num_boxes must be >= 1 for task 'foraging' (got {cfg.num_boxes!r})")
-
     def reward_state(self, parts: Parts) -> np.ndarray:
         return progress_pair(parts["light"], np.asarray(parts["goal"])[..., 0], np.asarray(parts["carrying"])[..., 0])
 
@@ -104,7 +101,8 @@ class Foraging(Task):
         return world.delivered.copy()
 
     def metric_from_flags(self, episodes: list[list[np.ndarray]]) -> list[float]:
-        return [sum(float(np.sum(f[1:])) for f in robots) for robots in episodes]
+        # the flag is raised on the step a robot delivers a box, each box once
+        return flags_raised_per_episode(episodes)
 
     def episode_metrics(self, world: Any, arena: int) -> dict[str, Any]:
         dt = world.cfg.control_period
@@ -136,10 +134,7 @@ class Foraging(Task):
         return np.clip(np.asarray(raw, dtype=np.float64), 0.0, 1.0)     # the pair is already in [0, 1]
 
     def pair_from_obs(self, obs: np.ndarray) -> np.ndarray:
-        obs = np.asarray(obs, dtype=np.float64)
-        if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
-            raise ValueError(f"foraging obs needs {self.obs_dim} columns (8 brightness, D, theta, carrying), "
-                             f"got shape {obs.shape}")
+        obs = self.observation_rows(obs)
         return progress_pair(obs[:, self.part_slice("light")], obs[:, self.part_slice("goal")][:, 0],
                              obs[:, self.part_slice("carrying")][:, 0])
 
@@ -148,9 +143,7 @@ class Foraging(Task):
         return dict(zip(self.feature_names[:4], (f[:, i] for i in range(4)))) | {"flag": f[:, 4] > 0.5}
 
     def true_reward_from_features(self, features: np.ndarray, params: RewardParams) -> np.ndarray:
-        f = np.asarray(features, dtype=np.float64)
-        if f.ndim == 0 or f.shape[-1] != 5:
-            raise ValueError(f"foraging true reward: features must have a last axis of size 5 (got shape {f.shape})")
+        f = feature_rows(features, "foraging true reward")
         return foraging_reward(f[..., 0], f[..., 1], f[..., 2], f[..., 3], params.r_box)
 
     def scripted_controller(self, goal_radius: float = 0.25, seed: int = 0) -> Controller:

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..constants import OMEGA_MAX, V_MAX
 from ..kinematics import twist_to_wheels
-from .base import Controller, Parts, RewardParams, Task, mean_or_none
+from .base import Controller, Parts, RewardParams, Task, feature_rows, mean_or_none
 from .phi import MAX_DISTANCE, angle_phi, distance_phi
 
 R_GOAL: float = 0.1
@@ -34,10 +34,7 @@ def navigation_reward_from_features(features: np.ndarray, goal_radius: float = 0
     """True navigation reward of IRL features (..., 5) = (D_prev, D, theta_prev, theta, flag)
     in metres and radians. r_goal follows Eq. 3 (D < goal_radius); the flag column, which
     equals that condition in recorded data, is not needed and is ignored."""
-    f = np.asarray(features, dtype=np.float64)
-    if f.ndim == 0 or f.shape[-1] != 5:
-        raise ValueError("navigation_reward_from_features: features must have a last axis of size 5 "
-                         f"(got shape {f.shape})")
+    f = feature_rows(features, "navigation_reward_from_features")
     return navigation_reward(f[..., 0], f[..., 1], f[..., 3], goal_radius, r_goal, heading_weight)
 
 
@@ -133,10 +130,7 @@ class Navigation(Task):
         return np.stack([distance_phi(raw[:, 0]), angle_phi(raw[:, 1])], axis=1)
 
     def pair_from_obs(self, obs: np.ndarray) -> np.ndarray:
-        obs = np.asarray(obs, dtype=np.float64)
-        if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
-            raise ValueError(f"navigation obs needs {self.obs_dim} columns (D, theta), got shape {obs.shape}")
-        return self.phi(obs)
+        return self.phi(self.observation_rows(obs))
 
     def denormalise(self, features: np.ndarray) -> dict[str, np.ndarray]:
         f = np.asarray(features, dtype=np.float64)

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..constants import LS_FRONT_LEFT, LS_FRONT_RIGHT, OMEGA_MAX, RAW_MAX, V_MAX
 from ..kinematics import twist_to_wheels
-from .base import Controller, Parts, RewardParams, Task, mean_or_none
+from .base import Controller, Parts, RewardParams, Task, feature_rows, flags_raised_per_episode, mean_or_none
 from .phi import light_phi
 
 R_BOX: float = 1.1
@@ -33,20 +33,13 @@ def searching_reward_from_features(features: np.ndarray, units: str = "brightnes
     ``units="brightness"`` takes light values in [0, 1]; ``units="raw"`` takes e-puck raw
     counts (4095 = dark) and converts them first. flag is 1 on the step a box is found.
     """
-    f = _five_columns(features, "searching_reward_from_features")
+    f = feature_rows(features, "searching_reward_from_features")
     b0p, b0, b7p, b7, flag = (f[..., i] for i in range(5))
     if units == "raw":
         b0p, b0, b7p, b7 = ((RAW_MAX - a) / RAW_MAX for a in (b0p, b0, b7p, b7))
     elif units != "brightness":
         raise ValueError(f"searching_reward_from_features: units must be 'brightness' or 'raw' (got {units!r})")
     return searching_reward(b0p, b0, b7p, b7, flag > 0.5, r_box)
-
-
-def _five_columns(features: np.ndarray, name: str) -> np.ndarray:
-    f = np.asarray(features, dtype=np.float64)
-    if f.ndim == 0 or f.shape[-1] != 5:
-        raise ValueError(f"{name}: features must have a last axis of size 5 (got shape {f.shape})")
-    return f
 
 
 class SearchingController:
@@ -85,10 +78,6 @@ class Searching(Task):
     paper_figures = {"trace": 4, "heat": 5, "boxes": 6}
     report_figures = ("boxes",)
 
-    def validate_config(self, cfg: Any) -> None:
-        if cfg.num_boxes < 1:
-            raise ValueError(f"SimConfig.num_boxes must be >= 1 for task 'searching' (got {cfg.num_boxes!r})")
-
     def reward_state(self, parts: Parts) -> np.ndarray:
         return np.asarray(parts["light"])[..., FRONT]
 
@@ -109,7 +98,7 @@ class Searching(Task):
 
     def metric_from_flags(self, episodes: list[list[np.ndarray]]) -> list[float]:
         # the flag is raised on the step a robot finds a box, each box once: finds per episode
-        return [sum(float(np.sum(f[1:])) for f in robots) for robots in episodes]
+        return flags_raised_per_episode(episodes)
 
     def summarise(self, episodes: list[dict[str, Any]]) -> dict[str, Any]:
         collected = [e["boxes_collected"] for e in episodes]
@@ -137,10 +126,7 @@ class Searching(Task):
         return light_phi(raw)
 
     def pair_from_obs(self, obs: np.ndarray) -> np.ndarray:
-        obs = np.asarray(obs, dtype=np.float64)
-        if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
-            raise ValueError(f"searching obs needs {self.obs_dim} brightness columns, got shape {obs.shape}")
-        return np.clip(obs[:, FRONT], 0.0, 1.0)
+        return np.clip(self.observation_rows(obs)[:, FRONT], 0.0, 1.0)
 
     def denormalise(self, features: np.ndarray) -> dict[str, np.ndarray]:
         f = np.asarray(features, dtype=np.float64)

@@ -205,12 +205,17 @@ class RecorderNode(Node):
                 return SetParametersResult(successful=False, reason=f"{p.name}: {exc}")
         return SetParametersResult(successful=True)
 
+    def robot_list(self) -> list[str]:
+        """The recorded robots: the ``robots`` parameter, else num_robots names with robot_prefix."""
+        robots = [r for r in self.get_parameter("robots").value if r]
+        if robots:
+            return robots
+        return rc.robot_names(int(self.get_parameter("num_robots").value),
+                              str(self.get_parameter("robot_prefix").value))
+
     def topic_list(self) -> dict[str, str]:
         """{topic: type} that a recording subscribes to, from the parameters."""
-        robots = [r for r in self.get_parameter("robots").value if r]
-        if not robots:
-            robots = rc.robot_names(int(self.get_parameter("num_robots").value),
-                                    str(self.get_parameter("robot_prefix").value))
+        robots = self.robot_list()
         topics = [t for t in self.get_parameter("topics").value if t]
         if not topics:
             task = str(self.get_parameter("task").value) or None
@@ -226,11 +231,8 @@ class RecorderNode(Node):
         sensor topics (carrying) when neither task nor topics is set."""
         if self.get_parameter("task").value or any(self.get_parameter("topics").value):
             return {}
-        robots = [r for r in self.get_parameter("robots").value if r]
-        if not robots:
-            robots = rc.robot_names(int(self.get_parameter("num_robots").value),
-                                    str(self.get_parameter("robot_prefix").value))
-        return {rc.robot_topic(r, k): rc.KIND_TYPES[k] for r in robots for k in rc.TASK_SENSOR_KINDS}
+        return {rc.robot_topic(r, k): rc.KIND_TYPES[k] for r in self.robot_list()
+                for k in rc.TASK_SENSOR_KINDS}
 
     # ------------------------------------------------------------------ recording
 

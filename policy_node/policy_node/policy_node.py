@@ -160,7 +160,6 @@ class PolicyNode(Node):
         goal = self._param("goal")
         self.goal_center = (float(goal[0]), float(goal[1]))
         self.goal_radius: float = self._param("goal_radius")
-        self.reward_params = RewardParams(goal_radius=self.goal_radius)
         self.follow_description: bool = self._param("follow_arena_description")
 
         self._created = time.monotonic()
@@ -616,7 +615,6 @@ class PolicyNode(Node):
         if self.follow_description:
             self.goal_center = tuple(desc["goal"]["center"])
             self.goal_radius = desc["goal"]["radius"]
-            self.reward_params = RewardParams(goal_radius=self.goal_radius)
         self.description_received = True
         if not self._links_ready:
             self._on_link_timer()
@@ -748,6 +746,11 @@ class PolicyNode(Node):
             if name in parts:
                 raw[name] = parts[name].reshape(1, -1)
         return normalise_raw(self.task, self.task_spec.raw_pair(raw))[0]
+
+    @property
+    def reward_params(self) -> RewardParams:
+        """The hand-made reward's constants: the defaults with this node's goal radius."""
+        return RewardParams(goal_radius=self.goal_radius)
 
     def reward(self, prev: np.ndarray, state: np.ndarray) -> float:
         """The task's hand-made reward of the step prev -> state (Eqs. 1-2 or 3-4)."""

@@ -57,7 +57,6 @@ from epuck_sim.tasks import task_names  # noqa: E402
 REPO = Path(__file__).resolve().parents[2]
 # Fast DDS protocol timing for the graph (100 ms heartbeats); see the file and docs/ros_graph.md.
 FASTDDS_PROFILE = REPO / "ros_ws" / "config" / "fastdds_graph.xml"
-LIGHTS = tuple(f"ls{i}" for i in range(8))
 
 
 def ros_value(value: Any) -> str:
@@ -379,7 +378,7 @@ class Graph:
             ns = f"/{name}"
             # policy nodes subscribe the lights and the flag, and the task's other topics (pose, carrying)
             policy_kinds = rc.policy_sensor_kinds(c.task)
-            for kind in LIGHTS + ("task_flag", "pose", "odom") + rc.task_sensor_kinds(c.task):
+            for kind in rc.SENSOR_KINDS + rc.task_sensor_kinds(c.task):
                 exp.need_publishers(f"{ns}/{kind}", 1)
                 exp.need_subscribers(f"{ns}/{kind}", rec_of(f"{ns}/{kind}")
                                      + (has_policy if kind in policy_kinds else 0))
@@ -487,7 +486,7 @@ def recording_report(graph: Graph, sim_finished: bool) -> tuple[bool, list[str]]
         want = c.episodes * (c.episode_steps + 1)
         short = []
         for name in c.robots():
-            for kind in LIGHTS + ("odom", "pose", "task_flag") + rc.task_sensor_kinds(c.task):
+            for kind in rc.SENSOR_KINDS + rc.task_sensor_kinds(c.task):
                 topic = f"/{name}/{kind}"
                 if c.record_topics is not None and topic not in c.record_topics:
                     continue

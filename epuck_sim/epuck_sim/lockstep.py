@@ -22,7 +22,13 @@ loaded machine does not get healthy robots marked absent while a dead one still 
 not minutes.
 
 Realtime: the simulator steps on a wall-clock timer with each robot's latest command; a robot
-whose latest command is older than the command timeout stops.
+whose latest command is older than the command timeout stops (:meth:`CommandBook.stale_changes`
+tells the node when a robot stops or drives again, so it can say so).
+
+Every command is checked against the contract's limits (v in [0, V_MAX] m/s, |omega| <=
+OMEGA_MAX rad/s): a command outside them is clamped and counted (``clamped``), a non-finite one
+stops the robot and is counted (``rejected``); :meth:`CommandBook.on_command` says which, so the
+node can warn instead of driving a different command than the one sent without a word.
 """
 from __future__ import annotations
 
@@ -31,6 +37,9 @@ from collections import deque
 
 import numpy as np
 
+from .constants import OMEGA_MAX, V_MAX
+
+ACCEPTED, CLAMPED, REJECTED = "accepted", "clamped", "rejected"
 
 class CommandBook:
     """Latest (v, omega) per robot, answer counting, absence and staleness."""
@@ -50,11 +59,13 @@ class CommandBook:
         self.publish_time = -math.inf
         self.expired_since_publish = False   # a robot timed out on the latest observation
         self.rejected = 0
+        self.clamped = 0
         self.timeouts = 0
         self.returned: list[tuple[int, bool]] = []   # (robot, was only late) back since the last returns()
         self.absent_since = np.zeros(num_robots)      # wall time a robot was marked absent
         self._deficit = np.zeros(num_robots, dtype=np.int64)
         self._stuck = np.zeros(num_robots, dtype=np.int64)
+        self._was_stale = np.zeros(num_robots, dtype=bool)  # stopped for a stale command (not: never had one)
 
     # -- events ----------------------------------------------------------------------------
     def on_published(self, now: float) -> None:
@@ -63,17 +74,22 @@ class CommandBook:
         self.publish_time = now
         self.expired_since_publish = False
 
-    def on_command(self, robot: int, v: float, w: float, now: float) -> bool:
-        """Record a command of `robot`; non-finite values count as an answer but stop the robot.
+    def on_command(self, robot: int, v: float, w: float, now: float) -> str:
+        """Record a command of `robot`; it counts as an answer whatever its values.
 
-        Returns False when the values were rejected (not finite).
+        Returns ACCEPTED; CLAMPED when v or omega lay outside the limits (the clamped command
+        is kept); REJECTED when a value was not finite (the robot stops).
         """
-        ok = math.isfinite(v) and math.isfinite(w)
-        if ok:
-            self.latest[robot] = (v, w)
-        else:
+        if not (math.isfinite(v) and math.isfinite(w)):
+            status = REJECTED
             self.latest[robot] = 0.0
             self.rejected += 1
+        else:
+            cv, cw = min(max(v, 0.0), V_MAX), min(max(w, -OMEGA_MAX), OMEGA_MAX)
+            status = ACCEPTED if (cv == v and cw == w) else CLAMPED
+            if status == CLAMPED:
+                self.clamped += 1
+            self.latest[robot] = (cv, cw)
         self.last_time[robot] = now
         self.answers[robot] += 1
         if self.absent[robot]:
@@ -86,7 +102,7 @@ class CommandBook:
                 if self._stuck[robot] >= 2:  # answering new observations only: it missed the others
                     self.answers[robot] = self.published
                     self._return(robot, late=False)
-        return ok
+        return status
 
     def _return(self, robot: int, late: bool) -> None:
         self.absent[robot] = False
@@ -161,6 +177,18 @@ class CommandBook:
     def stale(self, now: float) -> np.ndarray:
         """Boolean mask of robots whose latest command is older than cmd_timeout."""
         return (now - self.last_time) > self.cmd_timeout
+
+    def stale_changes(self, now: float) -> tuple[list[int], list[int]]:
+        """(robots stopped for a stale command since the last call, robots driving again).
+
+        Only a robot that had commands and lost them is reported as stopped; a robot that has
+        not sent its first command yet is neither.
+        """
+        stale = self.stale(now) & np.isfinite(self.last_time)
+        stopped = np.flatnonzero(stale & ~self._was_stale)
+        resumed = np.flatnonzero(~stale & self._was_stale)
+        self._was_stale = stale
+        return [int(i) for i in stopped], [int(i) for i in resumed]
 
 
 class AdaptiveTimeout:

@@ -40,6 +40,7 @@ CLOCK_TOPIC = "/clock"
 ARENA_TOPIC = "/arena"
 DESCRIPTION_TOPIC = "/arena/description"
 EPISODE_TOPIC = "/arena/episode"
+DIAGNOSTICS_TOPIC = "/diagnostics"   # ROS's standard diagnostics topic: the policy nodes' counters
 
 # Per-robot topic kinds (the last name segment under /<ns>/).
 LIGHT_KINDS: tuple[str, ...] = tuple(f"ls{i}" for i in range(NUM_LIGHT_SENSORS))
@@ -79,6 +80,7 @@ GLOBAL_TYPES: dict[str, str] = {
     ARENA_TOPIC: "visualization_msgs/msg/MarkerArray",
     DESCRIPTION_TOPIC: "std_msgs/msg/String",
     EPISODE_TOPIC: "std_msgs/msg/UInt32",
+    DIAGNOSTICS_TOPIC: "diagnostic_msgs/msg/DiagnosticArray",
 }
 
 _ROBOT_NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")

@@ -62,8 +62,8 @@ from . import cdr
 from . import ros_contract as rc
 from .arena_markers import arena_markers
 from .config import DEFAULT_LIGHT_PRESET, LIGHT_PRESETS, SimConfig
-from .constants import ROBOT_RADIUS, SENSOR_HEADINGS, SENSOR_RADIUS
-from .lockstep import AdaptiveTimeout, CommandBook
+from .constants import OMEGA_MAX, ROBOT_RADIUS, SENSOR_HEADINGS, SENSOR_RADIUS, V_MAX
+from .lockstep import CLAMPED, REJECTED, AdaptiveTimeout, CommandBook
 from .proximity import (PS_FIELD_OF_VIEW, PS_FRAME_RADIUS, PS_MAX_RANGE, PS_MIN_RANGE,
                         PS_RADIATION_INFRARED, proximity_ranges)
 from .ros_params import describe, require_choice, require_xy
@@ -419,9 +419,15 @@ class SimNode(Node):
             except cdr.CdrError:          # another encoding (e.g. big endian): rclpy decodes it
                 msg = deserialize_message(data, self._twist_t)
                 v, w = msg.linear.x, msg.angular.z
-            if not self.book.on_command(index, v, w, time.monotonic()):
-                self.get_logger().warning(f"{self.names[index]}: non-finite cmd_vel, robot stopped",
-                                          throttle_duration_sec=5.0)
+            status = self.book.on_command(index, v, w, time.monotonic())
+            if status == REJECTED:
+                self.get_logger().warning(f"{self.names[index]}: non-finite cmd_vel (v={v}, w={w}), robot stopped "
+                                          f"({self.book.rejected} such commands so far)", throttle_duration_sec=5.0)
+            elif status == CLAMPED:
+                self.get_logger().warning(
+                    f"{self.names[index]}: cmd_vel v={v:g} m/s, w={w:g} rad/s outside the limits "
+                    f"(v in [0, {V_MAX:g}], |w| <= {OMEGA_MAX:g}): clamped ({self.book.clamped} "
+                    f"clamped commands so far)", throttle_duration_sec=5.0)
             if self.mode == "lockstep" and self.started:
                 self._try_advance()
         return callback
@@ -498,6 +504,13 @@ class SimNode(Node):
         self.started = True
         v, w = self.book.realtime_commands(now)
         self.stale_robot_ticks += int(self.book.stale(now).sum())
+        stopped, resumed = self.book.stale_changes(now)
+        if stopped:
+            self.get_logger().warning(
+                f"no cmd_vel for more than cmd_timeout={self.book.cmd_timeout:g} s from "
+                f"{[self.names[i] for i in stopped]}: stopped until the next command")
+        if resumed:
+            self.get_logger().info(f"cmd_vel again from {[self.names[i] for i in resumed]}: driving")
         self._advance(v, w)
         self.ticks.work.append(time.monotonic() - now)
 
@@ -701,6 +714,7 @@ class SimNode(Node):
                                "observations": self.published, "episodes": self.episode + 1,
                                "command_timeouts": self.book.timeouts,
                                "rejected_commands": self.book.rejected,
+                               "clamped_commands": self.book.clamped,
                                "wall_s": wall,
                                "cpu_s": self._last_cpu - self._first_cpu,
                                "observations_per_s": (self.published - 1) / wall if wall > 0 else 0.0,

@@ -25,6 +25,11 @@ The light encoding turns the wire values into brightness in [0, 1]:
 ``lux`` is an irradiance E >= 0 from a driver that reports light physically,
 b = E / (E + lux_half), the saturating response the simulator's sensor model uses (lux_half is
 the irradiance at which b = 0.5; 1.0 matches the simulator's units).
+
+A live reading outside its encoding's range (not finite, a raw count outside 0..4095, a
+negative irradiance) is a sensor fault, not a value to clamp: :func:`light_fault` names it, and
+the policy node answers such a step with a stop and publishes no reward for it. The brightness
+functions below still read NaN as dark, for callers that have checked or that want that rule.
 """
 from __future__ import annotations
 
@@ -33,8 +38,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from epuck_sim.constants import RAW_MAX as _RAW_MAX_COUNT
+
 NUM_LIGHTS = 8
-RAW_MAX = 4095.0
+RAW_MAX = float(_RAW_MAX_COUNT)
 LIGHT_ENCODINGS: tuple[str, ...] = ("epuck_raw", "lux")
 
 
@@ -52,6 +59,19 @@ def to_brightness(values: np.ndarray, encoding: str, lux_half: float = 1.0) -> n
     else:
         raise ValueError(f"light encoding {encoding!r} is not one of {LIGHT_ENCODINGS}")
     return b
+
+
+def light_fault(values: list[float], encoding: str) -> str | None:
+    """Why one step's 8 wire light values are a sensor fault, or None when all are in range:
+    finite, and 0..4095 (``epuck_raw``) or >= 0 (``lux``). Names the first bad sensor."""
+    for i, v in enumerate(values):
+        if not math.isfinite(v):
+            return f"ls{i} = {v} is not finite"
+        if encoding == "epuck_raw" and not 0.0 <= v <= RAW_MAX:
+            return f"ls{i} = {v:g} is outside the raw count range 0..{RAW_MAX:g}"
+        if encoding == "lux" and v < 0.0:
+            return f"ls{i} = {v:g} is a negative irradiance"
+    return None
 
 
 def raw_to_brightness_list(values: list[float]) -> list[float]:

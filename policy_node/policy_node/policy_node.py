@@ -25,8 +25,12 @@ the reliability its publishers offer (reliable if all offer reliable, else best 
 receives from both); a best-effort publisher appearing later (the reliable subscription's
 incompatible-QoS event) turns that subscription best effort. ``reliable`` and ``best_effort`` fix it.
 
-A pose that is not finite or lies outside the arena gives a zero command (the step is still
-answered) and no reward for that step, with a rate-limited warning.
+Sensor faults: a pose that is not finite or lies outside the arena, or (for a task that sees
+light) a light reading that is not finite or outside its encoding's range
+(``observation.light_fault``), gives a zero command (the step is still answered) and no reward
+or irl_reward for that step, with a rate-limited warning; the counts are published on
+``/diagnostics`` (diagnostic_msgs/DiagnosticArray, every ``diagnostics_period`` s) with the
+node's other counters.
 
 Actor weights come from the ``actor_path`` file at start, and can be replaced at run time by
 setting ``actor_weights`` (a byte array holding safetensors data) or ``actor_path`` over the
@@ -64,6 +68,7 @@ import time  # noqa: E402
 from typing import Any, Callable  # noqa: E402
 
 import numpy as np  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -83,13 +88,12 @@ from epuck_sim.tasks import RewardParams, check_task, get_task, navigation_state
 from .actor import ActorPolicy, load_actor
 from .irl_features import normalise_raw
 from .param_service import TYPE_DESCRIPTION_PARAM, ParameterServices, RawParameter, limit_malloc_arenas, trim_heap
-from .observation import (LIGHT_ENCODINGS, ObservationAssembler, StepReading, raw_to_brightness_list,
-                          to_brightness)
+from .observation import (LIGHT_ENCODINGS, RAW_MAX, ObservationAssembler, StepReading, light_fault,
+                          raw_to_brightness_list, to_brightness)
 from .reward_model import DEFAULT_MAX_BYTES as DEFAULT_MAX_REWARD_BYTES
 from .reward_model import RewardModel, load_reward_model
 
 DEFAULT_MAX_WEIGHTS_BYTES = 4 * 1024 * 1024
-RAW_DARK_COUNT = 4095.0      # a NaN light reading counts as dark, as for the actor
 SENSOR_QOS_MODES = ("auto", "reliable", "best_effort")
 ARENA_MARGIN = 0.1           # m beyond the walls a pose may lie (motion-capture noise) before it is refused
 RESTART_HOLD_S = 3.0         # lockstep: longest wait for the restarted simulator's cmd_vel reader
@@ -195,6 +199,7 @@ class PolicyNode(Node):
         self.rewards_published = 0
         self.irl_rewards_published = 0
         self.bad_poses = 0
+        self.bad_lights = 0
         self._warned_no_policy = False
         self._restarts_seen = 0
 
@@ -258,6 +263,13 @@ class PolicyNode(Node):
         if not self._links_ready:
             steady = Clock(clock_type=ClockType.STEADY_TIME)
             self._link_timer = self.create_timer(0.005, self._on_link_timer, clock=steady)
+        self._diag_pub = None
+        self._faults_at_diag = 0
+        if self._param("diagnostics_period") > 0:
+            self._diag_pub = self.create_publisher(rc.message_class(rc.GLOBAL_TYPES[rc.DIAGNOSTICS_TOPIC]),
+                                                   rc.DIAGNOSTICS_TOPIC, 10)
+            self.create_timer(self._param("diagnostics_period"), self._publish_diagnostics,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         # Last: the parameter services answer only once the node is complete.
         self.param_services = ParameterServices(self, self._byte_cap, self._prevalidate, self._after_request,
                                                 byte_array_names=("actor_weights", "reward_weights"),
@@ -333,6 +345,9 @@ class PolicyNode(Node):
         self.declare_parameter("sensor_qos", "auto", describe(
             f"reliability of the sensor subscriptions, one of {SENSOR_QOS_MODES}: auto follows what "
             "the publishers offer (best effort if any offers best effort), as rosbag2 does"))
+        self.declare_parameter("diagnostics_period", 1.0, describe(
+            f"seconds between the node's counters on {rc.DIAGNOSTICS_TOPIC} (steps, rewards, sensor "
+            "faults, dropped steps, restarts); 0 publishes none", float_range=(0.0, 3600.0)))
         self._validate_parameters()
 
     def _param(self, name: str) -> Any:
@@ -674,8 +689,9 @@ class PolicyNode(Node):
                 self.get_logger().warning("dropping an observation while waiting for matched subscribers")
             self._pending = reading
             return
-        if reading.pose is not None and not self._pose_ok(reading.pose):
-            self._answer_bad_pose(reading)
+        fault = self.sensor_fault(reading)
+        if fault is not None:
+            self._answer_fault(reading, *fault)
             return
         parts = self.observation_parts(reading)
         obs = self.task_spec.compose(parts)
@@ -709,26 +725,61 @@ class PolicyNode(Node):
         self.prev = state
         self.prev_norm = norm
 
-    def _pose_ok(self, pose: np.ndarray) -> bool:
-        x, y, yaw = pose.tolist()
-        limit = self.arena_half + ARENA_MARGIN
-        return (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)
-                and abs(x) <= limit and abs(y) <= limit)
+    def counters(self) -> dict[str, int]:
+        """What this node has done and met so far (published on /diagnostics)."""
+        return {"steps_answered": self.steps, "rewards_published": self.rewards_published,
+                "irl_rewards_published": self.irl_rewards_published, "bad_pose_steps": self.bad_poses,
+                "bad_light_steps": self.bad_lights, "incomplete_steps_dropped": self.assembler.dropped,
+                "stale_messages": self.assembler.stale, "restarts": self.assembler.restarts}
 
-    def _answer_bad_pose(self, reading: StepReading) -> None:
-        """A non-finite or out-of-arena pose: answer with a stop command, publish no reward for
-        this step, and start the reward chain again at the next good one."""
+    def _publish_diagnostics(self) -> None:
+        """One DiagnosticStatus: WARN when sensor faults came in since the last one, else OK."""
+        counts = self.counters()
+        faults = counts["bad_pose_steps"] + counts["bad_light_steps"]
+        new_faults, self._faults_at_diag = faults - self._faults_at_diag, faults
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if new_faults else DiagnosticStatus.OK,
+            name=f"{self.get_namespace().rstrip('/')}/{self.get_name()}", hardware_id=self.get_namespace(),
+            message=f"{new_faults} sensor fault steps in the last period" if new_faults else "ok",
+            values=[KeyValue(key=k, value=str(v)) for k, v in counts.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(msg)
+
+    def sensor_fault(self, reading: StepReading) -> tuple[str, str] | None:
+        """(kind, what is wrong) when this step's pose or light values cannot be used, else None."""
+        if reading.pose is not None:
+            x, y, yaw = reading.pose.tolist()
+            limit = self.arena_half + ARENA_MARGIN
+            if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)
+                    and abs(x) <= limit and abs(y) <= limit):
+                return "pose", (f"pose {reading.pose.tolist()} is not finite or outside the arena "
+                                f"(|x|, |y| <= {limit} m)")
+        if self.task_spec.sees_light:
+            problem = light_fault(reading.light.tolist(), self.light_encoding)
+            if problem is not None:
+                return "light", f"light reading {problem} ({self.light_encoding} encoding)"
+        return None
+
+    def _answer_fault(self, reading: StepReading, kind: str, what: str) -> None:
+        """A sensor fault: answer with a stop command, publish no reward for this step, and
+        start the reward chain again at the next good one."""
         self._cmd_out(cdr.encode_twist(0.0, 0.0))
         self._readers_at_answer = self._cmd_readers_matched
         self.steps += 1
-        self.bad_poses += 1
         self.prev = None
         self.prev_norm = None
         self.prev_stamp = reading.stamp_ns
-        self.get_logger().warning(
-            f"pose {reading.pose.tolist()} at {reading.stamp_ns / 1e9:.3f} s is not finite or outside the "
-            f"arena (|x|, |y| <= {self.arena_half + ARENA_MARGIN} m): stop command, no reward "
-            f"({self.bad_poses} such steps so far)", throttle_duration_sec=5.0)
+        # one call site per kind: rclpy throttles per call site, and a light fault must not hide
+        # behind a pose fault's warning
+        if kind == "pose":
+            self.bad_poses += 1
+            self.get_logger().warning(f"{what} at {reading.stamp_ns / 1e9:.3f} s: stop command, no reward "
+                                      f"({self.bad_poses} such steps so far)", throttle_duration_sec=5.0)
+        else:
+            self.bad_lights += 1
+            self.get_logger().warning(f"{what} at {reading.stamp_ns / 1e9:.3f} s: stop command, no reward "
+                                      f"({self.bad_lights} such steps so far)", throttle_duration_sec=5.0)
 
     def irl_pair(self, reading: StepReading, parts: dict[str, np.ndarray]) -> np.ndarray:
         """Table 2's normalised pair of one step, as the offline IRL computes it from a bag:
@@ -737,11 +788,10 @@ class PolicyNode(Node):
         raw: dict[str, np.ndarray] = {}
         brightness = parts.get("light")
         if brightness is not None:
-            if self.light_encoding == "epuck_raw":
-                raw["light"] = np.nan_to_num(reading.light, nan=RAW_DARK_COUNT, posinf=RAW_DARK_COUNT,
-                                             neginf=0.0).reshape(1, -1)
+            if self.light_encoding == "epuck_raw":   # in range: sensor_fault() answered the others
+                raw["light"] = np.asarray(reading.light, dtype=np.float64).reshape(1, -1)
             else:                                 # lux: the count whose phi is the brightness
-                raw["light"] = (RAW_DARK_COUNT * (1.0 - np.clip(brightness, 0.0, 1.0))).reshape(1, -1)
+                raw["light"] = (RAW_MAX * (1.0 - np.clip(brightness, 0.0, 1.0))).reshape(1, -1)
         for name in ("goal", "carrying"):
             if name in parts:
                 raw[name] = parts[name].reshape(1, -1)

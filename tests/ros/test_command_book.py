@@ -4,7 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from epuck_sim.lockstep import CommandBook
+from epuck_sim.constants import OMEGA_MAX, V_MAX
+from epuck_sim.lockstep import ACCEPTED, CLAMPED, REJECTED, AdaptiveTimeout, CommandBook
 
 
 def test_lockstep_waits_for_every_robot_and_matches_answers_by_count():
@@ -15,10 +16,10 @@ def test_lockstep_waits_for_every_robot_and_matches_answers_by_count():
     book.on_command(0, 0.1, 0.0, 0.01)
     book.on_command(2, 0.2, 0.5, 0.01)
     assert not book.complete() and book.missing().tolist() == [1]
-    book.on_command(1, 0.3, -0.5, 0.02)
+    book.on_command(1, 0.15, -0.5, 0.02)
     assert book.complete()
     v, w = book.lockstep_commands()
-    assert v.tolist() == [0.1, 0.3, 0.2] and w.tolist() == [0.0, -0.5, 0.5]
+    assert v.tolist() == [0.1, 0.15, 0.2] and w.tolist() == [0.0, -0.5, 0.5]
 
 
 def test_a_late_answer_to_an_older_observation_does_not_count_for_the_newer_one():
@@ -54,12 +55,12 @@ def test_a_late_robot_answers_what_it_owes_and_is_waited_for_again_in_step():
     book.on_command(0, 0.1, 0.0, 0.0)
     assert book.expire(1.0, wait_timeout=1.0) == [1]
     book.on_published(1.0)                       # observation 2; robot 1 still owes observation 1
-    book.on_command(1, 0.3, 0.0, 1.1)            # its late answer to observation 1
+    book.on_command(1, 0.15, 0.0, 1.1)            # its late answer to observation 1
     assert book.absent[1] and book.returns() == []
-    book.on_command(1, 0.4, 0.0, 1.2)            # its answer to observation 2: caught up
+    book.on_command(1, 0.24, 0.0, 1.2)            # its answer to observation 2: caught up
     assert not book.absent[1] and book.returns() == [(1, True)]
     book.on_command(0, 0.1, 0.0, 1.2)
-    assert book.complete() and book.lockstep_commands()[0].tolist() == [0.1, 0.4]
+    assert book.complete() and book.lockstep_commands()[0].tolist() == [0.1, 0.24]
     book.on_published(1.3)                       # and it is waited for on the next observation
     assert book.missing().tolist() == [0, 1]
 
@@ -101,9 +102,32 @@ def test_the_wait_timeout_follows_the_answer_latency():
 def test_non_finite_commands_stop_the_robot_but_count_as_an_answer():
     book = CommandBook(1, cmd_timeout=0.5)
     book.on_published(0.0)
-    assert book.on_command(0, math.nan, 0.0, 0.0) is False
+    assert book.on_command(0, math.nan, 0.0, 0.0) == REJECTED
     assert book.complete() and book.rejected == 1
     assert book.lockstep_commands()[0].tolist() == [0.0]
+
+
+@pytest.mark.parametrize("v, w, expected", [(1e9, 0.0, (V_MAX, 0.0)), (-0.1, 0.5, (0.0, 0.5)),
+                                            (0.1, -1e9, (0.1, -OMEGA_MAX)), (0.1, 4.0, (0.1, OMEGA_MAX))])
+def test_commands_outside_the_limits_are_clamped_and_counted(v, w, expected):
+    book = CommandBook(1, cmd_timeout=0.5)
+    book.on_published(0.0)
+    assert book.on_command(0, v, w, 0.0) == CLAMPED
+    assert book.clamped == 1 and book.complete()
+    assert tuple(np.concatenate(book.lockstep_commands()).tolist()) == expected
+    assert book.on_command(0, V_MAX, -OMEGA_MAX, 0.1) == ACCEPTED      # the limits themselves are fine
+    assert book.clamped == 1
+
+
+def test_stale_changes_report_a_stop_once_and_the_return():
+    book = CommandBook(2, cmd_timeout=0.5)
+    assert book.stale_changes(0.0) == ([], [])           # no command yet: not "stopped"
+    book.on_command(0, 0.1, 0.0, 1.0)
+    assert book.stale_changes(1.2) == ([], [])            # the first command is no "driving again"
+    assert book.stale_changes(1.6) == ([0], [])
+    assert book.stale_changes(1.7) == ([], [])            # reported once
+    book.on_command(0, 0.1, 0.0, 1.8)
+    assert book.stale_changes(1.8) == ([], [0])
 
 
 def test_realtime_commands_older_than_the_timeout_are_zero():

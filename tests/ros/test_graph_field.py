@@ -188,13 +188,15 @@ def test_the_lockstep_simulator_alone_latches_its_description_and_says_what_it_w
     assert sim.proc.returncode == 0
 
 
-def test_a_best_effort_driver_drives_a_policy_node_through_its_restart_and_bad_poses(tmp_path: Path) -> None:
-    actor = save(constant_actor("navigation", *CIRCLE), tmp_path / "circle.safetensors")
+def test_a_best_effort_driver_drives_a_policy_node_through_its_restart_and_sensor_faults(tmp_path: Path) -> None:
+    # foraging: the task that observes the pose, the lights and the carrying state
+    actor = save(constant_actor("foraging", *CIRCLE), tmp_path / "circle.safetensors")
     policy = Child("policy_node", node_command("policy_node", "policy_node") + ros_args(
         {"actor_path": actor, "follow_arena_description": False}, namespace="/epuck_0"), str(tmp_path))
     try:
         proc = subprocess.run([sys.executable, str(HERE / "besteffort_driver.py"), "--steps", "160",
-                               "--restart-after", "100", "--bad-from", "40", "--bad-to", "60"],
+                               "--restart-after", "100", "--bad-from", "40", "--bad-to", "60",
+                               "--bad-light-from", "70", "--bad-light-to", "90", "--carrying"],
                               capture_output=True, text=True, timeout=120)
         out = json.loads(proc.stdout.strip().splitlines()[-1])
     finally:
@@ -208,10 +210,59 @@ def test_a_best_effort_driver_drives_a_policy_node_through_its_restart_and_bad_p
     assert out["first_answer_after_restart_s"] is not None and out["first_answer_after_restart_s"] <= 2.0, out
     v = out["v"]
     assert all(x is not None and abs(x - V_CIRCLE) < 1e-6 for x in v[20:38] + v[110:158] if x is not None)
-    # the bad poses (steps 40-59) are answered with a stop and give no reward. Answered, not
-    # silent: a node that dropped them would answer none; at load a real-time driver's period is
-    # missed now and then (the answer counts for the next step), so half the window is the bar.
-    assert all(x == 0.0 for x in v[43:59] if x is not None) and sum(x is not None for x in v[43:59]) >= 8, v[40:62]
-    assert sum(out["rewards"][43:60]) == 0 and sum(out["rewards"][20:38]) >= 14, out["rewards"]
+    # the bad poses (steps 40-59) and the faulty lights (70-89: NaN, +-inf, +-1e9) are answered
+    # with a stop and give no reward. Answered, not silent: a node that dropped them would answer
+    # none; at load a real-time driver's period is missed now and then (the answer counts for
+    # the next step), so half the window is the bar.
+    for lo, hi in ((43, 59), (73, 89)):
+        assert all(x == 0.0 for x in v[lo:hi] if x is not None) and sum(x is not None for x in v[lo:hi]) >= 8, \
+            (lo, v[lo - 3:hi + 3])
+        assert sum(out["rewards"][lo:hi + 1]) == 0, (lo, out["rewards"])
+    assert sum(out["rewards"][20:38]) >= 14, out["rewards"]
     assert "not finite or outside the arena" in log and "time went back" in log, log[-2000:]
+    assert "light reading ls3 = nan is not finite" in log, log[-2000:]
+    diag = {k: int(x) for k, x in out["diagnostics"].items()}
+    assert diag["bad_pose_steps"] >= 8 and diag["bad_light_steps"] >= 8, diag
+    assert diag["bad_pose_steps"] <= 20 and diag["bad_light_steps"] <= 20 and diag["restarts"] == 1, diag
     assert "subscribing best effort" not in log        # best effort from the start (auto QoS)
+
+
+def test_the_realtime_simulator_says_when_it_clamps_a_command_and_when_it_stops_a_silent_robot(
+        tmp_path: Path) -> None:
+    log_dir = tmp_path / "logs"
+    cmd = node_command("epuck_sim", "sim_node") + ros_args({"task": "navigation", "num_robots": 1,
+                                                            "mode": "realtime", "seed": 4})
+    with GraphProbe("sim_clamp") as probe:
+        seen = Stamped(probe, {"/epuck_0/pose": PoseStamped})
+        pub = probe.node.create_publisher(Twist, "/epuck_0/cmd_vel", rc.topic_qos("/epuck_0/cmd_vel"))
+        sim = Child("sim_node", cmd, str(log_dir))
+        try:
+            wait_until(lambda: pub.get_subscription_count() >= 1 and len(seen.got["/epuck_0/pose"]) >= 5, 30,
+                       probe.spin_for, "the simulator's cmd_vel reader and poses")
+            fast = Twist()
+            fast.linear.x = 1e9            # far beyond V_MAX: driven at V_MAX, and said so
+            started = time.monotonic()
+            while time.monotonic() - started < 1.0:
+                pub.publish(fast)
+                probe.spin_for(0.05)
+            driven = seen.since("/epuck_0/pose", started + 0.2)
+            stopped_at = time.monotonic()
+            probe.spin_for(1.5)            # no commands: stale after cmd_timeout (0.5 s)
+            log = log_dir / "sim_node.log"
+            wait_until(lambda: "no cmd_vel for more than" in log.read_text(), 10, probe.spin_for,
+                       "the stale-command log line")
+            assert sim.poll() is None
+        finally:
+            sim.signal(signal.SIGINT)
+            sim.proc.wait(timeout=20)
+            sim.close_log()
+    text = (log_dir / "sim_node.log").read_text()
+    assert "cmd_vel v=1e+09 m/s, w=0 rad/s outside the limits" in text and "clamped" in text, text[-2000:]
+    assert "['epuck_0']: stopped until the next command" in text, text[-2000:]
+    # the clamped command drove the robot at V_MAX at most (a wall may stop it sooner)
+    (t0, s0, m0), (t1, s1, m1) = driven[0], driven[-1]
+    dist = float(np.hypot(*(rc.pose_to_array(m1)[:2] - rc.pose_to_array(m0)[:2])))
+    assert dist <= 0.25 * (s1 - s0) / 1e9 + 1e-6, (dist, (s1 - s0) / 1e9)
+    # and it stands still once stale
+    after = seen.since("/epuck_0/pose", stopped_at + 1.0)
+    assert len(after) >= 2 and np.array_equal(rc.pose_to_array(after[0][2]), rc.pose_to_array(after[-1][2]))

@@ -1,9 +1,11 @@
 """Unit tests of the policy node's observation assembly and light encodings."""
+import math
+
 import numpy as np
 import pytest
 
 from epuck_sim.light import irradiance_to_raw, raw_to_brightness
-from policy_node.observation import ObservationAssembler, to_brightness
+from policy_node.observation import ObservationAssembler, light_fault, to_brightness
 
 
 def test_a_step_is_complete_once_all_eight_lights_of_one_stamp_arrived():
@@ -105,3 +107,18 @@ def test_numpy_actor_equals_torch(learned_std):
     np.testing.assert_allclose(one_by_one, sampled, atol=1e-6)
     with pytest.raises(ValueError, match="shape"):
         policy.act_one(obs[:2])
+
+
+@pytest.mark.parametrize("value, encoding, expected", [
+    (math.nan, "epuck_raw", "ls3 = nan is not finite"), (math.inf, "lux", "ls3 = inf is not finite"),
+    (-math.inf, "epuck_raw", "ls3 = -inf is not finite"), (1e9, "epuck_raw", "outside the raw count range"),
+    (-1.0, "epuck_raw", "outside the raw count range"), (-1e9, "lux", "negative irradiance")])
+def test_a_light_value_out_of_its_encodings_range_is_a_named_fault(value, encoding, expected):
+    values = [2000.0] * 8
+    values[3] = value
+    assert expected in light_fault(values, encoding)
+
+
+def test_light_values_in_range_are_no_fault():
+    assert light_fault([0.0, 4095.0] + [2000.0] * 6, "epuck_raw") is None
+    assert light_fault([0.0, 1e9] + [2.0] * 6, "lux") is None

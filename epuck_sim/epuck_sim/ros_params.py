@@ -6,6 +6,7 @@ helpers keep that declaration short and the messages uniform across nodes.
 """
 from __future__ import annotations
 
+import difflib
 import math
 from typing import Any, Sequence
 
@@ -37,3 +38,34 @@ def require_xy(name: str, value: Sequence[float]) -> tuple[float, float]:
     if len(xy) != 2 or not all(math.isfinite(float(v)) for v in xy):
         raise ValueError(f"parameter '{name}' must be two finite numbers [x, y] (got {xy!r})")
     return float(xy[0]), float(xy[1])
+
+
+ALLOW_UNKNOWN_PARAM = "allow_unknown_parameters"
+
+
+def refuse_unknown_parameters(node: Any) -> None:
+    """ValueError naming every ``-p name:=value`` given to `node` that it did not declare.
+
+    rclpy drops such overrides without a word, so a misspelt or removed parameter would leave
+    the node running on its default. Call it after the node declared all its parameters.
+    ``-p allow_unknown_parameters:=true`` turns the refusal into a warning (for a shared
+    parameter file that also holds other nodes' parameters).
+    """
+    node.declare_parameter(ALLOW_UNKNOWN_PARAM, False, describe(
+        "start even if -p gives parameters this node does not declare (they are then only "
+        "warned about); default: refuse them, exit 2"))
+    # rclpy keeps the overrides of the command line and of the constructor in this dict (the
+    # public API has no getter); a missing attribute only skips the check.
+    overrides = getattr(node, "_parameter_overrides", None) or {}
+    unknown = sorted(name for name in overrides if not node.has_parameter(name))
+    if not unknown:
+        return
+    declared = sorted(node.list_parameters([], 0).names)
+    hints = [f"{name!r} -> {close[0]!r}?" for name in unknown
+             if (close := difflib.get_close_matches(name, declared, n=1))]
+    text = (f"unknown parameter(s) {unknown} for node {node.get_fully_qualified_name()}"
+            + (f" (did you mean {', '.join(hints)})" if hints else "") + f"; it declares {declared}")
+    if node.get_parameter(ALLOW_UNKNOWN_PARAM).value:
+        node.get_logger().warning(f"{text}: ignored ({ALLOW_UNKNOWN_PARAM} is true)")
+        return
+    raise ValueError(f"{text} (-p {ALLOW_UNKNOWN_PARAM}:=true to start anyway)")

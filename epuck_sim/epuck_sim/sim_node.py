@@ -66,7 +66,7 @@ from .constants import OMEGA_MAX, ROBOT_RADIUS, SENSOR_HEADINGS, SENSOR_RADIUS, 
 from .lockstep import CLAMPED, REJECTED, AdaptiveTimeout, CommandBook
 from .proximity import (PS_FIELD_OF_VIEW, PS_FRAME_RADIUS, PS_MAX_RANGE, PS_MIN_RANGE,
                         PS_RADIATION_INFRARED, proximity_ranges)
-from .ros_params import describe, require_choice, require_xy
+from .ros_params import describe, refuse_unknown_parameters, require_choice, require_xy
 from .ros_spin import raw_publish, run_node
 from .tasks import task_names
 from .world import SwarmWorld
@@ -152,6 +152,7 @@ class SimNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("sim_node", **kwargs)
         self._declare_parameters()
+        refuse_unknown_parameters(self)
         self.cfg = self._make_config()
         self.mode: str = self._p("mode")
         self.seed: int = self._p("seed")

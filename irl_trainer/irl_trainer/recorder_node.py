@@ -48,7 +48,7 @@ from std_srvs.srv import Trigger
 
 from epuck_sim import cdr
 from epuck_sim import ros_contract as rc
-from epuck_sim.ros_params import describe
+from epuck_sim.ros_params import describe, refuse_unknown_parameters
 from epuck_sim.tasks import check_task, task_names
 from irl_trainer.bags import BagError, BagWriter
 from irl_trainer.bags import completeness as cm
@@ -147,6 +147,7 @@ class RecorderNode(Node):
         self.declare_parameter("executor", "events", describe(
             "events (rclpy EventsExecutor, default) or single (SingleThreadedExecutor); "
             "read once by main()"))
+        refuse_unknown_parameters(self)
         self.add_on_set_parameters_callback(self._check_parameters)
         executor = self.get_parameter("executor").value
         if executor not in EXECUTORS:
@@ -538,7 +539,10 @@ def main(args: list[str] | None = None) -> None:
     except (ParameterException, ParameterUninitializedException) as exc:
         print(f"recorder_node: bad parameter: {exc}", file=sys.stderr)
         status = 2
-    except (RuntimeError, ValueError, rc.ContractError) as exc:
+    except (ValueError, rc.ContractError) as exc:        # bad input: a parameter, a topic, a path
+        print(f"recorder_node: {exc}", file=sys.stderr)
+        status = 2
+    except RuntimeError as exc:
         print(f"recorder_node: {exc}", file=sys.stderr)
         status = 1
     finally:

@@ -49,7 +49,7 @@ from std_srvs.srv import SetBool, Trigger
 from epuck_sim import ros_contract as rc
 from epuck_sim.interrupts import Interrupted, StopSignals
 from epuck_sim.tasks import get_task, task_names
-from epuck_sim.ros_params import describe, require_choice
+from epuck_sim.ros_params import describe, refuse_unknown_parameters, require_choice
 
 from policy_node.irl_features import MODES
 from .algorithm.collectors import CollectionError, IncompleteRecording
@@ -72,6 +72,7 @@ class TrainerNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("trainer_node", **kwargs)
         self._declare_parameters()
+        refuse_unknown_parameters(self)
         p = self._param
         self.task: str = require_choice("task", p("task"), task_names())
         self.task_spec = get_task(self.task)

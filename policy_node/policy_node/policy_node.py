@@ -81,7 +81,7 @@ from rclpy.serialization import deserialize_message
 from epuck_sim import cdr
 from epuck_sim import ros_contract as rc
 from epuck_sim.constants import AXLE_LENGTH, OMEGA_MAX, V_MAX, WHEEL_SPEED_MAX
-from epuck_sim.ros_params import describe, require_choice, require_xy
+from epuck_sim.ros_params import describe, refuse_unknown_parameters, require_choice, require_xy
 from epuck_sim.ros_spin import raw_publish, run_node
 from epuck_sim.tasks import RewardParams, check_task, get_task, navigation_state, task_names
 
@@ -141,6 +141,7 @@ class PolicyNode(Node):
         kwargs.setdefault("parameter_overrides", [Parameter(TYPE_DESCRIPTION_PARAM, value=False)])
         super().__init__("policy_node", **kwargs)
         self._declare_parameters()
+        refuse_unknown_parameters(self)
         path = self._param("actor_path")
         self.task: str = self._param("task")
         first_policy: ActorPolicy | None = None

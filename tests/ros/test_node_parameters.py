@@ -58,6 +58,31 @@ def test_bad_sim_parameters_are_named(params, message):
         make_sim(**params)
 
 
+def test_a_parameter_the_simulator_does_not_declare_is_refused_by_name_unless_allowed():
+    with pytest.raises(ValueError, match=r"unknown parameter\(s\) \['nmu_robots'\].*did you mean 'nmu_robots' -> 'num_robots'"):
+        make_sim(task="navigation", nmu_robots=3)
+    node = make_sim(task="navigation", nmu_robots=3, allow_unknown_parameters=True)
+    node.destroy_node()
+
+
+def test_the_trainer_refuses_a_removed_parameter_by_name():
+    # ppo_overrides: a trainer parameter that was removed; a user's old command line must not
+    # start a run on defaults (in-process: the trainer's process start costs ~10 s of imports)
+    from irl_trainer.trainer_node import TrainerNode
+    with pytest.raises(ValueError, match=r"unknown parameter\(s\) \['ppo_overrides'\]"):
+        TrainerNode(parameter_overrides=[Parameter("ppo_overrides", value="epochs=3")])
+
+
+@pytest.mark.parametrize("executable", ["sim_node", "policy_node", "recorder_node"])
+def test_every_node_refuses_an_unknown_parameter_with_exit_2(executable):
+    exe = Path(sys.executable).parent / executable
+    args = ["-p", "task:=navigation", "-p", "ppo_overrides:=epochs=3"]
+    proc = subprocess.run([str(exe), "--ros-args", *args], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "unknown parameter(s) ['ppo_overrides']" in proc.stderr, \
+        (proc.returncode, proc.stderr[-1500:])
+    assert "Traceback" not in proc.stderr, proc.stderr[-1500:]
+
+
 @pytest.mark.parametrize("args, message", [
     (["-p", "light_encoding:=volts"], "parameter 'light_encoding'"),
     (["-p", "goal:=[1.0, .nan]"], "parameter 'goal'"),

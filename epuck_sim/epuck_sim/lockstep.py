@@ -40,6 +40,7 @@ import numpy as np
 from .constants import OMEGA_MAX, V_MAX
 
 ACCEPTED, CLAMPED, REJECTED = "accepted", "clamped", "rejected"
+UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"   # rmw's name of an endpoint whose node is not discovered yet
 
 class CommandBook:
     """Latest (v, omega) per robot, answer counting, absence and staleness."""
@@ -189,6 +190,45 @@ class CommandBook:
         resumed = np.flatnonzero(~stale & self._was_stale)
         self._was_stale = stale
         return [int(i) for i in stopped], [int(i) for i in resumed]
+
+
+def ready_controllers(controllers: set[tuple[str, str]], readers: list[set[tuple[str, str]]]) -> set[tuple[str, str]]:
+    """The controllers (nodes publishing a robot's cmd_vel, as (namespace, name)) that also
+    subscribe every one of the robot's observed topics (`readers`: the subscribing nodes of
+    each). Only these may start a lockstep run: a monitor that subscribes the sensors without
+    answering, or a controller whose sensor subscriptions are not there yet, would leave the
+    first observation unanswered. An endpoint whose node is not known yet (rmw reports
+    UNKNOWN_NODE_NAME until the participant's node list arrives; every such endpoint then
+    looks alike) identifies no controller."""
+    ready = {c for c in controllers if c[1] != UNKNOWN_NODE_NAME}
+    for nodes in readers:
+        ready &= nodes
+    return ready
+
+
+class GraceTimer:
+    """Per key, the wall time it was first seen waiting; expired once it waited `grace` s."""
+
+    def __init__(self, grace: float) -> None:
+        self.grace = grace
+        self._since: dict[str, float] = {}
+        self._expired: set[str] = set()
+        self._new: list[str] = []
+
+    def expired(self, key: str, now: float) -> bool:
+        """True once `key` has been asked about for `grace` s (reported once by newly_expired)."""
+        if key in self._expired:
+            return True
+        since = self._since.setdefault(key, now)
+        if now - since >= self.grace:
+            self._expired.add(key)
+            self._new.append(key)
+            return True
+        return False
+
+    def newly_expired(self) -> list[str]:
+        out, self._new = self._new, []
+        return out
 
 
 class AdaptiveTimeout:

@@ -27,11 +27,12 @@ command and are no longer waited for; then it steps. The timeout follows the mea
 latency (a high quantile times a factor, between ``lockstep_timeout`` and
 ``lockstep_timeout_max``; logged when it changes a lot). With every robot absent it keeps
 stepping them with zero commands, one step per control period, until one answers again. The
-first observation is published only once this node's own endpoints are matched: every robot's
-cmd_vel has a publisher and its sensor topics have ``min_subscribers`` policy subscribers plus
-``recorders`` recorder subscribers (matched counts as DDS reports them, which is what delivery
-needs; a graph listing can run ahead of matching), so nothing of episode 0 is lost to
-discovery. Until then it logs every few seconds what it waits for and how to proceed
+first observation is published only once every robot has ``min_subscribers`` controllers
+(nodes that publish its cmd_vel *and* subscribe each of its observed sensor topics, by node
+identity in the graph: an outside monitor of the sensors does not count) and its sensor
+writers are matched with ``min_subscribers + recorders`` readers and with every reader the graph
+shows (matched counts as DDS reports them, which is what delivery needs; a graph listing can
+run ahead of matching), so nothing of episode 0 is lost to discovery. Until then it logs every few seconds what it waits for and how to proceed
 (``-p mode:=realtime`` for outside clients); the description of episode 0 is published
 (latched) at start, so a client can read the arena before the first step.
 mode=realtime: a steady-clock timer steps every ``control_period`` with each robot's latest
@@ -63,7 +64,7 @@ from . import ros_contract as rc
 from .arena_markers import arena_markers
 from .config import DEFAULT_LIGHT_PRESET, LIGHT_PRESETS, SimConfig
 from .constants import OMEGA_MAX, ROBOT_RADIUS, SENSOR_HEADINGS, SENSOR_RADIUS, V_MAX
-from .lockstep import CLAMPED, REJECTED, AdaptiveTimeout, CommandBook
+from .lockstep import CLAMPED, REJECTED, AdaptiveTimeout, CommandBook, GraceTimer, ready_controllers
 from .proximity import (PS_FIELD_OF_VIEW, PS_FRAME_RADIUS, PS_MAX_RANGE, PS_MIN_RANGE,
                         PS_RADIATION_INFRARED, proximity_ranges)
 from .ros_params import describe, refuse_unknown_parameters, require_choice, require_xy
@@ -72,6 +73,7 @@ from .tasks import task_names
 from .world import SwarmWorld
 
 MODES = ("lockstep", "realtime")
+UNMATCHED_GRACE_S = 2.0       # lockstep start: how long a discovered but unmatched reader is waited for
 FIRST_ANSWER_TIMEOUT = 15.0   # lockstep: wall seconds granted for the answers to the first observation
 WAIT_LOG_PERIOD = 5.0         # wall seconds between "still waiting" log lines
 
@@ -181,6 +183,8 @@ class SimNode(Node):
         self.episode = -1
         self.paused: bool = self._p("start_paused")
         self.started = False
+        self._unmatched_readers = GraceTimer(UNMATCHED_GRACE_S)
+        self._robots_ready: set[int] = set()   # robots whose controllers and readers were all there
         self.pending_reset = True     # the first advance begins episode 0
         self.done: Future = Future()
         self.ticks = TickStats(self.cfg.control_period)
@@ -391,25 +395,56 @@ class SimNode(Node):
         self._tf_frames = [(rc.odom_frame(name), rc.base_frame(name)) for name in self.names]
 
     def unmatched(self) -> list[str]:
-        """This node's endpoints that lack the matched peers the first step needs."""
+        """What the first step still waits for: the robots' controllers, and matched readers.
+
+        A robot's controller is a node that publishes its cmd_vel (a policy node); the first
+        step needs ``min_subscribers`` controllers per robot that subscribe every sensor topic
+        the task observes (by node identity in the graph, so an outside monitor of the sensor
+        topics never stands in for one), and every sensor writer matched with at least
+        ``min_subscribers + recorders`` readers and with every reader the graph shows (a reader
+        discovered but not matched yet would miss observation 0; one that stays unmatched for
+        UNMATCHED_GRACE_S, e.g. of incompatible QoS, is then logged and not waited for).
+        """
         out = []
         need = self.min_subscribers + self.recorders
+        now = time.monotonic()
         for i in range(self.cfg.num_robots):
-            if self.min_subscribers and self.cmd_subs[i].get_publisher_count() < 1:
-                out.append(self.cmd_subs[i].topic_name)
+            if i in self._robots_ready:     # checked once: the graph queries cost ~25 calls a robot
+                continue
+            before = len(out)
             # Policy nodes subscribe the lights and the flag, the pose if their task needs it, and
             # carrying where the task has it. Odometry and /arena are not waited for:
             # demonstrations need not record them, and /arena is latched anyway.
             pose_need = need if self.cfg.task_spec.needs_pose else self.recorders
-            pubs = [(q, need) for q in self.ls_pubs[i]] + [(self.flag_pubs[i], need), (self.pose_pubs[i], pose_need)]
+            observed = [(q, need) for q in self.ls_pubs[i]] + [(self.flag_pubs[i], need)]
+            if self.cfg.task_spec.needs_pose:
+                observed.append((self.pose_pubs[i], pose_need))
             if self.has_carrying:
-                pubs.append((self.carrying_pubs[i], need))
+                observed.append((self.carrying_pubs[i], need))
+            pubs = observed if self.cfg.task_spec.needs_pose else observed + [(self.pose_pubs[i], pose_need)]
+            if self.min_subscribers:
+                controllers = {(e.node_namespace, e.node_name)
+                               for e in self.get_publishers_info_by_topic(self.cmd_subs[i].topic_name)}
+                readers = [{(e.node_namespace, e.node_name) for e in self.get_subscriptions_info_by_topic(p.topic_name)}
+                           for p, _n in observed]
+                ready = ready_controllers(controllers, readers)
+                if len(ready) < self.min_subscribers:
+                    out.append(f"{self.cmd_subs[i].topic_name}: {len(ready)}/{self.min_subscribers} controllers "
+                               "(nodes publishing it and subscribing this robot's sensor topics)")
             for p, n in pubs:
-                if p.get_subscription_count() < n:
+                matched, shown = p.get_subscription_count(), self.count_subscribers(p.topic_name)
+                if matched < n:
                     out.append(p.topic_name)
+                elif matched < shown and not self._unmatched_readers.expired(p.topic_name, now):
+                    out.append(f"{p.topic_name}: {shown - matched} discovered reader(s) not matched yet")
+            if len(out) == before:
+                self._robots_ready.add(i)
         for p, n in ((self.episode_pub, self.recorders), (self.desc_pub, self.recorders)):
             if p.get_subscription_count() < n:
                 out.append(p.topic_name)
+        for topic in self._unmatched_readers.newly_expired():
+            self.get_logger().warning(f"{topic}: a reader the graph shows has not matched within "
+                                      f"{UNMATCHED_GRACE_S:g} s (incompatible QoS?): not waiting for it")
         return out
 
     # -- callbacks -------------------------------------------------------------------------

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from epuck_sim.constants import OMEGA_MAX, V_MAX
-from epuck_sim.lockstep import ACCEPTED, CLAMPED, REJECTED, AdaptiveTimeout, CommandBook
+from epuck_sim.lockstep import (ACCEPTED, CLAMPED, REJECTED, AdaptiveTimeout, CommandBook, GraceTimer,
+                                ready_controllers)
 
 
 def test_lockstep_waits_for_every_robot_and_matches_answers_by_count():
@@ -171,3 +172,20 @@ def test_only_steps_completed_by_answers_are_answer_latencies():
     book.on_published(20.1)
     assert book.expire(30.0, wait_timeout=4.0) == [0] and book.all_absent()
     assert book.answer_latency(30.0) is None          # all absent: stepped at the period, no answers
+
+
+def test_only_a_controller_that_subscribes_every_observed_topic_is_ready():
+    policy, monitor, teleop = ("/epuck_0", "policy_node"), ("/", "monitor"), ("/", "teleop")
+    controllers = {policy, teleop}                       # both publish cmd_vel
+    assert ready_controllers(controllers, [{policy, monitor}, {policy, monitor}]) == {policy}
+    assert ready_controllers(controllers, [{policy, monitor}, {monitor}]) == set()   # one topic not yet
+    assert ready_controllers(set(), [{monitor}]) == set()                           # a monitor alone
+    unknown = ("_NODE_NAMESPACE_UNKNOWN_", "_NODE_NAME_UNKNOWN_")        # nodes not discovered yet look alike
+    assert ready_controllers({unknown}, [{unknown}]) == set()
+
+
+def test_grace_timer_expires_once_per_key():
+    timer = GraceTimer(2.0)
+    assert not timer.expired("/a", 10.0) and not timer.expired("/a", 11.9)
+    assert timer.expired("/a", 12.0) and timer.newly_expired() == ["/a"]
+    assert timer.expired("/a", 12.1) and timer.newly_expired() == []

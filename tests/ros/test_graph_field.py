@@ -266,3 +266,47 @@ def test_the_realtime_simulator_says_when_it_clamps_a_command_and_when_it_stops_
     # and it stands still once stale
     after = seen.since("/epuck_0/pose", stopped_at + 1.0)
     assert len(after) >= 2 and np.array_equal(rc.pose_to_array(after[0][2]), rc.pose_to_array(after[-1][2]))
+
+
+def test_lockstep_waits_for_the_robots_controller_not_for_any_subscriber(tmp_path: Path) -> None:
+    """A monitor subscribes the sensor topics first; the controller publishes cmd_vel at once
+    but subscribes the sensors only 1.5 s later. The first observation must wait for it (it
+    used to go out as soon as the monitor was there, and the swarm then waited 15 s)."""
+    import rclpy
+    log_dir = tmp_path / "logs"
+    cmd = node_command("epuck_sim", "sim_node") + ros_args({"task": "navigation", "num_robots": 1, "seed": 5})
+    sensors = {f"/epuck_0/ls{k}": rc.message_class(rc.KIND_TYPES["ls0"]) for k in range(8)}
+    sensors.update({"/epuck_0/task_flag": rc.message_class(rc.KIND_TYPES["task_flag"]), "/epuck_0/pose": PoseStamped})
+    with GraphProbe("start_race") as probe:
+        monitor = rclpy.create_node("monitor", context=probe.context)
+        controller = rclpy.create_node("controller", context=probe.context)
+        probe.executor.add_node(monitor)
+        probe.executor.add_node(controller)
+        monitored = [monitor.create_subscription(cls, t, lambda _m: None, rc.topic_qos(t)) for t, cls in sensors.items()]
+        cmd_pub = controller.create_publisher(Twist, "/epuck_0/cmd_vel", rc.topic_qos("/epuck_0/cmd_vel"))
+        sim = Child("sim_node", cmd, str(log_dir))
+        try:
+            wait_until(lambda: cmd_pub.get_subscription_count() >= 1, 30, probe.spin_for, "the simulator's cmd_vel reader")
+            probe.spin_for(1.5)
+            stamps: list[int] = []
+            lights = {t: 0 for t in sensors if "/ls" in t}
+
+            def on_light(topic: str):
+                def cb(msg) -> None:
+                    lights[topic] += 1
+                    if topic == "/epuck_0/ls7":          # the last of a step: answer it
+                        stamps.append(rc.stamp_to_ns(msg.header.stamp))
+                        cmd_pub.publish(Twist())
+                return cb
+            subs = [controller.create_subscription(cls, t, on_light(t) if t in lights else (lambda _m: None),
+                                                   rc.topic_qos(t)) for t, cls in sensors.items()]
+            wait_until(lambda: len(stamps) >= 20, 12, probe.spin_for, "20 lockstep steps answered by the controller")
+            assert stamps[0] == 0, f"the controller missed the first observation (first stamp {stamps[0]} ns)"
+            assert sim.poll() is None
+        finally:
+            sim.signal(signal.SIGINT)
+            sim.proc.wait(timeout=20)
+            sim.close_log()
+    text = (log_dir / "sim_node.log").read_text()
+    assert "no command within" not in text, text[-2000:]
+    assert monitored and subs

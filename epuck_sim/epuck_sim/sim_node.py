@@ -255,8 +255,8 @@ class SimNode(Node):
             "lockstep: wait = this factor x the 99th percentile of recent answer latencies (within the "
             "floor and ceiling above)", float_range=(1.0, 1000.0)))
         self.declare_parameter("min_subscribers", 1, describe(
-            "lockstep: policy subscribers every robot's sensor topics need before the first step "
-            "(0: do not wait for robots)", int_range=(0, 100)))
+            "lockstep: controllers (nodes that publish the robot's cmd_vel and subscribe its sensor "
+            "topics) every robot needs before the first step (0: do not wait for robots)", int_range=(0, 100)))
         self.declare_parameter("recorders", 0, describe(
             "lockstep: recorders that must be matched on every recorded topic before the first step",
             int_range=(0, 100)))

@@ -86,7 +86,8 @@ def run_node(prog: str, make_node: Callable[[], Any], args: list[str] | None = N
     Parses ``--executor events|single`` (before ``--ros-args``), initialises rclpy without
     its signal handlers, builds the node, spins until SIGINT/SIGTERM or ``done(node)``, runs
     ``on_exit(node)`` (flush statistics, let readers acknowledge the last samples) and shuts
-    down. A bad option or parameter prints ``prog: reason`` and returns exit code 2.
+    down. Returns 0 when done, 2 (after ``prog: reason``) for a bad option or parameter, and
+    128 + the signal number (130 SIGINT, 143 SIGTERM) when a signal stopped it.
     """
     argv = list(sys.argv if args is None else args)
     try:
@@ -116,4 +117,6 @@ def run_node(prog: str, make_node: Callable[[], Any], args: list[str] | None = N
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+    if code == 0 and stop.signal is not None:
+        code = 128 + stop.signal
     return code

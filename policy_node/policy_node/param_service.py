@@ -50,11 +50,12 @@ from rcl_interfaces.msg import ParameterType, ParameterValue, SetParametersResul
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.exceptions import ParameterNotDeclaredException
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 from rclpy.qos import qos_profile_parameters
+from rclpy.signals import SignalHandlerOptions
 
 # rclpy's parameter that starts a node's ~/get_type_description service; the helper nodes here
 # (and the policy node) turn it off: it costs ~14 MB per process (bench/bench_policy_node.py).
@@ -341,7 +342,12 @@ class ParameterServices:
         self._sock = ours
         self.child = subprocess.Popen(
             [sys.executable, "-m", "policy_node.param_service", self.node.get_name(), self.node.get_namespace(),
-             str(theirs.fileno()), json.dumps(caps)], pass_fds=(theirs.fileno(),), close_fds=True)
+             str(theirs.fileno()), json.dumps(caps)], pass_fds=(theirs.fileno(),), close_fds=True,
+            # its own session: a terminal's Ctrl-C (sent to the whole foreground group) is the
+            # node's to handle, and must not kill the child while it imports (a traceback, then
+            # an error line from the node); the child ends with the node (close(), or its parent
+            # pid turning 1) all the same
+            start_new_session=True)
         theirs.close()
         self._forwarder = threading.Thread(target=self._serve_child, name="parameter-set-requests", daemon=True)
         self._forwarder.start()
@@ -536,7 +542,9 @@ def _child_main(name: str, namespace: str, fd: int, caps_json: str) -> int:
 
     sock = socket.socket(fileno=fd)
     limit_malloc_arenas()
-    rclpy.init(args=[])
+    # No rclpy signal handlers either: they would shut this process's context down on the
+    # terminal's Ctrl-C (an ExternalShutdownException traceback) while the node decides.
+    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(f"_{name}_set_parameters", namespace=namespace, use_global_arguments=False,
                              start_parameter_services=False, enable_rosout=False,
                              parameter_overrides=[Parameter(TYPE_DESCRIPTION_PARAM, value=False)])
@@ -584,7 +592,7 @@ def _child_main(name: str, namespace: str, fd: int, caps_json: str) -> int:
     try:
         while not stop.is_set() and os.getppid() != 1:
             executor.spin_once(timeout_sec=0.2)
-    except SystemExit:
+    except (SystemExit, ExternalShutdownException):
         pass
     finally:
         node.destroy_node()

@@ -645,13 +645,13 @@ def main(argv: Sequence[str] | None = None, make_graph: Callable[[GraphConfig], 
         complete, lines = recording_report(graph, sim_finished)
         for line in lines:
             print(f"[launch_graph] recording {line}", flush=True, file=sys.stdout if complete else sys.stderr)
-        if not complete:
-            print("[launch_graph] the recording is INCOMPLETE (see above)", file=sys.stderr, flush=True)
-            if code == 0:
-                code = 3
     if stop["signal"] is not None:
         print(f"[launch_graph] stopped by {signal.Signals(stop['signal']).name}", flush=True)
         code = 128 + stop["signal"]
+    if cfg.record and not complete and code in (0, 128 + signal.SIGINT, 128 + signal.SIGTERM):
+        # an incomplete recording is exit 3 whatever stopped it (a node's failure stays 1)
+        print("[launch_graph] the recording is INCOMPLETE (see above)", file=sys.stderr, flush=True)
+        code = 3
     return code
 
 

@@ -185,7 +185,7 @@ def test_the_lockstep_simulator_alone_latches_its_description_and_says_what_it_w
             sim.signal(signal.SIGINT)
             sim.proc.wait(timeout=20)
             sim.close_log()
-    assert sim.proc.returncode == 0
+    assert sim.proc.returncode == 130          # stopped by SIGINT
 
 
 def test_a_best_effort_driver_drives_a_policy_node_through_its_restart_and_sensor_faults(tmp_path: Path) -> None:

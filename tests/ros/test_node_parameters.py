@@ -155,3 +155,29 @@ def test_policy_node_sensor_qos_follows_the_publishers():
         node.destroy_node()
         pub_node.destroy_node()
     del reliable, flag
+
+
+def test_ctrl_c_of_a_policy_node_started_by_hand_is_quiet():
+    """A terminal's Ctrl-C reaches the whole process group: the node and its parameter child.
+    Neither may print a traceback or an error; the node exits 130."""
+    import os
+    import signal
+    import time
+    exe = Path(sys.executable).parent / "policy_node"
+    proc = subprocess.Popen([str(exe), "--ros-args", "-p", "task:=navigation"], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    lines = []
+    try:
+        for line in proc.stdout:          # the node logs "ready" once its parameter child runs
+            lines.append(line)
+            if "ready:" in line:
+                break
+        time.sleep(0.5)
+        os.killpg(proc.pid, signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    text = "".join(lines) + out
+    assert proc.returncode == 130, (proc.returncode, text[-2000:])
+    assert "Traceback" not in text and "[ERROR]" not in text, text[-2000:]

@@ -138,6 +138,12 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--expert", type=Path, nargs="+", required=True,
                    help="rosbag2 directories (or folders of them) with expert demonstrations")
     t.add_argument("--out", type=Path, required=True, help="output directory")
+    from .data.loader import INVALID_MODES
+    t.add_argument("--invalid", choices=INVALID_MODES, default="refuse",
+                   help="a value in an expert bag that breaks the topic contract (a raw light "
+                        "count outside [0, 4095], a pose outside the arena, a stamp going back "
+                        "within a run): refuse the bag naming it, or drop the steps it touches "
+                        "(counted in metrics.json and logged); default %(default)s")
     add_config_arguments(t, budget="paper", with_setting=True)
     _add_run_args(t)
 
@@ -214,7 +220,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     check_out_dir(args.out)
     log.info("IRL %s/%s: budget %s, recipe %s", cfg.task, cfg.mode, args.budget, cfg.recipe_name())
     result = run_irl(cfg, args.expert, args.out, progress=not args.quiet, write_bags=not args.no_bags,
-                     fresh=args.fresh)
+                     fresh=args.fresh, invalid=args.invalid)
     print(json.dumps(result["final"], indent=2))
     print(f"metrics: {args.out / 'metrics.json'}")
     return 0

@@ -118,7 +118,10 @@ class ExpertData:
 
 
 def expand_bags(paths: list[Path]) -> list[Path]:
-    """Bag directories from paths that are bags or folders of bags (sorted, one level)."""
+    """Bag directories from paths that are bags or folders of bags (sorted, one level).
+
+    In a folder, a sub-directory that is not a bag (no metadata.yaml and no .mcap file) and
+    a loose .mcap file are skipped with a warning naming them; other files are ignored."""
     from .bags import is_bag
     out: list[Path] = []
     for p in map(Path, paths):
@@ -127,7 +130,17 @@ def expand_bags(paths: list[Path]) -> list[Path]:
         if is_bag(p):
             out.append(p)
             continue
-        inner = sorted(q for q in p.iterdir() if q.is_dir() and is_bag(q)) if p.is_dir() else []
+        inner = []
+        for q in sorted(p.iterdir()) if p.is_dir() else []:
+            if q.is_dir() and is_bag(q):
+                inner.append(q)
+            elif q.is_dir():
+                logger.warning("expert folder %s: skipping %s: not a rosbag2 directory (no "
+                               "metadata.yaml and no .mcap file)", p, q)
+            elif is_bag(q):
+                logger.warning("expert folder %s: skipping %s: a folder is read as bag "
+                               "directories, one level deep; pass the .mcap file itself to "
+                               "read it", p, q)
         if not inner:
             raise ValueError(f"{p}: neither a rosbag2 directory nor a folder of them")
         out.extend(inner)

@@ -47,6 +47,7 @@ from epuck_sim import ros_contract as rc
 
 from ..bags import BagError, BagReader
 from ..bags import cdr
+from .runs import split_runs
 from .types import Arena, Trajectory, TrajectorySet
 
 log = logging.getLogger("irl_trainer.data")
@@ -77,6 +78,10 @@ class RobotAccount:
     incomplete: int = 0       # stamps dropped because some light sensor had no message
     invalid: int = 0          # steps dropped for an invalid value (invalid="drop")
     missing_flags: int = 0    # steps without a task flag (given False)
+    absent: int = 0           # lockstep steps the other robots have and this one lost entirely
+    dropped: list[dict[str, Any]] = field(default_factory=list)
+    """The first few steps not loaded per reason: {"why": incomplete|absent|invalid, "run",
+    "stamp_ns", "missing": light topics without a message}."""
 
 
 @dataclass
@@ -87,7 +92,8 @@ class BagAccount:
     robots: dict[str, RobotAccount] = field(default_factory=dict)
     lost: dict[str, int] = field(default_factory=dict)        # topic -> messages missing
     invalid: dict[str, int] = field(default_factory=dict)     # topic -> invalid values dropped
-    restarts: list[dict[str, int]] = field(default_factory=list)
+    restarts: list[dict[str, Any]] = field(default_factory=list)
+    ignored_restart_marks: list[dict[str, int]] = field(default_factory=list)
     recorder: dict[str, Any] | None = None                    # the recorder's completeness summary
     episodes: int = 0
     complete_episodes: int = 0
@@ -117,6 +123,9 @@ class BagAccount:
         incomplete = sum(a.incomplete for a in self.robots.values())
         if incomplete:
             parts.append(f"{incomplete} steps without all 8 light sensors dropped")
+        absent = sum(a.absent for a in self.robots.values())
+        if absent:
+            parts.append(f"{absent} steps lost on all 8 light sensors of a robot")
         invalid = sum(a.invalid for a in self.robots.values())
         if invalid:
             parts.append(f"{invalid} steps with invalid values dropped")
@@ -286,7 +295,8 @@ class _Checker:
         """One invalid value: a LoaderError, or (drop) a count and a log line."""
         if not self.drop:
             raise _fail(self.bag, topic, f"message {index}: {problem} (load with "
-                        f"invalid='drop' to drop the affected steps instead)")
+                        f"invalid='drop', `swarm-irl train --invalid drop`, to drop the "
+                        f"affected steps instead)")
         count = self.account.invalid[topic] = self.account.invalid.get(topic, 0) + 1
         if count <= LOGGED_PER_TOPIC:
             more = (f" (further invalid values on {topic} are counted, not logged)"
@@ -295,33 +305,27 @@ class _Checker:
                         problem, more)
 
 
-def _runs(checker: _Checker, topic: str, logs: np.ndarray, stamps: np.ndarray
-          ) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int, int]]]:
-    """Run number of each message of a stamped topic (in log order), the messages to keep,
-    and the restarts seen there as (index, stamp before, stamp after)."""
-    n = len(stamps)
-    run = np.zeros(n, dtype=np.int64)
+def _check_stamps(checker: _Checker, topic: str, t: "_Topic", run: np.ndarray) -> np.ndarray:
+    """Messages to keep of a stamped topic (in log order) whose runs are known: within a run a
+    stamp below the last kept one is an invalid value (refused, or dropped and counted)."""
+    n = len(t.stamps)
     keep = np.ones(n, dtype=bool)
-    restarts: list[tuple[int, int, int]] = []
-    if n < 2 or np.all(np.diff(stamps) >= 0):
-        return run, keep, restarts
-    r, first, last = 0, int(stamps[0]), int(stamps[0])
+    same_run = run[1:] == run[:-1]
+    if n < 2 or not np.any(same_run & (t.stamps[1:] < t.stamps[:-1])):
+        return keep
+    last = int(t.stamps[0])
     for i in range(1, n):
-        s = int(stamps[i])
-        if s < last:
-            if s <= first:
-                r += 1
-                restarts.append((i, last, s))
-                first = s
-            else:
-                checker.bad(topic, i, f"stamp {s} ns goes back from {last} ns within the run "
-                            f"(a restart would go back to {first} ns or earlier)")
-                keep[i] = False
-                run[i] = r
-                continue
-        last = s
-        run[i] = r
-    return run, keep, restarts
+        s = int(t.stamps[i])
+        if run[i] != run[i - 1]:
+            last = s
+        elif s < last:
+            checker.bad(topic, int(t.index[i]),
+                        f"stamp {s} ns goes back from {last} ns within the run (not a restart: "
+                        f"most of the robot's sensor topics do not go back there)")
+            keep[i] = False
+        else:
+            last = s
+    return keep
 
 
 @dataclass
@@ -517,12 +521,10 @@ def _load(path: str | Path, task: str | None, *, allow_truncated: bool,
             raise _fail(bag, rc.DESCRIPTION_TOPIC, f"robot list changes from {robots} to {d['robots']}")
     arena = _bag_arena(bag, descs)
 
-    # Stamped topics: decode, find restarts (runs), check values.
+    # Stamped topics: decode; split the bag into runs (data/runs.py); check stamps per run.
     lights: dict[str, list[_Topic]] = {}
     poses: dict[str, _Topic | None] = {}
-    restarts: dict[int, tuple[int, int, int]] = {}      # run -> (log, before, after), earliest
-    last_log_of_run: dict[int, int] = {}
-    first_log_of_run: dict[int, int] = {}
+    stamped_of: dict[str, list[tuple[str, _Topic]]] = {}
     for name in robots:
         t = rc.robot_topics(name)
         needs_pose = get_task(bag_task).needs_pose
@@ -544,38 +546,73 @@ def _load(path: str | Path, task: str | None, *, allow_truncated: bool,
         pose = _pose_topic(bag, t.pose, by_topic[t.pose]) if by_topic.get(t.pose) else None
         if pose is not None:
             stamped.append((t.pose, pose))
+        stamped_of[name] = stamped
+        lights[name] = [tp for _, tp in stamped[:8]]
+        poses[name] = pose
+    split = split_runs({name: [(tp.logs, tp.stamps) for _, tp in stamped]
+                        for name, stamped in stamped_of.items()},
+                       _description_starts(descs),
+                       acc.recorder["restarts"] if acc.recorder is not None else [])
+    num_runs = split.num_runs
+    last_log_of_run: dict[int, int] = {}
+    first_log_of_run: dict[int, int] = {}
+    for stamped in stamped_of.values():
         for topic, tp in stamped:
-            tp.run, tp.keep, found = _runs(check, topic, tp.logs, tp.stamps)
-            for k, (i, before, after) in enumerate(found, start=1):
-                if k not in restarts or tp.logs[i] < restarts[k][0]:
-                    restarts[k] = (int(tp.logs[i]), before, after)
-            for r in np.unique(tp.run[tp.keep]):
-                logs_r = tp.logs[tp.keep & (tp.run == r)]
+            tp.run = split.run_of(tp.logs)
+            tp.keep = _check_stamps(check, topic, tp, tp.run)
+            for r in np.unique(tp.run):
+                logs_r = tp.logs[tp.run == r]
                 last, first = int(logs_r.max()), int(logs_r.min())
                 last_log_of_run[int(r)] = max(last_log_of_run.get(int(r), last), last)
                 first_log_of_run[int(r)] = min(first_log_of_run.get(int(r), first), first)
-        runs_seen = {topic: int(tp.run.max()) if len(tp.run) else 0 for topic, tp in stamped}
-        if len(set(runs_seen[x] for x in t.ls if by_topic[x])) > 1:
-            raise _fail(bag, t.ls[0], f"robot {name}'s light topics disagree on restarts "
-                        f"(stamps going back): runs per topic {runs_seen}")
-        lights[name] = [tp for _, tp in stamped[:8]]
-        poses[name] = pose
-    num_runs = max(restarts) + 1 if restarts else 1
-    acc.restarts = [{"log_time_ns": restarts[k][0], "stamp_before_ns": restarts[k][1],
-                     "stamp_after_ns": restarts[k][2]} for k in sorted(restarts)]
+    acc.restarts = split.restarts
     for r in acc.restarts:
-        log.warning("bag %s: stamps go back from %d ns to %d ns at log time %d ns: the driver or "
-                    "simulator restarted; the steps after it start a new episode", bag,
-                    r["stamp_before_ns"], r["stamp_after_ns"], r["log_time_ns"])
+        log.warning("bag %s: stamps go back from %d ns to %d ns at log time %d ns%s: the driver "
+                    "or simulator restarted; the steps after it form a new run and start a new "
+                    "episode", bag, r["stamp_before_ns"], r["stamp_after_ns"], r["log_time_ns"],
+                    " (the recorder marked it too)" if r["recorder_marked"] else "")
+    acc.ignored_restart_marks = split.ignored_marks
+    for m in split.ignored_marks:
+        log.warning("bag %s: the recorder marked a restart at log time %d ns (stamps %d ns -> %d "
+                    "ns) that the sensor stamps do not show (on no robot do most sensor topics "
+                    "go back there): not split there", bag, m["log_time_ns"],
+                    m["stamp_before_ns"], m["stamp_after_ns"])
+    reference = _lockstep_steps(lights) if _is_lockstep(descs) else None
     ep_msgs = [(lg, int(_decode(bag, rc.EPISODE_TOPIC, cdr.decode_uint32, d, i)))
                for i, lg, d in _by_log(by_topic.get(rc.EPISODE_TOPIC, []))]
     boundaries = _run_boundaries(num_runs, first_log_of_run, last_log_of_run,
                                  [lg for lg, _ in descs] + [lg for lg, _ in ep_msgs])
     per_robot = [_robot(bag, name, lights[name], poses[name], by_topic, check, arena, acc,
-                        boundaries, bag_task) for name in robots]
+                        boundaries, bag_task, reference) for name in robots]
     out = _episodes(bag, bag_task, per_robot, descs, ep_msgs, boundaries, num_runs,
                     episode_offset, acc)
     return out, acc, arena
+
+
+def _description_starts(descs: list[tuple[int, dict]]) -> list[tuple[int, int]]:
+    """(log time, episode_start_stamp_ns) of the descriptions that carry a valid one."""
+    out = []
+    for lg, d in descs:
+        start = d.get(rc.EPISODE_START_STAMP_KEY)
+        if isinstance(start, int) and not isinstance(start, bool) and start >= 0:
+            out.append((lg, int(start)))
+    return out
+
+
+def _is_lockstep(descs: list[tuple[int, dict]]) -> bool:
+    """Every description says mode lockstep: every robot is stepped at every stamp."""
+    return all(d.get("mode") == "lockstep" for _, d in descs)
+
+
+def _lockstep_steps(lights: Mapping[str, list[_Topic]]) -> dict[int, np.ndarray]:
+    """run -> the sorted stamps at which any robot has a kept light message (lockstep: the
+    steps every robot was stepped at)."""
+    runs: dict[int, list[np.ndarray]] = {}
+    for topics in lights.values():
+        for tp in topics:
+            for r in np.unique(tp.run):
+                runs.setdefault(int(r), []).append(tp.stamps[tp.keep & (tp.run == r)])
+    return {r: np.unique(np.concatenate(parts)) for r, parts in runs.items()}
 
 
 def _run_boundaries(num_runs: int, first_log: Mapping[int, int], last_log: Mapping[int, int],
@@ -658,11 +695,41 @@ def _episodes(bag: Path, task: str, per_robot: list[_Robot], descs: list[tuple[i
     return out
 
 
+_WHY = {"incomplete": "without all 8 light sensors",
+        "absent": "lost on all 8 light topics (lockstep: the other robots have them)",
+        "invalid": "with an invalid value"}
+
+
+def _log_dropped(bag: Path, name: str, ra: RobotAccount,
+                 dropped: list[tuple[tuple[int, int], str, list[str]]]) -> None:
+    """One log line for the steps of a robot that are not loaded, by reason, with the first
+    few (run, stamp) of each; those are also kept in RobotAccount.dropped."""
+    if not dropped:
+        return
+    parts = []
+    for why, text in _WHY.items():
+        mine = [(k, topics) for k, w, topics in dropped if w == why]
+        if not mine:
+            continue
+        shown = []
+        for (run, stamp), topics in mine[:LOGGED_PER_TOPIC]:
+            ra.dropped.append({"why": why, "run": run, "stamp_ns": stamp, "missing": topics})
+            miss = (f": {', '.join(x.rsplit('/', 1)[-1] for x in topics)} missing"
+                    if why == "incomplete" else "")
+            shown.append(f"run {run} stamp {stamp} ns{miss}")
+        more = f", ... ({len(mine)} in all)" if len(mine) > LOGGED_PER_TOPIC else ""
+        parts.append(f"{len(mine)} {text} ({'; '.join(shown)}{more})")
+    log.warning("bag %s: robot %s: %d step(s) not loaded: %s", bag, name, len(dropped),
+                ", ".join(parts))
+
+
 def _robot(bag: Path, name: str, lights: list[_Topic], pose: _Topic | None,
            by_topic: Mapping[str, list[tuple[int, bytes]]], check: _Checker, arena: Arena,
-           acc: BagAccount, boundaries: np.ndarray, task: str) -> _Robot:
+           acc: BagAccount, boundaries: np.ndarray, task: str,
+           reference: Mapping[int, np.ndarray] | None = None) -> _Robot:
     """Steps of one robot: (run, stamp) keys with all 8 valid light values, poses, flags,
-    carrying (tasks that observe it), cmds."""
+    carrying (tasks that observe it), cmds. reference (lockstep): run -> the stamps every
+    robot was stepped at; those this robot has no light message of are counted absent."""
     t = rc.robot_topics(name)
     ra = acc.robots.setdefault(name, RobotAccount())
     cells: dict[tuple[int, int], list] = {}
@@ -691,6 +758,20 @@ def _robot(bag: Path, name: str, lights: list[_Topic], pose: _Topic | None,
         lost = len(cells) - int(tp.keep.sum())
         if lost > 0:
             acc.lost[t.ls[i]] = acc.lost.get(t.ls[i], 0) + lost
+    # Steps lost on all 8 light topics: only a lockstep arena shows them (the other robots'
+    # stamps); typical at a restart, whose first step reaches the recorder on some topics only.
+    absent: list[tuple[int, int]] = []
+    if reference is not None:
+        mine: dict[int, list[int]] = {}
+        for r, stamp in cells:
+            mine.setdefault(r, []).append(stamp)
+        for r, ref in sorted(reference.items()):
+            missing = np.setdiff1d(ref, np.array(mine.get(r, []), dtype=np.int64))
+            absent.extend((r, int(x)) for x in missing)
+        ra.absent += len(absent)
+        if absent:
+            for topic in t.ls:
+                acc.lost[topic] = acc.lost.get(topic, 0) + len(absent)
     # Flags are matched against every stamp the robot published (before steps are dropped),
     # so a dropped step cannot shift the flags of the steps after it.
     all_keys = sorted(cells)
@@ -717,6 +798,10 @@ def _robot(bag: Path, name: str, lights: list[_Topic], pose: _Topic | None,
     valid = np.array([k not in bad_keys for k in all_keys], dtype=bool)
     ra.incomplete += int((~complete).sum())
     ra.invalid += int((complete & ~valid).sum())
+    _log_dropped(bag, name, ra, [(k, "incomplete", [t.ls[i] for i in range(8) if cells[k][i] is None])
+                                 for k, ok in zip(all_keys, complete) if not ok]
+                 + [(k, "absent", list(t.ls)) for k in absent]
+                 + [(k, "invalid", []) for k, ok, v in zip(all_keys, complete, valid) if ok and not v])
     sel = np.nonzero(complete & valid)[0]
     keys = [all_keys[i] for i in sel]
     if not keys:

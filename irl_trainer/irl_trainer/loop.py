@@ -120,8 +120,9 @@ class ExpertData:
 def expand_bags(paths: list[Path]) -> list[Path]:
     """Bag directories from paths that are bags or folders of bags (sorted, one level).
 
-    In a folder, a sub-directory that is not a bag (no metadata.yaml and no .mcap file) and
-    a loose .mcap file are skipped with a warning naming them; other files are ignored."""
+    In a folder, a sub-directory that is not a bag (no metadata.yaml and no .mcap file) is
+    skipped with a warning naming it; files are ignored (a folder holding an .mcap file is
+    itself a bag)."""
     from .bags import is_bag
     out: list[Path] = []
     for p in map(Path, paths):
@@ -137,10 +138,6 @@ def expand_bags(paths: list[Path]) -> list[Path]:
             elif q.is_dir():
                 logger.warning("expert folder %s: skipping %s: not a rosbag2 directory (no "
                                "metadata.yaml and no .mcap file)", p, q)
-            elif is_bag(q):
-                logger.warning("expert folder %s: skipping %s: a folder is read as bag "
-                               "directories, one level deep; pass the .mcap file itself to "
-                               "read it", p, q)
         if not inner:
             raise ValueError(f"{p}: neither a rosbag2 directory nor a folder of them")
         out.extend(inner)

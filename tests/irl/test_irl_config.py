@@ -142,7 +142,7 @@ def test_every_field_has_exactly_one_cli_flag():
         # no second spelling of an option: every other flag is a run option
         others = {d for d in flags if d not in FIELDS and flags[d]}
         assert others <= {"help", "expert", "out", "budget", "recipe", "no_bags", "quiet", "fresh",
-                          "all_modes", "tasks", "demos", "no_report", "jobs"}, others
+                          "all_modes", "tasks", "demos", "no_report", "jobs", "invalid"}, others
 
 
 def _parse_train(*extra: str) -> argparse.Namespace:

@@ -8,15 +8,20 @@ on the trajectories for baselines. The rules (docs/bags.md, "Demonstration loade
   and inside the arena plus POSE_MARGIN; header stamps non-decreasing per topic. A bad value
   is refused (LoaderError naming bag, topic, message index and value), or with
   ``invalid="drop"`` the steps it touches are dropped and counted.
-* Restarts: stamps that go back on a topic to or below the first stamp of the run so far
-  mean the driver or simulator restarted. Messages after it belong to a new run, and a run
-  never shares an episode with the one before it (with or without /arena/episode and
-  ``episode_start_stamp_ns``). A stamp that goes back inside the span already recorded is
-  an invalid value, not a restart. Unstamped messages (flags, markers, descriptions) belong
-  to the run in progress when they were logged; a run begins at the first marker logged
-  after the previous run's last stamped message, at the latest half way to its own first.
+* Restarts (data/runs.py): the bag splits into runs at the log times where the driver or
+  simulator restarted: a stamp going back on a topic, a description's start stamp going
+  back, or a restart the recorder marked, confirmed when most of some robot's sensor topics
+  go back there (a restart step lost on some topics does not matter). Stamped messages
+  logged from there on belong to the new run, and a run never shares an episode with the
+  one before it (with or without /arena/episode and ``episode_start_stamp_ns``). A stamp
+  that goes back where the other topics do not is an invalid value, not a restart.
+  Unstamped messages (flags, markers, descriptions) belong to the run in progress when they
+  were logged; a run begins at the first marker logged after the previous run's last
+  stamped message, at the latest half way to its own first.
 * A step of a robot is one header stamp shared by all 8 of its /<ns>/ls<i> messages within a
-  run; stamps at which some sensor is missing are dropped (counted).
+  run; stamps at which some sensor is missing are dropped (counted), and in a lockstep arena
+  so are stamps the other robots have and this one has no light message of (``absent``).
+  Each robot's dropped steps are logged (reason, run, stamp) and kept in its account.
 * Episodes are split, within a run, at /arena/episode messages and at descriptions whose
   ``episode`` no such message marks. If every marked episode's description carries
   ``episode_start_stamp_ns``, a step belongs to the episode with the latest start stamp at

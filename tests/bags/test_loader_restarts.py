@@ -158,3 +158,23 @@ def test_restarts_without_the_restart_step_anywhere_and_twice(tmp_path):
         [(10 * PERIOD, 0), (10 * PERIOD, PERIOD)]
     assert acc.episodes == 3 and acc.complete_episodes == 3
     assert all(a.found == 33 and a.absent == 0 for a in acc.robots.values())
+
+
+def test_split_runs_confirms_candidates_by_the_majority_of_a_robots_topics():
+    """split_runs directly: a description announcing the restart splits before the first
+    stamp of the new run, the recorder's later mark of the same restart joins it, a mark
+    in the middle of a run is set aside, a single topic going back is no restart."""
+    from irl_trainer.data.runs import split_runs
+    logs = np.array([10, 20, 30, 100, 110, 120])
+    good = (logs, np.array([0, 1, 2, 0, 1, 2]) * PERIOD)
+    glitch = (logs, np.array([0, 1, 2, 3, 1, 5]) * PERIOD)     # goes back at log 110 only
+    mark = lambda lg: {"log_time_ns": lg, "stamp_before_ns": 2 * PERIOD, "stamp_after_ns": 0}
+    split = split_runs({"a": [good, good, glitch]}, [(5, 0)], [mark(100), mark(25)])
+    assert split.restarts == [{"log_time_ns": 100, "stamp_before_ns": 2 * PERIOD,
+                               "stamp_after_ns": 0, "recorder_marked": True}]
+    assert [m["log_time_ns"] for m in split.ignored_marks] == [25]
+    split = split_runs({"a": [good, good, glitch]}, [(5, 2 * PERIOD), (95, 0)], [mark(100), mark(25)])
+    assert split.boundaries.tolist() == [95] and split.restarts[0]["recorder_marked"]
+    assert [m["log_time_ns"] for m in split.ignored_marks] == [25]
+    assert split.run_of(np.array([30, 95, 120])).tolist() == [0, 1, 1]
+    assert split_runs({"a": [good, good, glitch]}, [], []).boundaries.tolist() == [100]

@@ -310,7 +310,7 @@ class _Checker:
                         problem, more)
 
 
-def _check_stamps(checker: _Checker, topic: str, t: "_Topic", run: np.ndarray) -> np.ndarray:
+def _check_stamps(checker: _Checker, topic: str, t: _Topic, run: np.ndarray) -> np.ndarray:
     """Messages to keep of a stamped topic (in log order) whose runs are known: within a run a
     stamp below the last kept one is an invalid value (refused, or dropped and counted)."""
     n = len(t.stamps)
@@ -325,8 +325,8 @@ def _check_stamps(checker: _Checker, topic: str, t: "_Topic", run: np.ndarray) -
             last = s
         elif s < last:
             checker.bad(topic, int(t.index[i]),
-                        f"stamp {s} ns goes back from {last} ns within the run (not a restart: "
-                        f"most of the robot's sensor topics do not go back there)")
+                        f"stamp {s} ns goes back from {last} ns within the run (no restart: the "
+                        f"robot's other sensor topics do not go back there)")
             keep[i] = False
         else:
             last = s

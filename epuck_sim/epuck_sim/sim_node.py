@@ -296,17 +296,19 @@ class SimNode(Node):
             raise ValueError(f"sim_node parameters: {exc}") from None
 
     def _boxes_param(self) -> list[float] | None:
+        """The `boxes` parameter checked for its shape (before it sets num_boxes), or None if unset."""
         try:
-            return list(self._p("boxes"))
+            boxes = list(self._p("boxes"))
         except ParameterUninitializedException:
             return None
+        if not boxes or len(boxes) % 2 or not all(math.isfinite(b) for b in boxes):
+            raise ValueError(f"parameter 'boxes' must be finite pairs [x0, y0, x1, y1, ...] (got {boxes!r})")
+        return boxes
 
     def _fixed_boxes(self) -> np.ndarray | None:
         boxes = self._boxes_param()
         if boxes is None:
             return None
-        if len(boxes) % 2 or not all(math.isfinite(b) for b in boxes):
-            raise ValueError(f"parameter 'boxes' must be finite pairs [x0, y0, x1, y1, ...] (got {boxes!r})")
         arr = np.asarray(boxes, dtype=np.float64).reshape(-1, 2)
         half = 0.5 * self.cfg.arena_size - 0.5 * self.cfg.box_size
         if np.any(np.abs(arr) > half):

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 from epuck_sim.interrupts import Interrupted, StopSignals
+from epuck_sim.output_paths import OutputPathError, check_output_dir
 from epuck_sim.tasks import get_task, task_names
 from policy_node.irl_features import MODES
 
@@ -345,16 +346,10 @@ def user_errors() -> tuple[type[BaseException], ...]:
 def check_out_dir(out: Path, create: bool = True) -> None:
     """--out must be a directory or creatable as one; checked (and created) before any work.
     create=False (a bag directory the writer makes): only its parents are checked."""
-    for parent in ([out] if create else []) + list(out.parents):
-        if parent.exists() and not parent.is_dir():
-            where = f"--out {out}" if parent == out else f"--out {out}: {parent}"
-            raise UsageError(f"{where} is a file, not a directory")
-    if not create:
-        return
     try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"--out {out}: cannot create the directory ({exc.strerror or exc})") from None
+        check_output_dir(out, "--out", create=create)
+    except OutputPathError as exc:
+        raise UsageError(str(exc)) from None
 
 
 #: seconds between deliveries of a Ctrl-C or SIGTERM that has not reached main() yet (longer

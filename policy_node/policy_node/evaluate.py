@@ -22,6 +22,7 @@ import numpy as np
 
 from epuck_sim.config import SimConfig
 from epuck_sim.interrupts import Interrupted, StopSignals
+from epuck_sim.output_paths import check_output_file
 from epuck_sim.tasks import get_task, task_names
 from epuck_sim.tasks.base import mean_or_none
 from epuck_sim.vec_env import BatchedSwarmEnv
@@ -126,18 +127,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _prepare_output(path: Path | None, flag: str) -> None:
-    """Create the parent folder of an output file now, so a bad path fails before the episodes run."""
-    if path is None:
-        return
-    if path.is_dir():
-        raise IsADirectoryError(f"{flag} {path}: is a directory, expected a file path")
-    for parent in path.parents:
-        if parent.exists() and not parent.is_dir():
-            raise NotADirectoryError(f"{flag} {path}: {parent} exists and is not a directory")
-    path.parent.mkdir(parents=True, exist_ok=True)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     with StopSignals() as stop:
@@ -151,8 +140,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _main(args: argparse.Namespace) -> int:
     try:
-        _prepare_output(args.out, "--out")
-        _prepare_output(args.render, "--render")
+        for path, flag in ((args.out, "--out"), (args.render, "--render")):
+            if path is not None:       # checked before the episodes run
+                check_output_file(path, flag)
         if args.policy == "actor":
             if args.actor is None:
                 raise ValueError("give an actor file or run directory, or --policy random|scripted")

@@ -26,6 +26,9 @@ def read_header_metadata(data: bytes, source: str) -> dict[str, str]:
     """The `__metadata__` string map of a safetensors blob (checks the header is complete)."""
     if len(data) < 8:
         raise ValueError(f"{source}: truncated ({len(data)} bytes, no safetensors header)")
+    kind = _other_format(data)
+    if kind:
+        raise ValueError(f"{source}: not a safetensors file ({kind}; weights are only read as safetensors)")
     (header_len,) = struct.unpack("<Q", data[:8])
     if header_len > len(data) - 8:
         raise ValueError(f"{source}: truncated (header claims {header_len} bytes, {len(data) - 8} present)")
@@ -39,6 +42,18 @@ def read_header_metadata(data: bytes, source: str) -> dict[str, str]:
     if not isinstance(meta, dict):
         raise ValueError(f"{source}: __metadata__ is not a string map")
     return {str(k): str(v) for k, v in meta.items()}
+
+
+def _other_format(data: bytes) -> str:
+    """What `data` looks like when it cannot be safetensors (whose JSON header starts at byte
+    8 with '{'), or '' when it may be. Named so a pushed pickle is not called "truncated"."""
+    if data[:2] in (b"\x80\x02", b"\x80\x03", b"\x80\x04", b"\x80\x05"):
+        return "it is a Python pickle, e.g. of torch.save's legacy format, which is never unpickled"
+    if data[:4] == b"PK\x03\x04":
+        return "it is a zip archive, e.g. of torch.save, which holds a pickle and is never unpickled"
+    if len(data) > 8 and data[8:9] != b"{":
+        return "no JSON header after the 8-byte length"
+    return ""
 
 
 def capped_bytes(data: object, source: str, max_bytes: int) -> bytes:

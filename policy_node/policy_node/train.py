@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from epuck_sim.interrupts import Interrupted, StopSignals
+from epuck_sim.output_paths import check_output_dir
 from epuck_sim.tasks import get_task, task_names
 
 from .actor import ActorPolicy
@@ -370,14 +371,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _check_out_dir(out: Path) -> None:
-    """Create the run directory now, so that a bad --out fails before any work (OSError names it)."""
-    for parent in [out, *out.parents]:
-        if parent.exists() and not parent.is_dir():
-            raise NotADirectoryError(f"--out {out}: {parent} exists and is not a directory")
-    out.mkdir(parents=True, exist_ok=True)
-
-
 def _interrupted_message(out: Path, exc: KeyboardInterrupt) -> str:
     by = f" by {exc.name}" if isinstance(exc, Interrupted) and exc.signum != signal.SIGINT else ""
     saved = ckpt.list_checkpoints(out / "checkpoints")
@@ -410,7 +403,7 @@ def _main(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
                             light_preset=args.light_preset)
         if args.num_arenas < 1:
             raise ValueError(f"--num-arenas must be >= 1, got {args.num_arenas}")
-        _check_out_dir(args.out)
+        check_output_dir(args.out)
     except (ValueError, OSError) as exc:
         print(f"swarm-train: {exc}", file=sys.stderr)
         return 2

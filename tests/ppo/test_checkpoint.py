@@ -183,6 +183,17 @@ def test_size_cap_truncation_garbage_and_wrong_obs_dim():
         ActorPolicy.from_safetensors_bytes(data, expected_obs_dim=2)
 
 
+def test_a_pickle_or_torch_save_file_is_named_as_such_not_as_truncated():
+    import io
+    import pickle
+    buf = io.BytesIO()
+    torch.save(policy_bytes()[1], buf)
+    for data, what in ((pickle.dumps({"w": [1.0] * 100}), "Python pickle"), (buf.getvalue(), "zip archive"),
+                       (b"\x00" * 8 + b"garbage" * 10, "no JSON header")):
+        with pytest.raises(ValueError, match=f"not a safetensors file \\((it is a )?{what}"):
+            ActorPolicy.from_safetensors_bytes(data)
+
+
 def test_act_checks_shape_and_clips():
     policy, _, _ = policy_bytes()
     with pytest.raises(ValueError, match=r"\(B, 8\)"):

@@ -98,7 +98,7 @@ def test_eval_cli_out_under_a_file_fails_before_running(tmp_path):
     for flag in ("--out", "--render"):
         run = swarm_eval(str(EXPERTS / "navigation"), "--episodes", "1", flag, str(blocker / "sub" / "x.json"))
         assert run.returncode == 2 and "Traceback" not in run.stderr
-        assert run.stderr.strip() == f"swarm-eval: {flag} {blocker / 'sub' / 'x.json'}: {blocker} exists and is not a directory"
+        assert run.stderr.strip() == f"swarm-eval: {flag} {blocker / 'sub' / 'x.json'}: {blocker} is a file, not a directory"
 
 
 def test_eval_cli_ctrl_c_is_one_line_exit_130(tmp_path):

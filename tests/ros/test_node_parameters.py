@@ -51,6 +51,7 @@ def test_fixed_boxes_and_goal_reach_the_world_and_the_description():
     ({"goal": [1.0]}, "parameter 'goal'"),
     ({"boxes": [0.1, 0.2, 0.3]}, "parameter 'boxes'"),
     ({"boxes": [0.1, 9.0]}, "parameter 'boxes'"),
+    ({"task": "searching", "boxes": [1.0]}, "parameter 'boxes' must be finite pairs"),   # not num_boxes
     ({"goal": [1.4, 1.4]}, "goal_center"),
 ])
 def test_bad_sim_parameters_are_named(params, message):

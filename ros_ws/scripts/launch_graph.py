@@ -104,6 +104,20 @@ def node_command(package: str, executable: str, install_base: str | None = None)
                             f"{sys.executable} nor on PATH")
 
 
+def check_paths(cfg: GraphConfig, actor: str | None) -> None:
+    """ValueError naming the option before anything starts: a missing actor or expert bag, or a
+    --record path that exists (a bag is never overwritten; the nodes would start, then fail)."""
+    if actor and not Path(actor).exists():
+        raise ValueError(f"--actor {actor}: no such file or directory")
+    if cfg.record and Path(cfg.record).exists():
+        raise ValueError(f"--record {cfg.record} exists: a recording is never overwritten; choose a new path")
+    if cfg.record and Path(cfg.record).parent.exists() and not Path(cfg.record).parent.is_dir():
+        raise ValueError(f"--record {cfg.record}: {Path(cfg.record).parent} is a file, not a directory")
+    for bag in (cfg.trainer_params or {}).get("expert_bags", []):
+        if not Path(bag).exists():
+            raise ValueError(f"--expert {bag}: no such file or directory")
+
+
 def default_actor(task: str) -> str | None:
     """The shipped expert of a task, if present."""
     path = REPO / "recordings" / "experts" / task / "actor.safetensors"
@@ -223,6 +237,7 @@ class Graph:
             raise ValueError("record and a trainer/idle recorder exclude each other: the trainer "
                              "records its own bags")
         self.actor = cfg.actor if cfg.actor is not None else default_actor(cfg.task)
+        check_paths(cfg, self.actor)
         self.restarts: dict[str, int] = {}
         self.record_paths: list[str] = [str(cfg.record)] if cfg.record else []
 

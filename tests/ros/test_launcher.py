@@ -75,11 +75,27 @@ def _read_until(proc: subprocess.Popen, lines: list[str], pattern: str, timeout:
         assert time.monotonic() < end, f"no {pattern!r} within {timeout} s:\n" + "".join(lines)
 
 
-def test_bad_arguments_are_one_line() -> None:
-    for args, word in ((["--num-robots", "0"], "--num-robots"), (["--episodes", "-1"], "--episodes")):
+def test_bad_arguments_are_one_line(tmp_path) -> None:
+    existing = tmp_path / "bag"
+    existing.mkdir()
+    for args, word in ((["--num-robots", "0"], "--num-robots"), (["--record", str(existing)], "--record")):
         proc = subprocess.run([sys.executable, LAUNCHER, *args], capture_output=True, text=True, timeout=60)
         assert proc.returncode == 2, proc.stderr
         assert "Traceback" not in proc.stderr and word in proc.stderr.splitlines()[-1], proc.stderr
+        # refused before anything started: no node, no word about a recording
+        assert "started" not in proc.stdout + proc.stderr and "INCOMPLETE" not in proc.stderr, proc.stdout + proc.stderr
+    assert list(existing.iterdir()) == []
+
+
+def test_paths_are_checked_before_the_graph_starts(tmp_path) -> None:
+    import pytest
+    from launch_graph import Graph, GraphConfig
+    for cfg, word in ((GraphConfig(num_robots=0), "num_robots"),
+                      (GraphConfig(actor=str(tmp_path / "missing.safetensors")), "--actor"),
+                      (GraphConfig(record=str(tmp_path / "file" / "bag")), "--record")):
+        (tmp_path / "file").write_text("x")
+        with pytest.raises(ValueError, match=word):
+            Graph(cfg)
 
 
 def test_killed_policy_node_is_restarted_while_the_others_keep_driving(tmp_path) -> None:

@@ -240,11 +240,6 @@ class SimConfig:
         """Boxes present in the arena: num_boxes if the task uses boxes, else none."""
         return self.num_boxes if self.task_spec.uses_boxes else 0
 
-    @property
-    def episode_duration(self) -> float:
-        """Simulated seconds per episode."""
-        return self.episode_steps * self.control_period
-
     def robot_footprint(self) -> float:
         """Area (m^2) a robot reserves in a layout: its disc plus half the clearance."""
         return math.pi * (C.ROBOT_RADIUS + PLACEMENT_CLEARANCE) ** 2

@@ -20,7 +20,6 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Illuminance, Range
 from std_msgs.msg import Bool, Float32, String, UInt32
 
@@ -440,11 +439,6 @@ def twist_message(v: float, w: float) -> Twist:
 def reward_message(value: float) -> Float32:
     """Per-step reward (hand-made or learned)."""
     return Float32(data=float(value))
-
-
-def clock_message(t_ns: int) -> Clock:
-    """/clock message for simulated time `t_ns`."""
-    return Clock(clock=ns_to_stamp(t_ns))
 
 
 def episode_message(index: int) -> UInt32:

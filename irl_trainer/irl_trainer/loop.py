@@ -302,8 +302,7 @@ def run_episodes(task: str, act: Callable[[np.ndarray], np.ndarray], sim_cfg: Si
     """One complete episode per arena: scores, trajectories, rollout, arena records."""
     world = adapters.make_world(sim_cfg, num_arenas=episodes, seed=seed)
     rollout, arena_eps = collect_episodes(world, act, seed=seed)
-    seqs = adapters.rollout_to_sequences(task, rollout,
-                                         int(getattr(sim_cfg, "effective_num_boxes", 0) or 0))
+    seqs = list(rollout.sequences)
     scores = sequence_scores(task, seqs, sim_cfg.goal_radius)
     scores["env_episode_metrics"] = _mean_metrics(rollout.episode_metrics)
     return scores, seqs, rollout, arena_eps

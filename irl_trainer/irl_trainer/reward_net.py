@@ -21,7 +21,7 @@ import copy
 import math
 from abc import ABC, abstractmethod
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -359,11 +359,6 @@ def load_reward_net(path: str | Path) -> tuple[RewardNet, dict[str, str]]:
     net = build_reward_net(arch_from_metadata(meta, str(path)).name)
     net.load_state_dict({k: torch.from_numpy(v.copy()) for k, v in tensors.items()})
     return net, meta
-
-
-def config_dict(cfg: RewardTrainConfig) -> dict:
-    """JSON-ready view of a RewardTrainConfig."""
-    return asdict(cfg)
 
 
 def _check_features(x: np.ndarray, name: str) -> np.ndarray:

@@ -32,7 +32,7 @@ from safetensors.numpy import save as _st_save_numpy
 
 from epuck_sim.tasks import task_names
 
-from .irl_features import MODES, NUM_FEATURES, apply_mode, assemble
+from .irl_features import MODES, NUM_FEATURES, assemble
 from .reward_arch import DEFAULT_ARCH, RewardArch, arch_from_metadata, forward, get_arch, layers_of
 from .safe_weights import check_arrays, parse_safetensors
 
@@ -171,9 +171,6 @@ class RewardModel:
                        np.array([1.0 if flag else 0.0]), self.mode)
         return float(self.reward(row)[0])
 
-    def reward_continuous(self, features: np.ndarray) -> np.ndarray:
-        """R_omega of continuous feature rows, binned first if this model is segmented."""
-        return self.reward(apply_mode(features, self.mode))
 
 
 def _finite_or_none(value: Any) -> float | None:

@@ -15,7 +15,7 @@ def test_bag_round_trip_keeps_features(task, tmp_path):
     rollout, episodes = collect_episodes(adapters.make_world(cfg, 2, 9), get_task(task).scripted_controller(), seed=9)
     bag = adapters.write_states_bag(tmp_path / "bag", task, episodes, cfg, seed=9)
     from_bag = adapters.read_states_bags([bag], task)
-    from_sim = adapters.rollout_to_sequences(task, rollout)
+    from_sim = list(rollout.sequences)
     assert len(from_bag) == len(from_sim) == 2 * cfg.num_robots
     for mode in ("continuous", "segmented"):
         np.testing.assert_allclose(features(from_bag, mode), features(from_sim, mode), atol=1e-6)

@@ -11,7 +11,6 @@ from irl_trainer.irl.completion import (completion_step, episode_completion_step
 from irl_trainer.irl.reward_env import LearnedRewardEnv, ppo_reward, still_rows
 from irl_trainer.irl.selection import select_round, state_match_distance
 from irl_trainer.data.types import Trajectory
-from irl_trainer.irl.sequences import features
 from irl_trainer.loop import (IRLConfig, PPOReward, learner_training_rows, potential_shaped,
                               standardisation, training_rows)
 from irl_trainer.reward_net import init_reward_net

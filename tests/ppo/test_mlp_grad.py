@@ -1,5 +1,4 @@
 """The hand-written chunked backward (mlp_grad.py) gives autograd's full-batch gradients and updates."""
-import dataclasses
 import math
 
 import pytest

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from epuck_sim.constants import OMEGA_MAX, V_MAX
-from epuck_sim.lockstep import (ACCEPTED, CLAMPED, REJECTED, AdaptiveTimeout, CommandBook, GraceTimer,
+from epuck_sim.lockstep import (ACCEPTED, CLAMPED, REJECTED, CommandBook, GraceTimer,
                                 ready_controllers)
 
 

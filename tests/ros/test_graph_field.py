@@ -260,7 +260,7 @@ def test_the_realtime_simulator_says_when_it_clamps_a_command_and_when_it_stops_
     assert "cmd_vel v=1e+09 m/s, w=0 rad/s outside the limits" in text and "clamped" in text, text[-2000:]
     assert "['epuck_0']: stopped until the next command" in text, text[-2000:]
     # the clamped command drove the robot at V_MAX at most (a wall may stop it sooner)
-    (t0, s0, m0), (t1, s1, m1) = driven[0], driven[-1]
+    (_t0, s0, m0), (_t1, s1, m1) = driven[0], driven[-1]
     dist = float(np.hypot(*(rc.pose_to_array(m1)[:2] - rc.pose_to_array(m0)[:2])))
     assert dist <= 0.25 * (s1 - s0) / 1e9 + 1e-6, (dist, (s1 - s0) / 1e9)
     # and it stands still once stale

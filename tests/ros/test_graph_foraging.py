@@ -15,7 +15,6 @@ from ros_graph_helpers import constant_actor, save
 from graph_tools import GraphProbe
 from launch_graph import Graph, GraphConfig
 
-from epuck_sim import ros_contract as rc
 from epuck_sim.config import SimConfig
 from epuck_sim.world import SwarmWorld
 

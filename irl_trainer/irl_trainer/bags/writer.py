@@ -25,6 +25,8 @@ from typing import Any, Mapping, Sequence
 
 from rclpy.serialization import serialize_message
 
+from epuck_sim import ros_contract as rc
+
 from . import metadata as md
 from .mcap_io import McapWriter
 from .qos import QosLike, qos_list, qos_yaml
@@ -35,11 +37,6 @@ LIBRARY = "swarm-irl irl_trainer.bags"
 
 class BagError(RuntimeError):
     """Raised for bag-level misuse or damage (existing output, unknown topic, bad file)."""
-
-
-def _type_name_of(msg: Any) -> str:
-    cls = type(msg)
-    return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
 
 
 class BagWriter:
@@ -112,11 +109,6 @@ class BagWriter:
         self._dirty = True
         self._topics_changed = True
 
-    def has_topic(self, topic: str) -> bool:
-        """True if `topic` is registered."""
-        return topic in self._topics
-
-    @property
     def topics(self) -> dict[str, str]:
         """Registered topics and their types."""
         return {t: i.type for t, i in self._topics.items()}
@@ -136,8 +128,8 @@ class BagWriter:
         if info is None:
             raise BagError(f"topic {topic} is not registered in bag {self.path}")
         if not isinstance(data, (bytes, bytearray, memoryview)):
-            if _type_name_of(data) != info.type:
-                raise BagError(f"message for {topic} is {_type_name_of(data)}, expected {info.type}")
+            if rc.type_name_of(data) != info.type:
+                raise BagError(f"message for {topic} is {rc.type_name_of(data)}, expected {info.type}")
             data = serialize_message(data)
         t = int(log_time_ns)
         if t < 0:
@@ -215,13 +207,6 @@ class BagWriter:
 
     def _write_metadata_yaml(self) -> None:
         md.write_atomic(self.path, self.info())
-
-    def set_custom_data(self, key: str, value: str) -> None:
-        """Set one custom_data entry; it reaches metadata.yaml at the next refresh and the
-        MCAP's rosbag2 metadata record at close (what the recorder's completeness uses)."""
-        self._check_open()
-        self.custom_data.update(self._check_custom({key: value}))
-        self._topics_changed = True
 
     def close(self, custom_data: Mapping[str, str] | None = None) -> None:
         """Finish the MCAP file (summary, footer) and write the final metadata.yaml.

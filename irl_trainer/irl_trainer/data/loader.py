@@ -170,10 +170,6 @@ class Demonstrations:
         """The task of every trajectory."""
         return self.arena.task
 
-    def complete_only(self) -> TrajectorySet:
-        """The trajectories of complete episodes."""
-        return self.trajectories.complete_only()
-
     def summary(self) -> str:
         """One line per bag (for logs)."""
         return "\n".join(a.summary() for a in self.accounts)

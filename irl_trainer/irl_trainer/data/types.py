@@ -421,17 +421,3 @@ class TrajectorySet:
         for e in self.episodes:
             out.setdefault(e.episode, []).append(e)
         return out
-
-    def complete_only(self) -> "TrajectorySet":
-        """The subset of episodes that ran to their end."""
-        return TrajectorySet(self.task, tuple(e for e in self.episodes if e.complete), self.bags)
-
-    @staticmethod
-    def concat(sets: Sequence["TrajectorySet"]) -> "TrajectorySet":
-        """Join sets of one task (episode numbers are kept as they are)."""
-        tasks = {s.task for s in sets}
-        if len(tasks) > 1:
-            raise ValueError(f"cannot join trajectory sets of different tasks {sorted(tasks)}")
-        return TrajectorySet(tasks.pop() if tasks else "searching",
-                             tuple(e for s in sets for e in s.episodes),
-                             tuple(b for s in sets for b in s.bags))

@@ -11,7 +11,6 @@ from typing import Any
 
 from epuck_sim.config import SimConfig
 
-from .rollouts import Rollout
 from ..data.types import Trajectory
 
 
@@ -47,11 +46,6 @@ def load_actor_policy(path: str | Path) -> Any:
     """ActorPolicy from an actor.safetensors file."""
     from policy_node.actor import load_actor
     return load_actor(path)
-
-
-def rollout_to_sequences(task: str, rollout: Rollout, num_boxes: int | None = None) -> list[Trajectory]:
-    """The trajectories of a simulated rollout (episode key = arena * 100000 + episode)."""
-    return list(rollout.sequences)
 
 
 def write_states_bag(path: Path, task: str, episodes: list[Any], sim_cfg: SimConfig,

@@ -15,16 +15,17 @@ to rclpy's deserializer). No ROS import: the simulator package and the bag packa
 from __future__ import annotations
 
 import functools
-import math
 import struct
 from typing import TYPE_CHECKING, Any, Sequence
+
+from .quaternion import quaternion_to_yaw, yaw_to_quaternion
 
 if TYPE_CHECKING:
     import numpy as np
 
 HEADER_LE = b"\x00\x01\x00\x00"      # CDR little endian, no options
 
-__all__ = ["HEADER_LE", "CdrError", "yaw_quaternion", "encode_illuminance", "encode_pose_stamped",
+__all__ = ["HEADER_LE", "CdrError", "encode_illuminance", "encode_pose_stamped",
            "encode_odometry", "encode_bool", "encode_twist", "encode_uint32", "encode_clock",
            "stamp_prefix", "frames_tail", "encode_float32", "encode_string", "decode_illuminance", "decode_illuminance_value", "decode_illuminance_values",
            "decode_pose_stamped", "decode_twist", "decode_float32", "decode_bool", "decode_uint32",
@@ -79,11 +80,6 @@ def _frames_tail(*frames: str) -> bytes:
     return bytes(body[8:])
 
 
-def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of a rotation by yaw about z."""
-    return 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)
-
-
 def encode_illuminance(stamp_ns: int, frame_id: str, value: float, variance: float = 0.0) -> bytes:
     """sensor_msgs/msg/Illuminance."""
     sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
@@ -94,7 +90,7 @@ def encode_pose_stamped(stamp_ns: int, frame_id: str, x: float, y: float, yaw: f
     """geometry_msgs/msg/PoseStamped of a planar pose."""
     sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
     return (HEADER_LE + _TIME.pack(sec, nsec) + _frames_tail(frame_id)
-            + _F64X7.pack(x, y, 0.0, *yaw_quaternion(yaw)))
+            + _F64X7.pack(x, y, 0.0, *yaw_to_quaternion(yaw)))
 
 
 def encode_odometry(stamp_ns: int, frame_id: str, child_frame_id: str, x: float, y: float,
@@ -102,7 +98,7 @@ def encode_odometry(stamp_ns: int, frame_id: str, child_frame_id: str, x: float,
     """nav_msgs/msg/Odometry of a planar pose and twist, zero covariances."""
     sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
     return (HEADER_LE + _TIME.pack(sec, nsec) + _frames_tail(frame_id, child_frame_id)
-            + _F64X7.pack(x, y, 0.0, *yaw_quaternion(yaw)) + _ZERO_COV
+            + _F64X7.pack(x, y, 0.0, *yaw_to_quaternion(yaw)) + _ZERO_COV
             + _F64X6.pack(v, 0.0, 0.0, 0.0, 0.0, w) + _ZERO_COV)
 
 
@@ -297,7 +293,7 @@ def decode_pose_stamped(data: bytes) -> tuple[int, str, float, float, float]:
     if off + 56 > len(body):
         raise CdrError("PoseStamped: truncated")
     x, y, _z, qx, qy, qz, qw = _F64X7.unpack_from(body, off)
-    yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    yaw = quaternion_to_yaw(qx, qy, qz, qw)
     return stamp, frame, x, y, yaw
 
 

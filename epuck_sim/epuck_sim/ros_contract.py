@@ -24,6 +24,7 @@ from sensor_msgs.msg import Illuminance, Range
 from std_msgs.msg import Bool, Float32, String, UInt32
 
 from .proximity import PS_FIELD_OF_VIEW, PS_MAX_RANGE, PS_MIN_RANGE
+from .quaternion import quaternion_to_yaw, yaw_to_quaternion  # the pose and odometry builders and readers below
 from .tasks import get_task, task_names
 
 # --------------------------------------------------------------------------- names
@@ -326,16 +327,6 @@ def stamp_to_ns(stamp: Time) -> int:
 
 def _as_stamp(stamp: Time | int) -> Time:
     return stamp if isinstance(stamp, Time) else ns_to_stamp(stamp)
-
-
-def yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of a rotation by `yaw` about z."""
-    return 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)
-
-
-def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
-    """Yaw (rotation about z, in [-pi, pi]) of a quaternion."""
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 # --------------------------------------------------------------------------- builders

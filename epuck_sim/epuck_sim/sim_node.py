@@ -65,6 +65,7 @@ from .arena_markers import arena_markers
 from .config import DEFAULT_LIGHT_PRESET, LIGHT_PRESETS, SimConfig
 from .constants import OMEGA_MAX, ROBOT_RADIUS, SENSOR_HEADINGS, SENSOR_RADIUS, V_MAX
 from .lockstep import CLAMPED, REJECTED, AdaptiveTimeout, CommandBook, GraceTimer, ready_controllers
+from .quaternion import yaw_to_quaternion
 from .proximity import (PS_FIELD_OF_VIEW, PS_FRAME_RADIUS, PS_MAX_RANGE, PS_MIN_RANGE,
                         PS_RADIATION_INFRARED, proximity_ranges)
 from .ros_params import describe, refuse_unknown_parameters, require_choice, require_xy
@@ -665,15 +666,13 @@ class SimNode(Node):
         tf: list[cdr.Transform] = []
         for i, (x, y, yaw) in enumerate(poses.tolist()):
             self._flag_out[i](cdr.BOOL_TRUE if flags[i] else cdr.BOOL_FALSE)
-            half = 0.5 * yaw
-            self._pose_out[i](pose_pre + _F64X7.pack(x, y, 0.0, 0.0, 0.0, math.sin(half), math.cos(half)))
+            self._pose_out[i](pose_pre + _F64X7.pack(x, y, 0.0, *yaw_to_quaternion(yaw)))
             ox, oy, oa = origins[i]
             c, s = math.cos(oa), math.sin(oa)
             dx, dy = x - ox, y - oy
-            ohalf = 0.5 * _wrap_angle(yaw - oa)
             d = delta[i]
             v = (d[0] * math.cos(yaw) + d[1] * math.sin(yaw)) / dt
-            odom_pose = (c * dx + s * dy, -s * dx + c * dy, 0.0, 0.0, 0.0, math.sin(ohalf), math.cos(ohalf))
+            odom_pose = (c * dx + s * dy, -s * dx + c * dy, 0.0, *yaw_to_quaternion(_wrap_angle(yaw - oa)))
             if self.tf:
                 tf.append((t_ns, *self._tf_frames[i], odom_pose))
             self._odom_out[i](

@@ -9,6 +9,12 @@ tests validate files with ``pymcap-cli doctor``, the ``mcap`` package's reader a
 
 Schemas and channels are written into the chunk that is open when they are added, and repeated
 in the summary, so every complete chunk of a truncated file is readable on its own terms.
+
+Reading takes any valid MCAP file, whatever its writer left out: chunks or bare records, any
+of the three compressions, with or without indexes, statistics and summary offsets. A summary
+need not repeat the schemas, channels or metadata of the data section (the MCAP writer options
+repeat_schemas / repeat_channels / index_types), so :func:`read_summary` returns a
+:class:`Summary` that says (:meth:`Summary.gaps`) whether its statistics prove it complete.
 """
 from __future__ import annotations
 
@@ -284,20 +290,30 @@ class _Cursor:
         return out
 
 
+_NAMES = {OP_SCHEMA: "schema", OP_CHANNEL: "channel", OP_METADATA: "metadata"}
+
+
 def _parse(op: int, body: memoryview) -> Record | None:
+    """A Schema, Channel or Metadata record from its body (None for other opcodes); a body
+    that ends early or holds text that is not UTF-8 is a McapFormatError."""
     c = _Cursor(body)
-    if op == OP_SCHEMA:
-        sid, name, enc = c.u16(), c.s(), c.s()
-        return SchemaRecord(sid, name, enc, bytes(c.take(c.u32())))
-    if op == OP_CHANNEL:
-        cid, sid, topic, enc = c.u16(), c.u16(), c.s(), c.s()
-        return ChannelRecord(cid, sid, topic, enc, c.smap())
-    if op == OP_METADATA:
-        return MetadataRecord(c.s(), c.smap())
+    try:
+        if op == OP_SCHEMA:
+            sid, name, enc = c.u16(), c.s(), c.s()
+            return SchemaRecord(sid, name, enc, bytes(c.take(c.u32())))
+        if op == OP_CHANNEL:
+            cid, sid, topic, enc = c.u16(), c.u16(), c.s(), c.s()
+            return ChannelRecord(cid, sid, topic, enc, c.smap())
+        if op == OP_METADATA:
+            return MetadataRecord(c.s(), c.smap())
+    except (UnicodeDecodeError, struct.error) as exc:
+        raise McapFormatError(f"{_NAMES[op]} record is corrupt ({exc})") from None
+    except McapFormatError as exc:
+        raise McapFormatError(f"{_NAMES[op]} record is corrupt ({exc})") from None
     return None
 
 
-def _chunk_records(body: memoryview) -> Iterator[Record]:
+def _chunk_records(body: memoryview, messages: bool = True) -> Iterator[Record]:
     c = _Cursor(body)
     c.take(16)                                     # message start / end time
     size, crc = c.u64(), c.u32()
@@ -325,18 +341,20 @@ def _chunk_records(body: memoryview) -> Iterator[Record]:
         if off > end:
             raise McapFormatError("record crosses the end of a chunk")
         if op == OP_MESSAGE:
-            ch, _seq, log, pub = unpack_msg(view, start)
-            yield (ch, log, pub, data[start + 22:off])
+            if messages:
+                ch, _seq, log, pub = unpack_msg(view, start)
+                yield (ch, log, pub, data[start + 22:off])
         else:
             rec = _parse(op, view[start:off])
             if rec is not None:
                 yield rec
 
 
-def iter_records(stream: BinaryIO) -> Iterator[Record]:
+def iter_records(stream: BinaryIO, messages: bool = True) -> Iterator[Record]:
     """Schema/Channel/Metadata records and messages as (channel_id, log, publish, data), in
     file order; stops after the footer. Raises McapFormatError at the first damage, after
-    everything before it has been yielded."""
+    everything before it has been yielded. ``messages=False`` leaves the messages out (a
+    scan for the declarations only)."""
     if stream.read(8) != MAGIC:
         raise McapFormatError("not an MCAP file (bad magic)")
     while True:
@@ -351,19 +369,65 @@ def iter_records(stream: BinaryIO) -> Iterator[Record]:
             raise McapFormatError("file ends inside a record (truncated)")
         view = memoryview(body)
         if op == OP_CHUNK:
-            yield from _chunk_records(view)
+            yield from _chunk_records(view, messages)
         elif op == OP_MESSAGE:
-            ch, _seq, log, pub = _MSG_BODY.unpack_from(view, 0)
-            yield (ch, log, pub, body[22:])
+            if messages:
+                ch, _seq, log, pub = _MSG_BODY.unpack_from(view, 0)
+                yield (ch, log, pub, body[22:])
         elif op in (OP_SCHEMA, OP_CHANNEL, OP_METADATA):
             yield _parse(op, view)
         elif op == OP_DATA_END:
             return                      # the summary repeats what the data section held
 
 
-def read_summary(stream: BinaryIO) -> list[Record] | None:
-    """Schema, Channel and Metadata records from a complete file's summary (None if it has
-    no summary or the footer is damaged), without reading the data section."""
+@dataclass(frozen=True)
+class Statistics:
+    """The counts of a Statistics record that say whether a summary is complete."""
+
+    schema_count: int
+    channel_count: int
+    metadata_count: int
+
+
+@dataclass(frozen=True)
+class Summary:
+    """The Schema, Channel and (indexed) Metadata records of a file's summary section, and its
+    Statistics record if it has one."""
+
+    records: list[Record]
+    statistics: Statistics | None
+
+    def gaps(self) -> list[str]:
+        """Why the records may not be all the file declares (empty: its statistics prove they
+        are). MCAP lets a writer leave schemas, channels or the metadata index out of the
+        summary; they are then only in the data section."""
+        if self.statistics is None:
+            return ["no statistics record"]
+        schemas = {r.id for r in self.records if isinstance(r, SchemaRecord)}
+        channels = {r.id: r.schema_id for r in self.records if isinstance(r, ChannelRecord)}
+        metadata = sum(isinstance(r, MetadataRecord) for r in self.records)
+        st = self.statistics
+        out = [f"{have} of {want} {what}" for what, have, want in (
+            ("schemas", len(schemas), st.schema_count), ("channels", len(channels), st.channel_count),
+            ("indexed metadata records", metadata, st.metadata_count)) if have != want]
+        unknown = sorted({sid for sid in channels.values() if sid and sid not in schemas})
+        if unknown:
+            out.append(f"channels refer to schemas {unknown} it does not hold")
+        return out
+
+
+def _statistics(body: memoryview) -> Statistics:
+    try:
+        _messages, schemas, channels, _attachments, metadata = struct.unpack_from("<QHIII", body, 0)
+    except struct.error:
+        raise McapFormatError("statistics record is corrupt (ends early)") from None
+    return Statistics(schemas, channels, metadata)
+
+
+def read_summary(stream: BinaryIO) -> Summary | None:
+    """Schema, Channel and Metadata records and the statistics from a complete file's summary
+    (None if it has no summary or the footer is damaged), without reading the data section.
+    A summary whose CRC holds but whose records do not parse is a McapFormatError."""
     stream.seek(0, 2)
     size = stream.tell()
     tail = 9 + 20 + len(MAGIC)
@@ -382,21 +446,30 @@ def read_summary(stream: BinaryIO) -> list[Record] | None:
     if crc and zlib.crc32(footer[:25], zlib.crc32(summary)) != crc:
         return None
     out: list[Record] = []
+    statistics: Statistics | None = None
     view, off = memoryview(summary), 0
-    while off + 9 <= len(summary):
+    while off < len(summary):
+        if off + 9 > len(summary):
+            raise McapFormatError(f"summary record header at byte {summary_start + off} is cut short")
         op, length = _REC.unpack_from(view, off)
+        if off + 9 + length > len(summary):
+            raise McapFormatError(f"summary record at byte {summary_start + off} crosses the footer")
         body = view[off + 9:off + 9 + length]
         off += 9 + length
         if op in (OP_SCHEMA, OP_CHANNEL):
             out.append(_parse(op, body))
+        elif op == OP_STATISTICS:
+            statistics = _statistics(body)
         elif op == OP_METADATA_INDEX:
+            if length < 16:
+                raise McapFormatError(f"metadata index at byte {summary_start + off - 9 - length} is corrupt")
             offset, rec_len = _QQ.unpack_from(body, 0)
             stream.seek(offset)
             rec = stream.read(rec_len)
-            if len(rec) == rec_len and rec[0] == OP_METADATA:
+            if len(rec) == rec_len and rec_len >= 9 and rec[0] == OP_METADATA:
                 # the record sits in the data section, outside the summary's CRC
                 try:
                     out.append(_parse(OP_METADATA, memoryview(rec)[9:]))
-                except (UnicodeDecodeError, struct.error, IndexError, ValueError) as exc:
-                    raise McapFormatError(f"metadata record at byte {offset} is corrupt ({exc})") from None
-    return out
+                except McapFormatError as exc:
+                    raise McapFormatError(f"{exc} (at byte {offset})") from None
+    return Summary(out, statistics)

@@ -4,9 +4,17 @@ Reads the MCAP records in file order (bags/mcap_io.py; neither summary nor index
 also makes a truncated file readable: with ``allow_truncated=True`` every complete chunk before
 the damage is returned and :attr:`BagReader.damage` says where and why reading stopped.
 Without it a truncated or corrupt file is an error naming the file and the recovery command.
+
+The channel list comes from the summary when its statistics prove it holds every schema,
+channel and metadata record (ros2 bag record, rosbags and BagWriter write such summaries);
+otherwise, since MCAP lets a writer leave any of them out of the summary, the data section's
+declarations are read at open too (one more pass over the file, logged). A channel id or
+schema id declared twice with different contents, or a channel whose schema is nowhere in the
+file, is a BagError naming the file and id.
 """
 from __future__ import annotations
 
+import logging
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +30,7 @@ from .qos import QosError, parse_qos_yaml
 from .writer import BagError
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+log = logging.getLogger("irl_trainer.bags")
 
 
 @dataclass(frozen=True)
@@ -99,16 +108,18 @@ class BagReader:
                         f"bag {self.path}: {f.name} is truncated (no MCAP footer). Read what is "
                         f"complete with BagReader(..., allow_truncated=True), or repair it with "
                         f"`pymcap-cli recover {f} -o <fixed.mcap>`")
-        self._channels: dict[str, ChannelInfo] = {}
+        self._channels: dict[str, ChannelInfo] = {}          # "<file>:<channel id>" -> channel
+        self._declared: dict[str, ChannelRecord] = {}        # the record each channel came from
+        self._schemas: dict[str, dict[int, SchemaRecord]] = {p.name: {} for p in self.files}
         self._scan_channels()
 
     # ------------------------------------------------------------------ records
 
-    def _records(self, path: Path) -> Iterator[Any]:
+    def _records(self, path: Path, messages: bool = True) -> Iterator[Any]:
         """MCAP records of one file in order; stops at damage if allowed, else raises."""
         with open(path, "rb") as f:
             try:
-                yield from iter_records(f)
+                yield from iter_records(f, messages)
             except Exception as exc:  # truncated or corrupt data: format, zstd, lz4 errors
                 where = f"{path}: reading stopped at byte {f.tell()} ({type(exc).__name__}: {exc})"
                 if not self.allow_truncated:
@@ -116,34 +127,81 @@ class BagReader:
                                    f"`pymcap-cli recover {path} -o <fixed.mcap>`") from exc
                 self.damage = where
 
+    def _declarations(self, path: Path) -> list[Any]:
+        """Schema, Channel and Metadata records of one file: the summary's if it provably holds
+        them all, else the data section's followed by whatever the summary adds."""
+        with open(path, "rb") as f:
+            try:
+                summary = read_summary(f)
+            except McapFormatError as exc:
+                raise BagError(f"bag {self.path}: {path.name}: summary: {exc}") from None
+        if summary is None:
+            return list(self._records(path, messages=False))     # no summary, or truncated
+        gaps = summary.gaps()
+        if not gaps:
+            return summary.records
+        log.info("bag %s: %s: the summary may not declare everything (%s); reading the "
+                 "declarations of the data section as well", self.path, path.name, "; ".join(gaps))
+        return list(self._records(path, messages=False)) + summary.records
+
     def _scan_channels(self) -> None:
         for path in self.files:
-            schemas: dict[int, SchemaRecord] = {}
-            with open(path, "rb") as f:
-                try:
-                    summary = read_summary(f)
-                except McapFormatError as exc:
-                    raise BagError(f"bag {self.path}: {path.name}: {exc}") from None
-            for record in summary if summary is not None else self._records(path):
+            records = self._declarations(path)
+            for record in records:                # schemas first: a channel may precede its schema
                 if isinstance(record, SchemaRecord):
-                    schemas[record.id] = record
-                elif isinstance(record, ChannelRecord):
-                    self._add_channel(path, record, schemas)
+                    self._add_schema(path, record)
+            for record in records:
+                if isinstance(record, ChannelRecord):
+                    self._add_channel(path, record)
                 elif isinstance(record, MetadataRecord) and record.name == "rosbag2":
                     self.rosbag2_metadata = dict(record.metadata)
 
-    def _add_channel(self, path: Path, ch: ChannelRecord, schemas: dict[int, SchemaRecord]) -> None:
-        schema = schemas.get(ch.schema_id)
-        if schema is None:
-            raise BagError(f"bag {self.path}: channel {ch.topic} in {path.name} refers to "
-                           f"unknown schema {ch.schema_id}")
+    def _add_schema(self, path: Path, schema: SchemaRecord) -> None:
+        schemas = self._schemas[path.name]
+        known = schemas.get(schema.id)
+        if known == schema:
+            return
+        if schema.id == 0:
+            raise BagError(f"bag {self.path}: {path.name} declares a schema ({schema.name}) "
+                           "with the reserved id 0")
+        if known is not None:
+            raise BagError(f"bag {self.path}: {path.name} declares schema id {schema.id} twice "
+                           f"with different contents ({known.name!r}, then {schema.name!r})")
+        schemas[schema.id] = schema
+
+    def _add_channel(self, path: Path, ch: ChannelRecord) -> ChannelInfo:
+        key = f"{path.name}:{ch.id}"
+        known = self._declared.get(key)
+        if known is not None:
+            if known != ch:
+                raise BagError(f"bag {self.path}: {path.name} declares channel id {ch.id} twice "
+                               f"with different contents ({known.topic}, then {ch.topic})")
+            return self._channels[key]
+        if ch.schema_id == 0:
+            type_name = ""                        # MCAP: a channel without a schema
+        else:
+            schema = self._schemas[path.name].get(ch.schema_id)
+            if schema is None:
+                raise BagError(f"bag {self.path}: channel {ch.topic} in {path.name} refers to "
+                               f"schema {ch.schema_id}, which the file does not declare")
+            type_name = schema.name
         try:
             profiles = parse_qos_yaml(ch.metadata.get("offered_qos_profiles", ""))
         except QosError as exc:
             raise BagError(f"bag {self.path}: channel {ch.topic}: {exc}") from exc
-        self._channels[f"{path.name}:{ch.id}"] = ChannelInfo(
-            topic=ch.topic, type=schema.name, encoding=ch.message_encoding,
+        info = self._channels[key] = ChannelInfo(
+            topic=ch.topic, type=type_name, encoding=ch.message_encoding,
             offered_qos_profiles=profiles, type_hash=ch.metadata.get("topic_type_hash", ""))
+        self._declared[key] = ch
+        return info
+
+    def _channel_of(self, path: Path, channel_id: int) -> ChannelInfo:
+        """The channel of a message whose channel record has not come by in the data section
+        yet (declared in the summary only)."""
+        info = self._channels.get(f"{path.name}:{channel_id}")
+        if info is None:
+            raise BagError(f"bag {self.path}: message on unknown channel {channel_id} in {path.name}")
+        return info
 
     # ------------------------------------------------------------------ public
 
@@ -196,14 +254,15 @@ class BagReader:
                     channel_id, log_time, publish_time, data = record
                     ch = channels.get(channel_id)
                     if ch is None:
-                        raise BagError(f"bag {self.path}: message on unknown channel "
-                                       f"{channel_id} in {path.name}")
+                        ch = channels[channel_id] = self._channel_of(path, channel_id)
                     if wanted is not None and ch.topic not in wanted:
                         continue
                     yield BagMessage(ch.topic, ch.type, log_time, publish_time,
                                      data if raw else self._decode(ch, data, classes))
                 elif isinstance(record, ChannelRecord):
-                    channels[record.id] = self._channels[f"{path.name}:{record.id}"]
+                    channels[record.id] = self._add_channel(path, record)
+                elif isinstance(record, SchemaRecord):
+                    self._add_schema(path, record)
 
     def raw_by_topic(self) -> dict[str, list[tuple[int, bytes]]]:
         """(log time, CDR bytes) of every message, per topic in file order: messages(raw=True)
@@ -215,12 +274,13 @@ class BagReader:
                 if type(record) is tuple:
                     target = lists.get(record[0])
                     if target is None:
-                        raise BagError(f"bag {self.path}: message on unknown channel "
-                                       f"{record[0]} in {path.name}")
+                        topic = self._channel_of(path, record[0]).topic
+                        target = lists[record[0]] = out.setdefault(topic, [])
                     target.append((record[1], record[3]))
                 elif isinstance(record, ChannelRecord):
-                    topic = self._channels[f"{path.name}:{record.id}"].topic
-                    lists[record.id] = out.setdefault(topic, [])
+                    lists[record.id] = out.setdefault(self._add_channel(path, record).topic, [])
+                elif isinstance(record, SchemaRecord):
+                    self._add_schema(path, record)
         return out
 
     def _decode(self, ch: ChannelInfo, data: bytes, classes: dict[str, type]) -> Any:

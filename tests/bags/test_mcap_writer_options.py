@@ -193,3 +193,21 @@ def test_a_consistent_file_from_the_same_writer_reads(tmp_path):
     path = tmp_path / "good.mcap"
     _mcap_writer_file(path)
     assert [(m.topic, m.data.data) for m in BagReader(path).messages()] == [("/a", True)]
+
+
+def test_a_channel_without_messages_whose_schema_is_nowhere_is_left_out_with_a_warning(tmp_path, caplog):
+    """The mcap package's Writer drops a chunk without messages, so with repeat_schemas=False
+    a channel registered after the last message is in the summary and its schema nowhere."""
+    path = tmp_path / "late.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f, repeat_schemas=False, chunk_size=1)     # each message closes its chunk
+        w.start("ros2", "test")
+        sid = w.register_schema("std_msgs/msg/Bool", "ros2msg", b"bool data")
+        w.add_message(w.register_channel("/a", "cdr", sid, {}), 5, b"\x00\x01\x00\x00\x01", 5)
+        w.register_channel("/late", "cdr", w.register_schema("std_msgs/msg/String", "ros2msg", b""), {})
+        w.finish()
+    with caplog.at_level("WARNING", logger="irl_trainer.bags"):
+        reader = BagReader(path)
+    assert reader.topics() == {"/a": "std_msgs/msg/Bool"}
+    assert [m.topic for m in reader.messages(raw=True)] == ["/a"]
+    assert "/late (id 2) refers to schema 2, which the file does not declare" in caplog.text

@@ -2,7 +2,8 @@
 time, bytes, order) for any payloads, compression and chunk size; a contract bag written from
 random steps loads back as the same steps; and a damaged bag (a flipped byte, a truncation) is
 refused with BagError / LoaderError, or else loads as exactly the original data, never as
-something else and never with another exception."""
+something else and never with another exception. Files from the mcap package's Writer read
+back the same whatever its summary options, and a flipped byte in one is at worst a BagError."""
 import atexit
 import math
 import shutil
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 from hypothesis import HealthCheck, given, settings, strategies as st
+from mcap.writer import CompressionType, IndexType, Writer
 
 from epuck_sim import ros_contract as rc
 from irl_trainer.bags import BagError, BagReader, BagWriter
@@ -160,3 +162,74 @@ def test_a_flipped_byte_in_metadata_yaml_is_refused_or_harmless(where, mask):
         data[int(where * len(data))] ^= mask
         f.write_bytes(bytes(data))
     _load_damaged(flip)
+
+
+# --------------------------------------------------------------------------- other writers' files
+
+WRITER_OPTIONS = st.fixed_dictionaries({
+    "use_chunking": st.booleans(), "compression": st.sampled_from(list(CompressionType)),
+    "index_types": st.sampled_from([IndexType.ALL, IndexType.NONE, IndexType.CHUNK | IndexType.MESSAGE,
+                                    IndexType.METADATA, IndexType.ATTACHMENT]),
+    "use_statistics": st.booleans(), "use_summary_offsets": st.booleans(),
+    "repeat_channels": st.booleans(), "repeat_schemas": st.booleans(), "enable_crcs": st.booleans(),
+    "chunk_size": st.integers(32, 1024)})
+# (topic index or None for "register the next topic here", payload)
+PLAN = st.lists(st.one_of(st.none(), st.tuples(st.integers(0, 2), st.binary(max_size=40))), max_size=25)
+
+
+def _write_mcap_package_file(path: Path, options: dict, plan: list) -> list:
+    """A file from the mcap package's Writer: topics registered where the plan says (the first
+    before any message), messages on the registered ones; returns (topic, log time, bytes)."""
+    names, sent = sorted(TOPICS), []
+    with open(path, "wb") as f:
+        w = Writer(f, **options)
+        w.start("ros2", "property test")
+        ids: list[int] = []
+        for step in [None] + plan:
+            if step is None:
+                if len(ids) < len(names):
+                    t = names[len(ids)]
+                    ids.append(w.register_channel(t, "cdr", w.register_schema(TOPICS[t], "ros2msg", b""), {}))
+                continue
+            which, data = step
+            channel = ids[which % len(ids)]
+            w.add_message(channel, len(sent), data, len(sent))
+            sent.append((names[channel - 1], len(sent), data))
+        w.add_metadata("rosbag2", {"serialized_metadata": ""})
+        w.finish()
+    return sent
+
+
+@SETTINGS
+@given(WRITER_OPTIONS, PLAN)
+def test_mcap_package_files_read_back_whatever_the_summary_holds(options, plan):
+    root = _scratch()
+    try:
+        sent = _write_mcap_package_file(root / "f.mcap", options, plan)
+        reader = BagReader(root / "f.mcap")
+        assert [(m.topic, m.log_time_ns, m.data) for m in reader.messages(raw=True)] == sent
+        assert set(reader.topics()) >= {t for t, _, _ in sent}
+    finally:
+        shutil.rmtree(root)
+
+
+@settings(max_examples=60, deadline=None)
+@given(WRITER_OPTIONS, PLAN, st.floats(0, 1, exclude_max=True), st.integers(1, 255))
+def test_a_flipped_byte_in_an_mcap_package_file_is_a_bag_error_or_reads(options, plan, where, mask):
+    """Without CRCs a flip can change a payload unnoticed, so only the kind of failure is
+    checked: a BagError, never another exception."""
+    root = _scratch()
+    try:
+        path = root / "f.mcap"
+        _write_mcap_package_file(path, options, plan)
+        data = bytearray(path.read_bytes())
+        data[int(where * len(data))] ^= mask
+        path.write_bytes(bytes(data))
+        try:
+            reader = BagReader(path)
+            list(reader.messages(raw=True))
+            reader.topics(), reader.custom_data
+        except BagError:
+            pass
+    finally:
+        shutil.rmtree(root)

@@ -357,6 +357,8 @@ def iter_records(stream: BinaryIO, messages: bool = True) -> Iterator[Record]:
     scan for the declarations only)."""
     if stream.read(8) != MAGIC:
         raise McapFormatError("not an MCAP file (bad magic)")
+    size = stream.seek(0, 2)
+    stream.seek(8)
     while True:
         head = stream.read(9)
         if len(head) < 9:
@@ -364,6 +366,8 @@ def iter_records(stream: BinaryIO, messages: bool = True) -> Iterator[Record]:
         op, length = _REC.unpack(head)
         if op == OP_FOOTER:
             return
+        if length > size - stream.tell():            # a damaged length would be read whole
+            raise McapFormatError("file ends inside a record (truncated)")
         body = stream.read(length)
         if len(body) < length:
             raise McapFormatError("file ends inside a record (truncated)")
@@ -464,6 +468,9 @@ def read_summary(stream: BinaryIO) -> Summary | None:
             if length < 16:
                 raise McapFormatError(f"metadata index at byte {summary_start + off - 9 - length} is corrupt")
             offset, rec_len = _QQ.unpack_from(body, 0)
+            if offset + rec_len > summary_start:
+                raise McapFormatError(f"metadata index points at bytes {offset}..{offset + rec_len}, "
+                                      f"past the data section (which ends at byte {summary_start})")
             stream.seek(offset)
             rec = stream.read(rec_len)
             if len(rec) == rec_len and rec_len >= 9 and rec[0] == OP_METADATA:

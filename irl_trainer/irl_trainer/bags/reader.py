@@ -9,8 +9,8 @@ The channel list comes from the summary when its statistics prove it holds every
 channel and metadata record (ros2 bag record, rosbags and BagWriter write such summaries);
 otherwise, since MCAP lets a writer leave any of them out of the summary, the data section's
 declarations are read at open too (one more pass over the file, logged). A channel id or
-schema id declared twice with different contents, or a channel whose schema is nowhere in the
-file, is a BagError naming the file and id.
+schema id declared twice with different contents, or messages on a channel whose schema is
+nowhere in the file, are a BagError naming the file and id.
 """
 from __future__ import annotations
 
@@ -169,21 +169,29 @@ class BagReader:
                            f"with different contents ({known.name!r}, then {schema.name!r})")
         schemas[schema.id] = schema
 
-    def _add_channel(self, path: Path, ch: ChannelRecord) -> ChannelInfo:
+    def _add_channel(self, path: Path, ch: ChannelRecord) -> ChannelInfo | None:
+        """The channel of a Channel record; None (logged) while its schema is not declared:
+        a message on it is then a BagError, and a channel without messages is left out (the
+        mcap package's Writer can leave such a channel in the summary and its schema nowhere)."""
         key = f"{path.name}:{ch.id}"
         known = self._declared.get(key)
         if known is not None:
             if known != ch:
                 raise BagError(f"bag {self.path}: {path.name} declares channel id {ch.id} twice "
                                f"with different contents ({known.topic}, then {ch.topic})")
-            return self._channels[key]
+            if key in self._channels:
+                return self._channels[key]
+        self._declared[key] = ch
         if ch.schema_id == 0:
             type_name = ""                        # MCAP: a channel without a schema
         else:
             schema = self._schemas[path.name].get(ch.schema_id)
             if schema is None:
-                raise BagError(f"bag {self.path}: channel {ch.topic} in {path.name} refers to "
-                               f"schema {ch.schema_id}, which the file does not declare")
+                if known is None:
+                    log.warning("bag %s: %s: channel %s (id %d) refers to schema %d, which the "
+                                "file does not declare; the channel is left out unless that "
+                                "schema comes by", self.path, path.name, ch.topic, ch.id, ch.schema_id)
+                return None
             type_name = schema.name
         try:
             profiles = parse_qos_yaml(ch.metadata.get("offered_qos_profiles", ""))
@@ -192,15 +200,22 @@ class BagReader:
         info = self._channels[key] = ChannelInfo(
             topic=ch.topic, type=type_name, encoding=ch.message_encoding,
             offered_qos_profiles=profiles, type_hash=ch.metadata.get("topic_type_hash", ""))
-        self._declared[key] = ch
         return info
 
     def _channel_of(self, path: Path, channel_id: int) -> ChannelInfo:
         """The channel of a message whose channel record has not come by in the data section
-        yet (declared in the summary only)."""
-        info = self._channels.get(f"{path.name}:{channel_id}")
-        if info is None:
+        (declared in the summary only, or before its schema)."""
+        key = f"{path.name}:{channel_id}"
+        info = self._channels.get(key)
+        if info is not None:
+            return info
+        record = self._declared.get(key)
+        if record is None:
             raise BagError(f"bag {self.path}: message on unknown channel {channel_id} in {path.name}")
+        info = self._add_channel(path, record)
+        if info is None:
+            raise BagError(f"bag {self.path}: channel {record.topic} in {path.name} has messages "
+                           f"but refers to schema {record.schema_id}, which the file does not declare")
         return info
 
     # ------------------------------------------------------------------ public
@@ -260,7 +275,9 @@ class BagReader:
                     yield BagMessage(ch.topic, ch.type, log_time, publish_time,
                                      data if raw else self._decode(ch, data, classes))
                 elif isinstance(record, ChannelRecord):
-                    channels[record.id] = self._add_channel(path, record)
+                    info = self._add_channel(path, record)
+                    if info is not None:
+                        channels[record.id] = info
                 elif isinstance(record, SchemaRecord):
                     self._add_schema(path, record)
 
@@ -278,7 +295,9 @@ class BagReader:
                         target = lists[record[0]] = out.setdefault(topic, [])
                     target.append((record[1], record[3]))
                 elif isinstance(record, ChannelRecord):
-                    lists[record.id] = out.setdefault(self._add_channel(path, record).topic, [])
+                    info = self._add_channel(path, record)
+                    if info is not None:
+                        lists[record.id] = out.setdefault(info.topic, [])
                 elif isinstance(record, SchemaRecord):
                     self._add_schema(path, record)
         return out

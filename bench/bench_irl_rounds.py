@@ -30,6 +30,7 @@ from typing import Any
 
 from irl_trainer import loop as L
 from irl_trainer.algorithm.collectors import evaluation_sim_config, learner_sim_config
+from irl_trainer.algorithm import run_paths
 from irl_trainer.algorithm.config import IRLConfig
 from irl_trainer.algorithm.rounds import reward_seed
 from irl_trainer.irl import adapters
@@ -54,7 +55,9 @@ def replay(run_dir: Path, changes: dict[str, Any], coverage: int) -> list[dict[s
     m = json.loads((run_dir / "metrics.json").read_text())
     base = IRLConfig.from_dict(m["config"])
     cfg = dataclasses.replace(base, **changes, coverage_per_source=coverage)
-    bags = [Path(b) if Path(b).is_absolute() else REPO / b for b in m["expert"]["bags"]]
+    def file(stored: str) -> Path:
+        return run_paths.resolve(stored, run_dir, m)
+    bags = [file(b) for b in m["expert"]["bags"]]
     expert = L.load_expert(bags, cfg.task, cfg.mode,
                            trim=bool(cfg.trim_at_completion))
     sim_cfg = learner_sim_config(expert.arena, dict(m["arena"]["overrides"]))
@@ -62,11 +65,11 @@ def replay(run_dir: Path, changes: dict[str, Any], coverage: int) -> list[dict[s
     _, random_rows = L.random_policy_rows(cfg, eval_cfg)
     pr = L.PPOReward.of(cfg, sim_cfg)
     records = m["rounds"]
-    net = load_reward_net(records[0]["reward"])[0]          # omega_0 (round 0 averages nothing)
+    net = load_reward_net(file(records[0]["reward"]))[0]          # omega_0 (round 0 averages nothing)
     omegas = [net]
     history, out = [], []
     for k, rec in enumerate(records):
-        trajectories = [t for t in adapters.read_states_bags([Path(rec["bag"])], cfg.task)
+        trajectories = [t for t in adapters.read_states_bags([file(rec["bag"])], cfg.task)
                         if t.complete and len(t.flags) > 1]
         rows = L.training_rows(trajectories, cfg.mode, cfg.trim_at_completion)
         collected = features(trajectories, "continuous")
@@ -86,7 +89,7 @@ def replay(run_dir: Path, changes: dict[str, Any], coverage: int) -> list[dict[s
                                                grad_penalty=cfg.grad_penalty)
             omegas.append(nxt)
             if not changes and "next_reward" in rec:   # the run's own fields: its omega_{k+1} again
-                own = load_reward_net(rec["next_reward"])[0].state_dict()
+                own = load_reward_net(file(rec["next_reward"]))[0].state_dict()
                 row["replay_max_abs_diff_to_run"] = max(
                     float((v - own[n]).abs().max()) for n, v in nxt.state_dict().items())
         out.append(row)

@@ -88,7 +88,7 @@ def run_swarm_irl(args: argparse.Namespace, task: str, demos: Path, out: Path) -
         raise RuntimeError(f"swarm-irl train failed (exit {proc.returncode}): {proc.stderr[-3000:]}")
     metrics = json.loads((out / "metrics.json").read_text())
     log(f"[peers] swarm-irl {task}: done in {wall:.1f} s, returned round {metrics['final']['round']}")
-    return {"metrics": metrics, "wall_s": wall, "cpu_s": cpu, "command": cmd}
+    return {"metrics": metrics, "run_dir": out, "wall_s": wall, "cpu_s": cpu, "command": cmd}
 
 
 def _children_cpu() -> float:
@@ -107,6 +107,7 @@ def budget(args: argparse.Namespace) -> tuple[int, int, int]:
 
 
 def bench_task(args: argparse.Namespace, task: str, tmp: Path) -> dict:
+    from irl_trainer.algorithm import run_paths
     from irl_trainer.reward_net import load_reward_net
     from policy_node.actor import load_actor
     from policy_node.irl_features import apply_mode
@@ -128,8 +129,8 @@ def bench_task(args: argparse.Namespace, task: str, tmp: Path) -> dict:
     if "swarm-irl" in args.contenders:
         got = run_swarm_irl(args, task, demos_dir, tmp / f"swarm_irl_{task}")
         final = got["metrics"]["final"]
-        actor = load_actor(final["policy_path"])
-        net, _meta = load_reward_net(final["reward_path"])
+        actor = load_actor(run_paths.resolve(final["policy_path"], got["run_dir"], got["metrics"]))
+        net, _meta = load_reward_net(run_paths.resolve(final["reward_path"], got["run_dir"], got["metrics"]))
         mode = get_task(task).default_mode
         acts["swarm-irl"] = lambda o, a=actor: a.act(o, deterministic=True)
         rewards["swarm-irl"] = lambda f, n=net, m=mode: n.reward(apply_mode(f, m))

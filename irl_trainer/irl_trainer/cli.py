@@ -252,7 +252,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         print(f"swarm-irl: error: {exc}", file=sys.stderr)
         return exc.exit_code
     rows = [{"task": job.cfg.task, "mode": job.cfg.mode, "wall_s": round(walls[job.name], 1),
-             "metrics": str(job.out_dir / "metrics.json"), **result["final"]}
+             **_paths_from(args.out, job.out_dir, {"metrics": "metrics.json", **result["final"]})}
             for job, result in zip(jobs, results)]
     summary = {"budget": args.budget, "recipe": args.recipe, "options": given_options(args),
                "settings": rows, "jobs": workers, "wall_s": round(time.perf_counter() - t_start, 1)}
@@ -265,6 +265,15 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         log.info("building the report from the runs' bags and metrics")
         print(f"report: {build_report(args.out, args.out / 'report')}")
     return 0
+
+
+def _paths_from(root: Path, run_dir: Path, final: dict[str, Any]) -> dict[str, Any]:
+    """A run's final entry for summary.json: its paths (metrics.json's are relative to the run
+    directory) relative to the summary's folder, so a copied reproduce output stays whole."""
+    from .algorithm import run_paths
+    return {k: run_paths.store(run_paths.in_run(run_dir, v), root)
+            if k in ("metrics",) + run_paths.SUMMARY_FILES and isinstance(v, str) else v
+            for k, v in final.items()}
 
 
 def summary_table(rows: Sequence[dict[str, Any]]) -> str:

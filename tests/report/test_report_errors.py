@@ -13,15 +13,10 @@ from irl_trainer.reward_net import init_reward_net, save_reward_net
 
 
 def _copy(runs_root: Path, setting: str, tmp_path: Path) -> Path:
-    """A copy of a run whose metrics.json points into the copy (relative paths)."""
+    """A copy of a run (its metrics.json's paths are relative to the run directory, so they
+    point into the copy)."""
     dst = tmp_path / setting
     shutil.copytree(runs_root / setting, dst)
-
-    def relative(m: dict) -> None:
-        for rec in m["rounds"]:
-            for key in ("bag", "reward", "policy"):
-                rec[key] = str(Path(rec[key]).relative_to(runs_root / setting))
-    _edit(dst, relative)
     return dst
 
 
@@ -117,7 +112,9 @@ def test_not_a_bag(runs_root: Path, tmp_path: Path) -> None:
 
 def test_relative_expert_path_found_from_an_ancestor(runs_root: Path, tmp_path: Path,
                                                      monkeypatch) -> None:
-    """A path stored relative to the folder the run was started in still resolves elsewhere."""
+    """In an older metrics.json (no paths_relative_to), a path stored relative to the folder
+    the run was started in still resolves elsewhere; in a current one a relative path is
+    relative to the run directory only."""
     from irl_trainer.report import load_run
     project = tmp_path / "project"
     run = _copy(runs_root, "navigation_continuous", project / "results")
@@ -125,6 +122,11 @@ def test_relative_expert_path_found_from_an_ancestor(runs_root: Path, tmp_path: 
     shutil.copytree(bag, project / "demos" / "nav_expert")
     _edit(run, lambda m: m["expert"].update(bags=["demos/nav_expert"]))
     monkeypatch.chdir(tmp_path)
+    with pytest.raises(ReportError, match=r"expert\.bags points to a missing path"):
+        load_run(run).expert_bags()                  # not under the run directory
+    _edit(run, lambda m: m["expert"].update(bags=["../../demos/nav_expert"]))
+    assert load_run(run).expert_bags()[0].resolve() == (project / "demos" / "nav_expert").resolve()
+    _edit(run, lambda m: (m.pop("paths_relative_to"), m["expert"].update(bags=["demos/nav_expert"])))
     assert load_run(run).expert_bags() == [(project / "demos" / "nav_expert").resolve()]
     _edit(run, lambda m: m["expert"].update(bags=["demos/missing"]))
     with pytest.raises(ReportError, match=r"expert\.bags points to a missing path"):

@@ -133,7 +133,7 @@ def test_graph_across_hosts_records_a_complete_bag_and_trains_from_it(tmp_path, 
     assert train.returncode == 0, train.stderr[-3000:]
     metrics = json.loads((irl / "metrics.json").read_text())
     assert metrics["status"] == "finished", metrics["status"]
-    assert metrics["expert"]["bags"] == [str(bag)]
+    assert metrics["expert"]["bags"] == [str(Path(bag).resolve())]      # outside the run: absolute
     accounts = metrics["expert"]["accounts"][0]["robots"]
     assert sorted(accounts) == [f"epuck_{i}" for i in range(ROBOTS)]
     assert all(a["found"] == STEPS + 1 and a["incomplete"] == 0 for a in accounts.values()), accounts

@@ -157,14 +157,14 @@ def test_every_round_left_a_loadable_bag_reward_net_and_actor(run: dict) -> None
     from policy_node.actor import load_actor
     out, state = run["out"], run["state"]
     for k, rec in enumerate(state["rounds"]):
-        assert rec["bag"] == str(out / "bags" / f"round{k}_live")
-        assert load_bags([rec["bag"]], task="navigation")            # the standard loader reads it
-        seqs = [s for s in read_states_bags([Path(rec["bag"])], "navigation") if s.complete]
+        assert rec["bag"] == f"bags/round{k}_live"                   # relative to the run directory
+        assert load_bags([out / rec["bag"]], task="navigation")      # the standard loader reads it
+        seqs = [s for s in read_states_bags([out / rec["bag"]], "navigation") if s.complete]
         assert len(seqs) == ROBOTS                    # one complete live episode per robot
         assert all(len(s) == STEPS + 1 for s in seqs)
         assert rec["learner_rows"]["robot_episodes"] == ROBOTS
-        load_reward_net(rec["reward"])
-        assert load_actor(rec["policy"]).obs_dim == 2
+        load_reward_net(out / rec["reward"])
+        assert load_actor(out / rec["policy"]).obs_dim == 2
         assert rec["learner_rows"]["collected"] == ROBOTS * STEPS
         assert rec["collection"]["kind"] == "live" and rec["collection"]["attempts"][-1]["live"]["episodes"]
         assert set(rec["timing_s"]) >= {"ppo", "collection", "round"}
@@ -188,7 +188,7 @@ def test_policy_nodes_drove_with_the_pushed_weights(run: dict) -> None:
     from irl_trainer.bags import BagReader
     for rec in run["state"]["rounds"]:
         msgs: dict[str, list] = {}
-        for m in BagReader(Path(rec["bag"])).messages():
+        for m in BagReader(run["out"] / rec["bag"]).messages():
             msgs.setdefault(m.topic, []).append(m)
         for i in range(ROBOTS):
             cmds = np.array([rc.twist_to_array(m.data) for m in msgs[f"/epuck_{i}/cmd_vel"]])
@@ -202,7 +202,7 @@ def test_policy_nodes_publish_irl_reward_once_reward_weights_are_pushed(run: dic
     for rec in run["state"]["rounds"]:
         counts: dict[str, int] = {}
         values: list[float] = []
-        for m in BagReader(Path(rec["bag"])).messages():
+        for m in BagReader(run["out"] / rec["bag"]).messages():
             counts[m.topic] = counts.get(m.topic, 0) + 1
             if m.topic == "/epuck_0/irl_reward":
                 values.append(float(m.data.data))

@@ -29,6 +29,8 @@ from typing import Any, Callable, Protocol, Sequence
 
 from epuck_sim.config import SimConfig
 
+from . import run_paths
+
 Log = Callable[[str], None]
 
 
@@ -245,7 +247,7 @@ class LiveCollector:
             if moved is not None:
                 run.log(f"round {k}: moved the bag of an earlier attempt to {moved}")
                 if attempts:
-                    attempts[-1]["moved_to"] = str(moved)
+                    attempts[-1]["moved_to"] = run_paths.store(moved, run.out_dir)
             run.log(f"round {k}: recording {self.episodes_per_round} live episode(s) of pi_{k} "
                     f"into {bag} (attempt {attempt + 1} of {self.retries + 1})")
             problem, live = None, {}
@@ -259,7 +261,7 @@ class LiveCollector:
                 problem = {**(problem or {}), "unreadable": unreadable}
                 problem.setdefault("message", f"bag cannot be loaded: {unreadable}")
             complete = complete_only(loaded)
-            account = {"attempt": attempt + 1, "bag": str(bag), "live": live,
+            account = {"attempt": attempt + 1, "bag": run_paths.store(bag, run.out_dir), "live": live,
                        "complete_robot_episodes": len(complete), "expected_robot_episodes": expected}
             if problem:
                 account["incomplete"] = problem

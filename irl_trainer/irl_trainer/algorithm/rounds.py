@@ -25,6 +25,10 @@ run ends with the same metrics as an uninterrupted one.
 
 Ctrl-C / SIGTERM: metrics.json says status "interrupted after round k" (no "final" entry)
 and the exception propagates (swarm-irl exits 130).
+
+Paths in metrics.json are relative to the run directory for the run's own files and absolute
+for the expert bags (algorithm/run_paths.py), so a copied or moved run directory names its
+own files. An older metrics.json (paths as the run was given them) is upgraded when resumed.
 """
 from __future__ import annotations
 
@@ -48,6 +52,7 @@ from ..irl.selection import select_round
 from ..irl.sequences import features
 from ..reward_net import (RewardNet, average_reward_nets, discriminator_accuracy, load_reward_net,
                           save_reward_net, torch_threads, train_reward_net)
+from . import run_paths
 from .collectors import Collected, Collector, evaluation_sim_config, learner_sim_config
 
 METRICS_FILE = "metrics.json"
@@ -113,14 +118,14 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
         meta["averaged_omegas"] = averaged
     reward_path = save_reward_atomic(net, out / f"reward_round{k}.safetensors", cfg.task,
                                      cfg.mode, meta)
-    rec["reward"] = str(reward_path)
+    rec["reward"] = run_paths.store(reward_path, out)
 
     j = rec["warm_start_from"] = L.warm_start_source(cfg, k, ctx.expert.continuous,
                                                      carry.selection_rows, ctx.random_rows)
     init_actor = None
     if j is not None:
         from ..irl import adapters
-        init_actor = adapters.load_actor_policy(carry.records[j]["policy"])
+        init_actor = adapters.load_actor_policy(run_paths.in_run(out, carry.records[j]["policy"]))
         ctx.log(f"round {k}: PPO starts from pi_{j}'s weights (warm_start={cfg.warm_start!r})")
     ctx.log(f"round {k}: PPO on R_omega_{k} for {cfg.robot_steps_per_round} robot-steps")
     policy_dir = out / f"policy_round{k}"
@@ -130,7 +135,7 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
                              policy_dir, ctx.progress)
     ppo_s = time.perf_counter() - t
     policy_path = policy_dir / "actor.safetensors"
-    rec["policy"] = str(policy_path)
+    rec["policy"] = run_paths.store(policy_path, out)
 
     with timer.time("collection"):
         got: Collected = collector.collect(k, ctx, policy_path, reward_path)
@@ -152,7 +157,7 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
         got.wait()
     wait_s = time.perf_counter() - t
     if got.bag is not None:
-        rec["bag"] = str(got.bag)
+        rec["bag"] = run_paths.store(got.bag, out)
     rec["collection"] = got.info
     learner = got.trajectories
     if not learner:
@@ -179,6 +184,7 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
         rec["discriminator_accuracy"] = discriminator_accuracy(carry.net, ctx.expert.training, rows)
         rec["state_match"] = select_round(ctx.expert.continuous, [carry.selection_rows[-1]], "last")["per_round"][0]
 
+    nxt: Path | None = None
     if k < cfg.rounds - 1:
         with timer.time("reward_training"):
             training = L.label0_rows(cfg, carry.history, ctx.random_rows)
@@ -189,11 +195,10 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
             carry.norm_rows = training
         nxt = save_reward_atomic(carry.net, out / f"omega{k + 1}.safetensors", cfg.task, cfg.mode,
                                  {"round": k + 1, "trained_after_round": k})
-        rec["next_reward"] = str(nxt)
+        rec["next_reward"] = run_paths.store(nxt, out)
         ctx.log(f"round {k}: omega_{k + 1} trained, holdout accuracy "
                 f"{rec['reward_training']['holdout_accuracy']:.3f}")
-    rec["artefacts"] = artefact_hashes(out, [reward_path, policy_path, got.bag,
-                                             rec.get("next_reward")])
+    rec["artefacts"] = artefact_hashes(out, [reward_path, policy_path, got.bag, nxt])
     # per phase this round (collection includes collection_wait: the wait for the bag)
     rec["timing_s"] = {"round": round(time.perf_counter() - t_round, 3), "ppo": round(ppo_s, 3),
                        **{name: round(total - phases_before.get(name, 0.0), 3)
@@ -256,11 +261,11 @@ def _run(cfg: Any, expert: Any, out_dir: Path, collector: Collector, fresh: bool
     overrides = dict(L.arena_overrides(cfg))
     sim_cfg = learner_sim_config(expert.arena, overrides)
     eval_cfg = evaluation_sim_config(sim_cfg, expert.arena.episode_steps)
-    head = {"format": RUN_FORMAT, "task": cfg.task, "mode": cfg.mode, "config": cfg.to_dict(),
-            "collector": collector.describe(),
+    head = {"format": RUN_FORMAT, run_paths.FIELD: run_paths.RUN_DIRECTORY, "task": cfg.task,
+            "mode": cfg.mode, "config": cfg.to_dict(), "collector": collector.describe(),
             "arena": {"bags": expert.arena.to_dict(), "overrides": overrides,
                       "learner": sim_cfg.to_dict(), "evaluation_episode_steps": eval_cfg.episode_steps},
-            "expert": expert.summary()}
+            "expert": run_paths.expert_entry(expert.summary(), out_dir)}
     if overrides:
         log(f"learner's arena: the bags' arena with overrides {overrides}")
     log(f"learner's simulator: {sim_cfg.task}, {sim_cfg.num_robots} robots, goal "
@@ -281,6 +286,10 @@ def _run(cfg: Any, expert: Any, out_dir: Path, collector: Collector, fresh: bool
     records: list[dict[str, Any]] = []
     events: list[dict[str, Any]] = []
     if previous is not None:
+        if not run_paths.relative_to_run(previous):
+            log(f"{out_dir}: metrics.json stores paths as the run was given them (an older "
+                "version); resuming with paths relative to the run directory")
+            previous = run_paths.upgrade(previous, out_dir)
         records = check_resumable(out_dir, previous, head)
         events = list(previous.get("history", []))
         if previous.get("status") == "finished" and len(records) >= cfg.rounds:
@@ -359,15 +368,18 @@ def rebuild(ctx: RunContext, records: list[dict[str, Any]]) -> Carry:
         if "bag" not in rec:
             raise ResumeError(f"round {rec['round']} of {ctx.out_dir} kept its states in memory "
                               "(no bag): it cannot be resumed; use --fresh")
-        trajectories = [t for t in adapters.read_states_bags([Path(rec["bag"])], cfg.task)
+        trajectories = [t for t in adapters.read_states_bags([run_paths.in_run(ctx.out_dir, rec["bag"])],
+                                                             cfg.task)
                         if t.complete and len(t.flags) > 1]
         history.append(L.training_rows(trajectories, cfg.mode, cfg.trim_at_completion))
         selection_rows.append(features(trajectories, "continuous"))
     # the discriminators omega_0 .. omega_{k-1}: omega_0 is round 0's reward (an average of one),
     # omega_j (j >= 1) the file round j-1 trained
-    omegas = [load_reward_net(records[0]["reward"])[0]]
-    omegas += [load_reward_net(rec["next_reward"])[0] for rec in records[:-1]]
-    net, _ = load_reward_net(records[-1]["next_reward"])
+    def file(stored: str) -> Path:
+        return run_paths.in_run(ctx.out_dir, stored)
+    omegas = [load_reward_net(file(records[0]["reward"]))[0]]
+    omegas += [load_reward_net(file(rec["next_reward"]))[0] for rec in records[:-1]]
+    net, _ = load_reward_net(file(records[-1]["next_reward"]))
     return Carry(net, L.label0_rows(cfg, history, ctx.random_rows), omegas, history,
                  selection_rows, list(records))
 
@@ -485,11 +497,7 @@ def artefact_hashes(out_dir: Path, paths: list[Any]) -> dict[str, str]:
         p = Path(p)
         files = sorted(q for q in p.rglob("*") if q.is_file()) if p.is_dir() else [p]
         for f in files:
-            try:
-                rel = str(f.resolve().relative_to(Path(out_dir).resolve()))
-            except ValueError:
-                rel = str(f.resolve())
-            out[rel] = sha256_file(f)
+            out[run_paths.store(f, out_dir)] = sha256_file(f)
     return out
 
 

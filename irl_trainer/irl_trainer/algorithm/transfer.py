@@ -37,6 +37,8 @@ import numpy as np
 from epuck_sim.config import SimConfig
 from epuck_sim.tasks import get_task
 
+from . import run_paths
+
 TRANSFER_FILE = "transfer.json"
 TRANSFER_DIR = "transfer"
 TRANSFER_FORMAT = "swarm-irl-transfer/1"
@@ -189,20 +191,13 @@ def read_run(run_dir: str | Path) -> SourceRun:
     stored = (m.get("expert") or {}).get("bags") or []
     if not stored:
         raise TransferError(f"{path}: field 'expert.bags' is empty")
-    bags = [_resolve_bag(d, str(b)) for b in stored]
-    missing = [str(b) for b, found in zip(stored, bags) if found is None]
+    bags = [run_paths.resolve(str(b), d, m) for b in stored]
+    missing = [str(b) for b, found in zip(stored, bags) if not found.exists()]
     if missing:
-        raise TransferError(f"{path}: field 'expert.bags': not found: {', '.join(missing)} (tried "
-                            "the working directory, the run directory and its ancestors)")
+        where = ("absolute, or relative to the run directory" if run_paths.relative_to_run(m) else
+                 "tried the working directory, the run directory and its ancestors")
+        raise TransferError(f"{path}: field 'expert.bags': not found: {', '.join(missing)} ({where})")
     return SourceRun(d, m, cfg, arena, overrides, k, reward, policy, bags)
-
-
-def _resolve_bag(run_dir: Path, stored: str) -> Path | None:
-    """A stored expert-bag path: as given, else relative to the run directory or one of its
-    ancestors (the run was started elsewhere, e.g. at the repository root)."""
-    p = Path(stored)
-    candidates = [p] if p.is_absolute() else [p, run_dir / p] + [a / p for a in run_dir.resolve().parents]
-    return next((c for c in candidates if c.exists()), None)
 
 
 def learned_reward(run: SourceRun) -> tuple[Any, dict[str, Any]]:

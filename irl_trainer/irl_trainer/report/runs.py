@@ -3,8 +3,10 @@
 A run directory holds metrics.json (task, mode, config, versions, expert, rounds[]) beside
 reward_round<k>.safetensors, policy_round<k>/ and bags/round<k>_learner/. `swarm-irl
 reproduce` writes one such directory per setting under a common root; `find_runs` accepts
-either form. Paths stored in metrics.json may be relative to wherever the run was started,
-so each is resolved against the working directory, then the run directory.
+either form. Paths in metrics.json are relative to the run directory (algorithm/run_paths.py),
+so a copied or moved run reads its own files. In an older metrics.json they are as the run was
+given them. The run's own copy in the default layout is then tried first, then the stored
+path from the working directory, the run directory and its ancestors.
 """
 from __future__ import annotations
 
@@ -16,6 +18,8 @@ from typing import Any, Iterable
 
 from epuck_sim.tasks import task_names
 from policy_node.irl_features import MODES
+
+from ..algorithm import run_paths
 
 METRICS_FILE = "metrics.json"
 ROUND_FIELDS = ("round", "policy_scores", "expert_scores", "task_metric", "task_metric_ratio",
@@ -93,19 +97,19 @@ class Run:
         raise ReportError(f"{self.metrics_path}: no round {k} in field rounds")
 
     def _resolve(self, stored: Any, default: Path | None, field: str) -> Path:
-        """The run's own copy (default layout) first, so a moved run stays self-contained;
-        then the stored path as given, relative to the run directory, or by its name there."""
-        candidates: list[Path] = [self.directory / default] if default is not None else []
-        if isinstance(stored, str) and stored:
-            p = Path(stored)
-            if p.is_absolute():
-                candidates.append(p)
-            else:
-                # relative to where the run was started: the working directory, or (when the
-                # report runs elsewhere) an ancestor of the run directory such as the repo root
-                candidates += [p, self.directory / p]
-                candidates += [a / p for a in self.directory.resolve().parents]
-            candidates.append(self.directory / p.name)
+        """The stored path against the run directory (an absolute one as it is); a field
+        left out means the default layout. For an older metrics.json: the run's own copy
+        (default layout) first, so a moved run stays self-contained, then the stored path
+        as run_paths.candidates finds it, then its name in the run directory."""
+        given = isinstance(stored, str) and bool(stored)
+        if run_paths.relative_to_run(self.metrics):
+            candidates = (run_paths.candidates(stored, self.directory, self.metrics) if given
+                          else [self.directory / default] if default is not None else [])
+        else:
+            candidates = [self.directory / default] if default is not None else []
+            if given:
+                candidates += run_paths.candidates(stored, self.directory, self.metrics)
+                candidates.append(self.directory / Path(stored).name)
         for c in candidates:
             if c.exists():
                 return c

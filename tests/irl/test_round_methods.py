@@ -88,9 +88,11 @@ def test_reward_average_is_what_ppo_sees_and_survives_a_resume(expert_bag: Path,
     assert "averaged_omegas" not in recs[0]["ppo_reward"]
     assert recs[1]["ppo_reward"]["averaged_omegas"] == [0, 1]
     assert recs[2]["ppo_reward"]["averaged_omegas"] == [1, 2]
-    omega = [params(recs[0]["reward"]), params(recs[0]["next_reward"]), params(recs[1]["next_reward"])]
+    w = tmp_path / "whole"                        # metrics.json's paths are relative to the run
+    omega = [params(w / recs[0]["reward"]), params(w / recs[0]["next_reward"]),
+             params(w / recs[1]["next_reward"])]
     for k, (a, b) in ((1, (0, 1)), (2, (1, 2))):
-        got = params(recs[k]["reward"])
+        got = params(w / recs[k]["reward"])
         for name, value in got.items():
             assert torch.allclose(value, (omega[a][name] + omega[b][name]) / 2, atol=1e-6), (k, name)
         assert not torch.allclose(got["fc1.weight"], omega[k]["fc1.weight"])
@@ -105,8 +107,8 @@ def test_reward_average_is_what_ppo_sees_and_survives_a_resume(expert_bag: Path,
         run(cfg, expert, out, InterruptAt(2), log=lambda s: None)
     resumed = run(cfg, expert, out, SimCollector(), log=lambda s: None)
     assert resumed["status"] == "finished"
-    for name, value in params(resumed["rounds"][2]["reward"]).items():
-        assert torch.equal(value, params(recs[2]["reward"])[name]), name
+    for name, value in params(out / resumed["rounds"][2]["reward"]).items():
+        assert torch.equal(value, params(w / recs[2]["reward"])[name]), name
     assert resumed["rounds"][2]["policy_scores"] == recs[2]["policy_scores"]
 
 

@@ -76,7 +76,7 @@ def test_the_launcher_starts_the_graph_with_the_trainer_and_ends_with_it(tmp_pat
     assert state["arena"]["bags"]["episode_steps"] == 800
     assert state["arena"]["evaluation_episode_steps"] == 800
     assert "differs from the expert bags'" in (tmp_path / "logs" / "trainer_node.log").read_text()
-    live = load_bags([state["rounds"][0]["bag"]], task="foraging")     # the round's own recording
+    live = load_bags([tmp_path / "out" / state["rounds"][0]["bag"]], task="foraging")  # the round's own recording
     assert live.task == "foraging" and live.episodes
     assert all(e.carrying is not None and len(e.carrying) == len(e.flags) for e in live.episodes)
 

@@ -24,6 +24,7 @@ from sensor_msgs.msg import Illuminance, Range
 from std_msgs.msg import Bool, Float32, String, UInt32
 
 from .proximity import PS_FIELD_OF_VIEW, PS_MAX_RANGE, PS_MIN_RANGE
+from .provenance import PROJECT_PACKAGES, package_versions
 from .quaternion import quaternion_to_yaw, yaw_to_quaternion  # the pose and odometry builders and readers below
 from .tasks import get_task, task_names
 
@@ -559,15 +560,8 @@ def build_description(task: str, robots: Sequence[str], boxes: Sequence[Sequence
 
 
 def software_versions() -> dict[str, str]:
-    """Versions of this project's packages that are importable (for self-describing bags)."""
-    from importlib import metadata
-    out = {}
-    for pkg in ("epuck_sim", "policy_node", "irl_trainer"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            continue
-    return out
+    """Versions of this project's packages (for self-describing bags)."""
+    return package_versions(PROJECT_PACKAGES)
 
 
 def _require(desc: Mapping[str, Any], key: str, types: tuple[type, ...]) -> Any:

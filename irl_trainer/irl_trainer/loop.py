@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import math
 import time
 from collections import defaultdict
 from dataclasses import dataclass, field
@@ -344,9 +343,7 @@ def train_round_policy(cfg: IRLConfig, k: int, sim_cfg: SimConfig, net: RewardNe
     env = PPOReward.of(cfg, sim_cfg).env(cfg, k, sim_cfg, net, scale, offset)
     actor = adapters.train_policy(make_ppo_config(cfg, k), env, init_actor, policy_dir, progress)
     actor.task = cfg.task
-    tmp = policy_dir / "actor.tmp.safetensors"
-    actor.save(tmp)
-    tmp.replace(policy_dir / "actor.safetensors")
+    actor.save(policy_dir / "actor.safetensors")        # atomic (epuck_sim.files)
     return actor
 
 
@@ -433,36 +430,9 @@ def reward_recoveries(cfg: IRLConfig, net: RewardNet, expert_rows: np.ndarray,
                                goal_radius)
 
 
-def versions() -> dict[str, str]:
-    """Versions of the packages that shape the results."""
-    from importlib import metadata
-    out = {}
-    for name in ("epuck_sim", "policy_node", "irl_trainer", "torch", "numpy", "pymunk"):
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "unknown"
-    return out
-
-
 def _mean_metrics(items: list[dict]) -> dict[str, float]:
     """Mean of each numeric field over episode-metric dicts (None and lists skipped)."""
     numeric = (int, float, bool, np.number)
     keys = {k for d in items for k, v in d.items() if isinstance(v, numeric)}
     return {k: float(np.mean([float(d[k]) for d in items if isinstance(d.get(k), numeric)]))
             for k in sorted(keys)}
-
-
-def jsonable(x: Any) -> Any:
-    """x with numpy scalars as Python numbers, paths as strings, NaN/inf as None (JSON-ready)."""
-    if isinstance(x, dict):
-        return {str(k): jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [jsonable(v) for v in x]
-    if isinstance(x, np.generic):
-        return jsonable(x.item())
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, Path):
-        return str(x)
-    return x

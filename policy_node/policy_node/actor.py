@@ -22,6 +22,8 @@ from typing import Any, Mapping
 import numpy as np
 from safetensors.numpy import save as _st_save_numpy
 
+from epuck_sim.files import atomic_write_bytes
+
 from .safe_weights import (ACTION_DIM, DEFAULT_MAX_BYTES, check_arrays, expected_actor_shapes, load_arrays,
                            meta_int, meta_int_tuple)
 
@@ -142,12 +144,7 @@ class ActorPolicy:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write actor.safetensors atomically (temp file + rename)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_bytes(self.to_safetensors_bytes())
-        os.replace(tmp, path)
-        return path
+        return atomic_write_bytes(path, self.to_safetensors_bytes())
 
     @classmethod
     def from_safetensors_bytes(cls, data: bytes, max_bytes: int = DEFAULT_MAX_BYTES,

@@ -30,6 +30,7 @@ import numpy as np
 from safetensors.numpy import load as _st_load_numpy
 from safetensors.numpy import save as _st_save_numpy
 
+from epuck_sim.files import atomic_write_bytes
 from epuck_sim.tasks import task_names
 
 from .irl_features import MODES, NUM_FEATURES, assemble
@@ -96,16 +97,7 @@ def write_reward_file(path: str | os.PathLike, tensors: Mapping[str, np.ndarray]
                       mode: str, extra: Mapping[str, Any] | None = None, arch: str = DEFAULT_ARCH) -> Path:
     """Write a reward-weights file atomically (temporary file, then rename): a reader never
     sees half a file, even if the writer is killed."""
-    data = reward_weights_bytes(tensors, task, mode, extra, arch)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    return atomic_write_bytes(path, reward_weights_bytes(tensors, task, mode, extra, arch))
 
 
 def _extra(meta: Mapping[str, str], source: str) -> dict[str, Any]:

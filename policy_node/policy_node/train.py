@@ -26,6 +26,7 @@ import torch
 
 from epuck_sim.interrupts import Interrupted, StopSignals
 from epuck_sim.output_paths import check_output_dir
+from epuck_sim.provenance import git_revision, package_versions
 from epuck_sim.tasks import get_task, task_names
 
 from .actor import ActorPolicy
@@ -34,7 +35,6 @@ from .ppo.algorithm import (LOG_SQRT_2PI, Batch, RolloutBuffer, compute_gae, mak
                             ppo_update)
 from .ppo.fast_mlp import NumpyMLP
 from .ppo.config import PPOConfig, add_arguments, from_args
-from .ppo.metadata import git_revision, package_versions
 from .ppo.networks import Actor, Critic
 from .ppo.perf import configure_torch
 

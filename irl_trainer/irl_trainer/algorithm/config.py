@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 from epuck_sim.config import SimConfig
+from epuck_sim.files import jsonable
 from policy_node.ppo.config import PPOConfig
 
 from epuck_sim.tasks import task_names
@@ -215,9 +216,9 @@ class IRLConfig(Recipe, Budget):
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready nested view: task, mode, budget, recipe, arena_overrides."""
         return {"task": self.task, "mode": self.mode,
-                "budget": _jsonable(dataclasses.asdict(self.budget)),
-                "recipe": _jsonable(dataclasses.asdict(self.recipe)),
-                "arena_overrides": _jsonable(dict(self.arena_overrides))}
+                "budget": jsonable(dataclasses.asdict(self.budget)),
+                "recipe": jsonable(dataclasses.asdict(self.recipe)),
+                "arena_overrides": jsonable(dict(self.arena_overrides))}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "IRLConfig":
@@ -496,14 +497,6 @@ def _refuse_unknown(where: str, data: Mapping[str, Any], allowed: Any) -> None:
 def _removed_hint(names: list[str]) -> str:
     notes = [f"{n}: {REMOVED_FIELDS[n]}" for n in names if n in REMOVED_FIELDS]
     return ("; " + "; ".join(notes)) if notes else ""
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    return x
 
 
 # ---------------------------------------------------------------------------- presets

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import signal
 import threading
 import time
@@ -46,6 +45,8 @@ import numpy as np
 from policy_node.reward_arch import DEFAULT_ARCH, get_arch
 
 from epuck_sim.tasks import get_task
+from epuck_sim.files import jsonable, write_json
+from epuck_sim.provenance import package_versions
 
 from .. import metrics as M
 from ..irl.selection import select_round
@@ -116,7 +117,7 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
     meta = {"round": k, **pr.file_metadata(offset, scale)}
     if len(averaged) > 1:
         meta["averaged_omegas"] = averaged
-    reward_path = save_reward_atomic(net, out / f"reward_round{k}.safetensors", cfg.task,
+    reward_path = save_reward_net(net, out / f"reward_round{k}.safetensors", cfg.task,
                                      cfg.mode, meta)
     rec["reward"] = run_paths.store(reward_path, out)
 
@@ -193,7 +194,7 @@ def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> di
                                                       cfg.reward_train, seed=reward_seed(cfg.seed, k),
                                                       grad_penalty=cfg.grad_penalty)
             carry.norm_rows = training
-        nxt = save_reward_atomic(carry.net, out / f"omega{k + 1}.safetensors", cfg.task, cfg.mode,
+        nxt = save_reward_net(carry.net, out / f"omega{k + 1}.safetensors", cfg.task, cfg.mode,
                                  {"round": k + 1, "trained_after_round": k})
         rec["next_reward"] = run_paths.store(nxt, out)
         ctx.log(f"round {k}: omega_{k + 1} trained, holdout accuracy "
@@ -510,30 +511,13 @@ def bag_sha256(bag: Path) -> str:
     return h.hexdigest()
 
 
-def save_reward_atomic(net: RewardNet, path: Path, task: str, mode: str, extra: dict) -> Path:
-    """save_reward_net through a temporary file and a rename."""
-    tmp = path.with_name(path.name + ".tmp")
-    save_reward_net(net, tmp, task, mode, extra)
-    tmp.replace(path)
-    return path
-
-
 def write_metrics(out_dir: Path, data: dict[str, Any]) -> None:
     """metrics.json by fsync + atomic rename: a reader (or a restart after a kill) sees the
     old file or the new one."""
-    from ..loop import jsonable, versions
-    data = {**data, "versions": versions()}
-    path = Path(out_dir) / METRICS_FILE
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as f:
-        f.write(json.dumps(jsonable(data), indent=2))
-        f.flush()
-        os.fsync(f.fileno())
-    tmp.replace(path)
+    write_json(Path(out_dir) / METRICS_FILE, {**data, "versions": package_versions()})
 
 
 def jsonable_roundtrip(x: Any) -> Any:
-    from ..loop import jsonable
     return json.loads(json.dumps(jsonable(x)))
 
 

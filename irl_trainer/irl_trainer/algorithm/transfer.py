@@ -26,7 +26,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +34,8 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from epuck_sim.config import SimConfig
+from epuck_sim.files import write_json
+from epuck_sim.provenance import package_versions
 from epuck_sim.tasks import get_task
 
 from . import run_paths
@@ -458,13 +459,7 @@ def summarise(entries: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
 
 def write_transfer(path: Path, data: Mapping[str, Any]) -> None:
     """transfer.json through a temporary file and a rename (a reader sees old or new)."""
-    from ..loop import jsonable, versions
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as f:
-        f.write(json.dumps(jsonable({**data, "versions": versions()}), indent=2))
-        f.flush()
-        os.fsync(f.fileno())
-    tmp.replace(path)
+    write_json(path, {**data, "versions": package_versions()})
 
 
 # ---------------------------------------------------------------------------- the table

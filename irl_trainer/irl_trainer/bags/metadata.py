@@ -1,12 +1,13 @@
 """rosbag2 ``metadata.yaml`` (version 9, as ROS 2 Jazzy writes it): build, write atomically, parse."""
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
+
+from epuck_sim.files import atomic_write_text
 
 from .qos import QosDict, QosError, qos_to_dict
 
@@ -90,10 +91,7 @@ def dump(info: BagInfo) -> str:
 
 def write_atomic(directory: Path, info: BagInfo) -> None:
     """Write metadata.yaml via a temporary file and rename, so a kill never leaves half a file."""
-    target = Path(directory) / METADATA_FILE
-    tmp = target.with_name(METADATA_FILE + ".tmp")
-    tmp.write_text(dump(info))
-    os.replace(tmp, target)
+    atomic_write_text(Path(directory) / METADATA_FILE, dump(info))
 
 
 def _get(d: Mapping[str, Any], key: str, where: str) -> Any:

@@ -1,21 +1,31 @@
-"""Provenance written next to every checkpoint and exported actor: versions and git revision."""
+"""Where a result came from: package versions and the source revision, one way everywhere.
+
+Written next to every trained actor and checkpoint (swarm-train), into every run's
+metrics.json and transfer.json (swarm-irl), and into every bag's description (the simulator
+and the recorder), so a figure can be traced to the code that made it.
+"""
 from __future__ import annotations
 
 import importlib.metadata
 import subprocess
 from pathlib import Path
 
-PACKAGES = ("policy_node", "epuck_sim", "torch", "numpy", "pymunk", "safetensors")
+__all__ = ["PROJECT_PACKAGES", "RESULT_PACKAGES", "package_versions", "git_revision"]
+
+PROJECT_PACKAGES = ("epuck_sim", "policy_node", "irl_trainer")
+#: the packages whose versions shape a training or IRL result
+RESULT_PACKAGES = PROJECT_PACKAGES + ("torch", "numpy", "pymunk", "safetensors")
+NOT_INSTALLED = "not installed"
 
 
-def package_versions() -> dict[str, str]:
-    """Installed versions of the packages a trained actor depends on."""
+def package_versions(names: tuple[str, ...] = RESULT_PACKAGES) -> dict[str, str]:
+    """{name: installed version, or "not installed"} for each package name."""
     out = {}
-    for name in PACKAGES:
+    for name in names:
         try:
             out[name] = importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:
-            out[name] = "not installed"
+            out[name] = NOT_INSTALLED
     return out
 
 

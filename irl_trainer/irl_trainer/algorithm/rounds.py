@@ -56,8 +56,7 @@ from ..reward_net import (RewardNet, average_reward_nets, discriminator_accuracy
 from . import run_paths
 from .collectors import Collected, Collector, evaluation_sim_config, learner_sim_config
 
-METRICS_FILE = "metrics.json"
-RUN_FORMAT = "swarm-irl-run/2"
+METRICS_FILE, RUN_FORMAT = run_paths.METRICS_FILE, run_paths.RUN_FORMAT
 
 Log = Callable[[str], None]
 

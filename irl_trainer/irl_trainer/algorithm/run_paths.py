@@ -15,6 +15,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping
 
+METRICS_FILE = "metrics.json"      # a run's record, in its run directory
+RUN_FORMAT = "swarm-irl-run/2"      # its "format" field
 FIELD = "paths_relative_to"
 RUN_DIRECTORY = "run_directory"
 #: path fields of a round's record: files inside the run directory by construction

@@ -43,7 +43,7 @@ from . import run_paths
 TRANSFER_FILE = "transfer.json"
 TRANSFER_DIR = "transfer"
 TRANSFER_FORMAT = "swarm-irl-transfer/1"
-RUN_FORMAT = "swarm-irl-run/2"
+RUN_FORMAT = run_paths.RUN_FORMAT
 TARGET_RATIO = 0.9
 #: the arms of a setting, in table order
 ARMS = ("irl_reward_ppo", "true_reward_ppo", "bc", "irl_policy")

@@ -20,8 +20,8 @@ from epuck_sim.tasks import task_names
 from policy_node.irl_features import MODES
 
 from ..algorithm import run_paths
+from ..algorithm.run_paths import METRICS_FILE
 
-METRICS_FILE = "metrics.json"
 ROUND_FIELDS = ("round", "policy_scores", "expert_scores", "task_metric", "task_metric_ratio",
                 "true_return_ratio", "reward_recovery", "discriminator_accuracy")
 

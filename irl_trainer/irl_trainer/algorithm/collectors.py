@@ -29,6 +29,7 @@ from typing import Any, Callable, Protocol, Sequence
 
 from epuck_sim.config import SimConfig
 
+from ..data.types import complete_episodes
 from . import run_paths
 
 Log = Callable[[str], None]
@@ -64,7 +65,7 @@ class Collected:
     def wait(self) -> "Collected":
         """The collection finished: the bag written and read back with the loader."""
         if self.pending is not None:
-            self.trajectories = complete_only(self.pending.result())
+            self.trajectories = complete_episodes(self.pending.result())
             self.pending = None
         return self
 
@@ -83,11 +84,6 @@ class Collector(Protocol):
 
     def collect(self, k: int, run: Any, actor_path: Path, reward_path: Path) -> Collected:
         """pi_k's episodes; run is the RunContext (config, learner's simulator, out_dir, log)."""
-
-
-def complete_only(trajectories: Sequence[Any]) -> list[Any]:
-    """Robot-episodes that ran to their end (at least two states)."""
-    return [t for t in trajectories if t.complete and len(t.flags) > 1]
 
 
 class SimCollector:
@@ -134,14 +130,14 @@ class SimCollector:
             cfg.collect_episodes, seed)
         info = {"kind": "sim", "episodes": cfg.collect_episodes, "seed": seed}
         if not self.write_bags:
-            return Collected(complete_only(trajectories), None, info)
+            return Collected(complete_episodes(trajectories), None, info)
         bag = run.out_dir / "bags" / f"round{k}_learner"
         moved = set_aside(bag)
         if moved is not None:
             run.log(f"round {k}: moved the unfinished bag of an earlier attempt to {moved}")
         job = (bag, cfg.task, arena_eps, run.sim_cfg, seed)
         if not self.background:
-            return Collected(complete_only(write_and_read_bag(*job)), bag, info)
+            return Collected(complete_episodes(write_and_read_bag(*job)), bag, info)
         return Collected([], bag, info, pending=self._worker().submit(write_and_read_bag, *job))
 
     def _worker(self) -> Any:
@@ -260,7 +256,7 @@ class LiveCollector:
                 run.log(f"round {k}: WARNING the live bag {bag} cannot be loaded: {unreadable}")
                 problem = {**(problem or {}), "unreadable": unreadable}
                 problem.setdefault("message", f"bag cannot be loaded: {unreadable}")
-            complete = complete_only(loaded)
+            complete = complete_episodes(loaded)
             account = {"attempt": attempt + 1, "bag": run_paths.store(bag, run.out_dir), "live": live,
                        "complete_robot_episodes": len(complete), "expected_robot_episodes": expected}
             if problem:

@@ -53,6 +53,7 @@ from ..irl.selection import select_round
 from ..irl.sequences import features
 from ..reward_net import (RewardNet, average_reward_nets, discriminator_accuracy, load_reward_net,
                           save_reward_net, torch_threads, train_reward_net)
+from ..data.types import complete_episodes
 from . import run_paths
 from .collectors import Collected, Collector, evaluation_sim_config, learner_sim_config
 
@@ -368,9 +369,8 @@ def rebuild(ctx: RunContext, records: list[dict[str, Any]]) -> Carry:
         if "bag" not in rec:
             raise ResumeError(f"round {rec['round']} of {ctx.out_dir} kept its states in memory "
                               "(no bag): it cannot be resumed; use --fresh")
-        trajectories = [t for t in adapters.read_states_bags([run_paths.in_run(ctx.out_dir, rec["bag"])],
-                                                             cfg.task)
-                        if t.complete and len(t.flags) > 1]
+        trajectories = complete_episodes(adapters.read_states_bags([run_paths.in_run(ctx.out_dir, rec["bag"])],
+                                                                   cfg.task))
         history.append(L.training_rows(trajectories, cfg.mode, cfg.trim_at_completion))
         selection_rows.append(features(trajectories, "continuous"))
     # the discriminators omega_0 .. omega_{k-1}: omega_0 is round 0's reward (an average of one),

@@ -53,7 +53,7 @@ from epuck_sim import ros_contract as rc
 from ..bags import BagError, BagReader
 from ..bags import cdr
 from .runs import split_runs
-from .types import Arena, Trajectory, TrajectorySet
+from .types import Arena, Trajectory, TrajectorySet, complete_episodes
 
 log = logging.getLogger("irl_trainer.data")
 
@@ -178,7 +178,7 @@ class Demonstrations:
         """JSON-ready view for metrics.json: the arena and the accounts (not the arrays)."""
         return {"arena": self.arena.to_dict(), "bags": [a.to_dict() for a in self.accounts],
                 "trajectories": len(self.trajectories),
-                "complete_trajectories": sum(1 for t in self.trajectories if t.complete),
+                "complete_trajectories": len(complete_episodes(self.trajectories)),
                 "robot_steps": self.trajectories.num_steps}
 
 

@@ -14,7 +14,7 @@ import dataclasses
 import math
 import types
 from dataclasses import dataclass, field
-from typing import Any, Iterator, Mapping, Sequence
+from typing import Any, Iterable, Iterator, Mapping, Sequence, TypeVar
 
 import numpy as np
 from epuck_sim import ros_contract as rc
@@ -386,6 +386,17 @@ class Trajectory:
 
 def _trajectory_from_fields(fields: dict[str, Any]) -> Trajectory:
     return Trajectory(**fields)
+
+
+T = TypeVar("T")
+
+
+def complete_episodes(trajectories: Iterable[T]) -> list[T]:
+    """The robot-episodes IRL learns from: run to their end, with at least one step (two states).
+
+    The one filter for demonstrations, learner collections, scores and resumes (objects with
+    ``complete`` and ``flags``, e.g. :class:`Trajectory`)."""
+    return [t for t in trajectories if t.complete and len(t.flags) > 1]
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from typing import Any
 
 from epuck_sim.config import SimConfig
 
-from ..data.types import Trajectory
+from ..data.types import Trajectory, complete_episodes
 
 
 def make_env(sim_cfg: SimConfig, num_arenas: int, seed: int) -> Any:
@@ -73,5 +73,5 @@ def read_demonstrations(paths: list[Path], task: str,
     values (unless invalid="drop") and bags without a complete episode are refused."""
     from irl_trainer.data.loader import load_demonstrations
     demos = load_demonstrations([Path(p) for p in paths], task, invalid=invalid)
-    complete = [t for t in demos.trajectories if t.complete and len(t.flags) > 1]
+    complete = complete_episodes(demos.trajectories)
     return complete, demos.arena, list(demos.accounts)

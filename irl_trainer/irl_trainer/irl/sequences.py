@@ -12,7 +12,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from ..data.types import Trajectory
+from ..data.types import Trajectory, complete_episodes
 from epuck_sim.tasks import get_task
 from policy_node.irl_features import assemble
 
@@ -37,9 +37,8 @@ def task_scores(task: str, sequences: Sequence[Trajectory]) -> dict[str, float]:
     """
     spec = get_task(task)
     by_episode: dict[int, list[np.ndarray]] = defaultdict(list)
-    for s in sequences:
-        if s.complete and len(s.flags) > 1:
-            by_episode[s.episode].append(np.asarray(s.flags))
+    for s in complete_episodes(sequences):
+        by_episode[s.episode].append(np.asarray(s.flags))
     values = spec.metric_from_flags(list(by_episode.values()))
     mean = float(np.mean(values)) if values else float("nan")
     return {spec.metric: mean, "episodes": float(len(by_episode))}
@@ -48,7 +47,7 @@ def task_scores(task: str, sequences: Sequence[Trajectory]) -> dict[str, float]:
 def true_returns(task: str, sequences: Sequence[Trajectory], goal_radius: float) -> float:
     """Mean per robot-episode sum of the true reward, computed from continuous features."""
     from ..metrics import true_reward
-    done = [s for s in sequences if s.complete and len(s.flags) > 1]
+    done = complete_episodes(sequences)
     if not done:
         return float("nan")
     sums = [float(true_reward(task, features([s], "continuous"), goal_radius).sum()) for s in done]

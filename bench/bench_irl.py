@@ -23,7 +23,7 @@ from pathlib import Path
 from irl_trainer.algorithm.config import BUDGETS, RECIPES, IRLConfig
 from epuck_sim.tasks import task_names
 from irl_trainer.cli import DEFAULT_DEMOS, expert_dir, paper_settings
-from irl_trainer.loop import run_irl
+from irl_trainer.algorithm.rounds import run_irl
 from _results import BenchRun  # bench/_results.py: the results file with command, commit, dates, load
 
 

@@ -32,7 +32,7 @@ from typing import Any
 
 from irl_trainer.algorithm.config import BUDGETS, RECIPES, IRLConfig, fields_by_name
 from epuck_sim.tasks import get_task, task_names
-from irl_trainer.loop import run_irl
+from irl_trainer.algorithm.rounds import run_irl
 from _results import REPO, BenchRun  # bench/_results.py: command, commit, dates, load
 
 #: name -> (task, mode, expert bags relative to the repository): every registered task in its

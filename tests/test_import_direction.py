@@ -83,7 +83,7 @@ def test_features_and_reward_format_have_one_ros_free_home():
     # ROS-free and simulator-free: of epuck_sim only the pure task modules (the registry the
     # features ask) and the constants they use are loaded, no physics, no ROS contract.
     code = ("import sys, policy_node.irl_features, policy_node.reward_model\n"
-            "pure = ('epuck_sim', 'epuck_sim.constants', 'epuck_sim.kinematics')\n"
+            "pure = ('epuck_sim', 'epuck_sim.constants', 'epuck_sim.kinematics', 'epuck_sim.files')\n"
             "print(sorted(m for m in sys.modules if m in ('rclpy', 'pymunk', 'irl_trainer') or\n"
             "             (m.startswith('epuck_sim') and m not in pure and not m.startswith('epuck_sim.tasks'))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -93,3 +93,74 @@ def test_features_and_reward_format_have_one_ros_free_home():
                     and any(a.name in ("*", "__all__") for a in n.names)
                     for n in ast.walk(ast.parse(f.read_text())))]
     assert shims == []           # the trainer imports policy_node's modules, re-exports none
+
+
+def module_imports(package: str) -> dict[str, set[str]]:
+    """{module: the modules of the same package it imports}, every import form and place
+    (function-level imports count: hiding a circle inside a function does not break it)."""
+    base_dir = ROOT / package
+    files = sorted((base_dir / package).rglob("*.py"))
+
+    def name_of(f: Path) -> str:
+        parts = list(f.relative_to(base_dir).with_suffix("").parts)
+        return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+    modules = {name_of(f): f for f in files}
+    graph: dict[str, set[str]] = {}
+    for name, f in modules.items():
+        here = name.split(".") if f.name == "__init__.py" else name.split(".")[:-1]
+        targets: set[str] = set()
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Import):
+                targets.update(a.name for a in node.names)
+            elif isinstance(node, ast.ImportFrom):
+                mod = (".".join(here[:len(here) - node.level + 1] + ([node.module] if node.module else []))
+                       if node.level else node.module or "")
+                targets.update([mod] + [f"{mod}.{a.name}" for a in node.names])
+        # an import of a parent package (its __init__) is how Python reaches any module: not an edge
+        graph[name] = {t for t in targets if t in modules and t != name and not name.startswith(t + ".")}
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_the_cycle_finder_finds_a_circle_through_a_function_level_import():
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert cycles({"a": {"b"}, "b": set()}) == []
+
+
+@pytest.mark.parametrize("package", sorted(RANK))
+def test_no_import_circle_inside_a_package(package):
+    graph = module_imports(package)
+    assert len(graph) > 5 and any(graph.values()), f"no imports found in {package}"
+    assert cycles(graph) == [], "modules that import each other (directly or around a circle)"

@@ -21,6 +21,8 @@ from typing import Any, Iterable, Sequence
 from epuck_sim.interrupts import Interrupted, StopSignals
 from epuck_sim.output_paths import OutputPathError, check_output_dir
 from epuck_sim.tasks import get_task, task_names
+
+from .user_errors import REDELIVER_S, UsageError, user_errors
 from policy_node.irl_features import MODES
 
 log = logging.getLogger("swarm_irl")
@@ -216,7 +218,7 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
 
 def cmd_train(args: argparse.Namespace) -> int:
     """swarm-irl train."""
-    from .loop import run_irl
+    from .algorithm.rounds import run_irl
     cfg = config_from_args(args)
     check_out_dir(args.out)
     log.info("IRL %s/%s: budget %s, recipe %s", cfg.task, cfg.mode, args.budget, cfg.recipe_name())
@@ -340,18 +342,6 @@ def cmd_transfer(args: argparse.Namespace) -> int:
     return 0
 
 
-class UsageError(Exception):
-    """A problem with the command line or its paths; main() prints it as one line, exit 2."""
-
-
-def user_errors() -> tuple[type[BaseException], ...]:
-    """Exceptions that mean bad input (flags, paths, bags), printed as one line with exit 2.
-    Anything else is a bug and keeps its traceback."""
-    from .bags.schemas import SchemaError
-    from .bags.writer import BagError
-    return (UsageError, ValueError, OSError, BagError, SchemaError)
-
-
 def check_out_dir(out: Path, create: bool = True) -> None:
     """--out must be a directory or creatable as one; checked (and created) before any work.
     create=False (a bag directory the writer makes): only its parents are checked."""
@@ -360,10 +350,6 @@ def check_out_dir(out: Path, create: bool = True) -> None:
     except OutputPathError as exc:
         raise UsageError(str(exc)) from None
 
-
-#: seconds between deliveries of a Ctrl-C or SIGTERM that has not reached main() yet (longer
-#: than the rounds need to record "interrupted after round k" on the way out)
-REDELIVER_S = 3.0
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,14 +1,13 @@
-"""The steps of the IRL-RL loop (Section 3.2, Fig. 3) and the offline entry point run_irl.
+"""The steps of the IRL-RL loop (Section 3.2, Fig. 3).
 
-The rounds themselves are algorithm/rounds.py, once for offline and live runs; this module
+The rounds themselves are algorithm/rounds.py, once for offline and live runs (and its
+run_irl, the offline entry point); this module imports neither it nor the collectors, and
 holds the steps a round is made of, each a function on plain arrays or trajectories:
 loading the expert (load_expert: bags -> ExpertData with the arena and the completeness
 accounts), omega_0 (initial_reward_net), the reward-training rows (training_rows,
 label0_rows), how PPO sees R_omega (PPOReward, standardisation), pi_k's PPO
 (train_round_policy), rollouts and scores (run_episodes, evaluate_policy, sequence_scores),
-reward recovery and the after-the-fact state match. run_irl is the offline run: the rounds
-with the SimCollector (pi_k rolled out in the learner's simulator, written as a bag, read
-back with the loader).
+reward recovery and the after-the-fact state match.
 
 The paper's final IRL policy is pi_{rounds-1} (select_round="last"); by default the round
 whose collected states best match the expert's is returned instead (irl/selection.py).
@@ -32,6 +31,7 @@ from epuck_sim.config import SimConfig
 from epuck_sim.tasks import get_task
 
 from . import metrics as M
+from .bags.digest import bag_sha256
 from .algorithm.config import HISTORIES, IRLConfig
 from policy_node.irl_features import apply_mode
 from .irl import adapters
@@ -148,7 +148,6 @@ def load_expert(bags: list[Path], task: str, mode: str, trim: bool = False,
     """Read expert bags (or folders of bags) into features, with their arena and accounts;
     errors name the bad path. trim: also prepare `training` rows cut at task completion;
     invalid="drop": steps with invalid values are dropped (and counted) instead of refused."""
-    from .algorithm.rounds import bag_sha256
     if not bags:
         raise ValueError("no expert bags given")
     bags = expand_bags(bags)
@@ -345,25 +344,6 @@ def train_round_policy(cfg: IRLConfig, k: int, sim_cfg: SimConfig, net: RewardNe
     actor.task = cfg.task
     actor.save(policy_dir / "actor.safetensors")        # atomic (epuck_sim.files)
     return actor
-
-
-def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: bool = True,
-            write_bags: bool = True, fresh: bool = False,
-            log: Callable[[str], None] | None = None, invalid: str = "refuse") -> dict[str, Any]:
-    """Run (or resume) the offline loop into out_dir; returns the metrics.json dict.
-
-    The rounds are algorithm.rounds.run with the SimCollector (pi_k rolled out in the
-    learner's simulator, written as a bag, read back with the loader). Rerunning into the
-    same out_dir continues after the last finished round; fresh=True starts again.
-    """
-    from .algorithm.collectors import SimCollector
-    from .algorithm.rounds import run
-    timer = PhaseTimer()
-    with timer.time("bag_io"):
-        expert = load_expert(expert_bags, cfg.task, cfg.mode, trim=bool(cfg.trim_at_completion),
-                             invalid=invalid)
-    return run(cfg, expert, out_dir, SimCollector(write_bags=write_bags), fresh=fresh,
-               progress=progress, log=log or logger.info, timer=timer)
 
 
 def state_match(expert_rows: np.ndarray, learner_rows: list[np.ndarray],

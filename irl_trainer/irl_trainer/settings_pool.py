@@ -2,7 +2,7 @@
 
 The main job's settings are independent runs (own seed, bags and out_dir), and PPO's
 rollouts use one core, so on a 2-core machine two settings side by side take about the
-time of the longer one instead of their sum. Each run is `loop.run_irl` in a child process,
+time of the longer one instead of their sum. Each run is `algorithm.rounds.run_irl` in a child process,
 exactly as in one process: the same seeds give the same metrics (a child starts from a fresh
 interpreter: spawn, not fork, so no torch thread pool or RNG state is inherited).
 
@@ -29,8 +29,8 @@ from typing import Any, Callable, Sequence
 from epuck_sim.interrupts import Interrupted, StopSignals
 
 from .algorithm.config import IRLConfig
-from .cli import REDELIVER_S, user_errors    # cli imports this module only inside reproduce
-from .loop import run_irl
+from .user_errors import REDELIVER_S, user_errors
+from .algorithm.rounds import run_irl
 
 log = logging.getLogger("swarm_irl")
 
@@ -44,7 +44,7 @@ EXIT_BUG, EXIT_BAD_INPUT = 1, 2
 
 @dataclass(frozen=True)
 class RunJob:
-    """One IRL run: what `loop.run_irl` takes."""
+    """One IRL run: what `algorithm.rounds.run_irl` takes."""
 
     cfg: IRLConfig
     expert_bags: tuple[Path, ...]

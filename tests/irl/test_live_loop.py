@@ -132,7 +132,7 @@ def test_rounds_write_their_artefacts_and_the_run_state(tmp_path: Path, expert_b
 
 
 def test_live_and_offline_records_have_the_same_keys(tmp_path: Path, expert_bag: str) -> None:
-    from irl_trainer.loop import run_irl
+    from irl_trainer.algorithm.rounds import run_irl
     cfg = tiny(expert_bag, rounds=1)
     live = L.run_live(cfg, SimGraph(cfg.irl), tmp_path / "live", log=lambda s: None)
     offline = run_irl(cfg.irl, [Path(expert_bag)], tmp_path / "offline", progress=False,

@@ -8,7 +8,8 @@ from epuck_sim.config import SimConfig
 from epuck_sim.tasks import get_task
 from irl_trainer.irl import adapters
 from irl_trainer.irl.rollouts import collect_episodes
-from irl_trainer.loop import IRLConfig, run_irl
+from irl_trainer.algorithm.config import IRLConfig
+from irl_trainer.algorithm.rounds import run_irl
 from irl_trainer.reward_net import load_reward_net
 
 EPISODE_STEPS = 800

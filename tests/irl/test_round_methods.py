@@ -136,7 +136,7 @@ def test_a_script_without_a_main_guard_can_run_the_loop(expert_bag: Path, tmp_pa
     script.write_text(
         "from pathlib import Path\n"
         "from irl_trainer.algorithm.config import IRLConfig\n"
-        "from irl_trainer.loop import run_irl\n"
+        "from irl_trainer.algorithm.rounds import run_irl\n"
         "cfg = IRLConfig(task='navigation', mode='continuous', rounds=2, robot_steps_per_round=480,\n"
         "                ppo_arenas=1, ppo_epochs=2, collect_episodes=1, eval_episodes=1,\n"
         "                coverage_per_source=200, epic_samples=16, ppo={'robot_steps_per_update': 240})\n"

@@ -22,7 +22,8 @@ from irl_trainer.cli import main
 from irl_trainer.irl import adapters
 from irl_trainer.irl.reward_env import LearnedRewardEnv, ppo_reward
 from irl_trainer.irl.rollouts import collect_episodes
-from irl_trainer.loop import IRLConfig, run_irl
+from irl_trainer.algorithm.config import IRLConfig
+from irl_trainer.algorithm.rounds import run_irl
 from policy_node.actor import load_actor
 from policy_node.irl_features import features_from_obs
 

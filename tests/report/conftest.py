@@ -1,6 +1,6 @@
 """Shared run root for the report tests: what the real offline IRL loop writes (tinyloop.py).
 
-`runs_root` runs irl_trainer.loop.run_irl at a tiny budget for the paper's two settings, once
+`runs_root` runs irl_trainer.algorithm.rounds.run_irl at a tiny budget for the paper's two settings, once
 per session; `report_dir` is the report built from it.
 """
 from __future__ import annotations

@@ -10,7 +10,8 @@ from pathlib import Path
 
 from irl_trainer.algorithm import run_paths
 from irl_trainer.algorithm.transfer import read_run
-from irl_trainer.loop import IRLConfig, run_irl
+from irl_trainer.algorithm.config import IRLConfig
+from irl_trainer.algorithm.rounds import run_irl
 from irl_trainer.report import build_report, load_run
 
 from .tinyloop import TINY_BUDGET

@@ -2,7 +2,7 @@
 
 The demonstrations are simulated episodes of the scripted demonstrator written as a contract
 bag by the product's writer (irl_trainer.data.write_rollout_bag); the run is
-irl_trainer.loop.run_irl itself (format swarm-irl-run/2: metrics.json, reward nets, policies,
+irl_trainer.algorithm.rounds.run_irl itself (format swarm-irl-run/2: metrics.json, reward nets, policies,
 learner bags). Nothing is made up: every number the report tests compare comes from the loop.
 """
 from __future__ import annotations
@@ -13,7 +13,8 @@ from epuck_sim.config import SimConfig
 from epuck_sim.tasks import get_task
 from irl_trainer.irl import adapters
 from irl_trainer.irl.rollouts import collect_episodes
-from irl_trainer.loop import IRLConfig, run_irl
+from irl_trainer.algorithm.config import IRLConfig
+from irl_trainer.algorithm.rounds import run_irl
 
 #: (task, mode, reward architecture): the navigation run has the linear reward (its weights table);
 #: foraging, the task not in the paper, runs the same loop and report with the 5-32-32-1 net

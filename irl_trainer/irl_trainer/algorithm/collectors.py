@@ -30,6 +30,7 @@ from typing import Any, Callable, Protocol, Sequence
 from epuck_sim.config import SimConfig
 
 from ..data.types import complete_episodes
+from ..loop import run_episodes
 from . import run_paths
 
 Log = Callable[[str], None]
@@ -120,7 +121,6 @@ class SimCollector:
 
     def collect(self, k: int, run: Any, actor_path: Path, reward_path: Path) -> Collected:
         from ..irl import adapters
-        from ..loop import run_episodes
         cfg = run.cfg
         actor = adapters.load_actor_policy(actor_path)
         seed = collection_seed(cfg.seed, k)

@@ -32,7 +32,6 @@ own files. An older metrics.json (paths as the run was given them) is upgraded w
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import signal
 import threading
@@ -48,14 +47,17 @@ from epuck_sim.tasks import get_task
 from epuck_sim.files import jsonable, write_json
 from epuck_sim.provenance import package_versions
 
+from .. import loop as L
 from .. import metrics as M
+from ..bags.digest import sha256_file
 from ..irl.selection import select_round
 from ..irl.sequences import features
 from ..reward_net import (RewardNet, average_reward_nets, discriminator_accuracy, load_reward_net,
                           save_reward_net, torch_threads, train_reward_net)
 from ..data.types import complete_episodes
 from . import run_paths
-from .collectors import Collected, Collector, evaluation_sim_config, learner_sim_config
+from .collectors import Collected, Collector, SimCollector, evaluation_sim_config, learner_sim_config
+from .config import IRLConfig
 
 METRICS_FILE, RUN_FORMAT = run_paths.METRICS_FILE, run_paths.RUN_FORMAT
 
@@ -100,7 +102,6 @@ class Carry:
 
 def run_round(k: int, ctx: RunContext, carry: Carry, collector: Collector) -> dict[str, Any]:
     """Round k: PPO, collection, scores, omega_{k+1}; returns the round's record."""
-    from .. import loop as L
     cfg, out, timer = ctx.cfg, ctx.out_dir, ctx.timer
     pr = ctx.ppo_reward
     t_round, phases_before = time.perf_counter(), dict(timer.totals)
@@ -256,7 +257,6 @@ def _log(text: str) -> None:
 
 def _run(cfg: Any, expert: Any, out_dir: Path, collector: Collector, fresh: bool, progress: bool,
          log: Log, timer: Any) -> dict[str, Any]:
-    from .. import loop as L
     out_dir.mkdir(parents=True, exist_ok=True)
     timer = timer if timer is not None else L.PhaseTimer()
     overrides = dict(L.arena_overrides(cfg))
@@ -353,7 +353,6 @@ def _run(cfg: Any, expert: Any, out_dir: Path, collector: Collector, fresh: bool
 
 def rebuild(ctx: RunContext, records: list[dict[str, Any]]) -> Carry:
     """omega_k, the label-0 rows and the histories after the finished rounds, from their files."""
-    from .. import loop as L
     from ..irl import adapters
     from policy_node.irl_features import apply_mode
     cfg = ctx.cfg
@@ -480,14 +479,6 @@ def supersede(out_dir: Path) -> Path:
 
 # ---------------------------------------------------------------------------- files
 
-def sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def artefact_hashes(out_dir: Path, paths: list[Any]) -> dict[str, str]:
     """{path relative to out_dir: sha256} of the given files and of every file in bag dirs."""
     out: dict[str, str] = {}
@@ -499,15 +490,6 @@ def artefact_hashes(out_dir: Path, paths: list[Any]) -> dict[str, str]:
         for f in files:
             out[run_paths.store(f, out_dir)] = sha256_file(f)
     return out
-
-
-def bag_sha256(bag: Path) -> str:
-    """One sha256 over a bag directory's files (names and contents, sorted)."""
-    h = hashlib.sha256()
-    for f in sorted(q for q in Path(bag).rglob("*") if q.is_file()):
-        h.update(str(f.relative_to(bag)).encode())
-        h.update(bytes.fromhex(sha256_file(f)))
-    return h.hexdigest()
 
 
 def write_metrics(out_dir: Path, data: dict[str, Any]) -> None:
@@ -566,3 +548,20 @@ class _sigterm_as_interrupt:
     @staticmethod
     def _raise(signum: int, _frame: Any) -> None:
         raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def run_irl(cfg: IRLConfig, expert_bags: list[Path], out_dir: Path, progress: bool = True,
+            write_bags: bool = True, fresh: bool = False,
+            log: Callable[[str], None] | None = None, invalid: str = "refuse") -> dict[str, Any]:
+    """Run (or resume) the offline loop into out_dir; returns the metrics.json dict.
+
+    The rounds are :func:`run` with the SimCollector (pi_k rolled out in the learner's
+    simulator, written as a bag, read back with the loader). Rerunning into the same out_dir
+    continues after the last finished round; fresh=True starts again.
+    """
+    timer = L.PhaseTimer()
+    with timer.time("bag_io"):
+        expert = L.load_expert(expert_bags, cfg.task, cfg.mode, trim=bool(cfg.trim_at_completion),
+                               invalid=invalid)
+    return run(cfg, expert, out_dir, SimCollector(write_bags=write_bags), fresh=fresh,
+               progress=progress, log=log or L.logger.info, timer=timer)

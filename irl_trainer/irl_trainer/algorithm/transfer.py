@@ -38,6 +38,7 @@ from epuck_sim.files import write_json
 from epuck_sim.provenance import package_versions
 from epuck_sim.tasks import get_task
 
+from ..loop import expand_bags, make_ppo_config
 from . import run_paths
 
 TRANSFER_FILE = "transfer.json"
@@ -229,7 +230,6 @@ def learned_reward(run: SourceRun) -> tuple[Any, dict[str, Any]]:
 
 def ppo_config(run: SourceRun, tcfg: TransferConfig, seed: int) -> Any:
     """The PPOConfig of one transfer policy: the run's PPO options with the transfer budget."""
-    from ..loop import make_ppo_config
     cfg = dataclasses.replace(run.cfg, robot_steps_per_round=budget_steps(run, tcfg),
                               ppo_epochs=int(tcfg.ppo_epochs or run.cfg.ppo_epochs), seed=int(seed))
     return make_ppo_config(cfg, 0)
@@ -338,7 +338,6 @@ def train_bc_actor(run: SourceRun, tcfg: TransferConfig, log: Log) -> tuple[Any,
     """Behaviour cloning on the run's expert bags (their cmd_vel), saved under transfer/bc/."""
     from ..data.transitions import transitions_from_trajectories
     from ..irl import adapters
-    from ..loop import expand_bags
     from .bc import BCConfig, train_bc
     bags = expand_bags(run.expert_bags)
     trajectories, _arena, _acc = adapters.read_demonstrations(bags, run.task)

@@ -8,6 +8,7 @@ a generator seeded by the world seed, so ``SwarmWorld(cfg, M, seed=s)`` replays 
 """
 from __future__ import annotations
 
+import copy
 import math
 from typing import Any, Callable
 
@@ -120,7 +121,6 @@ class SwarmWorld:
         physics space, noise generator reseeded): the result equals a new
         ``SwarmWorld(cfg, M, seed)``. Without, every arena moves on to its next episode.
         """
-        shape = (self.num_arenas, self.num_robots)
         first = not hasattr(self, "arena_episode")
         if seed is not None or first:
             self.seed = self._check_seed(seed if seed is not None else self.seed)
@@ -128,8 +128,50 @@ class SwarmWorld:
             self._noise_rng = np.random.default_rng([self.seed, _NOISE_STREAM])
         else:
             self.arena_episode += 1
-        if not first:                    # the constructor's space is still fresh
+        self._start_all(rebuild=not first)   # the constructor's space is still fresh
+
+    def episode_start(self) -> dict[str, Any]:
+        """The last full reset as JSON-able data: seed, episode index of every arena and the
+        sensor-noise generator's state before that reset drew from it.
+
+        A full reset builds a fresh physics space and lays every arena out from (seed, arena,
+        episode), so this data alone determines the world at that instant; with the commands
+        since then it determines the world now (what resumable training checkpoints, see
+        `BatchedSwarmEnv.snapshot`). A mid-episode pymunk space cannot be saved instead: its
+        joints' accumulated impulses are opaque to pymunk's Python API.
+        """
+        return copy.deepcopy(self._episode_start)
+
+    def restore_episode_start(self, start: dict[str, Any]) -> None:
+        """Redo the full reset that `episode_start()` described (same seed, episodes, noise
+        state; fresh space), bit for bit. ValueError names what does not fit this world."""
+        if not isinstance(start, dict) or not {"seed", "arena_episode", "noise_rng"} <= start.keys():
+            raise ValueError("SwarmWorld.restore_episode_start: expected a dict with seed, arena_episode and "
+                             f"noise_rng (got {type(start).__name__} {sorted(start) if isinstance(start, dict) else ''})")
+        seed = self._check_seed(start["seed"])
+        episodes = start["arena_episode"]
+        if (not isinstance(episodes, list) or len(episodes) != self.num_arenas
+                or not all(isinstance(e, int) and not isinstance(e, bool) and e >= 0 for e in episodes)):
+            raise ValueError(f"SwarmWorld.restore_episode_start: arena_episode must be {self.num_arenas} "
+                             f"non-negative ints, one per arena (got {episodes!r})")
+        rng = np.random.default_rng([seed, _NOISE_STREAM])
+        try:
+            rng.bit_generator.state = copy.deepcopy(start["noise_rng"])
+        except (TypeError, ValueError, KeyError) as exc:
+            raise ValueError(f"SwarmWorld.restore_episode_start: noise_rng is not a "
+                             f"{type(rng.bit_generator).__name__} state ({exc})") from None
+        self.seed = seed
+        self.arena_episode = np.asarray(episodes, dtype=np.int64)
+        self._noise_rng = rng
+        self._start_all(rebuild=True)
+
+    def _start_all(self, rebuild: bool) -> None:
+        """Every arena at step 0 of episode arena_episode: fresh space, layouts, sensors."""
+        self._episode_start = {"seed": self.seed, "arena_episode": [int(e) for e in self.arena_episode],
+                               "noise_rng": self._noise_rng.bit_generator.state}
+        if rebuild:
             self.physics.rebuild()
+        shape = (self.num_arenas, self.num_robots)
         self.poses = np.zeros((*shape, 3))
         self.boxes = np.zeros((self.num_arenas, self.num_boxes, 2))
         self.box_collected = np.zeros((self.num_arenas, self.num_boxes), dtype=bool)

@@ -5,7 +5,10 @@ learned reward from a wrapper, never recomputed here), episode ends with
 info["terminal_observation"] for bootstrapping, and info["episode_metrics"] for task metrics.
 One batched actor+critic forward serves all M*N robots per step; every `robot_steps_per_update`
 robot-transitions the K-epoch update runs. With out_dir it writes checkpoints (resumable after
-SIGKILL), progress.csv, the final actor.safetensors, metadata.json and eval.json.
+SIGKILL), progress.csv, the final actor.safetensors, metadata.json and eval.json. A checkpoint
+holds the learner and, for an env with snapshot()/restore() (`BatchedSwarmEnv(fresh_physics=True)`,
+as swarm-train builds it), the environments too, so a resumed run ends with the actor of an
+uninterrupted one, bit for bit (ppo/checkpoint.py says how).
 """
 from __future__ import annotations
 
@@ -42,6 +45,8 @@ EvalFn = Callable[[ActorPolicy], dict]
 RESUMABLE_CHANGES = frozenset({"torch_threads", "parallel_update", "manual_backward", "checkpoint_every",
                                "eval_every", "eval_episodes",
                                "total_robot_steps"})
+# ... of which these may change float rounding, so the resumed result may differ in the last bits
+ROUNDING_CHANGES = frozenset({"torch_threads", "parallel_update", "manual_backward"})
 CSV_FIELDS = ("update", "robot_steps", "wall_time_s", "robot_steps_per_s", "episodes", "mean_return",
               "metric_name", "metric", "action_std", "policy_loss", "value_loss", "explained_variance",
               "approx_kl", "clip_fraction", "entropy", "rollout_s", "inference_s", "update_s", "eval_metric")
@@ -76,6 +81,36 @@ def _reset(env: Any, seed: int) -> np.ndarray:
     if "seed" in inspect.signature(env.reset).parameters:
         return np.asarray(env.reset(seed=seed), np.float32)
     return np.asarray(env.reset(), np.float32)
+
+
+def _can_snapshot(env: Any) -> bool:
+    """env's own class has snapshot() and restore() (a wrapper that only forwards them through
+    __getattr__ would restore the inner env without its own state, so it does not count)."""
+    return callable(getattr(type(env), "snapshot", None)) and callable(getattr(type(env), "restore", None))
+
+
+def _restore_env(env: Any, record: dict[str, Any], tensors: dict[str, torch.Tensor], cfg: PPOConfig,
+                 json_name: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """Put env where the checkpoint left it: (obs, running episode returns). Without a saved
+    env state (older checkpoint, or an env that cannot snapshot) fresh episodes start instead,
+    with a note: the result then differs from an uninterrupted run."""
+    saved = ckpt.env_snapshot(record, tensors)
+    update = int(record["update"])
+    if saved is not None and _can_snapshot(env):
+        try:
+            obs = np.asarray(env.restore(saved.state, saved.actions), np.float32)
+        except ValueError as exc:
+            raise ckpt.ResumeError(f"{json_name}: its environment state does not fit this run ({exc}); rerun with "
+                                   "the settings it was made with, or pass --no-resume / resume=False") from None
+        if obs.shape[0] != saved.ep_return.shape[0]:
+            raise ckpt.ResumeError(f"{json_name}: {saved.ep_return.shape[0]} saved episode returns for "
+                                   f"{obs.shape[0]} robots")
+        return obs, saved.ep_return
+    why = ("the checkpoint holds no environment state" if saved is None
+           else f"{type(env).__name__} has no snapshot()/restore()")
+    print(f"[swarm-train] note: {why}; resumed episodes start afresh (seed derived from seed {cfg.seed} and "
+          f"update {update}), so the result will differ from an uninterrupted run", file=sys.stderr)
+    return _reset(env, _episode_seed(cfg.seed, update)), None
 
 
 def _episode_seed(seed: int, update: int) -> int:
@@ -164,7 +199,7 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
                              f"this run (obs_dim {obs_dim}, noise {cfg.noise})")
         actor.load_state_dict(init_actor.actor.state_dict())
 
-    start_update, robot_steps, history, resumed_from = 0, 0, [], None
+    start_update, robot_steps, history, resumed_from, saved_returns = 0, 0, [], None, None
     timings = {"rollout_s": 0.0, "inference_s": 0.0, "rollout_cpu_s": 0.0, "update_s": 0.0, "update_cpu_s": 0.0,
                "eval_s": 0.0, "checkpoint_s": 0.0}
     if out and resume:
@@ -177,14 +212,19 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
             if changed:
                 raise ckpt.ResumeError(f"{ckpt_dir}: checkpoint was made with different PPOConfig field(s) "
                                        f"{changed}; pass resume=False (--no-resume) or use another output directory")
+            name = f"{ckpt_dir}/ckpt_{int(record['update']):06d}.json"
+            obs, saved_returns = _restore_env(env, record, tensors, cfg, name)
             ckpt.apply_checkpoint(tensors, actor, critic, learner.optimizer, learner.generator)
             start_update, robot_steps = int(record["update"]), int(record["robot_steps"])
             timings.update(record.get("timings", {}))
             history = _read_csv(out / "progress.csv", start_update)
             resumed_from = start_update
-            obs = _reset(env, _episode_seed(cfg.seed, start_update))
             print(f"[swarm-train] resumed from checkpoint at update {start_update} ({robot_steps} robot-steps)",
                   file=sys.stderr)
+            rounding = sorted(k for k in ROUNDING_CHANGES if saved_cfg.get(k) != getattr(cfg, k))
+            if rounding:
+                print(f"[swarm-train] note: {', '.join(rounding)} changed since the checkpoint; float rounding may "
+                      "differ, so the result may differ slightly from an uninterrupted run", file=sys.stderr)
     if out:
         out.mkdir(parents=True, exist_ok=True)
         if resumed_from is None:  # starting over: stale checkpoints must not outrank the new ones
@@ -204,13 +244,15 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
         policy = learner.policy(cfg, robot_steps, task)
         meta = {**base_meta, "robot_steps": robot_steps, "timings": timings,
                 "action_std": policy.action_std}
+        snap = env.snapshot() if _can_snapshot(env) else None
+        env_part = ckpt.EnvSnapshot(snap[0], snap[1], ep_return) if snap is not None else None
         ckpt.save_checkpoint(ckpt_dir, update, actor, critic, learner.optimizer, learner.generator,
-                             meta, policy.metadata())
+                             meta, policy.metadata(), env=env_part)
         timings["checkpoint_s"] += time.perf_counter() - t0
 
     buf = RolloutBuffer(steps_per_rollout, num_robots, obs_dim)
     terminal_values = np.zeros((steps_per_rollout, num_robots), np.float32)
-    ep_return = np.zeros(num_robots, np.float64)
+    ep_return = np.zeros(num_robots, np.float64) if saved_returns is None else saved_returns.copy()
     last_eval: dict[str, Any] | None = None
     wall0 = time.perf_counter() - float(history[-1]["wall_time_s"]) if history else time.perf_counter()
 
@@ -414,7 +456,7 @@ def _main(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
     except (ValueError, OSError) as exc:
         print(f"swarm-train: {exc}", file=sys.stderr)
         return 2
-    env = BatchedSwarmEnv(sim_cfg, num_arenas=args.num_arenas, seed=cfg.seed)
+    env = BatchedSwarmEnv(sim_cfg, num_arenas=args.num_arenas, seed=cfg.seed, fresh_physics=True)
     command = "swarm-train " + " ".join(sys.argv[1:] if argv is None else argv)
     try:
         result = train(cfg, env, out_dir=args.out, progress=not args.no_progress, resume=not args.no_resume,

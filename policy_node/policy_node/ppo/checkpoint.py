@@ -1,10 +1,20 @@
-"""Training checkpoints: safetensors (actor, critic, Adam moments, sampler RNG) + a JSON sidecar.
+"""Training checkpoints: safetensors (actor, critic, Adam moments, sampler RNG, environment) + a JSON sidecar.
 
 Files are `ckpt_<update:06d>.safetensors` then `ckpt_<update:06d>.json`, each written to a
 temporary name and renamed, the JSON last: a checkpoint exists only once its JSON does, and the
 JSON holds the SHA-256 of its tensor file. So a run killed at any instant (SIGKILL included)
 leaves either the new checkpoint complete or the previous one intact, and `latest_checkpoint`
 skips anything damaged. Loading validates every tensor before touching the live modules.
+
+Exact resume also needs the environments where they were. A pymunk space in mid-episode
+cannot be saved: its joints' accumulated impulses (which warm-start the next step) are opaque
+to pymunk's Python API, and a space rebuilt from every body's position, angle and velocities,
+or copied by pymunk itself, already differs after one step (bench/bench_resume.py). So the
+env (`BatchedSwarmEnv(fresh_physics=True)`, as swarm-train builds it) starts every episode in a
+fresh space, which makes an episode start a few numbers (seed, episode index per arena, the
+noise generator's state: the JSON's "env_state"), and the checkpoint adds the actions stepped
+since then (`env.actions`, float64, at most one episode) and the running episode returns
+(`train.ep_return`); resuming rebuilds that start and replays the actions, bit for bit.
 """
 from __future__ import annotations
 
@@ -13,9 +23,11 @@ import json
 import os
 import re
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
+import numpy as np
 import torch
 from safetensors.torch import save as _st_save
 
@@ -26,6 +38,9 @@ from .tensorfile import check_tensors, load_tensors
 CRITIC_PREFIX = "critic."
 OPTIM_PREFIX = "optim."
 RNG_KEY = "rng.sampler"
+ENV_ACTIONS_KEY = "env.actions"
+EP_RETURN_KEY = "train.ep_return"
+ENV_STATE = "env_state"
 MAX_CHECKPOINT_BYTES = 256 * 1024 * 1024
 _NAME = re.compile(r"^ckpt_(\d{6,})\.json$")
 
@@ -49,7 +64,7 @@ def _flat_params(actor: Actor, critic: Critic) -> list[torch.nn.Parameter]:
 
 def checkpoint_tensors(actor: Actor, critic: Critic, optimizer: torch.optim.Optimizer,
                        generator: torch.Generator) -> dict[str, torch.Tensor]:
-    """Everything needed to continue training exactly, as named tensors."""
+    """The learner's state (networks, optimizer, sampler RNG) as named tensors."""
     tensors = {ACTOR_PREFIX + k: v.detach().clone() for k, v in actor.state_dict().items()}
     tensors.update({CRITIC_PREFIX + k: v.detach().clone() for k, v in critic.state_dict().items()})
     state = optimizer.state_dict()["state"]
@@ -63,12 +78,20 @@ def checkpoint_tensors(actor: Actor, critic: Critic, optimizer: torch.optim.Opti
 
 def save_checkpoint(ckpt_dir: str | os.PathLike, update: int, actor: Actor, critic: Critic,
                     optimizer: torch.optim.Optimizer, generator: torch.Generator,
-                    meta: dict[str, Any], header: dict[str, str], keep: int = 2) -> Path:
-    """Write checkpoint `update` atomically; keep the newest `keep` checkpoints. Returns the JSON path."""
+                    meta: dict[str, Any], header: dict[str, str], keep: int = 2,
+                    env: EnvSnapshot | None = None) -> Path:
+    """Write checkpoint `update` atomically; keep the newest `keep` checkpoints. Returns the JSON path.
+
+    env (optional) is the environments' snapshot: its JSON state goes into the sidecar, its
+    actions and episode returns into the tensor file."""
     ckpt_dir = Path(ckpt_dir)
     ckpt_dir.mkdir(parents=True, exist_ok=True)
-    data = _st_save(checkpoint_tensors(actor, critic, optimizer, generator),
-                    metadata={**header, "format": CHECKPOINT_FORMAT})
+    tensors = checkpoint_tensors(actor, critic, optimizer, generator)
+    if env is not None:
+        tensors[ENV_ACTIONS_KEY] = torch.from_numpy(np.ascontiguousarray(env.actions, dtype=np.float64))
+        tensors[EP_RETURN_KEY] = torch.from_numpy(np.ascontiguousarray(env.ep_return, dtype=np.float64))
+        meta = {**meta, ENV_STATE: env.state}
+    data = _st_save(tensors, metadata={**header, "format": CHECKPOINT_FORMAT})
     stem = f"ckpt_{update:06d}"
     _atomic_write(ckpt_dir / f"{stem}.safetensors", data)
     record = {**meta, "format": CHECKPOINT_FORMAT, "update": update,
@@ -127,7 +150,48 @@ def validate_checkpoint_tensors(tensors: dict[str, torch.Tensor], actor: Actor, 
     rng = tensors[RNG_KEY]
     if rng.dtype != torch.uint8 or rng.ndim != 1:
         raise ValueError(f"{source}: tensor '{RNG_KEY}' must be a 1-D uint8 RNG state")
-    check_tensors({k: v for k, v in tensors.items() if k != RNG_KEY}, expected, source)
+    _check_env_tensors(tensors, source)
+    check_tensors({k: v for k, v in tensors.items() if k not in (RNG_KEY, *_ENV_KEYS)}, expected, source)
+
+
+_ENV_KEYS = (ENV_ACTIONS_KEY, EP_RETURN_KEY)
+
+
+def _check_env_tensors(tensors: dict[str, torch.Tensor], source: str) -> None:
+    """The environment tensors: both or neither, float64, actions (T, B, 2), returns (B,) finite."""
+    present = [k for k in _ENV_KEYS if k in tensors]
+    if not present:
+        return
+    if len(present) != len(_ENV_KEYS):
+        raise ValueError(f"{source}: tensor '{present[0]}' without {sorted(set(_ENV_KEYS) - set(present))}")
+    actions, ep_return = tensors[ENV_ACTIONS_KEY], tensors[EP_RETURN_KEY]
+    for name, t in ((ENV_ACTIONS_KEY, actions), (EP_RETURN_KEY, ep_return)):
+        if t.dtype != torch.float64:
+            raise ValueError(f"{source}: tensor '{name}' has dtype {t.dtype}, expected float64")
+    if ep_return.ndim != 1 or not bool(torch.isfinite(ep_return).all()):
+        raise ValueError(f"{source}: tensor '{EP_RETURN_KEY}' must be 1-D and finite (got shape {tuple(ep_return.shape)})")
+    if actions.ndim != 3 or actions.shape[1:] != (ep_return.shape[0], 2):
+        raise ValueError(f"{source}: tensor '{ENV_ACTIONS_KEY}' must have shape (T, {ep_return.shape[0]}, 2) "
+                         f"(got {tuple(actions.shape)})")
+
+
+@dataclass(frozen=True)
+class EnvSnapshot:
+    """What a checkpoint holds of the environments: env.snapshot()'s JSON state and actions,
+    and the trainer's running episode return per row."""
+
+    state: dict[str, Any]
+    actions: np.ndarray
+    ep_return: np.ndarray
+
+
+def env_snapshot(record: dict[str, Any], tensors: dict[str, torch.Tensor]) -> EnvSnapshot | None:
+    """The environment part of a validated checkpoint; None when it has none (an older
+    checkpoint, or an env without snapshot())."""
+    state = record.get(ENV_STATE)
+    if not isinstance(state, dict) or ENV_ACTIONS_KEY not in tensors:
+        return None
+    return EnvSnapshot(state, tensors[ENV_ACTIONS_KEY].numpy().copy(), tensors[EP_RETURN_KEY].numpy().copy())
 
 
 def apply_checkpoint(tensors: dict[str, torch.Tensor], actor: Actor, critic: Critic,

@@ -79,7 +79,7 @@ def test_resume_after_sigint_or_sigkill_ends_with_the_uninterrupted_actor(tmp_pa
         _, err = proc.communicate(timeout=300)
         assert proc.returncode == 0, err
         assert f"resumed from checkpoint at update {resumed_at[signum]}" in err
-        pass  #                                   # nothing inexact to report
+        assert "note:" not in err, err                                   # nothing inexact to report
         actor = load_file(str(outs[signum] / "actor.safetensors"))
         assert actor.keys() == expected.keys()
         assert all(torch.equal(actor[k], expected[k]) for k in expected), f"{signum.name}: actor differs"

@@ -190,3 +190,41 @@ def test_act_checks_shape_and_clips():
     actions = policy.act(np.random.default_rng(0).normal(size=(50, 8)) * 10, deterministic=False)
     assert actions.shape == (50, 2) and np.all(np.abs(actions) <= 1.0)
     assert ACTOR_FORMAT == policy.metadata()["format"]
+
+
+# --- the environments' part of a checkpoint -------------------------------------------------
+
+def env_part(steps=3, rows=4):
+    rng = np.random.default_rng(0)
+    return ckpt.EnvSnapshot({"world": {"seed": 2**70}}, rng.uniform(-1, 1, (steps, rows, 2)), rng.normal(size=rows))
+
+
+def test_env_snapshot_round_trip_is_exact(tmp_path):
+    actor, critic, opt, gen = trained_learner()
+    part = env_part()
+    path = ckpt.save_checkpoint(tmp_path, 1, actor, critic, opt, gen, {"robot_steps": 1}, {}, env=part)
+    record, tensors = ckpt.read_checkpoint(path, Actor(2), Critic(2))
+    back = ckpt.env_snapshot(record, tensors)
+    assert back.state == part.state                        # big ints (PCG64 states) survive JSON
+    np.testing.assert_array_equal(back.actions, part.actions)
+    np.testing.assert_array_equal(back.ep_return, part.ep_return)
+    assert back.actions.dtype == back.ep_return.dtype == np.float64
+    plain = ckpt.save_checkpoint(tmp_path, 2, actor, critic, opt, gen, {"robot_steps": 2}, {})
+    assert ckpt.env_snapshot(*ckpt.read_checkpoint(plain, Actor(2), Critic(2))) is None
+
+
+@pytest.mark.parametrize("mutate, match", [
+    (lambda t: t.pop(ckpt.EP_RETURN_KEY), r"'env\.actions' without \['train\.ep_return'\]"),
+    (lambda t: t.update({ckpt.ENV_ACTIONS_KEY: t[ckpt.ENV_ACTIONS_KEY].float()}), "dtype torch.float32, expected float64"),
+    (lambda t: t.update({ckpt.ENV_ACTIONS_KEY: t[ckpt.ENV_ACTIONS_KEY][:, :3]}), r"shape \(T, 4, 2\)"),
+    (lambda t: t[ckpt.EP_RETURN_KEY].__setitem__(0, float("inf")), "1-D and finite"),
+])
+def test_bad_env_tensors_are_rejected_by_name(tmp_path, mutate, match):
+    actor, critic, opt, gen = trained_learner()
+    tensors = ckpt.checkpoint_tensors(actor, critic, opt, gen)
+    part = env_part()
+    tensors[ckpt.ENV_ACTIONS_KEY] = torch.from_numpy(part.actions)
+    tensors[ckpt.EP_RETURN_KEY] = torch.from_numpy(part.ep_return)
+    mutate(tensors)
+    with pytest.raises(ValueError, match=match):
+        ckpt.validate_checkpoint_tensors(tensors, actor, critic, "x.safetensors")

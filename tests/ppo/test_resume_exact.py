@@ -8,10 +8,15 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 import torch
 from safetensors.torch import load_file
 
-from policy_node.ppo.checkpoint import ENV_ACTIONS_KEY, list_checkpoints
+from epuck_sim.config import SimConfig
+from epuck_sim.vec_env import BatchedSwarmEnv
+from policy_node.ppo.checkpoint import ENV_ACTIONS_KEY, ResumeError, list_checkpoints
+from policy_node.ppo.config import PPOConfig
+from policy_node.train import train
 
 SWARM_TRAIN = str(Path(sys.executable).with_name("swarm-train"))
 # 4 robots, 10 steps per update, 60 updates, a checkpoint every 5; 37-step episodes (prime), so
@@ -84,3 +89,30 @@ def test_resume_after_sigint_or_sigkill_ends_with_the_uninterrupted_actor(tmp_pa
         assert actor.keys() == expected.keys()
         assert all(torch.equal(actor[k], expected[k]) for k in expected), f"{signum.name}: actor differs"
         assert log_rows(outs[signum]) == log_rows(tmp_path / "ref")     # returns, losses: every update
+
+
+# --- train() as a library: what it says when a resume cannot be exact --------------------------
+
+def _tiny(total):
+    return PPOConfig(total_robot_steps=total, robot_steps_per_update=60, epochs=1, eval_every=0, checkpoint_every=1)
+
+
+def test_resume_without_env_state_says_it_is_not_exact(tmp_path, capsys):
+    cfg = SimConfig(task="navigation", num_robots=3, episode_steps=15)
+    train(_tiny(120), BatchedSwarmEnv(cfg, 2, seed=0), out_dir=tmp_path, progress=False, eval_fn=lambda p: {})
+    capsys.readouterr()
+    again = train(_tiny(180), BatchedSwarmEnv(cfg, 2, seed=0), out_dir=tmp_path, progress=False, eval_fn=lambda p: {})
+    assert again.resumed_from_update == 2
+    err = capsys.readouterr().err      # without fresh_physics the auto-reset at step 15 kept the old space
+    assert "note: the checkpoint holds no environment state" in err and "will differ" in err
+
+
+def test_resume_into_another_env_is_refused_by_name(tmp_path):
+    cfg = SimConfig(task="navigation", num_robots=3, episode_steps=15)
+    train(_tiny(120), BatchedSwarmEnv(cfg, 2, seed=0, fresh_physics=True), out_dir=tmp_path, progress=False,
+          eval_fn=lambda p: {})
+    before = sorted(p.name for p in (tmp_path / "checkpoints").iterdir())
+    with pytest.raises(ResumeError, match=r"ckpt_000002\.json: its environment state does not fit.*num_arenas"):
+        train(_tiny(180), BatchedSwarmEnv(cfg.replace(num_robots=2), 3, seed=0, fresh_physics=True),
+              out_dir=tmp_path, progress=False, eval_fn=lambda p: {})
+    assert sorted(p.name for p in (tmp_path / "checkpoints").iterdir()) == before

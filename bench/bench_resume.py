@@ -10,7 +10,8 @@
 2. cost: one checkpoint of the default networks (PPOConfig defaults, 11 inputs) with and without
    the environments' part at its largest (an episode of 800 steps less one, 20 robots): file
    bytes and save time (median of repeats, fsync included); and restore time (replaying those
-   steps).
+   steps). reset_cost: CPU time of the full reset an episode end now costs, against the old
+   all-arena auto-reset and one step.
 3. --train-task T: the expert command of recordings/experts/T/COMMAND.md run twice in-process
    (swarm-train's env and defaults, --robot-steps to shorten it), once with the old auto-reset
    (fresh_physics=False) and once with the new one; relative L2 distance of the two actors, their
@@ -151,6 +152,24 @@ def checkpoint_cost(repeats: int) -> dict:
     return out
 
 
+def reset_cost(repeats: int) -> dict:
+    """CPU ms of a full reset (fresh space, what fresh_physics does at an episode end) against
+    the old all-arena auto-reset (reset_arenas), and of one step, 4 arenas x 5 robots, searching."""
+    from epuck_sim.world import SwarmWorld
+    world = SwarmWorld(SimConfig(task="searching", num_robots=ROBOTS), num_arenas=ARENAS, seed=0)
+
+    def cpu_ms(fn, n):
+        t0 = time.process_time()
+        for _ in range(n):
+            fn()
+        return (time.process_time() - t0) / n * 1e3
+
+    v, w = np.full((ARENAS, ROBOTS), 0.1), np.full((ARENAS, ROBOTS), 0.5)
+    return {"full_reset_ms": cpu_ms(world.reset, repeats),
+            "reset_arenas_all_ms": cpu_ms(lambda: world.reset_arenas(np.arange(ARENAS)), repeats),
+            "step_ms": cpu_ms(lambda: world.step(v, w), 10 * repeats)}
+
+
 def _rel_l2(a: dict, b: dict) -> float:
     num = sum(float(((a[k] - b[k]) ** 2).sum()) for k in a)
     den = sum(float((a[k] ** 2).sum()) for k in a)
@@ -192,7 +211,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robot-steps", type=int, default=PPOConfig.total_robot_steps)
     args = parser.parse_args(argv)
     run = BenchRun("resume", sys.argv if argv is None else ["bench/bench_resume.py", *argv])
-    report = {"physics_restore": physics_restore(), "checkpoint_cost": checkpoint_cost(args.repeats)}
+    report = {"physics_restore": physics_restore(), "checkpoint_cost": checkpoint_cost(args.repeats),
+              "reset_cost": reset_cost(5 * args.repeats)}
     if args.train_task:
         report["training_change"] = train_change(args.train_task, args.robot_steps)
     run.finish(report)

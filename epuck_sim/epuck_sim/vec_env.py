@@ -92,7 +92,7 @@ class BatchedSwarmEnv:
                 world.reset()                  # a fresh space: this start is a few numbers
                 self._actions.clear()
             else:
-                world.reset_arenas(finished)   # the space keeps its history: not replayable from here
+                world.reset_arenas(finished)   # same space: replayable only from the last full reset
                 self._replayable = self.fresh_physics and self._replayable
                 if not self._replayable:
                     self._actions.clear()

@@ -11,7 +11,7 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -57,6 +57,9 @@ def jsonable(x: Any) -> Any:
     return x
 
 
-def write_json(path: str | os.PathLike, data: Any, *, sort_keys: bool = False) -> Path:
-    """`data` as indented, standard JSON (see :func:`jsonable`), written atomically."""
-    return atomic_write_text(path, json.dumps(jsonable(data), indent=2, sort_keys=sort_keys, allow_nan=False) + "\n")
+def write_json(path: str | os.PathLike, data: Any, *, sort_keys: bool = False,
+               default: Callable[[Any], Any] | None = None) -> Path:
+    """`data` as indented, standard JSON (see :func:`jsonable`), written atomically; `default`
+    as json.dumps takes it, for other objects."""
+    text = json.dumps(jsonable(data), indent=2, sort_keys=sort_keys, allow_nan=False, default=default)
+    return atomic_write_text(path, text + "\n")

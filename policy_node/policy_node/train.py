@@ -28,6 +28,7 @@ import numpy as np
 import torch
 
 from epuck_sim.interrupts import Interrupted, StopSignals
+from epuck_sim.files import write_json
 from epuck_sim.output_paths import check_output_dir
 from epuck_sim.provenance import git_revision, package_versions
 from epuck_sim.tasks import get_task, task_names
@@ -143,12 +144,6 @@ class _Learner:
         copy = Actor(self.actor.obs_dim, self.actor.hidden, learned_std=self.actor.log_std is not None)
         copy.load_state_dict(self.actor.state_dict())
         return ActorPolicy(copy, action_std=std, task=task)
-
-
-def _write_json(path: Path, data: dict[str, Any]) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=True, default=str))
-    tmp.replace(path)
 
 
 def _rewrite_csv(path: Path, rows: list[dict[str, Any]]) -> None:
@@ -343,7 +338,8 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
             head = headline_metric(last_eval.get("summary", last_eval), task)
             row["eval_metric"] = head[1] if head else ""
             if out:
-                _write_json(out / "eval.json", {"update": update, "robot_steps": robot_steps, **last_eval})
+                write_json(out / "eval.json", {"update": update, "robot_steps": robot_steps, **last_eval},
+                           sort_keys=True, default=str)
         history.append(row)
         if out:
             with open(out / "progress.csv", "a", newline="") as fh:
@@ -362,10 +358,11 @@ def train(cfg: PPOConfig, env: Any, *, out_dir: str | Path | None = None, progre
     wall = time.perf_counter() - wall0
     if out:
         actor_path = policy.save(out / "actor.safetensors")
-        _write_json(out / "metadata.json", {**base_meta, "robot_steps": robot_steps, "updates": update,
+        write_json(out / "metadata.json", {**base_meta, "robot_steps": robot_steps, "updates": update,
                                             "wall_time_s": wall, "timings": timings,
                                             "action_std": policy.action_std, "noise": policy.noise,
-                                            "actor": actor_path.name, "last_eval": last_eval})
+                                            "actor": actor_path.name, "last_eval": last_eval},
+                   sort_keys=True, default=str)
     return TrainResult(policy, robot_steps, update, wall, dict(timings), history, last_eval, out,
                        actor_path, resumed_from)
 

@@ -46,6 +46,7 @@ from policy_node.reward_arch import DEFAULT_ARCH, get_arch
 from epuck_sim.tasks import get_task
 from epuck_sim.files import jsonable, write_json
 from epuck_sim.provenance import package_versions
+from policy_node.ppo.checkpoint import ResumeError  # one "cannot continue this run" error, PPO and IRL
 
 from .. import loop as L
 from .. import metrics as M
@@ -62,10 +63,6 @@ from .config import IRLConfig
 METRICS_FILE, RUN_FORMAT = run_paths.METRICS_FILE, run_paths.RUN_FORMAT
 
 Log = Callable[[str], None]
-
-
-class ResumeError(ValueError):
-    """out_dir holds a run this command cannot continue; the message says why and what to do."""
 
 
 @dataclass

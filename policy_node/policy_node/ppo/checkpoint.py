@@ -31,6 +31,8 @@ import numpy as np
 import torch
 from safetensors.torch import save as _st_save
 
+from epuck_sim.files import atomic_write_bytes
+
 from ..actor import ACTOR_PREFIX, CHECKPOINT_FORMAT
 from .networks import Actor, Critic
 from .tensorfile import check_tensors, load_tensors
@@ -47,15 +49,6 @@ _NAME = re.compile(r"^ckpt_(\d{6,})\.json$")
 
 def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
 
 
 def _flat_params(actor: Actor, critic: Critic) -> list[torch.nn.Parameter]:
@@ -93,11 +86,11 @@ def save_checkpoint(ckpt_dir: str | os.PathLike, update: int, actor: Actor, crit
         meta = {**meta, ENV_STATE: env.state}
     data = _st_save(tensors, metadata={**header, "format": CHECKPOINT_FORMAT})
     stem = f"ckpt_{update:06d}"
-    _atomic_write(ckpt_dir / f"{stem}.safetensors", data)
+    atomic_write_bytes(ckpt_dir / f"{stem}.safetensors", data)
     record = {**meta, "format": CHECKPOINT_FORMAT, "update": update,
               "tensors": f"{stem}.safetensors", "sha256": _sha256(data)}
     json_path = ckpt_dir / f"{stem}.json"
-    _atomic_write(json_path, json.dumps(record, indent=2, sort_keys=True).encode())
+    atomic_write_bytes(json_path, json.dumps(record, indent=2, sort_keys=True).encode())
     for old in list_checkpoints(ckpt_dir)[:-keep] if keep > 0 else []:
         old.unlink(missing_ok=True)
         old.with_suffix(".safetensors").unlink(missing_ok=True)
@@ -211,7 +204,8 @@ def apply_checkpoint(tensors: dict[str, torch.Tensor], actor: Actor, critic: Cri
 
 
 class ResumeError(ValueError):
-    """A run directory's checkpoints cannot be continued (all damaged, or another config)."""
+    """A run directory cannot be continued (its PPO checkpoints all damaged or of another
+    config, or an IRL run of another configuration); the message says why and what to do."""
 
 
 def latest_checkpoint(ckpt_dir: str | os.PathLike, actor: Actor, critic: Critic, log: Callable[[str], None] | None = None

@@ -32,8 +32,9 @@ first observation is published only once every robot has ``min_subscribers`` con
 identity in the graph: an outside monitor of the sensors does not count) and its sensor
 writers are matched with ``min_subscribers + recorders`` readers and with every reader the graph
 shows (matched counts as DDS reports them, which is what delivery needs; a graph listing can
-run ahead of matching), so nothing of episode 0 is lost to discovery. Until then it logs every few seconds what it waits for and how to proceed
-(``-p mode:=realtime`` for outside clients); the description of episode 0 is published
+run ahead of matching), so nothing of episode 0 is lost to discovery. Until then it logs
+every few seconds what it waits for and how to proceed (``-p mode:=realtime`` for outside
+clients); the description of episode 0 is published
 (latched) at start, so a client can read the arena before the first step.
 mode=realtime: a steady-clock timer steps every ``control_period`` with each robot's latest
 command; a robot whose command is older than ``cmd_timeout`` stops.

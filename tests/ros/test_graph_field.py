@@ -55,6 +55,13 @@ class Stamped:
         return [e for e in self.got[topic] if e[0] >= t]
 
 
+def stop(child: Child) -> None:
+    """SIGINT a node started by the test, wait for it, close its log."""
+    child.signal(signal.SIGINT)
+    child.proc.wait(timeout=20)
+    child.close_log()
+
+
 def restart_sim(g: Graph, probe: GraphProbe, name: str) -> Child:
     """SIGKILL the simulator and start it again with the same command (paused, then resumed)."""
     os.kill(g.sim.pid, signal.SIGKILL)
@@ -182,9 +189,7 @@ def test_the_lockstep_simulator_alone_latches_its_description_and_says_what_it_w
             assert "/epuck_0/cmd_vel" in text and "-p mode:=realtime" in text and "run_policy.sh" in text, text
             assert sim.poll() is None
         finally:
-            sim.signal(signal.SIGINT)
-            sim.proc.wait(timeout=20)
-            sim.close_log()
+            stop(sim)
     assert sim.proc.returncode == 130          # stopped by SIGINT
 
 
@@ -200,9 +205,7 @@ def test_a_best_effort_driver_drives_a_policy_node_through_its_restart_and_senso
                               capture_output=True, text=True, timeout=120)
         out = json.loads(proc.stdout.strip().splitlines()[-1])
     finally:
-        policy.signal(signal.SIGINT)
-        policy.proc.wait(timeout=20)
-        policy.close_log()
+        stop(policy)
     log = (tmp_path / "policy_node.log").read_text()
     assert "error" not in out, (out, log[-2000:])
     # answered (most steps within the period; a late answer counts for the next step)
@@ -253,9 +256,7 @@ def test_the_realtime_simulator_says_when_it_clamps_a_command_and_when_it_stops_
                        "the stale-command log line")
             assert sim.poll() is None
         finally:
-            sim.signal(signal.SIGINT)
-            sim.proc.wait(timeout=20)
-            sim.close_log()
+            stop(sim)
     text = (log_dir / "sim_node.log").read_text()
     assert "cmd_vel v=1e+09 m/s, w=0 rad/s outside the limits" in text and "clamped" in text, text[-2000:]
     assert "['epuck_0']: stopped until the next command" in text, text[-2000:]
@@ -304,9 +305,7 @@ def test_lockstep_waits_for_the_robots_controller_not_for_any_subscriber(tmp_pat
             assert stamps[0] == 0, f"the controller missed the first observation (first stamp {stamps[0]} ns)"
             assert sim.poll() is None
         finally:
-            sim.signal(signal.SIGINT)
-            sim.proc.wait(timeout=20)
-            sim.close_log()
+            stop(sim)
     text = (log_dir / "sim_node.log").read_text()
     assert "no command within" not in text, text[-2000:]
     assert monitored and subs

@@ -66,7 +66,7 @@ def one_run(extra: list[str], keep: Path | None) -> dict[str, Any]:
         summary = json.loads((out / "summary.json").read_text())
         settings = {}
         for row in summary["settings"]:
-            metrics = json.loads(Path(row["metrics"]).read_text())
+            metrics = json.loads((out / row["metrics"]).read_text())   # relative to summary.json's folder
             settings[f"{row['task']}_{row['mode']}"] = setting_figures(metrics, float(row["wall_s"]))
         # the settings' span (they may run side by side: --jobs); the rest is startup + report
         settings_s = float(summary.get("wall_s", sum(s["wall_s"] for s in settings.values())))

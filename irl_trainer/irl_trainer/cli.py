@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
+from epuck_sim.files import write_json
 from epuck_sim.interrupts import Interrupted, StopSignals
 from epuck_sim.output_paths import OutputPathError, check_output_dir
 from epuck_sim.tasks import get_task, task_names
@@ -266,7 +267,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     summary = {"budget": args.budget, "recipe": args.recipe, "options": given_options(args),
                "settings": rows, "jobs": workers, "wall_s": round(time.perf_counter() - t_start, 1)}
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_json(args.out / "summary.json", summary)
     print(summary_table(rows))
     print(f"summary: {args.out / 'summary.json'}")
     if not args.no_report:

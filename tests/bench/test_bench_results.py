@@ -44,7 +44,8 @@ SMOKED_ELSEWHERE = {"bench_peers.py": ("bench/test_peers.py", "test_bench_peers_
                     "bench_sb3_ppo.py": ("bench/test_peers.py", "test_bench_sb3_ppo_smoke"),
                     "bench_transfer.py": ("irl/test_transfer.py", "test_bench_transfer_smoke"),
                     "bench_irl_table.py": ("bench/test_bench_irl_table.py", "test_bench_irl_table_smoke"),
-                    "bench_irl_rounds.py": ("bench/test_bench_irl_table.py", "test_bench_irl_rounds_smoke")}
+                    "bench_irl_rounds.py": ("bench/test_bench_irl_table.py", "test_bench_irl_rounds_smoke"),
+                    "bench_resume.py": ("bench/test_bench_resume.py", "test_bench_resume_physics_and_cost")}
 
 
 def test_every_bench_script_has_a_smoke_test() -> None:

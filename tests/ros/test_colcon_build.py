@@ -67,7 +67,7 @@ def test_sim_node_runs_from_the_install_tree(install_base: Path) -> None:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert proc.returncode == 0, out.decode()[-2000:]
+    assert proc.returncode == 130, out.decode()[-2000:]        # stopped by SIGINT
     assert b"realtime navigation, 2 robots" in out
 
 

@@ -180,5 +180,23 @@ def test_compaction_keeps_the_counts_and_bounds_memory():
         return tr
     plain, packed = feed(_tracker()), feed(_tracker(), compact_every=20)
     assert packed.summary() == plain.summary()
-    assert max(len(s.stamps) for s in packed._streams.values()) <= 71
+    assert packed.memory_items() <= 40
     assert cm.lost_by_topic(packed.summary()) == {"/epuck_0/ls2": 2, "/epuck_1/pose": 1, lagging: 1}
+
+
+def test_memory_does_not_grow_with_the_recording():
+    """Two robots, realtime, losses on single topics, 12 000 steps in 4 episodes: the counting
+    holds a fixed number of integers (runs, episode starts), not one per stamp."""
+    tr = _tracker()
+    sizes = []
+    for k in range(12_000):
+        if k % 3000 == 0:
+            tr.on_description(_desc(start=k * P, steps=2999), k)
+        for name in ("epuck_0", "epuck_1"):
+            _step(tr, name, k, skip={f"/{name}/ls{k % 8}"} if k % 97 == 0 else ())
+        if k % 500 == 499:
+            tr.compact(100 * P)
+            sizes.append(tr.memory_items())
+    assert max(sizes) <= 40 and sizes[-1] <= sizes[3], sizes
+    lost = cm.lost_by_topic(tr.summary())
+    assert sum(lost.values()) == 2 * len(range(0, 12_000, 97)), lost

@@ -49,6 +49,8 @@ from typing import Any, Iterable, Mapping
 
 from epuck_sim import ros_contract as rc
 
+from .stamp_runs import StampRuns
+
 FORMAT = "swarm-irl-completeness/1"
 CUSTOM_DATA_KEY = "completeness"
 # Kinds whose message starts with a std_msgs/Header: their stamp identifies the step.
@@ -59,6 +61,7 @@ STAMPED_KINDS = frozenset(rc.LIGHT_KINDS + ("odom", "pose"))
 SUPERSEDED_TOPICS = frozenset({rc.ARENA_TOPIC})
 # Offset separating the stamps of consecutive segments (restarts) in one integer key.
 _SEGMENT = 10 ** 19
+_LOWEST, _HIGHEST = -(1 << 127), 1 << 127     # bounds of every key
 
 
 @dataclass
@@ -76,17 +79,45 @@ class Restart:
 
 @dataclass
 class _Stream:
-    """Per-topic state: robot, stamps received (segment-keyed), count."""
+    """Per-topic state: robot, kind, segment, newest stamp and key, counts. O(1) per topic: the
+    steps a stamped topic missed are its robot's steps minus the distinct stamps it had."""
 
     robot: str | None = None
     stamped: bool = False
     segment: int = 0
     last_stamp: int | None = None
-    stamps: set[int] = field(default_factory=set)
+    last_key: int | None = None      # segment-keyed; keys only grow on one topic
+    distinct: int = 0                # distinct stamps (keys) received
     received: int = 0
     flag: bool = False
     command: bool = False
-    final_lost: int = 0          # losses among the steps already compacted away
+
+
+@dataclass
+class _Steps:
+    """The step stamps (segment-keyed) one robot's topics delivered, or the lockstep robots'
+    together: their union as progressions, what was settled, and each segment's extent."""
+
+    runs: StampRuns = field(default_factory=lambda: StampRuns(_SEGMENT))
+    lo: dict[int, int] = field(default_factory=dict)     # segment -> smallest key seen
+    hi: dict[int, int] = field(default_factory=dict)     # segment -> largest key seen
+    cut: int | None = None           # keys below it are settled
+    settled: int = 0                 # expected steps below cut
+    off_grid: set[tuple[int, int]] = field(default_factory=set)   # (segment, episode start)
+    last: int | None = None          # the key added last (the robot's other topics repeat it)
+
+    def add(self, key: int) -> None:
+        if key == self.last:
+            return
+        self.last = key
+        if self.cut is not None and key < self.cut:
+            return                   # a late stamp of a settled step: counted in settled already
+        seg = key // _SEGMENT
+        self.runs.add(key)
+        if key < self.lo.get(seg, key + 1):
+            self.lo[seg] = key
+        if key > self.hi.get(seg, key - 1):
+            self.hi[seg] = key
 
 
 class CompletenessTracker:
@@ -95,6 +126,11 @@ class CompletenessTracker:
     Call :meth:`on_message` for every message written (with its stamp if the topic is
     stamped), :meth:`on_description` for every parsed
     ``/arena/description``, and :meth:`summary` for the numbers.
+
+    Memory is O(topics): per topic a few counters, per robot (or lockstep arena) the union of
+    its step stamps as runs on the period grid (:class:`StampRuns`, one run per episode when
+    nothing is lost on every topic at once) and the current episodes' start stamps;
+    :meth:`compact` settles what is older than a horizon so irregular clocks stay bounded too.
     """
 
     def __init__(self, topics: Iterable[str]) -> None:
@@ -104,13 +140,15 @@ class CompletenessTracker:
         self.restarts: list[Restart] = []
         self._desc_segment = 0
         self._desc_last_start: int | None = None
-        self._episode_starts: dict[int, set[int]] = {}
+        self._episode_starts: dict[int, list[int]] = {}   # segment -> sorted start stamps
         self.period_ns: int | None = None
         self.episode_steps: int | None = None
         self.lockstep = False
         self.robots: set[str] = set()
-        self._cutoff: int | None = None               # segment-keyed; older steps are compacted
-        self._final_steps: dict[str | None, int] = {}  # compacted expected steps per group
+        self._cutoff: int | None = None          # segment-keyed; older steps are settled
+        self._robot_steps: dict[str, _Steps] = {}
+        self._lockstep_steps: _Steps | None = None   # union of the lockstep group's robots
+        self._lockstep_members: frozenset[str] | None = None
 
     def add_topic(self, topic: str) -> None:
         """Track `topic` (idempotent)."""
@@ -145,10 +183,15 @@ class CompletenessTracker:
                 s.segment = len(self.restarts)     # a topic first heard after a restart
             s.last_stamp = stamp_ns
             key = stamp_ns + s.segment * _SEGMENT
-            if self._cutoff is not None and key < self._cutoff:
-                s.final_lost = max(0, s.final_lost - 1)   # late: it was counted lost at compaction
-            else:
-                s.stamps.add(key)
+            if key != s.last_key:                  # equal: a duplicate
+                s.last_key = key
+                s.distinct += 1
+                steps = self._robot_steps.get(s.robot)
+                if steps is None:
+                    steps = self._robot_steps[s.robot] = _Steps(cut=self._cutoff)
+                steps.add(key)
+                if self._lockstep_steps is not None and s.robot in self._lockstep_members:
+                    self._lockstep_steps.add(key)
         return restart
 
     def on_description(self, description: Mapping[str, Any], log_time_ns: int) -> Restart | None:
@@ -173,7 +216,10 @@ class CompletenessTracker:
                 restart = self._pass_restart(holder, self._desc_last_start, start, log_time_ns)
                 self._desc_segment = holder.segment
             self._desc_last_start = start
-            self._episode_starts.setdefault(self._desc_segment, set()).add(start)
+            starts = self._episode_starts.setdefault(self._desc_segment, [])
+            i = bisect.bisect_left(starts, start)
+            if i == len(starts) or starts[i] != start:
+                starts.insert(i, start)
         return restart
 
     def _pass_restart(self, s: _Stream, before: int, after: int, log_time_ns: int) -> Restart | None:
@@ -185,146 +231,207 @@ class CompletenessTracker:
         s.segment += 1
         return created
 
-    # ------------------------------------------------------------------ output
+    # ------------------------------------------------------------------ step groups
 
-    def _grid(self, segment: int, lo: int, hi: int, observed: list[int]) -> set[int]:
-        """Episode-grid stamps (segment-keyed) within [lo, hi] of one segment, for the episodes
-        whose observed stamps (segment-keyed, `observed`) all lie on the grid."""
-        out: set[int] = set()
-        starts = sorted(self._episode_starts.get(segment, ()))
-        period, steps = self.period_ns, self.episode_steps
-        if not starts or not period or not steps:
-            return out
-        base = segment * _SEGMENT
-        off_grid = set()
-        for key in observed:
-            t = key - base
-            i = bisect.bisect_right(starts, t) - 1
-            if i >= 0 and (t - starts[i]) % period:
-                off_grid.add(i)
-        for i, start in enumerate(starts):
-            if i in off_grid:
-                continue                 # stamps off the grid: not this simulator's clock
-            end = start + steps * period
-            if i + 1 < len(starts):
-                end = min(end, starts[i + 1] - 2 * period)
-            a, b = max(start, lo), min(end, hi)
-            if a > b:
-                continue
-            k0 = -(-(a - start) // period)
-            out.update(range(base + start + k0 * period, base + b + 1, period))
-        return out
+    def _in_lockstep_group(self, robot: str | None) -> bool:
+        return self.lockstep and (not self.robots or robot in self.robots)
 
     def _group(self, s: _Stream) -> str | None:
         """Key of the step group of a stamped stream: None = every robot of a lockstep arena."""
-        if self.lockstep and (not self.robots or s.robot in self.robots):
-            return None
-        return s.robot
+        return None if self._in_lockstep_group(s.robot) else s.robot
 
-    def _expected_steps(self) -> dict[str | None, set[int]]:
-        """Segment-keyed step stamps per robot (key None for the lockstep robots together)."""
-        unions: dict[str | None, set[int]] = {}
-        for s in self._streams.values():
-            if s.stamped:
-                unions.setdefault(self._group(s), set()).update(s.stamps)
-        out = {}
-        for key, union in unions.items():
-            expected = set(union)
-            by_segment: dict[int, list[int]] = {}
-            for k in union:
-                by_segment.setdefault(k // _SEGMENT, []).append(k)
-            for seg, keys in by_segment.items():
-                lo, hi = min(keys) % _SEGMENT, max(keys) % _SEGMENT
-                expected |= self._grid(seg, lo, hi, keys)
-            out[key] = expected
+    def _groups(self) -> dict[str | None, _Steps]:
+        """The step groups as the latest description defines them (the lockstep union is
+        rebuilt from the robots' unions when its members change)."""
+        members = frozenset(r for r in self._robot_steps if self._in_lockstep_group(r))
+        if not self.lockstep:
+            self._lockstep_steps, self._lockstep_members = None, None
+        elif members != self._lockstep_members:
+            union = _Steps(cut=self._cutoff)
+            parts = [self._robot_steps[r] for r in members]
+            union.settled = max((p.settled for p in parts), default=0)
+            for p in parts:
+                union.off_grid |= p.off_grid
+                for key in p.runs:
+                    union.add(key)
+                for seg, v in p.lo.items():
+                    union.lo[seg] = min(v, union.lo.get(seg, v))
+                for seg, v in p.hi.items():
+                    union.hi[seg] = max(v, union.hi.get(seg, v))
+            self._lockstep_steps, self._lockstep_members = union, members
+        out: dict[str | None, _Steps] = {r: st for r, st in self._robot_steps.items()
+                                         if self._lockstep_members is None
+                                         or r not in self._lockstep_members}
+        if self._lockstep_steps is not None and self._lockstep_members:
+            out[None] = self._lockstep_steps
         return out
+
+    def _count(self, g: _Steps, lo: int, hi: int) -> int:
+        """Expected steps of group `g` with keys in [lo, hi]: its stamps, plus the episode-grid
+        stamps within its first..last stamp of a segment, for the episodes whose stamps all lie
+        on the grid."""
+        total = g.runs.count(lo, hi)
+        period, n_steps = self.period_ns, self.episode_steps
+        if not period or not n_steps:
+            return total
+        for seg, seg_hi in g.hi.items():
+            base = seg * _SEGMENT
+            starts = self._episode_starts.get(seg)
+            if not starts or base + _SEGMENT <= lo or base > hi:
+                continue
+            first, last = g.lo[seg] - base, seg_hi - base
+            for i, start in enumerate(starts):
+                region_end = starts[i + 1] - 1 if i + 1 < len(starts) else _SEGMENT - 1
+                if (seg, start) in g.off_grid or g.runs.off_grid(
+                        base + start, base + region_end, base + start, period):
+                    continue             # stamps off the grid: not this simulator's clock
+                end = start + n_steps * period
+                if i + 1 < len(starts):
+                    end = min(end, starts[i + 1] - 2 * period)
+                a = max(start, first, lo - base)
+                b = min(end, last, hi - base)
+                if a > b:
+                    continue
+                k0, k1 = -(-(a - start) // period), (b - start) // period
+                if k1 < k0:
+                    continue
+                total += (k1 - k0 + 1) - g.runs.count(base + start + k0 * period,
+                                                      base + start + k1 * period)
+        return total
+
+    def _total(self, g: _Steps) -> int:
+        """Expected steps of group `g` (settled ones included)."""
+        return g.settled + self._count(g, -1 if g.cut is None else g.cut, 1 << 127)
 
     def compact(self, horizon_ns: int) -> int:
         """Settle the steps older than `horizon_ns` of stamp time behind the newest stamp (of
-        the newest segment): their losses are counted and their stamps dropped, so memory and
-        the cost of a check stay bounded on long recordings. Returns the stamps dropped.
+        the newest segment): their count is kept and their stamps dropped, so memory and the
+        cost of a check stay bounded on long recordings even with an irregular clock (on the
+        period grid a robot's stamps are a few runs anyway). Returns the stamps dropped.
 
-        A message of a settled step that arrives later is taken off its topic's losses."""
-        newest = max((max(s.stamps) for s in self._streams.values() if s.stamped and s.stamps),
-                     default=None)
+        A message of a settled step that arrives later still counts as received on its topic.
+        A robot whose topics are all silent for longer than the horizon gets no grid steps for
+        that silence (as before the compaction)."""
+        newest = max((s.last_key for s in self._streams.values()
+                      if s.stamped and s.last_key is not None), default=None)
         if newest is None:
             return 0
         cutoff = newest - int(horizon_ns)
         if self._cutoff is not None and cutoff <= self._cutoff:
             return 0
-        steps = self._expected_steps()
-        dropped = 0
-        for group, expected in steps.items():
-            old = {k for k in expected if k < cutoff}
-            self._final_steps[group] = self._final_steps.get(group, 0) + len(old)
-            for s in self._streams.values():
-                if not s.stamped or self._group(s) != group:
-                    continue
-                have = {k for k in s.stamps if k < cutoff}
-                s.final_lost += len(old) - len(have & old)
-                s.stamps -= have
-                dropped += len(have)
+        groups = self._groups()
+        dropped = sum(self._settle(g, cutoff) for g in groups.values())
+        shadows = [st for r, st in self._robot_steps.items()      # kept for a regrouping
+                   if self._lockstep_members is not None and r in self._lockstep_members]
+        for st in shadows:
+            self._settle(st, cutoff)
         self._cutoff = cutoff
+        for seg, starts in self._episode_starts.items():   # keep the episode holding cutoff
+            i = bisect.bisect_right(starts, cutoff - seg * _SEGMENT) - 1
+            if i > 0:
+                del starts[:i]
+        for g in list(groups.values()) + shadows:
+            g.off_grid = {(seg, st) for seg, st in g.off_grid
+                          if st in self._episode_starts.get(seg, ())}
         return dropped
 
-    def _step_count(self, s: _Stream, steps: Mapping[str | None, set[int]]) -> int:
-        """Steps of the robot of stamp-less stream `s` (its group's, compacted ones included)."""
-        group = self._group(s)
-        return self._final_steps.get(group, 0) + len(steps.get(group, ()))
+    def _settle(self, g: _Steps, cutoff: int) -> int:
+        """Count group `g`'s expected steps below min(cutoff, its newest + 1) into
+        g.settled and drop those stamps; returns how many stamps were dropped."""
+        if not g.hi:
+            g.cut = cutoff if g.cut is None else max(g.cut, cutoff)
+            return 0
+        cut = min(cutoff, max(g.hi.values()) + 1)
+        low = _LOWEST if g.cut is None else g.cut
+        if cut <= low:
+            return 0
+        g.settled += self._count(g, low, cut - 1)
+        if self.period_ns:               # remember the episodes found off the grid
+            for seg, starts in self._episode_starts.items():
+                base = seg * _SEGMENT
+                for i, start in enumerate(starts):
+                    if base + start >= cut or (seg, start) in g.off_grid:
+                        continue
+                    end = base + (starts[i + 1] - 1 if i + 1 < len(starts) else _SEGMENT - 1)
+                    if g.runs.off_grid(base + start, min(end, cut - 1), base + start, self.period_ns):
+                        g.off_grid.add((seg, start))
+        g.cut = cut
+        return g.runs.drop_below(cut)
 
-    def topic_counts(self, final: bool = True, steps: Mapping[str | None, set[int]] | None = None
+    # ------------------------------------------------------------------ output
+
+    def _totals(self, groups: Mapping[str | None, _Steps]) -> dict[str | None, int]:
+        """Expected steps per group, settled ones included."""
+        return {key: g.settled + self._count(g, _LOWEST if g.cut is None else g.cut, _HIGHEST)
+                for key, g in groups.items()}
+
+    def topic_counts(self, final: bool = True, totals: Mapping[str | None, int] | None = None
                      ) -> dict[str, dict[str, int]]:
-        """{topic: {"received": n, "expected": m}} (m >= n); `steps` is
-        :meth:`_expected_steps` when the caller has it already.
+        """{topic: {"received": n, "expected": m}} (m >= n); `totals` is :meth:`_totals`
+        when the caller has it already.
 
         `final` = False gives a lower bound while recording: a topic is only blamed for the
         steps before its own newest stamp (a reliable subscription delivers each writer's
         samples in order, so a step it has passed will not come any more), since topics run
         up to seconds apart while DDS repairs a sample; task_flag is then not judged.
         """
-        steps = self._expected_steps() if steps is None else steps
+        groups = self._groups()
+        totals = self._totals(groups) if totals is None else totals
         flag_steps = self.period_ns is not None     # a description of this simulator is known
+        upto: dict[tuple[int, int], int] = {}       # (group id, newest key) -> expected steps
         out = {}
         for topic, s in self._streams.items():
             lost = 0
             if s.stamped:
-                expected_steps = steps.get(self._group(s), set())
-                if not final:
-                    if s.last_stamp is None:
-                        expected_steps = set()
+                key = self._group(s)
+                g = groups.get(key)
+                if g is not None and s.last_key is not None:
+                    if final:
+                        expected = totals[key]
                     else:
-                        newest = s.last_stamp + s.segment * _SEGMENT
-                        expected_steps = {k for k in expected_steps if k <= newest}
-                lost = s.final_lost + len(expected_steps) - len(s.stamps & expected_steps)
+                        memo = (id(g), s.last_key)
+                        if memo not in upto:
+                            upto[memo] = g.settled + self._count(
+                                g, _LOWEST if g.cut is None else g.cut, s.last_key)
+                        expected = upto[memo]
+                    lost = max(0, expected - s.distinct)
             elif s.flag and flag_steps and final:
-                lost = max(0, self._step_count(s, steps) - s.received)
+                lost = max(0, totals.get(self._group(s), 0) - s.received)
             out[topic] = {"received": s.received, "expected": s.received + lost}
         return out
 
-    def command_counts(self, steps: Mapping[str | None, set[int]] | None = None
+    def command_counts(self, totals: Mapping[str | None, int] | None = None
                        ) -> dict[str, dict[str, int]]:
         """{cmd_vel topic: {"received": n, "steps": m}} for the robots with steps (see the
         module doc: a shortfall is a lost command or a step the policy did not answer)."""
-        steps = self._expected_steps() if steps is None else steps
+        totals = self._totals(self._groups()) if totals is None else totals
         out = {}
         for topic, s in self._streams.items():
             if s.command and s.robot is not None:
-                n_steps = self._step_count(s, steps)
+                n_steps = totals.get(self._group(s), 0)
                 if n_steps:
                     out[topic] = {"received": s.received, "steps": n_steps}
         return out
 
+    def memory_items(self) -> int:
+        """Integers the step counting holds beyond a fixed amount per topic (runs, episode
+        starts, off-grid marks): what grows with a recording's irregularities, not its length."""
+        steps = list(self._robot_steps.values()) + (
+            [self._lockstep_steps] if self._lockstep_steps is not None else [])
+        return (sum(3 * g.runs.runs + 2 * len(g.lo) + 2 * len(g.hi) + len(g.off_grid) for g in steps)
+                + sum(len(v) for v in self._episode_starts.values()))
+
     def summary(self, final: bool = True) -> dict[str, Any]:
         """The completeness summary (format swarm-irl-completeness/1); `final` as in
         :meth:`topic_counts` (the bag gets the final one)."""
-        steps = self._expected_steps()      # the costly part: once for both counts
-        topics = self.topic_counts(final, steps)
+        totals = self._totals(self._groups())
+        topics = self.topic_counts(final, totals)
         complete = all(c["received"] >= c["expected"] for t, c in topics.items()
                        if t not in SUPERSEDED_TOPICS)
         doc = {"format": FORMAT, "topics": topics,
                "restarts": [r.to_dict() for r in self.restarts], "complete": complete}
         if final:
-            doc["commands"] = self.command_counts(steps)
+            doc["commands"] = self.command_counts(totals)
         return doc
 
 

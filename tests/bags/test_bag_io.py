@@ -224,3 +224,26 @@ def test_custom_data_set_at_close_reaches_yaml_mcap_and_other_readers(tmp_path):
     with RosbagsReader(bag) as r:
         assert r.storage.metadata.custom["completeness"] == text
         assert sum(1 for _ in r.messages()) == 3
+
+
+def test_writer_memory_does_not_grow_with_the_chunks(tmp_path):
+    """A chunk per step (as the recorder's 0.5 s flushes make them): after 300 chunks, 3000 more
+    leave the writer's Python memory flat (the chunk indexes wait in a temporary file), and
+    the summary still indexes every chunk."""
+    import tracemalloc
+    bag = tmp_path / "many_chunks"
+    topics = rc.recorded_topics(["epuck_0"])
+    msg = rc.twist_message(0.1, 0.2)
+    with BagWriter(bag, {"/epuck_0/cmd_vel": topics["/epuck_0/cmd_vel"]}) as w:
+        tracemalloc.start()
+        for k in range(3300):
+            w.write("/epuck_0/cmd_vel", msg, k * STEP_NS)
+            w.flush()
+            if k == 299:
+                base = tracemalloc.get_traced_memory()[0]
+        grown = tracemalloc.get_traced_memory()[0] - base
+        tracemalloc.stop()
+    assert grown < 20_000, grown                   # ~390 kB when every chunk index stayed in memory
+    with open(bag / "many_chunks_0.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert len(summary.chunk_indexes) == 3300 and summary.statistics.message_count == 3300

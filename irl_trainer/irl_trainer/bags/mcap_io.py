@@ -9,10 +9,15 @@ tests validate files with ``pymcap-cli doctor``, the ``mcap`` package's reader a
 
 Schemas and channels are written into the chunk that is open when they are added, and repeated
 in the summary, so every complete chunk of a truncated file is readable on its own terms.
+
+The writer's memory does not grow with the file: the chunk indexes (one per chunk, ~10 bytes
+per channel: 20 MB an hour for a 20-robot recording flushed every 0.5 s) wait in an anonymous
+temporary file until the summary copies them.
 """
 from __future__ import annotations
 
 import struct
+import tempfile
 import zlib
 from dataclasses import dataclass
 from typing import BinaryIO, Iterator, Union
@@ -80,7 +85,8 @@ class McapWriter:
         self._pos = 0
         self._schemas: list[bytes] = []
         self._channels: list[bytes] = []
-        self._chunk_indexes: list[bytes] = []
+        self._chunk_index_spool = tempfile.TemporaryFile(prefix="mcap_chunk_index_")
+        self._chunk_index_count = 0
         self._metadata_indexes: list[bytes] = []
         self._channel_counts: dict[int, int] = {}
         self._count = 0
@@ -177,7 +183,8 @@ class McapWriter:
             entries = self._index[cid]
             offsets += _U16.pack(cid) + _U64.pack(self._pos)
             self._emit(_record(OP_MESSAGE_INDEX, _U16.pack(cid) + _U32.pack(len(entries)) + entries))
-        self._chunk_indexes.append(_record(OP_CHUNK_INDEX, struct.pack(
+        self._chunk_index_count += 1
+        self._chunk_index_spool.write(_record(OP_CHUNK_INDEX, struct.pack(
             "<QQQQ", self._c_start, self._c_end, chunk_start, chunk_length)
             + _U32.pack(len(offsets)) + bytes(offsets) + _U64.pack(self._pos - index_start)
             + _s(self._compression) + _QQ.pack(len(packed), len(raw))))
@@ -195,30 +202,41 @@ class McapWriter:
             self._emit(bytes(self._buf))
             self._buf = bytearray()
         self._emit(_record(OP_DATA_END, _U32.pack(0)))
+        crc = 0
+
+        def put(data: bytes) -> None:   # summary bytes: written as they come, CRC kept running
+            nonlocal crc
+            self._emit(data)
+            crc = zlib.crc32(data, crc)
+
         summary_start = self._pos
-        summary = bytearray()
         groups = []
         counts = b"".join(_U16.pack(c) + _U64.pack(n)
                           for c, n in sorted(self._channel_counts.items()) if n)
         stats = _record(OP_STATISTICS, _U64.pack(self._count) + _U16.pack(len(self._schemas))
                         + struct.pack("<IIII", len(self._channels), 0, self._metadata_count,
-                                      len(self._chunk_indexes))
+                                      self._chunk_index_count)
                         + _QQ.pack(self._start, self._end) + _U32.pack(len(counts)) + counts)
+        spool = self._chunk_index_spool
         for op, records in ((OP_SCHEMA, self._schemas), (OP_CHANNEL, self._channels),
-                            (OP_STATISTICS, [stats]), (OP_CHUNK_INDEX, self._chunk_indexes),
+                            (OP_STATISTICS, [stats]), (OP_CHUNK_INDEX, None),
                             (OP_METADATA_INDEX, self._metadata_indexes)):
-            if not records:
-                continue
-            start = summary_start + len(summary)
-            for rec in records:
-                summary += rec
-            groups.append((op, start, summary_start + len(summary) - start))
-        offsets_start = summary_start + len(summary)
+            start = self._pos
+            if records is None:          # the spooled chunk indexes, a block at a time
+                spool.seek(0)
+                for block in iter(lambda: spool.read(1 << 20), b""):
+                    put(block)
+            else:
+                for rec in records:
+                    put(rec)
+            if self._pos > start:
+                groups.append((op, start, self._pos - start))
+        spool.close()
+        offsets_start = self._pos
         for op, start, length in groups:
-            summary += _record(OP_SUMMARY_OFFSET, struct.pack("<BQQ", op, start, length))
+            put(_record(OP_SUMMARY_OFFSET, struct.pack("<BQQ", op, start, length)))
         footer_head = struct.pack("<BQQQ", OP_FOOTER, 20, summary_start, offsets_start)
-        crc = zlib.crc32(footer_head, zlib.crc32(bytes(summary)))
-        self._emit(bytes(summary) + footer_head + _U32.pack(crc) + MAGIC)
+        self._emit(footer_head + _U32.pack(zlib.crc32(footer_head, crc)) + MAGIC)
         self._out.flush()
 
 

@@ -10,6 +10,12 @@ other jobs on a shared 2-core machine delay every process of the graph.
 
     python bench/bench_graph_realtime.py                       # 20 robots, 20 policies, 120 s
     python bench/bench_graph_realtime.py --policies 0 --no-record --duration 30
+
+Soak (results file graph_soak-*.json): ``--soak`` samples the resident memory (VmRSS) of every
+node every ``--rss-interval`` seconds and reports, per node, its growth in MB per hour as the
+least-squares slope of the samples after ``--warmup`` seconds (the first minutes fill DDS
+histories, receive queues and the allocator's pools), plus the whole series:
+    python bench/bench_graph_realtime.py --soak --duration 3600 --warmup 600   # 60 minutes
 """
 from __future__ import annotations
 
@@ -33,6 +39,7 @@ from bench_graph import random_actor  # noqa: E402
 from graph_tools import GraphProbe  # noqa: E402
 from launch_graph import Graph, GraphConfig, default_actor  # noqa: E402
 from _results import BenchRun  # noqa: E402  (bench/_results.py: the results file)
+from _rss import growth_mb_per_hour, rss_mb  # noqa: E402
 from epuck_sim.tasks import task_names
 
 
@@ -45,8 +52,16 @@ def main() -> int:
     p.add_argument("--executor", choices=("events", "single"), default="events")
     p.add_argument("--no-record", dest="record", action="store_false")
     p.add_argument("--actor", default=None)
+    p.add_argument("--soak", action="store_true", help="sample every node's RSS and report its growth")
+    p.add_argument("--rss-interval", type=float, default=10.0, help="seconds between RSS samples (--soak)")
+    p.add_argument("--warmup", type=float, default=600.0,
+                   help="seconds of running before the growth fit starts (--soak)")
     args = p.parse_args()
-    run = BenchRun("graph_realtime")
+    if args.soak and args.warmup >= args.duration:
+        p.error(f"--warmup ({args.warmup} s) must be shorter than --duration ({args.duration} s)")
+    run = BenchRun("graph_soak" if args.soak else "graph_realtime")
+    rss: dict[str, list[tuple[float, float]]] = {}
+    loads: list[float] = []
     policies = args.robots if args.policies is None else args.policies
     with tempfile.TemporaryDirectory(prefix="bench_rt_") as tmp:
         work = Path(tmp)
@@ -63,13 +78,21 @@ def main() -> int:
             graph.wait_ready(probe)
             startup = time.monotonic() - t0
             graph.set_paused(probe, False)
-            end = time.monotonic() + args.duration
+            t_run = time.monotonic()
+            end = t_run + args.duration
+            next_sample = t_run
             while time.monotonic() < end:
                 problem = graph.dead_child()
                 if problem:
                     raise SystemExit(f"bench_graph_realtime: {problem}")
+                if args.soak and time.monotonic() >= next_sample:
+                    next_sample += args.rss_interval
+                    sample_rss(graph, rss, time.monotonic() - t_run)
+                    loads.append(os.getloadavg()[0])
                 time.sleep(0.2)
+            bag_bytes = sum(f.stat().st_size for f in (work / "bag").iterdir()) if args.record else None
         stats = json.loads((work / "stats.json").read_text())
+        recording = recording_counts(work / "bag") if args.record else None
     run.finish({
         "bench": "graph_realtime", "task": args.task, "robots": args.robots, "policy_processes": policies,
         "recorder": args.record, "executor": args.executor, "duration_s": args.duration,
@@ -79,8 +102,54 @@ def main() -> int:
         "tick_work_p99_ms": round(stats["work_p99_ms"], 3),
         "stale_command_robot_ticks": stats["stale_command_robot_ticks"],
         "startup_s": round(startup, 1), "cpus": os.cpu_count(),
-        "load_avg_1min_start": round(load0[0], 2), "load_avg_1min_end": round(os.getloadavg()[0], 2)})
+        "load_avg_1min_start": round(load0[0], 2), "load_avg_1min_end": round(os.getloadavg()[0], 2),
+        "recording": recording,
+        **(soak_report(args, rss, loads, bag_bytes) if args.soak else {})})
     return 0
+
+
+def recording_counts(bag: Path) -> dict:
+    """Messages in the closed bag and what its completeness summary counts as lost."""
+    from irl_trainer.bags import completeness as cm
+    from irl_trainer.bags import metadata as md
+    info = md.parse((bag / md.METADATA_FILE).read_text(), source=str(bag))
+    text = info.custom_data.get(cm.CUSTOM_DATA_KEY)
+    summary = cm.loads(text) if text else None
+    return {"messages": info.message_count,
+            "lost": None if summary is None else sum(cm.lost_by_topic(summary).values()),
+            "complete": None if summary is None else summary["complete"]}
+
+
+def sample_rss(graph: Graph, rss: dict[str, list[tuple[float, float]]], t: float) -> None:
+    """One VmRSS sample (MB) of every node of the graph, at `t` seconds of running."""
+    for child in graph.children():
+        mb = rss_mb(child.pid)
+        if mb is not None:
+            rss.setdefault(child.name, []).append((round(t, 1), round(mb, 3)))
+
+
+def soak_report(args: argparse.Namespace, rss: dict[str, list[tuple[float, float]]],
+                loads: list[float], bag_bytes: int | None) -> dict:
+    """Per node: RSS at the warm-up's end and at the end, growth (MB/h, slope after the
+    warm-up) and the samples; the load average over the run."""
+    nodes = {}
+    for name, samples in sorted(rss.items()):
+        after = [m for t, m in samples if t >= args.warmup]
+        growth = growth_mb_per_hour(samples, args.warmup)
+        nodes[name] = {"rss_mb_first": samples[0][1], "rss_mb_at_warmup_end": after[0] if after else None,
+                       "rss_mb_last": samples[-1][1], "rss_mb_max": max(m for _, m in samples),
+                       "growth_mb_per_hour": None if growth is None else round(growth, 3),
+                       "samples_s_mb": samples}
+    growths = {n: v["growth_mb_per_hour"] for n, v in nodes.items() if v["growth_mb_per_hour"] is not None}
+    return {"soak": {
+        "warmup_s": args.warmup, "rss_interval_s": args.rss_interval,
+        "growth_method": "least-squares slope of VmRSS samples taken after the warm-up, in MB (1e6 B) per hour",
+        "recorder_growth_mb_per_hour": growths.get("recorder_node"),
+        "max_growth_mb_per_hour": max(growths.values()) if growths else None,
+        "max_growth_node": max(growths, key=growths.get) if growths else None,
+        "load_avg_1min_during": {"min": round(min(loads), 2), "mean": round(sum(loads) / len(loads), 2),
+                                 "max": round(max(loads), 2)} if loads else None,
+        "bag_bytes": bag_bytes, "nodes": nodes}}
 
 
 if __name__ == "__main__":

@@ -16,12 +16,19 @@ node every ``--rss-interval`` seconds and reports, per node, its growth in MB pe
 least-squares slope of the samples after ``--warmup`` seconds (the first minutes fill DDS
 histories, receive queues and the allocator's pools), plus the whole series:
     python bench/bench_graph_realtime.py --soak --duration 3600 --warmup 600   # 60 minutes
+
+Respawn (results file graph_respawn-*.json): ``--respawns K`` SIGKILLs the recorder K times,
+evenly over the run, lets the launcher's supervision respawn it, and reports per respawn the
+hole in neither bag (steps and seconds, from the bags' stamps), when the new recorder started
+recording and when its first stamped message came:
+    python bench/bench_graph_realtime.py --robots 5 --respawns 5 --duration 60
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import re
 import sys
 import tempfile
 import time
@@ -56,10 +63,15 @@ def main() -> int:
     p.add_argument("--rss-interval", type=float, default=10.0, help="seconds between RSS samples (--soak)")
     p.add_argument("--warmup", type=float, default=600.0,
                    help="seconds of running before the growth fit starts (--soak)")
+    p.add_argument("--respawns", type=int, default=0,
+                   help="SIGKILL the recorder this many times, evenly over the run (it is respawned)")
     args = p.parse_args()
+    if args.respawns and not args.record:
+        p.error("--respawns needs the recorder")
     if args.soak and args.warmup >= args.duration:
         p.error(f"--warmup ({args.warmup} s) must be shorter than --duration ({args.duration} s)")
-    run = BenchRun("graph_soak" if args.soak else "graph_realtime")
+    run = BenchRun("graph_soak" if args.soak else "graph_respawn" if args.respawns else "graph_realtime")
+    kills: list[float] = []
     rss: dict[str, list[tuple[float, float]]] = {}
     loads: list[float] = []
     policies = args.robots if args.policies is None else args.policies
@@ -70,7 +82,7 @@ def main() -> int:
                           policy_robots=list(range(policies)), record=str(work / "bag") if args.record else None,
                           executor=args.executor, log_dir=str(work / "logs"), episode_steps=100000,
                           discovery_timeout=180.0, sim_params={"stats_path": str(work / "stats.json")},
-                          recorder_params={"executor": args.executor})
+                          recorder_params={"executor": args.executor}, max_restarts=max(3, args.respawns))
         load0 = os.getloadavg()
         with GraphProbe("bench_rt") as probe, Graph(cfg) as graph:
             t0 = time.monotonic()
@@ -81,8 +93,13 @@ def main() -> int:
             t_run = time.monotonic()
             end = t_run + args.duration
             next_sample = t_run
+            kill_every = args.duration / (args.respawns + 1) if args.respawns else None
             while time.monotonic() < end:
-                problem = graph.dead_child()
+                if kill_every and len(kills) < args.respawns and \
+                        time.monotonic() - t_run >= kill_every * (len(kills) + 1):
+                    os.kill(graph.recorder.pid, 9)
+                    kills.append(time.time())
+                problem = graph.supervise() if args.respawns else graph.dead_child()
                 if problem:
                     raise SystemExit(f"bench_graph_realtime: {problem}")
                 if args.soak and time.monotonic() >= next_sample:
@@ -91,8 +108,10 @@ def main() -> int:
                     loads.append(os.getloadavg()[0])
                 time.sleep(0.2)
             bag_bytes = sum(f.stat().st_size for f in (work / "bag").iterdir()) if args.record else None
+            paths = list(graph.record_paths)
         stats = json.loads((work / "stats.json").read_text())
-        recording = recording_counts(work / "bag") if args.record else None
+        recording = recording_counts(Path(paths[-1])) if args.record else None
+        respawn = respawn_report(paths, kills, work / "logs" / "recorder_node.log") if args.respawns else None
     run.finish({
         "bench": "graph_realtime", "task": args.task, "robots": args.robots, "policy_processes": policies,
         "recorder": args.record, "executor": args.executor, "duration_s": args.duration,
@@ -103,7 +122,7 @@ def main() -> int:
         "stale_command_robot_ticks": stats["stale_command_robot_ticks"],
         "startup_s": round(startup, 1), "cpus": os.cpu_count(),
         "load_avg_1min_start": round(load0[0], 2), "load_avg_1min_end": round(os.getloadavg()[0], 2),
-        "recording": recording,
+        "recording": recording, **({"respawn": respawn} if respawn else {}),
         **(soak_report(args, rss, loads, bag_bytes) if args.soak else {})})
     return 0
 
@@ -118,6 +137,34 @@ def recording_counts(bag: Path) -> dict:
     return {"messages": info.message_count,
             "lost": None if summary is None else sum(cm.lost_by_topic(summary).values()),
             "complete": None if summary is None else summary["complete"]}
+
+
+def respawn_report(paths: list[str], kills: list[float], log: Path) -> dict:
+    """Per respawn: the hole in neither bag (from stamps), and from the recorder's log lines
+    (ROS wall-clock times) when the new one started recording and got its first stamped
+    message, relative to the SIGKILL."""
+    from irl_trainer.bags import stamp_edges as se
+    text = log.read_text()
+    started = [float(t) for t in re.findall(r"\[(\d+\.\d+)\] \[recorder_node\]: recording \d+ topics", text)]
+    first = [(float(t), float(s)) for t, s in re.findall(
+        r"\[(\d+\.\d+)\] \[recorder_node\]: first stamped message ([\d.]+) s after", text)]
+    out = []
+    for i, (previous, path) in enumerate(zip(paths, paths[1:])):
+        gap = se.recording_gap(se.newest_stamp(previous), se.oldest_stamp(path), 64_000_000)
+        row = {"bag": Path(path).name, "missing_steps": gap["missing_steps"], "missing_s": gap["missing_s"]}
+        if i < len(kills) and i + 1 < len(started):
+            row["kill_to_recording_s"] = round(started[i + 1] - kills[i], 3)
+        if i + 1 < len(first):
+            row["recording_to_first_stamped_s"] = first[i + 1][1]
+            if i < len(kills):
+                row["kill_to_first_stamped_s"] = round(first[i + 1][0] - kills[i], 3)
+        out.append(row)
+    steps = [r["missing_steps"] for r in out if r["missing_steps"] is not None]
+    firsts = [r["recording_to_first_stamped_s"] for r in out if "recording_to_first_stamped_s" in r]
+    return {"respawns": out,
+            "missing_steps_max": max(steps) if steps else None,
+            "missing_steps_mean": round(sum(steps) / len(steps), 1) if steps else None,
+            "recording_to_first_stamped_s_max": max(firsts) if firsts else None}
 
 
 def sample_rss(graph: Graph, rss: dict[str, list[tuple[float, float]]], t: float) -> None:

@@ -9,13 +9,21 @@ writes every message with its receive time as log time (simulated time under
 overwritten. The bag is flushed every ``flush_interval`` seconds, so a SIGKILL loses at most
 about that much data; see docs/bags.md for reading or repairing such a bag.
 
-Each subscription is made once the topic has a publisher, with the QoS rosbag2 would pick from
-the publishers' offers (best effort if any publisher is best effort, transient-local only if
-all are). The recorder counts what it got against what was published
+Every topic of the contract is subscribed as soon as recording starts, with the contract's QoS
+(a restarted recorder records again as soon as the publishers match it, without waiting to
+discover them first); once a topic's publishers are discovered, a subscription their offers
+cannot match is made again with the QoS rosbag2 would pick from them (best effort if any
+publisher is best effort, transient-local only if all are), with a log line. The recorder counts what it got against what was published
 (:mod:`irl_trainer.bags.completeness`), logs losses while recording (at most every
 ``loss_log_interval``) and restarts (stamps going back) once, publishes the counts on
 ``~/completeness`` and writes the summary into the bag at close (custom_data
 ``completeness``). On SIGINT/SIGTERM it first drains what DDS already delivered.
+
+A recorder that replaces a dead one (the launcher's respawn sets ``previous_bag``) reads the
+newest step stamp of that bag's last complete chunk, logs the hole between it and the oldest
+stamp it records itself ("N steps (X s of stamps) are in neither bag") and writes it into its
+bag (custom_data ``resumed``, JSON of :func:`irl_trainer.bags.stamp_edges.recording_gap`).
+Every recording logs when its first stamped message came.
 
 Topics some tasks publish and others do not (``carrying``, for tasks that observe it): with
 the ``task`` parameter set they are recorded (and counted) exactly when that task has them;
@@ -28,7 +36,6 @@ from __future__ import annotations
 
 import json
 import signal
-import struct
 import sys
 import time
 from pathlib import Path
@@ -52,6 +59,8 @@ from epuck_sim.ros_params import describe
 from epuck_sim.tasks import check_task, task_names
 from irl_trainer.bags import BagError, BagWriter
 from irl_trainer.bags import completeness as cm
+from irl_trainer.bags import stamp_edges
+from irl_trainer.bags.stamp_edges import header_stamp_ns
 
 EXECUTORS = {"events": rclpy.experimental.EventsExecutor,
              "single": rclpy.executors.SingleThreadedExecutor}
@@ -67,10 +76,14 @@ RECORD_DEPTH = 5000
 COMPLETENESS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                               reliability=ReliabilityPolicy.RELIABLE,
                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
-_STAMP_LE, _STAMP_BE = struct.Struct("<iI"), struct.Struct(">iI")
 # Steps older than this (stamp time) behind the newest are settled at each loss check, which
-# keeps the counting's memory and cost bounded on long recordings (~15 MB for 5 robots).
+# bounds the counting's memory even for a clock off the period grid (on the grid it is a few
+# integers per robot and topic anyway: completeness.CompletenessTracker).
 SETTLE_HORIZON_NS = 300 * 1_000_000_000
+# custom_data key of the hole after the previous recorder's bag (previous_bag parameter).
+RESUMED_KEY = "resumed"
+# Control period assumed for the hole's step count until a description gives the real one.
+DEFAULT_PERIOD_NS = 64_000_000
 
 
 def adapted_qos(offered: list, depth: int = RECORD_DEPTH) -> QoSProfile:
@@ -90,12 +103,22 @@ def adapted_qos(offered: list, depth: int = RECORD_DEPTH) -> QoSProfile:
                       else DurabilityPolicy.VOLATILE)
 
 
-def header_stamp_ns(data: bytes) -> int | None:
-    """header.stamp of a serialized message that starts with a std_msgs/Header (None if short)."""
-    if len(data) < 12:
-        return None
-    sec, nsec = (_STAMP_LE if data[1] == 1 else _STAMP_BE).unpack_from(data, 4)
-    return sec * 1_000_000_000 + nsec
+def _matches(reader: QoSProfile, offered: list) -> bool:
+    """True if a reader with QoS `reader` matches every offered writer profile (a reliable
+    reader matches no best-effort writer, a transient-local one no volatile writer)."""
+    for q in offered:
+        if reader.reliability == ReliabilityPolicy.RELIABLE and \
+                q.reliability == ReliabilityPolicy.BEST_EFFORT:
+            return False
+        if reader.durability == DurabilityPolicy.TRANSIENT_LOCAL and \
+                q.durability == DurabilityPolicy.VOLATILE:
+            return False
+    return True
+
+
+def _qos_text(q: QoSProfile) -> str:
+    return (f"{'best effort' if q.reliability == ReliabilityPolicy.BEST_EFFORT else 'reliable'}, "
+            f"{'transient local' if q.durability == DurabilityPolicy.TRANSIENT_LOCAL else 'volatile'}")
 
 
 class RecorderNode(Node):
@@ -144,6 +167,10 @@ class RecorderNode(Node):
             float_range=(0.0, 60.0)))
         self.declare_parameter("drain_timeout", 10.0, settable(
             "on SIGINT/SIGTERM drain for at most this long (s)", float_range=(0.0, 600.0)))
+        self.declare_parameter("previous_bag", "", settable(
+            "bag of the recorder this one replaces (the launcher sets it on a respawn): the hole "
+            "between its newest stamp and this recording's oldest is logged and written into the "
+            "bag (custom_data resumed)"))
         self.declare_parameter("executor", "events", describe(
             "events (rclpy EventsExecutor, default) or single (SingleThreadedExecutor); "
             "read once by main()"))
@@ -156,7 +183,8 @@ class RecorderNode(Node):
         self._subs: dict[str, Any] = {}      # topic -> subscription
         self._sub_qos: dict[str, QoSProfile] = {}
         self._offered: dict[str, list] = {}  # topic -> offered profiles when subscribed
-        self._unsubscribed: dict[str, str] = {}   # topic -> type, no publisher seen yet
+        self._unsubscribed: dict[str, str] = {}   # optional topic -> type, no publisher seen yet
+        self._provisional: dict[str, str] = {}    # topic -> type, subscribed with the contract QoS
         self._pending: dict[str, str] = {}   # topic -> type, no channel registered yet
         self._optional: set[str] = set()     # recorded only if a publisher appears
         self._tracker: cm.CompletenessTracker | None = None
@@ -164,6 +192,11 @@ class RecorderNode(Node):
         self._last_lost: dict[str, int] = {}
         self._last_message = time.monotonic()
         self.last_summary: dict[str, Any] | None = None
+        self._previous: tuple[str, int] | None = None    # previous bag, its newest stamp
+        self._oldest_stamp: int | None = None
+        self._started_at = time.monotonic()
+        self._first_logged = False
+        self.resumed: dict[str, Any] | None = None      # the hole after previous_bag
         self._callback_errors = 0
         self._use_sim_time = bool(self.get_parameter("use_sim_time").value)
         self.create_service(Trigger, "~/start", self._on_start)
@@ -264,19 +297,25 @@ class RecorderNode(Node):
         optional = self.optional_topics()
         self._optional = set(optional)
         self._pending = dict(topics) | optional
-        self._unsubscribed = dict(topics) | optional
+        self._unsubscribed = dict(optional)
         self._offered, self._sub_qos = {}, {}
         self._tracker = cm.CompletenessTracker(topics)
+        depth = int(self.get_parameter("queue_depth").value)
+        for topic, type_name in topics.items():      # subscribed now: no wait for discovery
+            self._subscribe(topic, type_name, adapted_qos([rc.topic_qos(topic)], depth))
+        self._provisional = dict(topics)
         self.destroy_timer(self._loss_timer)          # loss_log_interval may have changed
         self._loss_timer = self.create_timer(
             float(self.get_parameter("loss_log_interval").value), self._check_loss)
         self._last_lost = {}
         self._warned_qos = set()
-        self._last_message = time.monotonic()
+        self._last_message = self._started_at = time.monotonic()
+        self._oldest_stamp, self._first_logged, self.resumed = None, False, None
+        self._previous = self._read_previous_bag()
         self._subscribe_discovered()
         waiting = len(self._unsubscribed)
         text = (f"recording {len(topics)} topics to {path}"
-                + (f" ({waiting} subscribed once they have a publisher)" if waiting else ""))
+                + (f" ({waiting} optional ones subscribed once they have a publisher)" if waiting else ""))
         self.get_logger().info(text)
         return True, text
 
@@ -296,9 +335,14 @@ class RecorderNode(Node):
                 else None))
         self._pending = {}
         self._unsubscribed = {}
+        self._provisional = {}
         summary = self._tracker.summary() if self._tracker is not None else None
+        resumed = self._measure_gap(log=False)
         self._tracker = None
-        writer.close(custom_data={cm.CUSTOM_DATA_KEY: cm.dumps(summary)} if summary else None)
+        extra = {cm.CUSTOM_DATA_KEY: cm.dumps(summary)} if summary else {}
+        if resumed is not None:
+            extra[RESUMED_KEY] = json.dumps(resumed, sort_keys=True)
+        writer.close(custom_data=extra or None)
         text = f"wrote {writer.message_count} messages to {writer.path}"
         if summary is not None:
             text += "; " + cm.describe_loss(summary)
@@ -322,29 +366,51 @@ class RecorderNode(Node):
                 if not (i.node_name == self.get_name() and i.node_namespace == self.get_namespace())]
 
     def _subscribe_discovered(self) -> None:
-        """Subscribe every recorded topic that has a publisher now, with the adapted QoS."""
-        if self._writer is None or not self._unsubscribed:
+        """Subscribe the optional topics that have a publisher now, and check the contract-QoS
+        subscriptions of the topics whose publishers appeared against what they offer."""
+        if self._writer is None or not (self._unsubscribed or self._provisional):
             return
         try:
             self._subscribe_discovered_now()
         except Exception as exc:  # noqa: BLE001 - the EventsExecutor would swallow it
             self.get_logger().error(f"subscribing discovered topics failed: {exc!r}")
 
+    def _subscribe(self, topic: str, type_name: str, qos: QoSProfile) -> None:
+        self._sub_qos[topic] = qos
+        self._subs[topic] = self.create_subscription(
+            rc.message_class(type_name), topic, self._message_callback(topic), qos, raw=True)
+
     def _subscribe_discovered_now(self) -> None:
         known = {name for name, _types in self.get_topic_names_and_types()}
         depth = int(self.get_parameter("queue_depth").value)
+        for topic in [t for t in self._provisional if t in known]:
+            offered = [i.qos_profile for i in self._publishers_of(topic)]
+            if not offered:
+                continue
+            type_name = self._provisional.pop(topic)
+            self._offered[topic] = offered
+            qos, current = adapted_qos(offered, depth), self._sub_qos[topic]
+            if _matches(current, offered):
+                continue
+            self.destroy_subscription(self._subs.pop(topic))
+            self._subscribe(topic, type_name, qos)
+            if qos.reliability == ReliabilityPolicy.BEST_EFFORT and \
+                    current.reliability == ReliabilityPolicy.RELIABLE:
+                why = "a publisher offers best effort; recording it best effort (as rosbag2 does)"
+            else:
+                why = (f"its publishers offer QoS the contract's ({_qos_text(current)}) does not "
+                       f"match; recording it {_qos_text(qos)} (as rosbag2 does)")
+            self.get_logger().info(f"{topic}: {why}")
         for topic in [t for t in self._unsubscribed if t in known]:
             offered = [i.qos_profile for i in self._publishers_of(topic)]
             if not offered:
                 continue
             type_name = self._unsubscribed.pop(topic)
-            if topic in self._optional and self._tracker is not None:
+            if self._tracker is not None:
                 self._tracker.add_topic(topic)          # part of this graph: count it
             qos = adapted_qos(offered, depth)
             self._offered[topic] = offered
-            self._sub_qos[topic] = qos
-            self._subs[topic] = self.create_subscription(
-                rc.message_class(type_name), topic, self._message_callback(topic), qos, raw=True)
+            self._subscribe(topic, type_name, qos)
             if qos.reliability == ReliabilityPolicy.BEST_EFFORT:
                 self.get_logger().info(f"{topic}: a publisher offers best effort; recording it "
                                        "best effort (as rosbag2 does)")
@@ -389,7 +455,15 @@ class RecorderNode(Node):
             if topic in self._pending:
                 writer.add_topic(topic, self._pending.pop(topic), self._offered_qos(topic))
             writer.write(topic, data, t)
-            restart = self._tracker.on_message(topic, t, header_stamp_ns(data) if stamped else None)
+            stamp = header_stamp_ns(data) if stamped else None
+            if stamp is not None and (self._oldest_stamp is None or stamp < self._oldest_stamp):
+                self._oldest_stamp = stamp
+                if not self._first_logged:
+                    self._first_logged = True
+                    self.get_logger().info(
+                        f"first stamped message {time.monotonic() - self._started_at:.2f} s after "
+                        f"recording started ({topic}, stamp {stamp / 1e9:.3f} s)")
+            restart = self._tracker.on_message(topic, t, stamp)
             if is_description:
                 restart = self._on_description(data, t) or restart
             if restart is not None:
@@ -436,6 +510,8 @@ class RecorderNode(Node):
                     f"{topic}: a best-effort publisher appeared after the recorder subscribed "
                     "reliable; its messages are not recorded (restart the recording to adapt)")
         tracker.compact(SETTLE_HORIZON_NS)
+        if self._previous is not None and self.resumed is None:
+            self._measure_gap(log=True)
         summary = tracker.summary(final=False)
         lost = cm.lost_by_topic(summary)
         new = {t: n - self._last_lost.get(t, 0) for t, n in lost.items()
@@ -449,6 +525,48 @@ class RecorderNode(Node):
                 + (f", ... ({len(new)} topics)" if len(new) > 8 else ""))
         self.last_summary = summary
         self._publish_completeness(summary, str(writer.path), writer.message_count, final=False)
+
+    def _read_previous_bag(self) -> tuple[str, int] | None:
+        """(path, newest step stamp) of the previous_bag parameter's bag, or None (logged)."""
+        path = str(self.get_parameter("previous_bag").value)
+        if not path:
+            return None
+        try:
+            newest = stamp_edges.newest_stamp(path)
+        except (OSError, ValueError) as exc:
+            self.get_logger().warning(f"previous_bag {path}: unreadable ({exc}); the hole between "
+                                      "it and this recording is not measured")
+            return None
+        if newest is None:
+            self.get_logger().warning(f"previous_bag {path}: no stamped message in a complete chunk; "
+                                      "the hole between it and this recording is not measured")
+            return None
+        return path, newest
+
+    def _measure_gap(self, log: bool) -> dict[str, Any] | None:
+        """The hole between previous_bag's newest stamp and this recording's oldest (see
+        stamp_edges.recording_gap), kept in self.resumed; logged once when `log`."""
+        if self._previous is None or self._oldest_stamp is None:
+            return self.resumed
+        path, newest = self._previous
+        period = (self._tracker.period_ns if self._tracker is not None else None) or DEFAULT_PERIOD_NS
+        gap = {"previous_bag": path, **stamp_edges.recording_gap(newest, self._oldest_stamp, period)}
+        first_report = self.resumed is None
+        self.resumed = gap
+        if self._writer is not None:
+            self._writer.set_custom_data(RESUMED_KEY, json.dumps(gap, sort_keys=True))
+        if log and first_report:
+            if gap["stamps_went_back"]:
+                self.get_logger().warning(
+                    f"this recording starts at stamp {self._oldest_stamp / 1e9:.3f} s, before the "
+                    f"newest stamp of {path} ({newest / 1e9:.3f} s): the stamps went back (a "
+                    "restarted simulator?), no hole measured")
+            else:
+                (self.get_logger().warning if gap["missing_steps"] else self.get_logger().info)(
+                    f"resumed after {path}: it ends at stamp {newest / 1e9:.3f} s, this recording "
+                    f"starts at {self._oldest_stamp / 1e9:.3f} s: {gap['missing_steps']} steps "
+                    f"({gap['missing_s']:.3f} s of stamps) are in neither bag")
+        return gap
 
     def _publish_completeness(self, summary: dict[str, Any], path: str, count: int,
                               final: bool) -> None:

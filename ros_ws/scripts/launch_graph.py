@@ -264,6 +264,8 @@ class Graph:
                                   "autostart": bool(c.record), "task": c.task}
         if c.record:
             params["output_path"] = self.record_paths[-1]
+            if len(self.record_paths) > 1:        # a respawn: measure the hole after the last bag
+                params["previous_bag"] = self.record_paths[-2]
         if c.record_topics is not None:
             params["topics"] = list(c.record_topics)
         params.update(c.recorder_params)
@@ -454,6 +456,9 @@ def recording_report(graph: Graph, sim_finished: bool) -> tuple[bool, list[str]]
     c = graph.cfg
     complete, lines = True, []
     counts: dict[str, int] = {}
+    for previous, path in zip(graph.record_paths, graph.record_paths[1:]):
+        lines.append(recorder_gap_line(previous, path))
+        complete = False
     for path in graph.record_paths:
         meta = Path(path) / md.METADATA_FILE
         try:
@@ -498,6 +503,38 @@ def recording_report(graph: Graph, sim_finished: bool) -> tuple[bool, list[str]]
                          f"({c.episodes} x {c.episode_steps + 1}); got: " + ", ".join(short[:12])
                          + (f", ... ({len(short)} topics)" if len(short) > 12 else ""))
     return complete, lines
+
+
+def _period_ns(bag: str) -> int:
+    """The control period of the bag's recording: what its recorder took from the description
+    (custom_data resumed), else the simulator's default."""
+    from irl_trainer.bags import metadata as md
+    try:
+        info = md.parse((Path(bag) / md.METADATA_FILE).read_text(), source=bag)
+        return int(json.loads(info.custom_data["resumed"])["period_ns"])
+    except (OSError, ValueError, KeyError, TypeError, md.MetadataError):
+        from epuck_sim import constants
+        return int(round(constants.CONTROL_PERIOD * 1e9))
+
+
+def recorder_gap_line(previous: str, path: str) -> str:
+    """What neither bag holds between a dead recorder's bag and its replacement's, from their
+    stamps (the newest in `previous`'s last complete chunk, the oldest in `path`'s first)."""
+    from irl_trainer.bags import stamp_edges
+    try:
+        newest, oldest = stamp_edges.newest_stamp(previous), stamp_edges.oldest_stamp(path)
+    except (OSError, ValueError) as exc:
+        return f"{path}: the hole after {previous} is not measured ({exc})"
+    if newest is None or oldest is None:
+        return (f"{path}: the hole after {previous} is not measured (no stamped message in "
+                f"{previous if newest is None else path})")
+    gap = stamp_edges.recording_gap(newest, oldest, _period_ns(path))
+    if gap["stamps_went_back"]:
+        return (f"{path}: starts at stamp {oldest / 1e9:.3f} s, before {previous} ends "
+                f"({newest / 1e9:.3f} s): the stamps went back, no hole measured")
+    return (f"{path}: the recorder was restarted: {gap['missing_steps']} steps "
+            f"({gap['missing_s']:.3f} s of stamps, {newest / 1e9:.3f} to {oldest / 1e9:.3f} s) "
+            f"are in neither {previous} nor {path}")
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:

@@ -169,6 +169,45 @@ def test_incomplete_lockstep_recording_exits_3(tmp_path) -> None:
     assert (tmp_path / "bag.1" / "metadata.yaml").is_file()
 
 
+def test_respawned_recorder_measures_its_hole_from_stamps(tmp_path) -> None:
+    """Realtime, SIGKILL the recorder: the respawned one logs when its first message came and
+    the steps in neither bag, writes them into its bag (custom_data resumed), and the
+    launcher's final report names the same count, measured from the two bags' stamps."""
+    bag, logs = tmp_path / "bag", tmp_path / "logs"
+    proc = _start(["--task", "navigation", "--num-robots", "2", "--mode", "realtime", "--actor", "",
+                   "--record", str(bag), "--log-dir", str(logs)])
+    lines: list[str] = []
+    try:
+        pid = int(_read_until(proc, lines, r"started recorder_node \(pid (\d+)\)", 60).group(1))
+        _read_until(proc, lines, "discovery complete", 120)
+        time.sleep(2.0)
+        os.kill(pid, signal.SIGKILL)
+        _read_until(proc, lines, "restarted it as pid", 30)
+        end = time.monotonic() + 60        # until the new recorder has measured its hole
+        while "resumed after" not in (logs / "recorder_node.log").read_text():
+            assert time.monotonic() < end, (logs / "recorder_node.log").read_text()
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    text = "".join(lines) + out
+    assert proc.returncode == 130, text
+    m = re.search(r"bag\.1: the recorder was restarted: (\d+) steps \(([\d.]+) s of stamps", text)
+    assert m, text
+    steps, seconds = int(m.group(1)), float(m.group(2))
+    meta = yaml.safe_load((tmp_path / "bag.1" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    resumed = json.loads(meta["custom_data"]["resumed"])
+    assert resumed["previous_bag"] == str(bag) and resumed["missing_steps"] == steps, (resumed, text)
+    assert abs(resumed["missing_s"] - seconds) < 1e-6 and resumed["period_ns"] == 64_000_000
+    assert 0 < steps and seconds < 15.0, text      # loose: a loaded machine delays the respawn
+    log = (logs / "recorder_node.log").read_text()
+    assert f"{steps} steps ({seconds:.3f} s of stamps) are in neither bag" in log, log
+    assert len(re.findall(r"first stamped message [\d.]+ s after recording started", log)) == 2, log
+
+
 def _running(pid: int) -> bool:
     """Alive and not a zombie (an orphan's exit is reaped by init only when init reaps)."""
     try:

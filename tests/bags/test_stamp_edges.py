@@ -43,3 +43,23 @@ def test_recording_gap_in_steps_and_seconds():
     assert se.recording_gap(89 * P, 90 * P, P)["missing_steps"] == 0
     back = se.recording_gap(89 * P, 3 * P, P)
     assert back["stamps_went_back"] and back["missing_steps"] is None
+
+
+def test_edges_wait_for_a_topic_running_behind(tmp_path):
+    """ls3 delivers its steps 12 and 13 two chunks (1 s of log time) after ls0's 20..39: the
+    oldest stamp is ls3's, and the newest is looked for in the chunks before the last too."""
+    topics = rc.recorded_topics(["epuck_0"])
+    light = rc.robot_step_messages("epuck_0", np.arange(8.0), [0.0, 0.0, 0.0], False, 0)["/epuck_0/ls3"]
+    with BagWriter(tmp_path / "lag", topics) as w:
+        for k in range(20, 40):
+            msgs = rc.robot_step_messages("epuck_0", np.arange(8.0), [0.0, 0.0, 0.0], False, k * P)
+            w.write("/epuck_0/ls0", msgs["/epuck_0/ls0"], k * 50_000_000)
+            if k % 10 == 9:
+                w.flush()
+        for j, k in enumerate((12, 13)):
+            light.header.stamp = rc.ns_to_stamp(k * P)
+            w.write("/epuck_0/ls3", light, (40 + j) * 50_000_000)
+            w.flush()
+    assert se.oldest_stamp(tmp_path / "lag") == 12 * P
+    assert se.newest_stamp(tmp_path / "lag") == 39 * P
+    assert se.oldest_stamp(tmp_path / "lag", window_ns=100_000_000) == 20 * P

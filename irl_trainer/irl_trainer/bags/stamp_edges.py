@@ -5,7 +5,8 @@ place records into the next bag. What neither bag holds is the hole between the 
 of the first and the oldest stamp of the second (:func:`recording_gap`). Finding those stamps
 must not cost a read of the whole bag (an hour of 20 robots is ~2 million MCAP records): the
 newest stamp is in the last complete chunk, found by searching backwards from the end of the
-file for a record that parses as a whole chunk, and the oldest is in the first chunks.
+file for a record that parses as a whole chunk (and the chunks before it, up to 30 s of log
+time or 4 MB), and the oldest is in the chunks of the first 30 s.
 Channel records (topic names) are read from the chunks at the start of the file until every
 channel of the chunk in question is known.
 """
@@ -24,6 +25,9 @@ _REC = struct.Struct("<BQ")
 _CHUNK_HEAD = struct.Struct("<QQQII")        # start, end, size, crc, compression length
 _STAMPED = frozenset(rc.LIGHT_KINDS + ("odom", "pose"))
 _TAIL_WINDOW = 4 << 20                      # a chunk is ~1 MB before compression
+# How long after the first (before the last) stamped message the oldest (newest) stamp is
+# looked for: a topic whose reliable reader waits for a repaired sample runs seconds behind.
+EDGE_WINDOW_NS = 30 * 1_000_000_000
 
 
 def header_stamp_ns(data: bytes) -> int | None:
@@ -47,6 +51,7 @@ def mcap_file(bag: str | Path) -> Path:
 
 def _forward_chunks(f: BinaryIO) -> Iterator[list]:
     """The records of each chunk from the start of the file (stops at damage)."""
+    size = f.seek(0, 2)
     f.seek(0)
     if f.read(len(MAGIC)) != MAGIC:
         raise McapFormatError(f"{getattr(f, 'name', 'file')}: not an MCAP file")
@@ -55,6 +60,8 @@ def _forward_chunks(f: BinaryIO) -> Iterator[list]:
         if len(head) < 9:
             return
         op, length = _REC.unpack(head)
+        if f.tell() + length > size:
+            return                        # a record cut off by the crash
         if op != OP_CHUNK:
             f.seek(length, 1)
             continue
@@ -124,28 +131,43 @@ def _stamps(records: list, channels: dict[int, str], f: BinaryIO) -> list[int]:
     return out
 
 
-def newest_stamp(bag: str | Path) -> int | None:
-    """The newest step stamp (ns) in the bag's last complete chunk that holds one, or None."""
+def newest_stamp(bag: str | Path, window_ns: int = EDGE_WINDOW_NS) -> int | None:
+    """The newest step stamp (ns) among the complete chunks of the file's last 4 MB whose
+    messages were received within `window_ns` of log time before its last stamped one, or None."""
+    newest = last_log = None
     with open(mcap_file(bag), "rb") as f:
         channels: dict[int, str] = {}
         for records in _backward_chunks(f):
+            logs = [r[1] for r in records if isinstance(r, tuple)]
+            if last_log is not None and logs and max(logs) < last_log - window_ns:
+                break
             stamps = _stamps(records, channels, f)
             if stamps:
-                return max(stamps)
-    return None
+                newest = max(stamps) if newest is None else max(newest, *stamps)
+                if last_log is None:
+                    last_log = max(logs)
+    return newest
 
 
-def oldest_stamp(bag: str | Path) -> int | None:
-    """The oldest step stamp (ns) in the bag's first chunk that holds one, or None."""
+def oldest_stamp(bag: str | Path, window_ns: int = EDGE_WINDOW_NS) -> int | None:
+    """The oldest step stamp (ns) among the messages received within `window_ns` of log time
+    after the bag's first stamped one (a topic running behind delivers its oldest steps late),
+    or None."""
+    oldest = first_log = None
     with open(mcap_file(bag), "rb") as f:
         channels: dict[int, str] = {}
         for records in _forward_chunks(f):
+            logs = [r[1] for r in records if isinstance(r, tuple)]
+            if first_log is not None and logs and min(logs) > first_log + window_ns:
+                break
             here = f.tell()
             stamps = _stamps(records, channels, f)
             f.seek(here)
             if stamps:
-                return min(stamps)
-    return None
+                oldest = min(stamps) if oldest is None else min(oldest, *stamps)
+                if first_log is None:
+                    first_log = min(logs)
+    return oldest
 
 
 def recording_gap(newest_before_ns: int, oldest_after_ns: int, period_ns: int) -> dict:

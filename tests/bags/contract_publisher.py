@@ -31,6 +31,7 @@ def main() -> None:
     ap.add_argument("--best-effort", action="store_true", help="sensor topics with SensorDataQoS")
     ap.add_argument("--drop", action="append", default=[], metavar="TOPIC:STEP")
     ap.add_argument("--skip-step", type=int, action="append", default=[])
+    ap.add_argument("--first-step", type=int, default=0, help="stamp of the first step, in periods")
     ap.add_argument("--mode", default=None)
     args = ap.parse_args()
     drops = {(t, int(k)) for t, k in (d.rsplit(":", 1) for d in args.drop)}
@@ -64,7 +65,7 @@ def main() -> None:
         target = t0 + k / args.rate
         while (now := time.monotonic()) < target:
             time.sleep(min(0.002, target - now))
-        stamp = k * 64_000_000
+        stamp = (k + args.first_step) * 64_000_000
         if k in args.skip_step:
             continue
         for name in names:

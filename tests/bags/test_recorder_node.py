@@ -280,3 +280,38 @@ def test_adapted_qos_follows_the_rosbag2_rule():
     assert q.durability == DurabilityPolicy.VOLATILE
     q = adapted_qos([sensor, qos_profile_sensor_data])   # one best-effort writer
     assert q.reliability == ReliabilityPolicy.BEST_EFFORT and q.depth == 5000
+
+
+def test_previous_bag_hole_is_logged_and_written_and_a_bad_one_named(tmp_path):
+    """With previous_bag (a respawn), the steps between that bag's newest stamp (9) and this
+    recording's oldest (30) are logged and written into the bag; an unreadable previous_bag is
+    named in a warning and the recording goes on."""
+    import json as _json
+    import numpy as np
+    from irl_trainer.bags import BagWriter
+    prev = tmp_path / "prev"
+    with BagWriter(prev, {"/epuck_0/ls0": rc.topic_type("/epuck_0/ls0")}) as w:
+        for k in range(10):
+            msg = rc.robot_step_messages("epuck_0", np.arange(8.0), [0.0, 0.0, 0.0], False,
+                                         k * 64_000_000)["/epuck_0/ls0"]
+            w.write("/epuck_0/ls0", msg, k)
+    bag = tmp_path / "next"
+    rec = _recorder(f"output_path:={bag}", "num_robots:=1", "autostart:=true",
+                    f"previous_bag:={prev}", "loss_log_interval:=0.5")
+    bad = _recorder(f"output_path:={tmp_path / 'other'}", "num_robots:=1", "autostart:=true",
+                    f"previous_bag:={tmp_path / 'nope'}")
+    try:
+        pub = _publisher(1, 30, 50.0, "--first-step", "30")
+        out_pub, _ = pub.communicate(timeout=60)
+        assert pub.returncode == 0, out_pub
+        _wait_count(bag, 2 + 30 * 11)
+        time.sleep(1.0)                           # a loss check after the first messages
+    finally:
+        out, out_bad = _stop(rec), _stop(bad)
+    assert BagReader(bag).message_counts()["/epuck_0/ls0"] == 30, out
+    assert f"resumed after {prev}: it ends at stamp 0.576 s, this recording starts at " \
+           "1.920 s: 20 steps (1.280 s of stamps) are in neither bag" in out, out
+    resumed = _json.loads(BagReader(bag).custom_data["resumed"])
+    assert resumed["missing_steps"] == 20 and resumed["previous_bag"] == str(prev)
+    assert f"previous_bag {tmp_path / 'nope'}: unreadable" in out_bad, out_bad
+    assert "resumed" not in BagReader(tmp_path / "other").custom_data

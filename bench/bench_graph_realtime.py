@@ -150,8 +150,13 @@ def respawn_report(paths: list[str], kills: list[float], log: Path) -> dict:
         r"\[(\d+\.\d+)\] \[recorder_node\]: first stamped message ([\d.]+) s after", text)]
     out = []
     for i, (previous, path) in enumerate(zip(paths, paths[1:])):
-        gap = se.recording_gap(se.newest_stamp(previous), se.oldest_stamp(path), 64_000_000)
-        row = {"bag": Path(path).name, "missing_steps": gap["missing_steps"], "missing_s": gap["missing_s"]}
+        newest, oldest = se.newest_stamp(previous), se.oldest_stamp(path)
+        if newest is None or oldest is None:
+            row = {"bag": Path(path).name, "missing_steps": None, "missing_s": None,
+                   "why": f"no stamped message in {Path(previous if newest is None else path).name}"}
+        else:
+            gap = se.recording_gap(newest, oldest, 64_000_000)
+            row = {"bag": Path(path).name, "missing_steps": gap["missing_steps"], "missing_s": gap["missing_s"]}
         if i < len(kills) and i + 1 < len(started):
             row["kill_to_recording_s"] = round(started[i + 1] - kills[i], 3)
         if i + 1 < len(first):

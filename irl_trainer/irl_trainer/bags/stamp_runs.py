@@ -93,18 +93,8 @@ class StampRuns:
 
     def count(self, lo: int, hi: int) -> int:
         """Elements in [lo, hi]."""
-        if lo > hi or not self.firsts:
-            return 0
         total = 0
-        start = max(0, bisect.bisect_right(self.firsts, lo) - 1)
-        for i in range(start, len(self.firsts)):
-            f = self.firsts[i]
-            if f > hi:
-                break
-            l, s = self.lasts[i], self.strides[i]
-            a, b = max(lo, f), min(hi, l)
-            if a > b:
-                continue
+        for f, a, b, s in self._within(lo, hi):
             if not s:
                 total += 1
                 continue
@@ -115,17 +105,7 @@ class StampRuns:
 
     def off_grid(self, lo: int, hi: int, origin: int, period: int) -> bool:
         """True if an element in [lo, hi] is not origin + k * period."""
-        if lo > hi or not self.firsts:
-            return False
-        start = max(0, bisect.bisect_right(self.firsts, lo) - 1)
-        for i in range(start, len(self.firsts)):
-            f = self.firsts[i]
-            if f > hi:
-                break
-            l, s = self.lasts[i], self.strides[i]
-            a, b = max(lo, f), min(hi, l)
-            if a > b:
-                continue
+        for f, a, b, s in self._within(lo, hi):
             if not s:
                 if (f - origin) % period:
                     return True
@@ -136,6 +116,19 @@ class StampRuns:
             if (f + k0 * s - origin) % period or (k1 > k0 and s % period):
                 return True
         return False
+
+    def _within(self, lo: int, hi: int):
+        """(first, a, b, stride) of every run that overlaps [lo, hi], [a, b] its overlap."""
+        if lo > hi or not self.firsts:
+            return
+        start = max(0, bisect.bisect_right(self.firsts, lo) - 1)
+        for i in range(start, len(self.firsts)):
+            f = self.firsts[i]
+            if f > hi:
+                break
+            a, b = max(lo, f), min(hi, self.lasts[i])
+            if a <= b:
+                yield f, a, b, self.strides[i]
 
     def drop_below(self, cut: int) -> int:
         """Remove the elements < cut; returns how many."""

@@ -1,6 +1,7 @@
 """recorder_node in a real subprocess: counts, services, refusal to overwrite, SIGKILL."""
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -308,10 +309,16 @@ def test_previous_bag_hole_is_logged_and_written_and_a_bad_one_named(tmp_path):
         time.sleep(1.0)                           # a loss check after the first messages
     finally:
         out, out_bad = _stop(rec), _stop(bad)
-    assert BagReader(bag).message_counts()["/epuck_0/ls0"] == 30, out
-    assert f"resumed after {prev}: it ends at stamp 0.576 s, this recording starts at " \
-           "1.920 s: 20 steps (1.280 s of stamps) are in neither bag" in out, out
+    # The publisher starts at step 30 (1.920 s); at load the recorder may match a step or two
+    # late: the hole is then that much longer, and must say so consistently.
+    m = re.search(rf"resumed after {re.escape(str(prev))}: it ends at stamp 0\.576 s, this recording starts at "
+                  r"([\d.]+) s: (\d+) steps \(([\d.]+) s of stamps\) are in neither bag", out)
+    assert m, out
+    first_step = round(float(m.group(1)) / 0.064)
+    assert 30 <= first_step <= 33 and int(m.group(2)) == first_step - 10, m.group(0)
+    assert abs(float(m.group(3)) - (first_step - 10) * 0.064) < 1e-3, m.group(0)
+    assert BagReader(bag).message_counts()["/epuck_0/ls0"] == 60 - first_step, out
     resumed = _json.loads(BagReader(bag).custom_data["resumed"])
-    assert resumed["missing_steps"] == 20 and resumed["previous_bag"] == str(prev)
+    assert resumed["missing_steps"] == first_step - 10 and resumed["previous_bag"] == str(prev)
     assert f"previous_bag {tmp_path / 'nope'}: unreadable" in out_bad, out_bad
     assert "resumed" not in BagReader(tmp_path / "other").custom_data

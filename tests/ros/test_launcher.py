@@ -210,7 +210,7 @@ def test_respawned_recorder_measures_its_hole_from_stamps(tmp_path) -> None:
             proc.kill()
             proc.wait()
     text = "".join(lines) + out
-    assert proc.returncode == 130, text
+    assert proc.returncode == 3, text          # stopped by Ctrl-C, and the recording has a hole: incomplete
     m = re.search(r"bag\.1: the recorder was restarted: (\d+) steps \(([\d.]+) s of stamps", text)
     assert m, text
     steps, seconds = int(m.group(1)), float(m.group(2))

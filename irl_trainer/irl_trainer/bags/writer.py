@@ -208,6 +208,13 @@ class BagWriter:
     def _write_metadata_yaml(self) -> None:
         md.write_atomic(self.path, self.info())
 
+    def set_custom_data(self, key: str, value: str) -> None:
+        """Set one custom_data entry; it reaches metadata.yaml at the next refresh and the
+        MCAP's rosbag2 metadata record at close (the recorder's `resumed` hole uses it)."""
+        self._check_open()
+        self.custom_data.update(self._check_custom({key: value}))
+        self._topics_changed = True
+
     def close(self, custom_data: Mapping[str, str] | None = None) -> None:
         """Finish the MCAP file (summary, footer) and write the final metadata.yaml.
 

@@ -72,6 +72,7 @@ from .proximity import (PS_FIELD_OF_VIEW, PS_FRAME_RADIUS, PS_MAX_RANGE, PS_MIN_
 from .ros_params import describe, refuse_unknown_parameters, require_choice, require_xy
 from .ros_spin import raw_publish, run_node
 from .tasks import task_names
+from .tick_stats import DurationHistogram, TickStats
 from .world import SwarmWorld
 
 MODES = ("lockstep", "realtime")
@@ -98,9 +99,8 @@ def sensor_frames(name: str, stamp_ns: int = 0) -> list[cdr.Transform]:
     base = rc.base_frame(name)
     for frame, radius in ((rc.proximity_frame, PS_FRAME_RADIUS), (rc.light_frame, SENSOR_RADIUS)):
         for k, heading in enumerate(SENSOR_HEADINGS.tolist()):
-            half = 0.5 * heading
             out.append((stamp_ns, base, frame(name, k), (radius * math.cos(heading), radius * math.sin(heading),
-                                                         0.0, 0.0, 0.0, math.sin(half), math.cos(half))))
+                                                         0.0, *yaw_to_quaternion(heading))))
     return out
 
 
@@ -114,40 +114,6 @@ _ZERO_COV = bytes(36 * 8)
 def _wrap_angle(a: float) -> float:
     """An angle wrapped into [-pi, pi)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-class TickStats:
-    """Wall-clock timing of realtime ticks against the timer's own schedule.
-
-    At each tick the timer has already moved its next call one period (or, after an overrun,
-    several) ahead, so lateness = period - time until the next call, and a jump of the next
-    call by more than one period counts the periods that were skipped.
-    """
-
-    def __init__(self, period: float) -> None:
-        self.period = period
-        self.last_next: float | None = None
-        self.lateness: list[float] = []
-        self.work: list[float] = []
-        self.missed = 0
-
-    def tick(self, now: float, until_next: float) -> None:
-        next_call = now + until_next
-        if self.last_next is not None:
-            slots = int(round((next_call - self.last_next) / self.period))
-            self.missed += max(0, slots - 1)
-        self.last_next = next_call
-        self.lateness.append(max(0.0, self.period - until_next))
-
-    def summary(self) -> dict[str, Any]:
-        lat = np.abs(np.asarray(self.lateness)) if self.lateness else np.zeros(1)
-        work = np.asarray(self.work) if self.work else np.zeros(1)
-        return {"ticks": len(self.lateness), "missed_periods": self.missed,
-                "jitter_p50_ms": float(np.percentile(lat, 50) * 1e3),
-                "jitter_p99_ms": float(np.percentile(lat, 99) * 1e3),
-                "jitter_max_ms": float(lat.max() * 1e3),
-                "work_p50_ms": float(np.percentile(work, 50) * 1e3),
-                "work_p99_ms": float(np.percentile(work, 99) * 1e3)}
 
 
 class SimNode(Node):
@@ -190,7 +156,7 @@ class SimNode(Node):
         self.pending_reset = True     # the first advance begins episode 0
         self.done: Future = Future()
         self.ticks = TickStats(self.cfg.control_period)
-        self.step_times: list[float] = []
+        self.step_times = DurationHistogram()   # constant memory over any run
         self.stale_robot_ticks = 0    # realtime: robot-ticks stepped with a stale (zeroed) command
         self._last_marker = -math.inf
         self._first_publish: float | None = None
@@ -552,7 +518,7 @@ class SimNode(Node):
         if resumed:
             self.get_logger().info(f"cmd_vel again from {[self.names[i] for i in resumed]}: driving")
         self._advance(v, w)
-        self.ticks.work.append(time.monotonic() - now)
+        self.ticks.work.add(time.monotonic() - now)
 
     def _on_reset(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
         self.pending_reset = True
@@ -596,7 +562,7 @@ class SimNode(Node):
         else:
             self.world.step(v[None, :], w[None, :])
         self._publish_step()
-        self.step_times.append(time.perf_counter() - t0)
+        self.step_times.add(time.perf_counter() - t0)
 
     def _begin_episode(self) -> None:
         self.pending_reset = False
@@ -746,7 +712,7 @@ class SimNode(Node):
     # -- statistics ------------------------------------------------------------------------
     def stats(self) -> dict[str, Any]:
         """Timing and protocol statistics of this run (what the graph benchmarks read)."""
-        steps = np.asarray(self.step_times) if self.step_times else np.zeros(1)
+        steps = self.step_times
         wall = 0.0 if self._first_publish is None else self._last_publish - self._first_publish
         out: dict[str, Any] = {"mode": self.mode, "num_robots": self.cfg.num_robots,
                                "observations": self.published, "episodes": self.episode + 1,
@@ -756,8 +722,8 @@ class SimNode(Node):
                                "wall_s": wall,
                                "cpu_s": self._last_cpu - self._first_cpu,
                                "observations_per_s": (self.published - 1) / wall if wall > 0 else 0.0,
-                               "advance_p50_ms": float(np.percentile(steps, 50) * 1e3),
-                               "advance_p99_ms": float(np.percentile(steps, 99) * 1e3)}
+                               "advance_p50_ms": steps.percentile(50) * 1e3,
+                               "advance_p99_ms": steps.percentile(99) * 1e3}
         if self.mode == "lockstep":
             out.update(self.wait_timeout.quantiles())
             out["wait_timeout_s"] = self.wait_timeout.timeout

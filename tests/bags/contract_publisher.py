@@ -28,6 +28,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=50)
     ap.add_argument("--rate", type=float, default=100.0, help="steps per second")
     ap.add_argument("--wait", type=float, default=20.0, help="max seconds to wait for subscribers")
+    ap.add_argument("--subscribers", type=int, default=1, help="matched subscribers to wait for on every topic")
     ap.add_argument("--best-effort", action="store_true", help="sensor topics with SensorDataQoS")
     ap.add_argument("--drop", action="append", default=[], metavar="TOPIC:STEP")
     ap.add_argument("--skip-step", type=int, action="append", default=[])
@@ -49,7 +50,7 @@ def main() -> None:
     ep_pub = node.create_publisher(rc.message_class(rc.topic_type(rc.EPISODE_TOPIC)),
                                    rc.EPISODE_TOPIC, rc.EPISODE_QOS)
     deadline = time.monotonic() + args.wait
-    while any(p.get_subscription_count() < 1 for p in [*pubs.values(), ep_pub]):
+    while any(p.get_subscription_count() < args.subscribers for p in [*pubs.values(), ep_pub]):
         if time.monotonic() > deadline:
             print(json.dumps({"error": "no subscriber"}), flush=True)
             sys.exit(2)

@@ -302,7 +302,9 @@ def test_previous_bag_hole_is_logged_and_written_and_a_bad_one_named(tmp_path):
     bad = _recorder(f"output_path:={tmp_path / 'other'}", "num_robots:=1", "autostart:=true",
                     f"previous_bag:={tmp_path / 'nope'}")
     try:
-        pub = _publisher(1, 30, 50.0, "--first-step", "30")
+        # both recorders subscribe these topics: wait for both, or the other one's match could
+        # start the steps before this recorder's
+        pub = _publisher(1, 30, 50.0, "--first-step", "30", "--subscribers", "2")
         out_pub, _ = pub.communicate(timeout=60)
         assert pub.returncode == 0, out_pub
         _wait_count(bag, 2 + 30 * 11)

@@ -15,7 +15,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "jsonable", "write_json"]
+__all__ = ["atomic_write_bytes", "atomic_write_text", "jsonable", "json_round_trip", "write_json"]
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
@@ -55,6 +55,12 @@ def jsonable(x: Any) -> Any:
     if isinstance(x, Path):
         return str(x)
     return x
+
+
+def json_round_trip(x: Any) -> Any:
+    """x as it reads back from a JSON file (tuples become lists, NaN None, ...): what a saved
+    config is compared with."""
+    return json.loads(json.dumps(jsonable(x)))
 
 
 def write_json(path: str | os.PathLike, data: Any, *, sort_keys: bool = False,

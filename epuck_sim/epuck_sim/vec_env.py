@@ -12,13 +12,13 @@ the actions stepped since (at most one episode of them), replayed on restore.
 """
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import numpy as np
 
 from .config import SimConfig
 from .constants import ACTION_DIM
+from .files import json_round_trip
 from .kinematics import wheels_to_twist
 from .world import SwarmWorld
 
@@ -110,7 +110,7 @@ class BatchedSwarmEnv:
         actions = (np.stack(self._actions) if self._actions
                    else np.zeros((0, self.num_envs, ACTION_DIM), dtype=np.float64))
         state = {"num_arenas": self.num_arenas, "fresh_physics": self.fresh_physics,
-                 "sim_config": _json_round_trip(self.cfg.to_dict()), "world": self.world.episode_start()}
+                 "sim_config": json_round_trip(self.cfg.to_dict()), "world": self.world.episode_start()}
         return state, actions
 
     def restore(self, state: dict[str, Any], actions: np.ndarray) -> np.ndarray:
@@ -119,7 +119,7 @@ class BatchedSwarmEnv:
         if not isinstance(state, dict):
             raise ValueError(f"BatchedSwarmEnv.restore: state must be a dict (got {type(state).__name__})")
         mine = {"num_arenas": self.num_arenas, "fresh_physics": self.fresh_physics,
-                "sim_config": _json_round_trip(self.cfg.to_dict())}
+                "sim_config": json_round_trip(self.cfg.to_dict())}
         differ = sorted(k for k, v in mine.items() if state.get(k) != v)
         if "sim_config" in differ and isinstance(state.get("sim_config"), dict):
             fields = sorted(k for k in {*mine["sim_config"], *state["sim_config"]}
@@ -141,8 +141,3 @@ class BatchedSwarmEnv:
 
     def close(self) -> None:
         """Nothing to release; present for API symmetry with Gymnasium vector envs."""
-
-
-def _json_round_trip(data: dict[str, Any]) -> Any:
-    """data as it reads back from JSON (tuples become lists), for comparing saved configs."""
-    return json.loads(json.dumps(data))

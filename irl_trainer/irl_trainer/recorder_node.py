@@ -55,12 +55,13 @@ from std_srvs.srv import Trigger
 
 from epuck_sim import cdr
 from epuck_sim import ros_contract as rc
+from epuck_sim.constants import CONTROL_PERIOD
 from epuck_sim.ros_params import describe, refuse_unknown_parameters
 from epuck_sim.tasks import check_task, task_names
 from irl_trainer.bags import BagError, BagWriter
 from irl_trainer.bags import completeness as cm
 from irl_trainer.bags import stamp_edges
-from irl_trainer.bags.stamp_edges import header_stamp_ns
+from irl_trainer.bags.stamp_edges import RESUMED_KEY, header_stamp_ns
 
 EXECUTORS = {"events": rclpy.experimental.EventsExecutor,
              "single": rclpy.executors.SingleThreadedExecutor}
@@ -80,10 +81,8 @@ COMPLETENESS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 # bounds the counting's memory even for a clock off the period grid (on the grid it is a few
 # integers per robot and topic anyway: completeness.CompletenessTracker).
 SETTLE_HORIZON_NS = 300 * 1_000_000_000
-# custom_data key of the hole after the previous recorder's bag (previous_bag parameter).
-RESUMED_KEY = "resumed"
 # Control period assumed for the hole's step count until a description gives the real one.
-DEFAULT_PERIOD_NS = 64_000_000
+DEFAULT_PERIOD_NS = int(round(CONTROL_PERIOD * 1e9))
 
 
 def adapted_qos(offered: list, depth: int = RECORD_DEPTH) -> QoSProfile:

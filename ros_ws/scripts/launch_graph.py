@@ -524,9 +524,10 @@ def _period_ns(bag: str) -> int:
     """The control period of the bag's recording: what its recorder took from the description
     (custom_data resumed), else the simulator's default."""
     from irl_trainer.bags import metadata as md
+    from irl_trainer.bags.stamp_edges import RESUMED_KEY
     try:
         info = md.parse((Path(bag) / md.METADATA_FILE).read_text(), source=bag)
-        return int(json.loads(info.custom_data["resumed"])["period_ns"])
+        return int(json.loads(info.custom_data[RESUMED_KEY])["period_ns"])
     except (OSError, ValueError, KeyError, TypeError, md.MetadataError):
         from epuck_sim import constants
         return int(round(constants.CONTROL_PERIOD * 1e9))

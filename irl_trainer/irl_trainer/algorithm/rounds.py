@@ -44,7 +44,7 @@ import numpy as np
 from policy_node.reward_arch import DEFAULT_ARCH, get_arch
 
 from epuck_sim.tasks import get_task
-from epuck_sim.files import jsonable, write_json
+from epuck_sim.files import json_round_trip, write_json
 from epuck_sim.provenance import package_versions
 from policy_node.ppo.checkpoint import ResumeError  # one "cannot continue this run" error, PPO and IRL
 
@@ -412,7 +412,7 @@ def check_resumable(out_dir: Path, previous: dict[str, Any], head: dict[str, Any
     old = {"config": _with_reward_net(previous.get("config")), "collector": previous.get("collector"),
            "arena": previous.get("arena"),
            "expert.bags": (previous.get("expert") or {}).get("bags")}
-    new = jsonable_roundtrip({"config": head["config"], "collector": head["collector"],
+    new = json_round_trip({"config": head["config"], "collector": head["collector"],
                               "arena": head["arena"], "expert.bags": head["expert"]["bags"]})
     diff = differences(old, new)
     if diff:
@@ -493,10 +493,6 @@ def write_metrics(out_dir: Path, data: dict[str, Any]) -> None:
     """metrics.json by fsync + atomic rename: a reader (or a restart after a kill) sees the
     old file or the new one."""
     write_json(Path(out_dir) / METRICS_FILE, {**data, "versions": package_versions()})
-
-
-def jsonable_roundtrip(x: Any) -> Any:
-    return json.loads(json.dumps(jsonable(x)))
 
 
 def _event(text: str) -> dict[str, str]:

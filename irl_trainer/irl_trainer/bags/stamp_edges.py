@@ -170,6 +170,10 @@ def oldest_stamp(bag: str | Path, window_ns: int = EDGE_WINDOW_NS) -> int | None
     return oldest
 
 
+#: custom_data key under which a replacing recorder writes recording_gap's result
+RESUMED_KEY = "resumed"
+
+
 def recording_gap(newest_before_ns: int, oldest_after_ns: int, period_ns: int) -> dict:
     """The hole between two recordings: steps with a stamp after the first's newest and
     before the second's oldest (an episode boundary inside counts its skipped period as a

@@ -379,7 +379,7 @@ class SimNode(Node):
         need = self.min_subscribers + self.recorders
         now = time.monotonic()
         for i in range(self.cfg.num_robots):
-            if i in self._robots_ready:     # checked once: the graph queries cost ~25 calls a robot
+            if i in self._robots_ready:     # checked once: the graph queries cost ~13 calls a robot
                 continue
             before = len(out)
             # Policy nodes subscribe the lights and the flag, the pose if their task needs it, and
@@ -392,17 +392,18 @@ class SimNode(Node):
             if self.has_carrying:
                 observed.append((self.carrying_pubs[i], need))
             pubs = observed if self.cfg.task_spec.needs_pose else observed + [(self.pose_pubs[i], pose_need)]
+            # one graph query per topic: who subscribes it (controllers' identity) and how many
+            subscribers = {p.topic_name: self.get_subscriptions_info_by_topic(p.topic_name) for p, _n in pubs}
             if self.min_subscribers:
                 controllers = {(e.node_namespace, e.node_name)
                                for e in self.get_publishers_info_by_topic(self.cmd_subs[i].topic_name)}
-                readers = [{(e.node_namespace, e.node_name) for e in self.get_subscriptions_info_by_topic(p.topic_name)}
-                           for p, _n in observed]
+                readers = [{(e.node_namespace, e.node_name) for e in subscribers[p.topic_name]} for p, _n in observed]
                 ready = ready_controllers(controllers, readers)
                 if len(ready) < self.min_subscribers:
                     out.append(f"{self.cmd_subs[i].topic_name}: {len(ready)}/{self.min_subscribers} controllers "
                                "(nodes publishing it and subscribing this robot's sensor topics)")
             for p, n in pubs:
-                matched, shown = p.get_subscription_count(), self.count_subscribers(p.topic_name)
+                matched, shown = p.get_subscription_count(), len(subscribers[p.topic_name])
                 if matched < n:
                     out.append(p.topic_name)
                 elif matched < shown and not self._unmatched_readers.expired(p.topic_name, now):
